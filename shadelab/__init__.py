@@ -1,0 +1,64 @@
+"""shadelab: render lit 3D scenes offscreen with GLSL and prove the pixels right.
+
+Conventions (right-handed, camera down -Z, row-vector matrices as XNA and
+pyrr, linear colour, top-left readback) are written once in
+``docs/CONVENTIONS.md``; the lighting equation in ``docs/LIGHTING.md``.
+"""
+
+from __future__ import annotations
+
+from .camera import Camera, look_at, orthographic, perspective
+from .color import Color
+from .context import Context, ContextInfo, create_context
+from .effects import MAX_LIGHTS_PER_TYPE, BasicEffect, Effect
+from .errors import (
+    ContextUnavailable,
+    InvalidArgumentError,
+    InvalidMeshError,
+    LimitExceededError,
+    ShadelabError,
+    ShaderCompileError,
+)
+from .frame import Frame
+from .lights import DirectionalLight, Material, PointLight, SpotLight
+from .mesh import Mesh
+from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
+from .renderer import Renderer
+from .target import RenderTarget
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BasicEffect",
+    "Camera",
+    "Color",
+    "Context",
+    "ContextInfo",
+    "ContextUnavailable",
+    "DirectionalLight",
+    "Effect",
+    "Frame",
+    "InvalidArgumentError",
+    "InvalidMeshError",
+    "LimitExceededError",
+    "MAX_LIGHTS_PER_TYPE",
+    "Material",
+    "Mesh",
+    "PointLight",
+    "RenderTarget",
+    "Renderer",
+    "ShadelabError",
+    "ShaderCompileError",
+    "SpotLight",
+    "color_cube",
+    "create_context",
+    "cube",
+    "icosphere",
+    "look_at",
+    "orthographic",
+    "perspective",
+    "plane",
+    "torus",
+    "uv_sphere",
+    "__version__",
+]

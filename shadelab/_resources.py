@@ -1,0 +1,57 @@
+"""The one accessor for files shipped with shadelab (the GLSL under ``shaders/``).
+
+In a built wheel the top-level ``shaders/`` folder is mapped into the package
+as ``shadelab.shaders`` (see ``pyproject.toml``) and read through
+:mod:`importlib.resources`.  Running from a source checkout (``PYTHONPATH`` or
+``python -m pytest`` in the repository root) there is no such subpackage, so
+the accessor falls back to the ``shaders/`` folder beside the package.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+__all__ = ["read_shader_file", "shader_exists"]
+
+_SOURCE_TREE_SHADERS = Path(__file__).resolve().parent.parent / "shaders"
+
+
+def _root():
+    try:
+        root = importlib.resources.files("shadelab.shaders")
+        if root.joinpath("basic_effect.vert").is_file():
+            return root
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return _SOURCE_TREE_SHADERS
+
+
+def _resolve(name: str):
+    node = _root()
+    for part in name.split("/"):
+        node = node.joinpath(part)
+    return node
+
+
+def shader_exists(name: str) -> bool:
+    """Whether ``name`` (e.g. ``"chunks/lighting.glsl"``) is a shipped shader file."""
+    if ".." in name.split("/"):
+        return False
+    return _resolve(name).is_file()
+
+
+def read_shader_file(name: str) -> str:
+    """Return the text of the shipped shader file ``name`` (``/``-separated, relative).
+
+    Raises
+    ------
+    FileNotFoundError
+        If no such file ships with shadelab.
+    """
+    if ".." in name.split("/") or name.startswith("/"):
+        raise FileNotFoundError(f"shader {name!r}: only paths inside shadelab's shaders/ are allowed")
+    node = _resolve(name)
+    if not node.is_file():
+        raise FileNotFoundError(f"shader {name!r} not found in shadelab's shaders/ ({_root()})")
+    return node.read_text(encoding="utf-8")

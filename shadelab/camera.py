@@ -1,0 +1,192 @@
+"""Camera and transforms, in the row-vector convention of XNA and pyrr.
+
+A point transforms as ``p_clip = [x, y, z, 1] @ world @ view @ projection``
+(see ``docs/CONVENTIONS.md``): right-handed world, the camera looks down -Z
+in view space.  pyrr builds the matrices; this module validates the
+arguments first so that a bad camera fails with a clear error, not NaN pixels.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pyrr import matrix44
+
+from .errors import InvalidArgumentError
+
+__all__ = [
+    "look_at",
+    "perspective",
+    "orthographic",
+    "Camera",
+    "as_matrix",
+    "DEPTH_RATIO_WARN",
+]
+
+#: far/near ratio past which the default (non-reversed) depth buffer is
+#: expected to z-fight for surfaces 0.1 % apart; :class:`Camera` warns there.
+DEPTH_RATIO_WARN = 1e4
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(f"{name}: expected a finite number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise InvalidArgumentError(f"{name}: expected a finite number, got {v}")
+    return v
+
+
+def _vec3(name: str, value: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != (3,):
+        raise InvalidArgumentError(f"{name}: expected 3 components, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidArgumentError(f"{name}: expected finite values, got {a.tolist()}")
+    return a
+
+
+def as_matrix(name: str, value: ArrayLike) -> NDArray[np.float64]:
+    """Validate a 4x4 matrix argument (finite, shape (4, 4)) and return it as float64."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape == (16,):
+        a = a.reshape(4, 4)
+    if a.shape != (4, 4):
+        raise InvalidArgumentError(f"{name}: expected a 4x4 matrix, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidArgumentError(f"{name}: expected finite values, got {int(np.sum(~np.isfinite(a)))} non-finite")
+    return a
+
+
+def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) -> NDArray[np.float64]:
+    """View matrix of a camera at ``eye`` looking at ``target`` (row-vector, right-handed).
+
+    Raises
+    ------
+    InvalidArgumentError
+        Non-finite input, ``eye == target``, or ``up`` parallel to the view direction.
+    """
+    e, t, u = _vec3("eye", eye), _vec3("target", target), _vec3("up", up)
+    fwd = t - e
+    if np.linalg.norm(fwd) == 0.0:
+        raise InvalidArgumentError(f"target: must differ from eye, both are {e.tolist()}")
+    if np.linalg.norm(np.cross(fwd, u)) <= 1e-12 * np.linalg.norm(fwd) * max(np.linalg.norm(u), 1e-300):
+        raise InvalidArgumentError(f"up: must not be parallel to the view direction {fwd.tolist()}, got {u.tolist()}")
+    return np.asarray(matrix44.create_look_at(e, t, u, dtype=np.float64), dtype=np.float64)
+
+
+def perspective(fov_y: float, aspect: float, near: float, far: float, *, reversed_z: bool = False) -> NDArray[np.float64]:
+    """Perspective projection (row-vector), ``fov_y`` in degrees.
+
+    With ``reversed_z`` the depth range is mapped far -> 0, near -> 1 for a
+    zero-to-one clip space (``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``)
+    so that a float depth buffer keeps precision at distance.
+
+    Raises
+    ------
+    InvalidArgumentError
+        ``fov_y`` outside (0, 180), ``aspect <= 0``, ``near <= 0``, ``far <= near``
+        or any non-finite value.
+    """
+    fov = _finite("fov_y", fov_y)
+    asp = _finite("aspect", aspect)
+    n = _finite("near", near)
+    f = _finite("far", far)
+    if not 0.0 < fov < 180.0:
+        raise InvalidArgumentError(f"fov_y: expected degrees in (0, 180), got {fov}")
+    if asp <= 0.0:
+        raise InvalidArgumentError(f"aspect: expected > 0, got {asp}")
+    if n <= 0.0:
+        raise InvalidArgumentError(f"near: expected > 0, got {n}")
+    if f <= n:
+        raise InvalidArgumentError(f"far: expected > near ({n}), got {f}")
+    if not reversed_z:
+        return np.asarray(matrix44.create_perspective_projection(fov, asp, n, f, dtype=np.float64), dtype=np.float64)
+    t = 1.0 / math.tan(math.radians(fov) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = t / asp
+    m[1, 1] = t
+    # z_clip = n*f/(f-n) + z*n/(f-n), w_clip = -z  => depth = z_clip/w_clip: near->1, far->0
+    m[2, 2] = n / (f - n)
+    m[3, 2] = n * f / (f - n)
+    m[2, 3] = -1.0
+    return m
+
+
+def orthographic(left: float, right: float, bottom: float, top: float, near: float, far: float) -> NDArray[np.float64]:
+    """Orthographic projection (row-vector); ``near``/``far`` are distances along -Z."""
+    l_, r = _finite("left", left), _finite("right", right)
+    b, t = _finite("bottom", bottom), _finite("top", top)
+    n, f = _finite("near", near), _finite("far", far)
+    if r == l_:
+        raise InvalidArgumentError(f"right: must differ from left ({l_})")
+    if t == b:
+        raise InvalidArgumentError(f"top: must differ from bottom ({b})")
+    if f == n:
+        raise InvalidArgumentError(f"far: must differ from near ({n})")
+    return np.asarray(matrix44.create_orthogonal_projection(l_, r, b, t, n, f, dtype=np.float64), dtype=np.float64)
+
+
+@dataclass
+class Camera:
+    """A perspective (or orthographic) camera.
+
+    ``view`` and ``projection`` give row-vector matrices for
+    :class:`~shadelab.BasicEffect`.  ``aspect=None`` takes the aspect of the
+    render target at draw time.
+    """
+
+    eye: tuple[float, float, float] = (0.0, 0.0, 5.0)
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    fov_y: float = 45.0
+    near: float = 0.1
+    far: float = 100.0
+    aspect: float | None = None
+    ortho_height: float | None = None
+    reversed_z: bool = False
+    _warned: bool = field(default=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Check every field; raises :class:`InvalidArgumentError` naming the bad one."""
+        look_at(self.eye, self.target, self.up)
+        if self.ortho_height is None:
+            perspective(self.fov_y, 1.0 if self.aspect is None else self.aspect, self.near, self.far)
+        else:
+            h = _finite("ortho_height", self.ortho_height)
+            if h <= 0:
+                raise InvalidArgumentError(f"ortho_height: expected > 0, got {h}")
+            orthographic(-1, 1, -1, 1, self.near, self.far)
+
+    @property
+    def view(self) -> NDArray[np.float64]:
+        return look_at(self.eye, self.target, self.up)
+
+    def projection_for(self, aspect: float) -> NDArray[np.float64]:
+        """Projection matrix for a target of the given aspect (width / height)."""
+        a = self.aspect if self.aspect is not None else aspect
+        if self.ortho_height is not None:
+            h = self.ortho_height / 2.0
+            return orthographic(-h * a, h * a, -h, h, self.near, self.far)
+        ratio = self.far / self.near
+        if not self.reversed_z and ratio > DEPTH_RATIO_WARN and not self._warned:
+            self._warned = True
+            warnings.warn(
+                f"Camera far/near = {ratio:.3g} exceeds {DEPTH_RATIO_WARN:.0e}: a fixed-point depth buffer will "
+                "z-fight on nearby surfaces; use Camera(reversed_z=True) with a float depth buffer",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        return perspective(self.fov_y, a, self.near, self.far, reversed_z=self.reversed_z)
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        return np.asarray(self.eye, dtype=np.float64)

@@ -1,0 +1,475 @@
+"""Effects: what a draw computes, and which shader variant computes it.
+
+:class:`BasicEffect` follows XNA 4.0's BasicEffect (every property has a
+snake_case twin with XNA's default) and extends it with point and spot
+lights, a full :class:`~shadelab.lights.Material`, flat / Gouraud / Phong
+shading, Blinn or Phong specular, local or infinite viewer and three fog
+modes.  The lighting equation is written once in ``docs/LIGHTING.md``.
+
+Model only what a scene needs: the effect derives its shader variant from its
+own state (:attr:`Effect.defines`) -- a disabled light, specular that cannot
+show, or fog that is off cost nothing -- and its uniforms from dirty flags.
+
+Dirty flags (as XNA's EffectDirtyFlags)::
+
+    setter changes value          -> raise bit (WORLD_VIEW, PROJECTION, MATERIAL, LIGHTS, FOG)
+    prepare():  WORLD_VIEW        -> world_view = world @ view (float64),
+                                     world_view_normal = inv(world_view[:3,:3]).T
+                WORLD_VIEW|LIGHTS -> light positions/directions into view space
+                MATERIAL          -> material colours (unlit: diffuse := diffuse + emissive, XNA's fold)
+    renderer:   uploads only uniforms whose bytes differ from what that
+                program last received.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validate import as_f4, choice, color3, finite_float, flag
+from .camera import as_matrix
+from .errors import InvalidArgumentError, LimitExceededError
+from .glsl import ProgramKey
+from .lights import DirectionalLight, Material, PointLight, SpotLight
+
+__all__ = [
+    "Effect",
+    "BasicEffect",
+    "EffectDirtyFlags",
+    "PreparedDraw",
+    "TargetFormat",
+    "MAX_LIGHTS_PER_TYPE",
+    "SHADING_MODES",
+    "SPECULAR_MODELS",
+    "FOG_MODES",
+]
+
+#: Lights of each type (directional, point, spot) one BasicEffect draw may use.
+#: Each light costs up to 31 uniform components; 8 of each type stays far
+#: below the GL 3.3 minimum of 1024 components per stage.
+MAX_LIGHTS_PER_TYPE = 8
+SHADING_MODES = ("flat", "gouraud", "phong")
+SPECULAR_MODELS = ("blinn", "phong")
+FOG_MODES = ("linear", "exp", "exp2")
+_UNIFORM_COMPONENTS_PER_LIGHT = {"dir": 12, "point": 15, "spot": 21}
+_IDENTITY = np.eye(4)
+
+
+class EffectDirtyFlags(enum.Flag):
+    NONE = 0
+    WORLD_VIEW = enum.auto()
+    PROJECTION = enum.auto()
+    MATERIAL = enum.auto()
+    LIGHTS = enum.auto()
+    FOG = enum.auto()
+    ALL = WORLD_VIEW | PROJECTION | MATERIAL | LIGHTS | FOG
+
+
+@dataclass(frozen=True)
+class TargetFormat:
+    """What the effect needs to know of the target it draws into."""
+
+    dtype: str = "u1"
+    hdr: bool = False
+
+
+@dataclass
+class PreparedDraw:
+    """Everything a renderer needs for one draw, computed before any GL call."""
+
+    key: ProgramKey
+    attributes: tuple[str, ...]  # mesh attributes the variant reads, e.g. ("position", "normal")
+    uniforms: dict[str, bytes]
+    flat: bool  # draw the de-indexed mesh with face normals
+    state: tuple  # changes whenever any uniform may have changed
+
+
+class Effect:
+    """Base class: an effect names its shader files and derives defines and uniforms."""
+
+    #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
+    shader_name: str = ""
+
+    def prepare(self, target: TargetFormat, glsl_version: int = 330) -> PreparedDraw:
+        raise NotImplementedError
+
+
+class BasicEffect(Effect):
+    """XNA's BasicEffect in GLSL, extended with point/spot lights and shading modes.
+
+    Parameters are the properties below, all settable as keyword arguments.
+
+    Properties (XNA default)
+    ------------------------
+    world, view, projection : 4x4, row-vector convention (identity)
+    diffuse_color (1,1,1), emissive_color (0,0,0), specular_color (1,1,1),
+    specular_power 16, alpha 1 : views of :attr:`material`
+    ambient_light_color (0,0,0) : global ambient A_global
+    directional_light0..2 : :class:`DirectionalLight`; only light 0 enabled
+    lighting_enabled False, prefer_per_pixel_lighting False, vertex_color_enabled False
+    fog_enabled False, fog_start 0, fog_end 1, fog_color (0,0,0)
+
+    Extensions
+    ----------
+    point_lights, spot_lights : lists of :class:`PointLight` / :class:`SpotLight`
+    shading : "flat" | "gouraud" | "phong" (None: "phong" when
+        prefer_per_pixel_lighting, else "gouraud")
+    specular_model : "blinn" (BasicEffect, OpenGL) | "phong" (the HLSL effects)
+    local_viewer : True (BasicEffect) | False (OpenGL's infinite viewer, V = +Z in view space)
+    fog_mode : "linear" (BasicEffect) | "exp" | "exp2"; fog_density for the latter
+    """
+
+    shader_name = "basic_effect"
+
+    def __init__(self, **kwargs: Any) -> None:
+        self._dirty = EffectDirtyFlags.ALL
+        self._version = 0
+        self._world = _IDENTITY.copy()
+        self._view = _IDENTITY.copy()
+        self._projection = _IDENTITY.copy()
+        self.material = Material()
+        self._ambient_light_color = (0.0, 0.0, 0.0)
+        self.directional_light0 = DirectionalLight(enabled=True)
+        self.directional_light1 = DirectionalLight(enabled=False)
+        self.directional_light2 = DirectionalLight(enabled=False)
+        self.point_lights: list[PointLight] = []
+        self.spot_lights: list[SpotLight] = []
+        self._lighting_enabled = False
+        self._prefer_per_pixel_lighting = False
+        self._shading: str | None = None
+        self._vertex_color_enabled = False
+        self._specular_model = "blinn"
+        self._local_viewer = True
+        self._fog_enabled = False
+        self._fog_mode = "linear"
+        self._fog_start = 0.0
+        self._fog_end = 1.0
+        self._fog_density = 1.0
+        self._fog_color = (0.0, 0.0, 0.0)
+        self._cache: dict[str, Any] = {}
+        self._last_state: tuple | None = None
+        for k, v in kwargs.items():
+            if not hasattr(type(self), k) and k not in ("material", "point_lights", "spot_lights",
+                                                        "directional_light0", "directional_light1",
+                                                        "directional_light2"):
+                raise InvalidArgumentError(f"BasicEffect: unknown property {k!r}")
+            setattr(self, k, v)
+
+    # -- dirty-flag plumbing -------------------------------------------------
+    def _set(self, attr: str, value: Any, bit: EffectDirtyFlags) -> None:
+        old = getattr(self, attr)
+        same = np.array_equal(old, value) if isinstance(old, np.ndarray) else old == value
+        if not same:
+            object.__setattr__(self, attr, value)
+            self._dirty |= bit
+            self._version += 1
+
+    @property
+    def dirty(self) -> EffectDirtyFlags:
+        """Bits raised since the last :meth:`prepare` (for tests and curious users)."""
+        return self._dirty
+
+    # -- matrices ------------------------------------------------------------
+    @property
+    def world(self) -> NDArray[np.float64]:
+        return self._world.copy()
+
+    @world.setter
+    def world(self, m: Any) -> None:
+        self._set("_world", as_matrix("world", m), EffectDirtyFlags.WORLD_VIEW)
+
+    @property
+    def view(self) -> NDArray[np.float64]:
+        return self._view.copy()
+
+    @view.setter
+    def view(self, m: Any) -> None:
+        self._set("_view", as_matrix("view", m), EffectDirtyFlags.WORLD_VIEW | EffectDirtyFlags.LIGHTS)
+
+    @property
+    def projection(self) -> NDArray[np.float64]:
+        return self._projection.copy()
+
+    @projection.setter
+    def projection(self, m: Any) -> None:
+        self._set("_projection", as_matrix("projection", m), EffectDirtyFlags.PROJECTION)
+
+    # -- material views (BasicEffect's colour properties) --------------------
+    def _mat_prop(name: str, doc: str):  # type: ignore[misc]
+        def get(self):
+            return getattr(self.material, name)
+
+        def set_(self, v):
+            setattr(self.material, name, v)
+
+        return property(get, set_, doc=doc)
+
+    diffuse_color = _mat_prop("diffuse_color", "M_d (view of material.diffuse_color); default (1, 1, 1).")
+    emissive_color = _mat_prop("emissive_color", "M_e (view of material.emissive_color); default (0, 0, 0).")
+    specular_color = _mat_prop("specular_color", "M_s (view of material.specular_color); default (1, 1, 1).")
+    specular_power = _mat_prop("specular_power", "p (view of material.specular_power); default 16.")
+    alpha = _mat_prop("alpha", "Opacity in [0, 1] (view of material.alpha); default 1.")
+    ambient_color = _mat_prop("ambient_color", "M_a (None: follows diffuse_color, BasicEffect's folding).")
+    del _mat_prop
+
+    @property
+    def ambient_light_color(self) -> tuple[float, float, float]:
+        return self._ambient_light_color
+
+    @ambient_light_color.setter
+    def ambient_light_color(self, v: Any) -> None:
+        self._set("_ambient_light_color", color3("ambient_light_color", v), EffectDirtyFlags.MATERIAL)
+
+    # -- switches ----------------------------------------------------------------
+    def _switch(attr: str, validate, bit=EffectDirtyFlags.NONE, doc: str = ""):  # type: ignore[misc]
+        def get(self):
+            return getattr(self, attr)
+
+        def set_(self, v):
+            self._set(attr, validate(v), bit)
+
+        return property(get, set_, doc=doc)
+
+    lighting_enabled = _switch("_lighting_enabled", lambda v: flag("lighting_enabled", v),
+                               EffectDirtyFlags.MATERIAL, "Light with materials and lights (default False).")
+    prefer_per_pixel_lighting = _switch("_prefer_per_pixel_lighting", lambda v: flag("prefer_per_pixel_lighting", v),
+                                        doc="True means Phong shading when `shading` is None.")
+    vertex_color_enabled = _switch("_vertex_color_enabled", lambda v: flag("vertex_color_enabled", v),
+                                   doc="Multiply the diffuse (and alpha) by the mesh's vertex colours.")
+    specular_model = _switch("_specular_model", lambda v: choice("specular_model", v, SPECULAR_MODELS),
+                             doc="'blinn' (half vector; BasicEffect/OpenGL) or 'phong' (reflection vector).")
+    local_viewer = _switch("_local_viewer", lambda v: flag("local_viewer", v),
+                           doc="True: V towards the eye per point (BasicEffect); False: V = +Z in view space.")
+    fog_enabled = _switch("_fog_enabled", lambda v: flag("fog_enabled", v), EffectDirtyFlags.FOG)
+    fog_mode = _switch("_fog_mode", lambda v: choice("fog_mode", v, FOG_MODES), EffectDirtyFlags.FOG)
+    fog_start = _switch("_fog_start", lambda v: finite_float("fog_start", v), EffectDirtyFlags.FOG)
+    fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.FOG)
+    fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.FOG)
+    fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.FOG)
+    del _switch
+
+    @property
+    def shading(self) -> str:
+        """'flat', 'gouraud' or 'phong' (derived from prefer_per_pixel_lighting until set)."""
+        if self._shading is not None:
+            return self._shading
+        return "phong" if self._prefer_per_pixel_lighting else "gouraud"
+
+    @shading.setter
+    def shading(self, v: str | None) -> None:
+        self._set("_shading", None if v is None else choice("shading", v, SHADING_MODES), EffectDirtyFlags.NONE)
+
+    def enable_default_lighting(self) -> None:
+        """XNA's key / fill / back three-light rig and its ambient colour."""
+        self.lighting_enabled = True
+        self.ambient_light_color = (0.05333332, 0.09882354, 0.1819608)
+        rig = (
+            ((-0.5265408, -0.5735765, -0.6275069), (1.0, 0.9607844, 0.8078432), (1.0, 0.9607844, 0.8078432)),
+            ((0.7198464, 0.3420201, 0.6040227), (0.9647059, 0.7607844, 0.4078432), (0.0, 0.0, 0.0)),
+            ((0.4545195, -0.7660444, 0.4545195), (0.3231373, 0.3607844, 0.3937255), (0.3231373, 0.3607844, 0.3937255)),
+        )
+        for light, (d, diff, spec) in zip(self.directional_lights, rig):
+            light.direction, light.diffuse_color, light.specular_color = d, diff, spec
+            light.ambient_color = (0.0, 0.0, 0.0)
+            light.enabled = True
+
+    @property
+    def directional_lights(self) -> tuple[DirectionalLight, DirectionalLight, DirectionalLight]:
+        return (self.directional_light0, self.directional_light1, self.directional_light2)
+
+    def active_lights(self) -> tuple[list[DirectionalLight], list[PointLight], list[SpotLight]]:
+        """Enabled lights of each type, in slot order (what the variant is built for)."""
+        if not self._lighting_enabled:
+            return [], [], []
+        for kind, lst, cls in (("point_lights", self.point_lights, PointLight), ("spot_lights", self.spot_lights, SpotLight)):
+            for i, light in enumerate(lst):
+                if not isinstance(light, cls):
+                    raise InvalidArgumentError(f"{kind}[{i}]: expected a {cls.__name__}, got {type(light).__name__}")
+        d = [l for l in self.directional_lights if l.enabled]
+        p = [l for l in self.point_lights if l.enabled]
+        s = [l for l in self.spot_lights if l.enabled]
+        for kind, lst in (("directional", d), ("point", p), ("spot", s)):
+            if len(lst) > MAX_LIGHTS_PER_TYPE:
+                raise LimitExceededError(
+                    f"{kind} lights: at most MAX_LIGHTS_PER_TYPE={MAX_LIGHTS_PER_TYPE} enabled per effect, got {len(lst)}"
+                )
+        return d, p, s
+
+    # -- variant -------------------------------------------------------------
+    def defines(self, target: TargetFormat = TargetFormat()) -> dict[str, int]:
+        """The ``#define`` switches of the variant this state needs (model only what the scene needs)."""
+        d, p, s = self.active_lights()
+        lit = self._lighting_enabled
+        shading = self.shading
+        m = self.material
+        spec = lit and any(m.specular_color) and any(any(l.specular_color) for l in (*d, *p, *s))
+        vc = 0
+        if self._vertex_color_enabled:
+            vc = 2 if (lit and m.ambient_color is not None) else 1
+        float_target = target.dtype in ("f2", "f4")
+        return {
+            "LIGHTING_ENABLED": int(lit),
+            "FLAT_SHADING": int(shading == "flat"),
+            "PER_PIXEL_LIGHTING": int(lit and shading == "phong"),
+            "NUM_DIR_LIGHTS": len(d),
+            "NUM_POINT_LIGHTS": len(p),
+            "NUM_SPOT_LIGHTS": len(s),
+            "SPECULAR_ENABLED": int(spec),
+            "SPECULAR_BLINN": int(spec and self._specular_model == "blinn"),
+            "LOCAL_VIEWER": int(spec and self._local_viewer),
+            "VERTEX_COLOR_ENABLED": vc,
+            "FOG_MODE": (FOG_MODES.index(self._fog_mode) + 1) if self._fog_enabled else 0,
+            "CLAMP_VERTEX_COLOR": int(lit and shading != "phong" and not (float_target and target.hdr)),
+            "HALF_FLOAT_OUTPUT": int(target.dtype == "f2"),
+        }
+
+    @property
+    def variant(self) -> ProgramKey:
+        """The program key of the variant the current state selects (for an RGBA8 target)."""
+        return ProgramKey.make(self.shader_name, self.defines())
+
+    def check_uniform_limits(self, max_vertex_components: int, max_fragment_components: int) -> None:
+        """Raise :class:`LimitExceededError` if the active lights exceed the GL uniform limits."""
+        d, p, s = self.active_lights()
+        need = 64 + sum(n * _UNIFORM_COMPONENTS_PER_LIGHT[k] for k, n in (("dir", len(d)), ("point", len(p)), ("spot", len(s))))
+        limit = min(max_vertex_components, max_fragment_components)
+        if need > limit:
+            raise LimitExceededError(
+                f"lights: this variant needs ~{need} uniform components, the GL limit is {limit} "
+                "(GL_MAX_VERTEX/FRAGMENT_UNIFORM_COMPONENTS); use fewer lights"
+            )
+
+    # -- uniforms ----------------------------------------------------------------
+    def _derived(self) -> dict[str, Any]:
+        c = self._cache
+        dirty = self._dirty
+        if dirty & EffectDirtyFlags.WORLD_VIEW or "world_view" not in c:
+            wv = self._world @ self._view
+            c["world_view"] = wv
+            c["world_view_bytes"] = as_f4(wv)
+            c["normal_error"] = None
+            a = wv[:3, :3]
+            det = float(np.linalg.det(a))
+            scale = float(np.max(np.abs(a))) ** 3
+            if not math.isfinite(det) or scale == 0.0 or abs(det) <= 1e-12 * scale:
+                c["normal_bytes"] = None
+                c["normal_error"] = (
+                    "world: the world matrix is singular (det of world*view's 3x3 = "
+                    f"{det:.3g}), so normals cannot be transformed; lighting needs an invertible world matrix"
+                )
+            else:
+                c["normal_bytes"] = as_f4(np.linalg.inv(a).T)
+        if dirty & EffectDirtyFlags.PROJECTION or "projection" not in c:
+            c["projection"] = as_f4(self._projection)
+        return c
+
+    def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330) -> PreparedDraw:
+        """Validate the state, pick the variant and compute uniforms (no GL calls)."""
+        defines = self.defines(target)
+        d, p, s = self.active_lights()
+        lit = bool(defines["LIGHTING_ENABLED"])
+        light_state = tuple((id(l), l.version) for l in (*d, *p, *s))
+        state = (id(self), self._version, self.material.version, light_state, defines["VERTEX_COLOR_ENABLED"])
+        if state == self._last_state and "uniforms" in self._cache and self._cache.get("defines") == defines:
+            c = self._cache
+            return PreparedDraw(c["key"], c["attributes"], c["uniforms"], c["flat"], state)
+
+        c = self._derived()
+        if lit and c["normal_bytes"] is None:
+            raise InvalidArgumentError(c["normal_error"])
+        m = self.material
+        u: dict[str, bytes] = {"world_view": c["world_view_bytes"], "projection": c["projection"]}
+        if lit:
+            u["world_view_normal"] = c["normal_bytes"]
+            u["material.diffuse"] = as_f4(m.diffuse_color)
+            u["material.ambient"] = as_f4(m.effective_ambient)
+            u["material.emissive"] = as_f4(m.emissive_color)
+            u["material.specular"] = as_f4(m.specular_color)
+            u["material.specular_power"] = as_f4([m.specular_power])
+            u["ambient_light_color"] = as_f4(self._ambient_light_color)
+        else:
+            # XNA: with lighting off the emissive colour is added to the diffuse.
+            u["material.diffuse"] = as_f4(np.add(m.diffuse_color, m.emissive_color))
+        u["material.alpha"] = as_f4([m.alpha])
+        if lit:
+            view = self._view
+            v3 = view[:3, :3]
+
+            def to_view_dir(vec):
+                v = np.asarray(vec, dtype=np.float64) @ v3
+                n = np.linalg.norm(v)
+                return v / n if n > 0 else v
+
+            def to_view_pos(pos):
+                return np.append(np.asarray(pos, dtype=np.float64), 1.0) @ view
+
+            for i, l in enumerate(d):
+                pre = f"dir_lights[{i}]."
+                u[pre + "direction"] = as_f4(to_view_dir(l.direction))
+                u[pre + "ambient_color"] = as_f4(l.ambient_color)
+                u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
+                u[pre + "specular_color"] = as_f4(l.specular_color)
+            for prefix, lst in (("point_lights", p), ("spot_lights", s)):
+                for i, l in enumerate(lst):
+                    pre = f"{prefix}[{i}]."
+                    u[pre + "position"] = as_f4(to_view_pos(l.position)[:3])
+                    u[pre + "ambient_color"] = as_f4(l.ambient_color)
+                    u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
+                    u[pre + "specular_color"] = as_f4(l.specular_color)
+                    u[pre + "attenuation"] = as_f4(l.attenuation)
+                    if isinstance(l, SpotLight):
+                        u[pre + "direction"] = as_f4(to_view_dir(l.direction))
+                        u[pre + "cos_cutoff"] = as_f4([l.cos_cutoff])
+                        u[pre + "cos_inner"] = as_f4([l.cos_inner])
+                        u[pre + "exponent"] = as_f4([l.exponent])
+        if defines["FOG_MODE"]:
+            u["fog_color"] = as_f4(self._fog_color)
+            u["fog_start"] = as_f4([self._fog_start])
+            u["fog_end"] = as_f4([self._fog_end])
+            u["fog_density"] = as_f4([self._fog_density])
+
+        attrs = ["position"]
+        if lit:
+            attrs.append("normal")
+        if defines["VERTEX_COLOR_ENABLED"]:
+            attrs.append("color")
+        key = ProgramKey.make(self.shader_name, defines, glsl_version)
+        flat = bool(lit and defines["FLAT_SHADING"])
+        self._cache.update(key=key, attributes=tuple(attrs), uniforms=u, flat=flat, defines=defines)
+        self._dirty = EffectDirtyFlags.NONE
+        self._last_state = state
+        return PreparedDraw(key, tuple(attrs), u, flat, state)
+
+    def __repr__(self) -> str:
+        return f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r}, variant={self.variant})"
+
+
+def all_variant_defines() -> list[dict[str, int]]:
+    """A covering set of BasicEffect define combinations (for the compile-everything test)."""
+    out = []
+    for lit in (0, 1):
+        for flat, ppl in ((0, 0), (1, 0), (0, 1)):
+            if ppl and not lit:
+                continue
+            for nd, np_, ns in ((0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (3, 2, 2), (MAX_LIGHTS_PER_TYPE,) * 3):
+                if not lit and (nd or np_ or ns):
+                    continue
+                for spec, blinn, local in ((0, 0, 0), (1, 1, 1), (1, 0, 1), (1, 1, 0), (1, 0, 0)):
+                    if spec and not lit:
+                        continue
+                    for vc in (0, 1, 2):
+                        for fog in (0, 1, 2, 3):
+                            for clamp, half in ((0, 0), (1, 0), (0, 1)):
+                                out.append({
+                                    "LIGHTING_ENABLED": lit, "FLAT_SHADING": flat, "PER_PIXEL_LIGHTING": ppl,
+                                    "NUM_DIR_LIGHTS": nd, "NUM_POINT_LIGHTS": np_, "NUM_SPOT_LIGHTS": ns,
+                                    "SPECULAR_ENABLED": spec, "SPECULAR_BLINN": blinn, "LOCAL_VIEWER": local,
+                                    "VERTEX_COLOR_ENABLED": vc, "FOG_MODE": fog,
+                                    "CLAMP_VERTEX_COLOR": clamp, "HALF_FLOAT_OUTPUT": half,
+                                })
+    return out

@@ -1,0 +1,403 @@
+"""The renderer: one context, its program cache, its mesh buffers and targets.
+
+Per frame the renderer does only what changed: a program is compiled once per
+(effect, defines) key; a mesh's attributes are uploaded once, and only those
+the variant reads are bound; uniforms are written only when their bytes
+differ from what that program last received; the target and its readback
+buffer are reused while size, samples and dtype stay the same.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import moderngl
+import numpy as np
+
+from .camera import Camera
+from .context import Context, create_context
+from .effects import Effect, PreparedDraw, TargetFormat
+from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
+from .frame import Frame
+from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error
+from .mesh import Mesh
+from .target import RenderTarget, check_size
+
+__all__ = ["Renderer", "ProgramCache"]
+
+_ATTR = {"position": ("in_position", "3f"), "normal": ("in_normal", "3f"),
+         "color": ("in_color", "4f"), "texcoord": ("in_texcoord", "2f")}
+
+
+@dataclass
+class _Program:
+    program: moderngl.Program
+    key: ProgramKey
+    last: dict[str, bytes] = field(default_factory=dict)   # uniform bytes last uploaded
+    last_state: tuple | None = None                         # effect state last applied
+    uploads: int = 0                                        # uniform writes (for tests/bench)
+
+
+class ProgramCache:
+    """Compiled programs of one context, keyed by :class:`ProgramKey`."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self._ctx = ctx
+        self._programs: dict[ProgramKey, _Program] = {}
+        self.compiles = 0
+
+    def __len__(self) -> int:
+        return len(self._programs)
+
+    def __contains__(self, key: ProgramKey) -> bool:
+        return key in self._programs
+
+    def keys(self) -> list[ProgramKey]:
+        return list(self._programs)
+
+    def get(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> _Program:
+        """The program for ``key``, compiled from ``<effect>.vert/.frag`` on first use."""
+        entry = self._programs.get(key)
+        if entry is None:
+            entry = _Program(self.compile(key, vertex, fragment), key)
+            self._programs[key] = entry
+        return entry
+
+    def compile(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> moderngl.Program:
+        """Compile and link one program; :class:`ShaderCompileError` names the stage, key and line."""
+        header = key.defines
+        vs = assemble(f"{key.effect}.vert", header, source=vertex)
+        fs = assemble(f"{key.effect}.frag", header, source=fragment)
+        ctx = self._ctx
+        try:
+            prog = ctx.program(vertex_shader=vs.text, fragment_shader=fs.text)
+        except moderngl.Error as exc:
+            raise _compile_error(str(exc), key, vs, fs) from None
+        self.compiles += 1
+        return prog
+
+    def release(self) -> None:
+        for entry in self._programs.values():
+            entry.program.release()
+        self._programs.clear()
+
+
+def _compile_error(log: str, key: ProgramKey, vs: AssembledSource, fs: AssembledSource) -> ShaderCompileError:
+    low = log.lower()
+    if "fragment_shader" in low or "fragment shader" in low:
+        stage, src = "fragment", fs
+    elif "vertex_shader" in low or "vertex shader" in low:
+        stage, src = "vertex", vs
+    else:
+        return ShaderCompileError(f"program {key} failed to link:\n{log.strip()}")
+    return ShaderCompileError(format_compile_error(stage, key, log, src))
+
+
+class _GpuMesh:
+    """A mesh's GL buffers (one VBO per attribute) and its VAOs per program."""
+
+    def __init__(self, ctx: moderngl.Context, mesh: Mesh) -> None:
+        self.ctx = ctx
+        self.mesh = mesh
+        self.buffers: dict[str, moderngl.Buffer] = {}
+        self.ibo = ctx.buffer(mesh.indices.tobytes()) if mesh.n_triangles else None
+        self.vaos: dict[tuple[int, tuple[str, ...]], moderngl.VertexArray] = {}
+        self.released = False
+
+    def _buffer(self, attr: str) -> moderngl.Buffer:
+        buf = self.buffers.get(attr)
+        if buf is None:
+            data = {"position": self.mesh.positions, "normal": self.mesh.normals,
+                    "color": self.mesh.colors, "texcoord": self.mesh.texcoords}[attr]
+            if attr == "normal":
+                # Normalise in float64 so tiny (1e-20) and huge (1e20) normals behave like unit ones.
+                n = np.asarray(data, dtype=np.float64)
+                length = np.linalg.norm(n / np.maximum(np.max(np.abs(n), axis=1, keepdims=True), 1e-300), axis=1)
+                scale = np.max(np.abs(n), axis=1) * length
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    n = np.where(scale[:, None] > 0, n / np.where(scale > 0, scale, 1.0)[:, None], 0.0)
+                data = n.astype(np.float32)
+            buf = self.ctx.buffer(np.ascontiguousarray(data).tobytes())
+            self.buffers[attr] = buf
+        return buf
+
+    def vao(self, entry: _Program, attrs: tuple[str, ...]) -> moderngl.VertexArray:
+        k = (id(entry), attrs)
+        vao = self.vaos.get(k)
+        if vao is None:
+            prog = entry.program
+            content = []
+            for a in attrs:
+                name, fmt = _ATTR[a]
+                if name in prog:
+                    content.append((self._buffer(a), fmt, name))
+            vao = self.ctx.vertex_array(prog, content, self.ibo, mode=moderngl.TRIANGLES)
+            self.vaos[k] = vao
+        return vao
+
+    def release(self) -> None:
+        if self.released:
+            return
+        self.released = True
+        for v in self.vaos.values():
+            v.release()
+        for b in self.buffers.values():
+            b.release()
+        if self.ibo is not None:
+            self.ibo.release()
+        self.vaos.clear()
+        self.buffers.clear()
+
+
+class Renderer:
+    """Renders meshes with effects into an offscreen target and reads the pixels back.
+
+    Parameters
+    ----------
+    size : (int, int)
+        Width, height of the default target.
+    backend : {"auto", "egl", "osmesa"}
+        Passed to :func:`shadelab.create_context` (ignored with ``context``).
+    samples : int
+        MSAA samples of the default target (0 = none).
+    dtype : {"u1", "f2", "f4"}
+        Colour format of the default target.
+    hdr : bool
+        On float targets, keep per-vertex lit colours above 1 (no clamp before
+        interpolation).  RGBA8 targets always saturate.
+    context : shadelab.Context, optional
+        Share an existing context (the renderer then does not release it).
+
+    Examples
+    --------
+    >>> import shadelab
+    >>> with shadelab.Renderer(size=(64, 64)) as r:               # doctest: +SKIP
+    ...     frame = r.render(shadelab.color_cube(), effect, camera=shadelab.Camera(eye=(3, 3, 5)))
+    """
+
+    def __init__(self, size: tuple[int, int] = (512, 512), *, backend: str = "auto", samples: int = 0,
+                 dtype: str = "u1", hdr: bool = False, context: Context | None = None,
+                 device_index: int | None = None, require_gpu: bool = False) -> None:
+        check_size(size)
+        self._owns_context = context is None
+        self.context = context if context is not None else create_context(
+            backend=backend, device_index=device_index, require_gpu=require_gpu)
+        self.ctx: moderngl.Context = self.context.ctx
+        self.programs = ProgramCache(self.ctx)
+        self._meshes: dict[int, tuple[weakref.ref, _GpuMesh, _GpuMesh | None]] = {}
+        self.hdr = bool(hdr)
+        try:
+            self.target = RenderTarget(self.context, size, samples=samples, dtype=dtype)
+        except Exception:
+            self.release()
+            raise
+        self.ctx.provoking_vertex = moderngl.FIRST_VERTEX_CONVENTION
+        self._released = False
+
+    # -- info ------------------------------------------------------------------
+    @property
+    def info(self):
+        return self.context.info
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.target.size
+
+    def resize(self, size: tuple[int, int], samples: int | None = None, dtype: str | None = None) -> None:
+        """Replace the default target (only if something changed)."""
+        samples = self.target.samples if samples is None else samples
+        dtype = self.target.dtype if dtype is None else dtype
+        if tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype:
+            return
+        new = RenderTarget(self.context, tuple(size), samples=samples, dtype=dtype)
+        self.target.release()
+        self.target = new
+
+    # -- meshes ------------------------------------------------------------------
+    def _gpu_mesh(self, mesh: Mesh, flat: bool) -> _GpuMesh:
+        key = id(mesh)
+        rec = self._meshes.get(key)
+        if rec is None or rec[0]() is not mesh:
+            if rec is not None:
+                self._drop_mesh(key)
+            ref = weakref.ref(mesh, lambda _r, k=key: self._drop_mesh(k))
+            rec = (ref, _GpuMesh(self.ctx, mesh), None)
+            self._meshes[key] = rec
+        if not flat:
+            return rec[1]
+        if rec[2] is None:
+            rec = (rec[0], rec[1], _GpuMesh(self.ctx, mesh.flat()))
+            self._meshes[key] = rec
+        return rec[2]
+
+    def _drop_mesh(self, key: int) -> None:
+        rec = self._meshes.pop(key, None)
+        if rec is None or getattr(self, "_released", True):
+            return
+        rec[1].release()
+        if rec[2] is not None:
+            rec[2].release()
+
+    @property
+    def n_cached_meshes(self) -> int:
+        return len(self._meshes)
+
+    def forget(self, mesh: Mesh) -> None:
+        """Release the GL buffers of ``mesh`` now (they are also freed when it is garbage-collected)."""
+        self._drop_mesh(id(mesh))
+
+    # -- drawing -------------------------------------------------------------------
+    def _check_draws(self, mesh: Any, effect: Any) -> list[tuple[Mesh, Effect]]:
+        if isinstance(mesh, Mesh):
+            if effect is None:
+                raise InvalidArgumentError("effect: expected an Effect (e.g. shadelab.BasicEffect()), got None")
+            pairs = [(mesh, effect)]
+        elif isinstance(mesh, (list, tuple)):
+            if effect is not None:
+                raise InvalidArgumentError("effect: pass either (mesh, effect) or a list of (mesh, effect) pairs, not both")
+            pairs = []
+            for i, pair in enumerate(mesh):
+                if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
+                    raise InvalidArgumentError(f"draws[{i}]: expected a (mesh, effect) pair, got {type(pair).__name__}")
+                pairs.append(tuple(pair))
+        else:
+            raise InvalidArgumentError(f"mesh: expected a shadelab.Mesh or a list of (mesh, effect) pairs, got {type(mesh).__name__}")
+        for i, (m, e) in enumerate(pairs):
+            if not isinstance(m, Mesh):
+                raise InvalidArgumentError(f"draws[{i}] mesh: expected a shadelab.Mesh, got {type(m).__name__}")
+            if not isinstance(e, Effect):
+                raise InvalidArgumentError(f"draws[{i}] effect: expected a shadelab Effect, got {type(e).__name__}")
+        return pairs
+
+    def render(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
+               camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
+               target: RenderTarget | None = None, with_depth: bool = False, read: bool = True) -> Frame:
+        """Draw ``mesh`` with ``effect`` (or a list of (mesh, effect) pairs, depth-tested) and read back.
+
+        ``camera``, when given, sets each effect's ``view`` and ``projection``
+        (for the target's aspect).  All arguments are validated and every
+        effect prepared before the first GL call.  Returns a :class:`Frame`
+        (``read=False`` skips the readback and returns a frame with empty rgba).
+        """
+        self._alive()
+        tgt = target if target is not None else self.target
+        pairs = self._check_draws(mesh, effect)
+        from .color import Color
+
+        try:
+            cc = tuple(Color.from_any(clear_color, argname="clear_color"))
+        except TypeError:
+            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+        if camera is not None:
+            if not isinstance(camera, Camera):
+                raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
+            view = camera.view
+            proj = camera.projection_for(tgt.width / tgt.height)
+            for _, e in pairs:
+                e.view = view
+                e.projection = proj
+        fmt = TargetFormat(tgt.dtype, self.hdr)
+        glsl = 330
+        prepared: list[tuple[Mesh, PreparedDraw]] = []
+        for i, (m, e) in enumerate(pairs):
+            p = e.prepare(fmt, glsl)
+            for a in p.attributes:
+                if a == "normal" and p.flat:
+                    continue
+                if a == "normal" and not m.has_normals:
+                    raise InvalidArgumentError(
+                        f"draws[{i}] mesh: lighting needs vertex normals and {m!r} has none; "
+                        "use mesh.compute_vertex_normals() or shading='flat'")
+                if a == "color" and not m.has_colors:
+                    raise InvalidArgumentError(
+                        f"draws[{i}] mesh: vertex_color_enabled needs vertex colours and {m!r} has none")
+            if hasattr(e, "check_uniform_limits"):
+                info = self.context.info
+                e.check_uniform_limits(info.max_vertex_uniform_components, info.max_fragment_uniform_components)
+            prepared.append((m, p))
+
+        ctx = self.ctx
+        tgt.use()
+        ctx.viewport = (0, 0, *tgt.size)
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        tgt.clear(cc)
+        variants = []
+        for m, p in prepared:
+            entry = self.programs.get(p.key)
+            self._upload(entry, p)
+            variants.append(p.key)
+            if m.n_triangles == 0:
+                continue
+            gm = self._gpu_mesh(m, p.flat)
+            gm.vao(entry, p.attributes).render()
+        w, h = tgt.size
+        rgba = tgt.read_rgba() if read else np.empty((0, 0, 4), dtype=tgt.out_dtype)
+        depth = lin = None
+        if with_depth:
+            depth = tgt.read_depth()
+            lin = _linear_depth(depth, pairs[0][1] if pairs else None)
+        return Frame(rgba, self.context.info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
+                     tuple(variants), depth, lin)
+
+    def _upload(self, entry: _Program, p: PreparedDraw) -> None:
+        if entry.last_state == p.state:
+            return
+        prog = entry.program
+        last = entry.last
+        for name, data in p.uniforms.items():
+            if last.get(name) != data and name in prog:
+                prog[name].write(data)
+                last[name] = data
+                entry.uploads += 1
+        entry.last_state = p.state
+
+    # -- lifetime ------------------------------------------------------------------
+    def _alive(self) -> None:
+        if getattr(self, "_released", True):
+            raise ShadelabError("Renderer already released")
+
+    def release(self) -> None:
+        """Release targets, buffers, programs and (if owned) the context; safe to call twice."""
+        if getattr(self, "_released", False):
+            return
+        self._released = True
+        for key in list(self._meshes):
+            rec = self._meshes.pop(key)
+            rec[1].release()
+            if rec[2] is not None:
+                rec[2].release()
+        if hasattr(self, "target"):
+            self.target.release()
+        if hasattr(self, "programs"):
+            self.programs.release()
+        if self._owns_context and hasattr(self, "context"):
+            self.context.release()
+
+    def __enter__(self) -> "Renderer":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.release()
+
+    def __repr__(self) -> str:
+        w, h = self.target.size
+        return f"Renderer({w}x{h}, {self.context!r})"
+
+
+def _linear_depth(depth: np.ndarray, effect: Any) -> np.ndarray:
+    """View-space distance from window depth, using the (first) effect's projection."""
+    out = np.full(depth.shape, np.inf, dtype=np.float32)
+    if effect is None or not hasattr(effect, "projection"):
+        return out
+    P = np.asarray(effect.projection, dtype=np.float64)
+    hit = depth < 1.0
+    z_ndc = depth.astype(np.float64) * 2.0 - 1.0
+    # Row-vector P: z_clip = z*P[2,2] + P[3,2], w_clip = z*P[2,3] + P[3,3]; solve z_ndc = z_clip / w_clip.
+    num = P[3, 2] - z_ndc * P[3, 3]
+    den = z_ndc * P[2, 3] - P[2, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = num / den
+    out[hit] = (-z[hit]).astype(np.float32)
+    return out

@@ -1,0 +1,207 @@
+"""Render targets and readback.
+
+One readback contract: :meth:`RenderTarget.read_rgba` returns ``(H, W, 4)``
+with a top-left origin (row 0 is the top of the image), ``uint8`` for an
+RGBA8 (``"u1"``) target and ``float32`` for ``"f2"`` / ``"f4"`` targets, in
+the colour space the shader wrote (linear unless sRGB output was asked for).
+Multisampled targets are resolved on read.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InvalidArgumentError, LimitExceededError, ShadelabError
+
+__all__ = ["RenderTarget", "DTYPES", "check_size"]
+
+DTYPES = ("u1", "f2", "f4")
+_GL_DTYPE = {"u1": "f1", "f2": "f2", "f4": "f4"}
+
+
+def check_size(size: Any, limits: dict[str, int] | None = None, name: str = "size") -> tuple[int, int]:
+    """Validate a ``(width, height)`` pair, optionally against GL limits."""
+    try:
+        w, h = size
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(f"{name}: expected (width, height), got {size!r}") from None
+    for label, v in (("width", w), ("height", h)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise InvalidArgumentError(f"{name}: expected integer {label}, got {v!r}")
+        if v <= 0:
+            raise InvalidArgumentError(f"{name}: expected {label} >= 1, got {v}")
+    w, h = int(w), int(h)
+    if limits:
+        lim = limits.get("max_renderbuffer_size")
+        if lim and (w > lim or h > lim):
+            raise LimitExceededError(f"{name}: {w}x{h} exceeds GL_MAX_RENDERBUFFER_SIZE={lim}")
+        vp = limits.get("max_viewport_dims")
+        if vp and (w > vp[0] or h > vp[1]):
+            raise LimitExceededError(f"{name}: {w}x{h} exceeds GL_MAX_VIEWPORT_DIMS={vp[0]}x{vp[1]}")
+        tex = limits.get("max_texture_size")
+        if tex and (w > tex or h > tex):
+            raise LimitExceededError(f"{name}: {w}x{h} exceeds GL_MAX_TEXTURE_SIZE={tex}")
+    return w, h
+
+
+def _limits_of(context: Any) -> dict[str, Any]:
+    info = getattr(context, "info", None)
+    if info is None or not hasattr(info, "max_samples"):
+        return {}
+    return {
+        "max_renderbuffer_size": info.max_renderbuffer_size,
+        "max_viewport_dims": tuple(info.max_viewport_dims),
+        "max_texture_size": info.max_texture_size,
+        "max_samples": info.max_samples,
+    }
+
+
+class RenderTarget:
+    """An offscreen framebuffer: colour (RGBA8, RGBA16F or RGBA32F) plus depth.
+
+    Parameters
+    ----------
+    context : shadelab.Context
+        The context that owns the GL objects.
+    size : (int, int)
+        Width and height in pixels, checked against the context's limits.
+    samples : int
+        0 for none, else an MSAA sample count <= GL_MAX_SAMPLES (resolved on read).
+    dtype : {"u1", "f2", "f4"}
+        Colour format; float targets keep values outside [0, 1].
+    depth : bool
+        Attach a 24-bit depth buffer.
+    """
+
+    def __init__(self, context: Any, size: tuple[int, int], samples: int = 0, dtype: str = "u1", depth: bool = True) -> None:
+        limits = _limits_of(context)
+        self.size = check_size(size, limits)
+        if dtype not in DTYPES:
+            raise InvalidArgumentError(f"dtype: expected one of {', '.join(map(repr, DTYPES))}, got {dtype!r}")
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+            raise InvalidArgumentError(f"samples: expected an integer >= 0, got {samples!r}")
+        max_samples = limits.get("max_samples")
+        if samples and max_samples is not None and samples > max_samples:
+            raise LimitExceededError(f"samples: {samples} exceeds GL_MAX_SAMPLES={max_samples}")
+        if samples == 1:
+            samples = 0
+        self.samples = int(samples)
+        self.dtype = dtype
+        self.has_depth = bool(depth)
+        self._context = context
+        ctx = context.ctx
+        gl_dtype = _GL_DTYPE[dtype]
+        self._objects: list[Any] = []
+        if self.samples:
+            color = ctx.renderbuffer(self.size, 4, samples=self.samples, dtype=gl_dtype)
+            dep = ctx.depth_renderbuffer(self.size, samples=self.samples) if depth else None
+            self.fbo = ctx.framebuffer([color], dep)
+            rcolor = ctx.texture(self.size, 4, dtype=gl_dtype)
+            rdep = ctx.depth_texture(self.size) if depth else None
+            self.resolve_fbo = ctx.framebuffer([rcolor], rdep)
+            self._objects += [self.fbo, color, self.resolve_fbo, rcolor] + ([dep, rdep] if depth else [])
+        else:
+            color = ctx.texture(self.size, 4, dtype=gl_dtype)
+            dep = ctx.depth_texture(self.size) if depth else None
+            self.fbo = ctx.framebuffer([color], dep)
+            self.resolve_fbo = self.fbo
+            self._objects += [self.fbo, color] + ([dep] if depth else [])
+        self.color_texture = self.resolve_fbo.color_attachments[0]
+        w, h = self.size
+        out_dtype = np.uint8 if dtype == "u1" else np.float32
+        self._scratch = np.empty((h, w, 4), dtype=out_dtype)
+        self._released = False
+
+    @property
+    def width(self) -> int:
+        return self.size[0]
+
+    @property
+    def height(self) -> int:
+        return self.size[1]
+
+    @property
+    def out_dtype(self) -> np.dtype:
+        return self._scratch.dtype
+
+    def use(self) -> None:
+        self._alive()
+        self.fbo.use()
+
+    def clear(self, color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0), depth: float = 1.0) -> None:
+        self._alive()
+        self.fbo.clear(*color, depth=depth)
+
+    def _alive(self) -> None:
+        if self._released:
+            raise ShadelabError("RenderTarget already released")
+
+    def resolve(self) -> None:
+        """Resolve MSAA samples into the single-sample buffer (no-op without MSAA)."""
+        self._alive()
+        if self.samples:
+            self._context.ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
+
+    def read_into(self, out: NDArray) -> NDArray:
+        """Read the colour buffer into ``out`` ((H, W, 4), this target's out_dtype, C-contiguous).
+
+        Returns ``out``.  The read goes to a reused scratch buffer and is
+        flipped into ``out`` (one copy), so no allocation happens per frame.
+        """
+        w, h = self.size
+        if not isinstance(out, np.ndarray) or out.shape != (h, w, 4) or out.dtype != self._scratch.dtype:
+            got = f"{out.shape} {out.dtype}" if isinstance(out, np.ndarray) else type(out).__name__
+            raise InvalidArgumentError(f"out: expected a ({h}, {w}, 4) {self._scratch.dtype} array, got {got}")
+        if not out.flags.c_contiguous or not out.flags.writeable:
+            raise InvalidArgumentError("out: expected a writeable C-contiguous array")
+        self.resolve()
+        gl_dtype = "f1" if self.dtype == "u1" else "f4"
+        self.resolve_fbo.read_into(self._scratch, components=4, dtype=gl_dtype)
+        np.copyto(out, self._scratch[::-1])
+        return out
+
+    def read_rgba(self) -> NDArray:
+        """A new ``(H, W, 4)`` array, top-left origin; uint8 (u1) or float32 (f2/f4)."""
+        w, h = self.size
+        return self.read_into(np.empty((h, w, 4), dtype=self._scratch.dtype))
+
+    def read_depth(self) -> NDArray[np.float32]:
+        """Window-space depth ``(H, W)`` float32 in [0, 1], top-left origin."""
+        self._alive()
+        if not self.has_depth:
+            raise ShadelabError("read_depth: this RenderTarget was created with depth=False")
+        self.resolve()
+        w, h = self.size
+        raw = self.resolve_fbo.read(attachment=-1, dtype="f4")
+        return np.frombuffer(raw, dtype=np.float32).reshape(h, w)[::-1].copy()
+
+    def to_image(self):
+        """The colour buffer as a Pillow RGBA image (float targets clamped to [0, 1] and quantised)."""
+        from .frame import to_pil
+
+        return to_pil(self.read_rgba())
+
+    def save(self, path: str) -> None:
+        self.to_image().save(path)
+
+    def release(self) -> None:
+        """Free the GL objects; safe to call twice."""
+        if self._released:
+            return
+        self._released = True
+        for obj in self._objects:
+            obj.release()
+        self._objects.clear()
+
+    def __enter__(self) -> "RenderTarget":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.release()
+
+    def __repr__(self) -> str:
+        w, h = self.size
+        return f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples})"

@@ -1,0 +1,70 @@
+#version 330 core
+// shadelab BasicEffect, vertex stage.  A port of XNA 4.0's BasicEffect
+// generalised to counts of directional / point / spot lights.  The variant is
+// chosen by the define header that shadelab/effects.py prepends:
+//   LIGHTING_ENABLED, FLAT_SHADING, PER_PIXEL_LIGHTING (Phong shading),
+//   NUM_DIR_LIGHTS, NUM_POINT_LIGHTS, NUM_SPOT_LIGHTS, SPECULAR_ENABLED,
+//   SPECULAR_BLINN, LOCAL_VIEWER, VERTEX_COLOR_ENABLED, FOG_MODE,
+//   CLAMP_VERTEX_COLOR.
+// Flat shading: the mesh is de-indexed with float64 face normals on the CPU
+// and the colour varying is `flat` with the FIRST vertex as provoking vertex,
+// so each triangle takes its first vertex's (lit) colour.
+
+#include "chunks/structures.glsl"
+#if LIGHTING_ENABLED
+#include "chunks/lighting.glsl"
+#endif
+
+uniform mat4 world_view;            // world * view, folded in float64 on the CPU
+uniform mat4 projection;
+#if LIGHTING_ENABLED
+uniform mat3 world_view_normal;     // inverse transpose of world_view's 3x3
+#endif
+uniform Material material;
+
+in vec3 in_position;
+#if LIGHTING_ENABLED
+in vec3 in_normal;
+#endif
+#if VERTEX_COLOR_ENABLED
+in vec4 in_color;
+#endif
+
+#if FLAT_SHADING
+flat out vec4 v_color;
+#else
+out vec4 v_color;
+#endif
+out float v_depth;
+#if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
+out vec3 v_position;
+out vec3 v_normal;
+#endif
+
+void main() {
+    vec4 P = world_view * vec4(in_position, 1.0);
+    gl_Position = projection * P;
+    v_depth = -P.z;
+#if VERTEX_COLOR_ENABLED
+    vec4 vc = in_color;
+#else
+    vec4 vc = vec4(1.0);
+#endif
+#if !LIGHTING_ENABLED
+    // XNA: unlit colour = (diffuse + emissive) * vertex colour; the Python side
+    // folds emissive into material.diffuse for this variant.
+    v_color = vec4(material.diffuse, material.alpha) * vc;
+#elif PER_PIXEL_LIGHTING
+    v_position = P.xyz;
+    v_normal = world_view_normal * in_normal;
+    v_color = vc;
+#else
+    Material m = material_with_color(material, vc);
+    vec3 N = safe_normalize(world_view_normal * in_normal);
+    vec3 c = shade(P.xyz, N, m);
+#if CLAMP_VERTEX_COLOR
+    c = clamp(c, 0.0, 1.0);
+#endif
+    v_color = vec4(c, m.alpha);
+#endif
+}

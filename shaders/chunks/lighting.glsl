@@ -1,0 +1,133 @@
+// The lighting equation of docs/LIGHTING.md, one function per term.  The
+// float64 reference (shadelab/reference.py) implements the same functions with
+// the same names and guards.
+//
+//   colour = M_e + A_global (x) M_a
+//          + sum_i att_i spot_i ( L_a,i (x) M_a
+//                               + max(N.L_i, 0) L_d,i (x) M_d
+//                               + [N.L_i > 0] s_i(p) L_s,i (x) M_s )
+//
+// Guards (docs/HARD_CASES.md): pow(0, 0) never reaches the driver (p = 0 gives
+// s = 1 on the lit side, OpenGL's limit); a zero-length light, view or half
+// vector never reaches normalize(); the attenuation denominator is clamped
+// to ATTENUATION_MIN_DENOM.
+
+#define ATTENUATION_MIN_DENOM 1e-6
+
+// normalize() that survives tiny (1e-20) and huge (1e20) vectors and returns
+// 0 for a zero vector instead of NaN.
+vec3 safe_normalize(vec3 v) {
+    float m = max(max(abs(v.x), abs(v.y)), abs(v.z));
+    if (!(m > 0.0) || isinf(m)) return vec3(0.0);
+    v /= m;
+    return v * inversesqrt(dot(v, v));
+}
+
+// max(x, 0)^p with p = 0 -> 1 (defined here, undefined in GLSL).
+float guarded_pow(float x, float p) {
+    if (p == 0.0) return 1.0;
+    return pow(max(x, 0.0), p);
+}
+
+float lambert(vec3 N, vec3 L) {
+    return max(dot(N, L), 0.0);
+}
+
+// s(p) for one light, lit side only.  Blinn: max(N.H, 0)^p; Phong: max(R.V, 0)^p
+// with R = reflect(-L, N).
+float specular_term(vec3 N, vec3 L, vec3 V, float p) {
+    if (!(dot(N, L) > 0.0)) return 0.0;
+#if SPECULAR_BLINN
+    vec3 h = L + V;
+    float hh = dot(h, h);
+    if (!(hh > 0.0)) return 0.0;
+    return guarded_pow(dot(N, h * inversesqrt(hh)), p);
+#else
+    vec3 R = reflect(-L, N);
+    return guarded_pow(dot(R, V), p);
+#endif
+}
+
+float attenuation_factor(vec3 k, float d) {
+    return 1.0 / max(k.x + k.y * d + k.z * d * d, ATTENUATION_MIN_DENOM);
+}
+
+float spot_factor(SpotLight s, vec3 L) {
+    if (s.cos_cutoff <= -1.0) return 1.0;               // cutoff 180: no cone
+    float c = dot(-L, s.direction);
+    if (c < s.cos_cutoff) return 0.0;
+    float f = guarded_pow(c, s.exponent);
+    if (s.cos_inner > s.cos_cutoff) f *= smoothstep(s.cos_cutoff, s.cos_inner, c);
+    return f;
+}
+
+// Accumulates one light's contribution.  `scale` = att * spot.
+void add_light(inout vec3 acc, float scale, vec3 N, vec3 L, vec3 V,
+               vec3 la, vec3 ld, vec3 ls, Material m) {
+    vec3 c = la * m.ambient + lambert(N, L) * ld * m.diffuse;
+#if SPECULAR_ENABLED
+    c += specular_term(N, L, V, m.specular_power) * ls * m.specular;
+#endif
+    acc += scale * c;
+}
+
+// Light vector towards a positional light; a light exactly on the surface
+// (d = 0) is taken as head-on (L = N).
+vec3 light_vector(vec3 light_pos, vec3 P, vec3 N, out float d) {
+    vec3 toL = light_pos - P;
+    d = length(toL);
+    vec3 L = safe_normalize(toL);
+    return (dot(L, L) > 0.0) ? L : N;
+}
+
+vec3 view_vector(vec3 P, vec3 N) {
+#if LOCAL_VIEWER
+    vec3 V = safe_normalize(-P);
+    return (dot(V, V) > 0.0) ? V : N;
+#else
+    return vec3(0.0, 0.0, 1.0);
+#endif
+}
+
+#if NUM_DIR_LIGHTS > 0
+uniform DirectionalLight dir_lights[NUM_DIR_LIGHTS];
+#endif
+#if NUM_POINT_LIGHTS > 0
+uniform PointLight point_lights[NUM_POINT_LIGHTS];
+#endif
+#if NUM_SPOT_LIGHTS > 0
+uniform SpotLight spot_lights[NUM_SPOT_LIGHTS];
+#endif
+
+uniform vec3 ambient_light_color;   // A_global
+
+// Full equation at view-space point P with unit normal N (or zero).
+vec3 shade(vec3 P, vec3 N, Material m) {
+    vec3 acc = m.emissive + ambient_light_color * m.ambient;
+    vec3 V = view_vector(P, N);
+#if NUM_DIR_LIGHTS > 0
+    for (int i = 0; i < NUM_DIR_LIGHTS; ++i) {
+        add_light(acc, 1.0, N, -dir_lights[i].direction, V, dir_lights[i].ambient_color,
+                  dir_lights[i].diffuse_color, dir_lights[i].specular_color, m);
+    }
+#endif
+#if NUM_POINT_LIGHTS > 0
+    for (int i = 0; i < NUM_POINT_LIGHTS; ++i) {
+        float d;
+        vec3 L = light_vector(point_lights[i].position, P, N, d);
+        add_light(acc, attenuation_factor(point_lights[i].attenuation, d), N, L, V,
+                  point_lights[i].ambient_color, point_lights[i].diffuse_color,
+                  point_lights[i].specular_color, m);
+    }
+#endif
+#if NUM_SPOT_LIGHTS > 0
+    for (int i = 0; i < NUM_SPOT_LIGHTS; ++i) {
+        float d;
+        vec3 L = light_vector(spot_lights[i].position, P, N, d);
+        float scale = attenuation_factor(spot_lights[i].attenuation, d) * spot_factor(spot_lights[i], L);
+        add_light(acc, scale, N, L, V, spot_lights[i].ambient_color,
+                  spot_lights[i].diffuse_color, spot_lights[i].specular_color, m);
+    }
+#endif
+    return acc;
+}
