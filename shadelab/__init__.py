@@ -19,7 +19,9 @@ from .errors import (
     ShadelabError,
     ShaderCompileError,
 )
-from .frame import Frame
+from .frame import Frame, to_pil, to_uint8
+from .montage import montage
+from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 from .lights import DirectionalLight, Material, PointLight, SpotLight
 from .mesh import Mesh
 from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
@@ -60,5 +62,14 @@ __all__ = [
     "plane",
     "torus",
     "uv_sphere",
+    "montage",
+    "rotation",
+    "rotation_x",
+    "rotation_y",
+    "rotation_z",
+    "scaling",
+    "to_pil",
+    "to_uint8",
+    "translation",
     "__version__",
 ]

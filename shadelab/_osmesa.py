@@ -174,7 +174,9 @@ class OSMesaLoader:
             )
         self._ctx = ctx
         # Must stay alive as long as the context: OSMesa renders into it.
-        self._buffer = (ctypes.c_ubyte * (self.width * self.height * 4))()
+        self._buffer: ctypes.Array[ctypes.c_ubyte] | None = (
+            ctypes.c_ubyte * (self.width * self.height * 4)
+        )()
         if not self._bind():
             self.release()
             raise OSMesaError(

@@ -197,9 +197,9 @@ class Context:
     one context: moderngl issues the delete in whatever context is current,
     so a buffer dropped after its context was released (or while another
     context is current) deletes the other context's object that has the same
-    GL name -- shadelab's tests reproduced exactly that.  So shadelab uses
-    ``"context_gc"``: :meth:`gc` (called by the renderer once per frame)
-    makes this context current and deletes the queue, and :meth:`release`
+    GL name (reproduced with moderngl 5.13 on Mesa 22.3).  So shadelab uses
+    ``"context_gc"``: :meth:`gc` (for the renderer to call once per frame)
+    makes this context current and deletes the queued objects; :meth:`release`
     drops the queue, because destroying the context frees its objects anyway
     (shadelab never shares objects between contexts).
     """
@@ -217,7 +217,8 @@ class Context:
         # (about 2.4 MiB each with llvmpipe): its C context object is never
         # deallocated.  The Python moderngl.Context is, so tie the native
         # context's life to it: released when the last reference to the
-        # moderngl context goes (whether or not this wrapper is still around),
+        # moderngl context goes (whether or not this wrapper is still around;
+        # moderngl itself keeps the newest one until its next create_context),
         # or by release().  The callback holds only ctx.mglo, never ctx.
         self._finalizer = weakref.finalize(ctx, _release_native, ctx.mglo)
         self._finalizer.atexit = False  # process exit frees it; no GL at shutdown
@@ -235,7 +236,7 @@ class Context:
             raise ShadelabError(
                 f"context already released: this {self._backend} context "
                 f"({self._info.renderer}) cannot be used after release(); "
-                "create a new one with shadelab.context.create_context()"
+                "create a new one with shadelab.create_context()"
             )
         return self._ctx
 
@@ -267,11 +268,11 @@ class Context:
         """
         ctx = self.ctx
         if self._backend == "egl":
-            # glvnd's eglMakeCurrent returns early when its own record says
-            # this context is already current, even if an OSMesa context took
+            # eglMakeCurrent of the context EGL already records as current is a
+            # no-op (glvnd + Mesa 22.3), even when an OSMesa context has taken
             # over Mesa's GL dispatch since; unbinding first forces a real bind.
-            ctx.__exit__(None, None, None)
-        ctx.__enter__()
+            ctx.__exit__(None, None, None)  # type: ignore[no-untyped-call]
+        ctx.__enter__()  # type: ignore[no-untyped-call]
 
     def gc(self) -> int:
         """Delete the GL objects that were dropped without ``release()``.
@@ -369,13 +370,11 @@ def _egl_context(device_index: int | None, gl_version: int) -> Context:
         f"EGL backend: moderngl.create_context(standalone=True, backend='egl', "
         f"device_index={shown}) with libEGL {libegl!r}{origin}"
     )
-    settings: dict[str, Any] = {"libegl": libegl}
+    settings: dict[str, Any] = {"backend": "egl", "libegl": libegl}
     if device_index is not None:
         settings["device_index"] = device_index
     try:
-        ctx = moderngl.create_context(
-            require=gl_version, standalone=True, backend="egl", **settings
-        )
+        ctx = moderngl.create_context(require=gl_version, standalone=True, **settings)
     except Exception as exc:  # glcontext and moderngl raise bare Exception
         text = str(exc) or type(exc).__name__
         no_device = _NO_SUCH_DEVICE.search(text)
@@ -414,7 +413,8 @@ def _osmesa_context(gl_version: int) -> Context:
             fix = _OSMESA_FIX
         raise ContextUnavailable(f"{tried} failed: {exc}. Fix: {fix}.") from exc
     try:
-        ctx = moderngl.create_context(require=gl_version, standalone=True, context=loader)
+        settings: dict[str, Any] = {"context": loader}  # skips glcontext altogether
+        ctx = moderngl.create_context(require=gl_version, standalone=True, **settings)
         return Context(ctx, "osmesa")
     except Exception as exc:
         loader.release()

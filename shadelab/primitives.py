@@ -232,6 +232,10 @@ def uv_sphere(stacks: int = 16, slices: int = 32, radius: float = 1.0) -> Mesh:
     Counts: ``(stacks - 1) * (slices + 1) + 2 * slices`` vertices and
     ``2 * slices * (stacks - 1)`` triangles.
 
+    The seam and pole vertices are split for the texture coordinates, so
+    :meth:`Mesh.compute_vertex_normals` on this mesh would crease there; the
+    analytic normals it comes with do not.
+
     Raises
     ------
     InvalidArgumentError
@@ -269,8 +273,8 @@ def uv_sphere(stacks: int = 16, slices: int = 32, radius: float = 1.0) -> Mesh:
     # Seen from outside, phi grows to the right and theta downwards.
     top_fan = np.stack([first_ring + js, first_ring + js + 1, js], 1)
     bottom_fan = np.stack([bottom0 + js, last_ring + js + 1, last_ring + js], 1)
-    # _grid_indices wants rows growing upwards: rings go down, so take row r+1 as "bottom".
-    body = []
+    # Between the fans: ring r is the top edge of a quad row, ring r + 1 its bottom edge.
+    body: list[NDArray[np.int64]] = []
     if st > 2:
         r_, c_ = np.meshgrid(np.arange(st - 2), js, indexing="ij")
         tl = first_ring + r_ * row + c_

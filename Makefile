@@ -1,0 +1,27 @@
+# shadelab quick start: `make demo` renders every demo into renders/, `make test` runs the suite.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+PYTEST_ARGS ?=
+
+.PHONY: demo test bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+demo: $(BIN)/python
+	$(BIN)/python -m pip install -q .
+	$(BIN)/shadelab render all -o renders
+	@echo "demos rendered into $(CURDIR)/renders/"
+
+test: $(BIN)/python
+	$(BIN)/python -m pip install -q -e '.[test,mesh]'
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+bench: $(BIN)/python
+	$(BIN)/python -m pip install -q -e .
+	$(BIN)/python bench/bench_core.py
+
+clean:
+	rm -rf $(VENV) renders result_images build *.egg-info

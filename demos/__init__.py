@@ -1,0 +1,1 @@
+"""shadelab's demos: one module per topic of the colour-and-lighting course unit."""

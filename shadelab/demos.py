@@ -1,0 +1,68 @@
+"""Find and run the demos under ``demos/`` (shipped in the wheel as ``shadelab._demos``).
+
+Each demo is a module with ``TITLE`` (one line) and ``render(renderer) ->
+numpy (H, W, 4) image or Frame``, written against the public API only, and
+runnable as a script (``python demos/colorcube.py out.png``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import pkgutil
+from pathlib import Path
+from types import ModuleType
+
+from .errors import InvalidArgumentError
+
+__all__ = ["list_demos", "load_demo", "render_demo", "DEFAULT_SIZE"]
+
+DEFAULT_SIZE = (256, 256)
+_SOURCE_TREE = Path(__file__).resolve().parent.parent / "demos"
+
+
+def _modules() -> dict[str, ModuleType | Path]:
+    found: dict[str, ModuleType | Path] = {}
+    try:
+        pkg = importlib.import_module("shadelab._demos")
+        for info in pkgutil.iter_modules(pkg.__path__):
+            if not info.name.startswith("_"):
+                found[info.name] = Path(pkg.__path__[0]) / f"{info.name}.py"
+    except ModuleNotFoundError:
+        pass
+    if not found and _SOURCE_TREE.is_dir():
+        for p in sorted(_SOURCE_TREE.glob("*.py")):
+            if not p.name.startswith("_"):
+                found[p.stem] = p
+    return dict(sorted(found.items()))
+
+
+def list_demos() -> dict[str, str]:
+    """Demo name -> title."""
+    return {name: load_demo(name).TITLE for name in _modules()}
+
+
+def load_demo(name: str) -> ModuleType:
+    mods = _modules()
+    if name not in mods:
+        raise InvalidArgumentError(f"demo: expected one of {', '.join(mods)}, got {name!r}")
+    path = mods[name]
+    try:
+        return importlib.import_module(f"shadelab._demos.{name}")
+    except ModuleNotFoundError:
+        spec = importlib.util.spec_from_file_location(f"shadelab_demo_{name}", path)
+        mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+        spec.loader.exec_module(mod)  # type: ignore[union-attr]
+        return mod
+
+
+def render_demo(name: str, renderer):
+    """Run demo ``name`` on ``renderer``; returns an ``(H, W, 4)`` uint8 image."""
+    import numpy as np
+
+    from .frame import Frame, to_uint8
+
+    out = load_demo(name).render(renderer)
+    if isinstance(out, Frame):
+        out = out.rgba
+    return to_uint8(np.asarray(out))

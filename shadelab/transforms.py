@@ -1,0 +1,68 @@
+"""Model transforms as 4x4 row-vector matrices (``p' = [p, 1] @ M``; see docs/CONVENTIONS.md).
+
+Rotations are right-handed: a positive angle turns counter-clockwise when
+looking from the positive axis towards the origin.  Compose left to right in
+the order applied: ``scaling(s) @ rotation_y(30) @ translation(t)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validate import finite_float, vec3
+
+__all__ = ["translation", "scaling", "rotation_x", "rotation_y", "rotation_z", "rotation"]
+
+
+def translation(offset: ArrayLike) -> NDArray[np.float64]:
+    m = np.eye(4)
+    m[3, :3] = vec3("offset", offset)
+    return m
+
+
+def scaling(factors: ArrayLike | float) -> NDArray[np.float64]:
+    """Scale by one factor or per axis (negative mirrors; zero gives a singular matrix)."""
+    if np.ndim(factors) == 0:
+        f = finite_float("factors", factors)
+        s = (f, f, f)
+    else:
+        s = vec3("factors", factors)
+    return np.diag([*s, 1.0])
+
+
+def _rot(axis: int, degrees: float) -> NDArray[np.float64]:
+    a = math.radians(finite_float("degrees", degrees))
+    c, s = math.cos(a), math.sin(a)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m = np.eye(4)
+    # column-vector R has R[i,i]=c, R[i,j]=-s, R[j,i]=s, R[j,j]=c; the row-vector form is its transpose
+    m[i, i], m[j, j] = c, c
+    m[i, j], m[j, i] = s, -s
+    return m
+
+
+def rotation_x(degrees: float) -> NDArray[np.float64]:
+    return _rot(0, degrees)
+
+
+def rotation_y(degrees: float) -> NDArray[np.float64]:
+    return _rot(1, degrees)
+
+
+def rotation_z(degrees: float) -> NDArray[np.float64]:
+    return _rot(2, degrees)
+
+
+def rotation(axis: ArrayLike, degrees: float) -> NDArray[np.float64]:
+    """Rotation about an arbitrary axis (Rodrigues), row-vector form."""
+    k = np.asarray(vec3("axis", axis, nonzero=True))
+    k = k / np.linalg.norm(k)
+    a = math.radians(finite_float("degrees", degrees))
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    R = np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * (K @ K)
+    m = np.eye(4)
+    m[:3, :3] = R.T
+    return m
