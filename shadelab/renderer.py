@@ -319,6 +319,7 @@ class Renderer:
             prepared.append((m, p))
 
         ctx = self.ctx
+        self.context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
         tgt.use()
         ctx.viewport = (0, 0, *tgt.size)
         ctx.enable_only(moderngl.DEPTH_TEST)

@@ -192,6 +192,11 @@ class RenderTarget:
         if self._released:
             return
         self._released = True
+        ctx = self._context.ctx
+        if ctx.fbo is not None and ctx.fbo.glo in (self.fbo.glo, self.resolve_fbo.glo):
+            # moderngl: releasing the bound framebuffer leaves a dangling binding
+            # (the next framebuffer creation then raises GL_INVALID_OPERATION).
+            ctx.detect_framebuffer(0).use()
         for obj in self._objects:
             obj.release()
         self._objects.clear()

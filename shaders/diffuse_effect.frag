@@ -1,7 +1,9 @@
 #version 330 core
 // shadelab DiffuseEffect, fragment stage: the HLSL PixelShaderFunction, which returns
-// the per-vertex colour (Gouraud-interpolated).  HALF_FLOAT_OUTPUT clamps to
-// the float16 range so that an f2 target saturates instead of overflowing to inf.
+// the per-vertex colour (Gouraud-interpolated).  The HLSL does all its work in
+// the vertex stage; the defects of the printed HLSL that this port fixes are
+// listed in diffuse_effect.vert.  HALF_FLOAT_OUTPUT clamps to the float16 range
+// so that an f2 target saturates instead of overflowing to inf.
 
 in vec4 v_color;
 
