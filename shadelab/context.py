@@ -34,6 +34,7 @@ import dataclasses
 import numbers
 import os
 import re
+import threading
 import weakref
 from types import TracebackType
 from typing import Any
@@ -173,6 +174,11 @@ class ContextInfo:
         return dataclasses.asdict(self)
 
 
+# Which shadelab Context is current on each thread (GL's current context is
+# per-thread state; this mirrors it so that ensure_current() is cheap).
+_CURRENT = threading.local()
+
+
 class Context:
     """A headless OpenGL context: a moderngl context plus how it was made.
 
@@ -222,6 +228,7 @@ class Context:
         # or by release().  The callback holds only ctx.mglo, never ctx.
         self._finalizer = weakref.finalize(ctx, _release_native, ctx.mglo)
         self._finalizer.atexit = False  # process exit frees it; no GL at shutdown
+        _CURRENT.context = weakref.ref(self)  # a new context is current on this thread
 
     @property
     def ctx(self) -> moderngl.Context:
@@ -273,6 +280,19 @@ class Context:
             # over Mesa's GL dispatch since; unbinding first forces a real bind.
             ctx.__exit__(None, None, None)  # type: ignore[no-untyped-call]
         ctx.__enter__()  # type: ignore[no-untyped-call]
+        _CURRENT.context = weakref.ref(self)
+
+    def ensure_current(self) -> None:
+        """Make this context current unless shadelab already made it current on this thread.
+
+        Cheap enough to call per frame: renderers call it before every draw so
+        that several contexts (say an EGL and an OSMesa one) can be used in
+        turn.  A context made current behind shadelab's back (raw moderngl)
+        is not seen: call :meth:`make_current` after such code.
+        """
+        ref = getattr(_CURRENT, "context", None)
+        if ref is None or ref() is not self:
+            self.make_current()
 
     def gc(self) -> int:
         """Delete the GL objects that were dropped without ``release()``.
@@ -291,8 +311,16 @@ class Context:
             The context was released.
         """
         ctx = self.ctx
-        if not ctx.objects:
+        queue = ctx.objects
+        if not queue:
             return 0
+        # moderngl 5.13 also queues objects that were release()d before being
+        # dropped (as InvalidObject, which has no release()): skip those.
+        live = [obj for obj in queue if hasattr(obj, "release")]
+        queue.clear()
+        if not live:
+            return 0
+        queue.extend(live)
         self.make_current()
         return int(ctx.gc())
 
@@ -307,6 +335,9 @@ class Context:
         if ctx is None:
             return
         ctx.objects.clear()
+        ref = getattr(_CURRENT, "context", None)
+        if ref is not None and ref() is self:
+            _CURRENT.context = None
         self._finalizer.detach()
         ctx.release()
 

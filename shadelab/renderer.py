@@ -98,9 +98,12 @@ def _compile_error(log: str, key: ProgramKey, vs: AssembledSource, fs: Assembled
 class _GpuMesh:
     """A mesh's GL buffers (one VBO per attribute) and its VAOs per program."""
 
-    def __init__(self, ctx: moderngl.Context, mesh: Mesh) -> None:
+    def __init__(self, ctx: moderngl.Context, mesh: Mesh, owned: bool = False) -> None:
         self.ctx = ctx
-        self.mesh = mesh
+        # a user's mesh is held weakly (its death frees these buffers); a derived
+        # mesh (the flat copy) belongs to this record
+        self._owned = mesh if owned else None
+        self._mesh = weakref.ref(mesh)
         self.buffers: dict[str, moderngl.Buffer] = {}
         self.ibo = ctx.buffer(mesh.indices.tobytes()) if mesh.n_triangles else None
         self.vaos: dict[tuple[int, tuple[str, ...]], moderngl.VertexArray] = {}
@@ -109,8 +112,10 @@ class _GpuMesh:
     def _buffer(self, attr: str) -> moderngl.Buffer:
         buf = self.buffers.get(attr)
         if buf is None:
-            data = {"position": self.mesh.positions, "normal": self.mesh.normals,
-                    "color": self.mesh.colors, "texcoord": self.mesh.texcoords}[attr]
+            mesh = self._mesh()
+            assert mesh is not None, "mesh buffers outlived their mesh"
+            data = {"position": mesh.positions, "normal": mesh.normals,
+                    "color": mesh.colors, "texcoord": mesh.texcoords}[attr]
             if attr == "normal":
                 # Normalise in float64 so tiny (1e-20) and huge (1e20) normals behave like unit ones.
                 n = np.asarray(data, dtype=np.float64)
@@ -169,6 +174,11 @@ class Renderer:
         interpolation).  RGBA8 targets always saturate.
     context : shadelab.Context, optional
         Share an existing context (the renderer then does not release it).
+    reversed_z : bool
+        Reversed-Z depth: a GL_DEPTH_COMPONENT32F default target, depth cleared
+        to 0, depth test ``>``, and ``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``
+        during this renderer's draws (restored after).  Use with
+        ``Camera(reversed_z=True)``.
 
     Examples
     --------
@@ -179,8 +189,11 @@ class Renderer:
 
     def __init__(self, size: tuple[int, int] = (512, 512), *, backend: str = "auto", samples: int = 0,
                  dtype: str = "u1", hdr: bool = False, context: Context | None = None,
-                 device_index: int | None = None, require_gpu: bool = False) -> None:
+                 device_index: int | None = None, require_gpu: bool = False, reversed_z: bool = False) -> None:
         check_size(size)
+        if not isinstance(reversed_z, (bool, np.bool_)):
+            raise InvalidArgumentError(f"reversed_z: expected a bool, got {reversed_z!r}")
+        self.reversed_z = bool(reversed_z)
         self._owns_context = context is None
         self.context = context if context is not None else create_context(
             backend=backend, device_index=device_index, require_gpu=require_gpu)
@@ -189,7 +202,12 @@ class Renderer:
         self._meshes: dict[int, tuple[weakref.ref, _GpuMesh, _GpuMesh | None]] = {}
         self.hdr = bool(hdr)
         try:
-            self.target = RenderTarget(self.context, size, samples=samples, dtype=dtype)
+            self.target = RenderTarget(self.context, size, samples=samples, dtype=dtype,
+                                       depth_dtype="f4" if self.reversed_z else "u3")
+            if self.reversed_z:
+                from ._gl import gl_functions
+
+                self._gl = gl_functions(self.ctx)
         except Exception:
             self.release()
             raise
@@ -211,7 +229,8 @@ class Renderer:
         dtype = self.target.dtype if dtype is None else dtype
         if tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype:
             return
-        new = RenderTarget(self.context, tuple(size), samples=samples, dtype=dtype)
+        new = RenderTarget(self.context, tuple(size), samples=samples, dtype=dtype,
+                           depth_dtype="f4" if self.reversed_z else "u3")
         self.target.release()
         self.target = new
 
@@ -228,7 +247,7 @@ class Renderer:
         if not flat:
             return rec[1]
         if rec[2] is None:
-            rec = (rec[0], rec[1], _GpuMesh(self.ctx, mesh.flat()))
+            rec = (rec[0], rec[1], _GpuMesh(self.ctx, mesh.flat(), owned=True))
             self._meshes[key] = rec
         return rec[2]
 
@@ -236,6 +255,7 @@ class Renderer:
         rec = self._meshes.pop(key, None)
         if rec is None or getattr(self, "_released", True):
             return
+        self.context.ensure_current()
         rec[1].release()
         if rec[2] is not None:
             rec[2].release()
@@ -293,6 +313,10 @@ class Renderer:
         if camera is not None:
             if not isinstance(camera, Camera):
                 raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
+            if camera.reversed_z != self.reversed_z:
+                raise InvalidArgumentError(
+                    f"camera: expected Camera(reversed_z={self.reversed_z}) to match Renderer(reversed_z={self.reversed_z}), "
+                    f"got reversed_z={camera.reversed_z}")
             view = camera.view
             proj = camera.projection_for(tgt.width / tgt.height)
             for _, e in pairs:
@@ -319,26 +343,36 @@ class Renderer:
             prepared.append((m, p))
 
         ctx = self.ctx
+        self.context.ensure_current()
         self.context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
         tgt.use()
         ctx.viewport = (0, 0, *tgt.size)
         ctx.enable_only(moderngl.DEPTH_TEST)
-        tgt.clear(cc)
+        tgt.clear(cc, depth=0.0 if self.reversed_z else 1.0)
         variants = []
-        for m, p in prepared:
-            entry = self.programs.get(p.key)
-            self._upload(entry, p)
-            variants.append(p.key)
-            if m.n_triangles == 0:
-                continue
-            gm = self._gpu_mesh(m, p.flat)
-            gm.vao(entry, p.attributes).render()
+        if self.reversed_z:
+            clip_before = self._gl.clip_control()
+            ctx.depth_func = ">"
+            self._gl.set_clip_control(0x8CA1, 0x935F)  # GL_LOWER_LEFT, GL_ZERO_TO_ONE
+        try:
+            for m, p in prepared:
+                entry = self.programs.get(p.key)
+                self._upload(entry, p)
+                variants.append(p.key)
+                if m.n_triangles == 0:
+                    continue
+                gm = self._gpu_mesh(m, p.flat)
+                gm.vao(entry, p.attributes).render()
+        finally:
+            if self.reversed_z:
+                self._gl.set_clip_control(*clip_before)
+                ctx.depth_func = "<"
         w, h = tgt.size
         rgba = tgt.read_rgba() if read else np.empty((0, 0, 4), dtype=tgt.out_dtype)
         depth = lin = None
         if with_depth:
             depth = tgt.read_depth()
-            lin = _linear_depth(depth, pairs[0][1] if pairs else None)
+            lin = _linear_depth(depth, pairs[0][1] if pairs else None, self.reversed_z)
         return Frame(rgba, self.context.info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
                      tuple(variants), depth, lin)
 
@@ -364,6 +398,8 @@ class Renderer:
         if getattr(self, "_released", False):
             return
         self._released = True
+        if hasattr(self, "context") and not self.context.released:
+            self.context.ensure_current()
         for key in list(self._meshes):
             rec = self._meshes.pop(key)
             rec[1].release()
@@ -387,14 +423,14 @@ class Renderer:
         return f"Renderer({w}x{h}, {self.context!r})"
 
 
-def _linear_depth(depth: np.ndarray, effect: Any) -> np.ndarray:
+def _linear_depth(depth: np.ndarray, effect: Any, reversed_z: bool = False) -> np.ndarray:
     """View-space distance from window depth, using the (first) effect's projection."""
     out = np.full(depth.shape, np.inf, dtype=np.float32)
     if effect is None or not hasattr(effect, "projection"):
         return out
     P = np.asarray(effect.projection, dtype=np.float64)
-    hit = depth < 1.0
-    z_ndc = depth.astype(np.float64) * 2.0 - 1.0
+    hit = depth > 0.0 if reversed_z else depth < 1.0
+    z_ndc = depth.astype(np.float64) if reversed_z else depth.astype(np.float64) * 2.0 - 1.0
     # Row-vector P: z_clip = z*P[2,2] + P[3,2], w_clip = z*P[2,3] + P[3,3]; solve z_ndc = z_clip / w_clip.
     num = P[3, 2] - z_ndc * P[3, 3]
     den = z_ndc * P[2, 3] - P[2, 2]

@@ -16,9 +16,10 @@ from numpy.typing import NDArray
 
 from .errors import InvalidArgumentError, LimitExceededError, ShadelabError
 
-__all__ = ["RenderTarget", "DTYPES", "check_size"]
+__all__ = ["RenderTarget", "DTYPES", "DEPTH_DTYPES", "check_size"]
 
 DTYPES = ("u1", "f2", "f4")
+DEPTH_DTYPES = ("u3", "f4")
 _GL_DTYPE = {"u1": "f1", "f2": "f2", "f4": "f4"}
 
 
@@ -73,10 +74,15 @@ class RenderTarget:
     dtype : {"u1", "f2", "f4"}
         Colour format; float targets keep values outside [0, 1].
     depth : bool
-        Attach a 24-bit depth buffer.
+        Attach a depth buffer.
+    depth_dtype : {"u3", "f4"}
+        ``"u3"``: 24-bit fixed point (moderngl's default); ``"f4"``:
+        GL_DEPTH_COMPONENT32F, created through raw GL (``shadelab._gl``), for
+        reversed-Z (``Renderer(reversed_z=True)``).
     """
 
-    def __init__(self, context: Any, size: tuple[int, int], samples: int = 0, dtype: str = "u1", depth: bool = True) -> None:
+    def __init__(self, context: Any, size: tuple[int, int], samples: int = 0, dtype: str = "u1", depth: bool = True,
+                 depth_dtype: str = "u3") -> None:
         limits = _limits_of(context)
         self.size = check_size(size, limits)
         if dtype not in DTYPES:
@@ -88,24 +94,47 @@ class RenderTarget:
             raise LimitExceededError(f"samples: {samples} exceeds GL_MAX_SAMPLES={max_samples}")
         if samples == 1:
             samples = 0
+        if depth_dtype not in DEPTH_DTYPES:
+            raise InvalidArgumentError(f"depth_dtype: expected one of {', '.join(map(repr, DEPTH_DTYPES))}, got {depth_dtype!r}")
         self.samples = int(samples)
         self.dtype = dtype
+        self.depth_dtype = depth_dtype
         self.has_depth = bool(depth)
         self._context = context
+        if hasattr(context, "ensure_current"):
+            context.ensure_current()
         ctx = context.ctx
         gl_dtype = _GL_DTYPE[dtype]
         self._objects: list[Any] = []
+        gl = None
+        if depth and depth_dtype == "f4":
+            from ._gl import gl_functions
+
+            gl = gl_functions(ctx)
+
+        def depth_tex():
+            t = ctx.depth_texture(self.size)
+            if gl is not None:
+                try:
+                    gl.make_depth32f_texture(t.glo, self.size)
+                except Exception:
+                    t.release()
+                    raise
+            return t
+
         if self.samples:
             color = ctx.renderbuffer(self.size, 4, samples=self.samples, dtype=gl_dtype)
             dep = ctx.depth_renderbuffer(self.size, samples=self.samples) if depth else None
+            if gl is not None and dep is not None:
+                gl.make_depth32f_renderbuffer(dep.glo, self.size, self.samples)
             self.fbo = ctx.framebuffer([color], dep)
             rcolor = ctx.texture(self.size, 4, dtype=gl_dtype)
-            rdep = ctx.depth_texture(self.size) if depth else None
+            rdep = depth_tex() if depth else None
             self.resolve_fbo = ctx.framebuffer([rcolor], rdep)
             self._objects += [self.fbo, color, self.resolve_fbo, rcolor] + ([dep, rdep] if depth else [])
         else:
             color = ctx.texture(self.size, 4, dtype=gl_dtype)
-            dep = ctx.depth_texture(self.size) if depth else None
+            dep = depth_tex() if depth else None
             self.fbo = ctx.framebuffer([color], dep)
             self.resolve_fbo = self.fbo
             self._objects += [self.fbo, color] + ([dep] if depth else [])
@@ -129,6 +158,8 @@ class RenderTarget:
 
     def use(self) -> None:
         self._alive()
+        if hasattr(self._context, "ensure_current"):
+            self._context.ensure_current()
         self.fbo.use()
 
     def clear(self, color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0), depth: float = 1.0) -> None:
@@ -175,7 +206,7 @@ class RenderTarget:
             raise ShadelabError("read_depth: this RenderTarget was created with depth=False")
         self.resolve()
         w, h = self.size
-        raw = self.resolve_fbo.read(attachment=-1, dtype="f4")
+        raw = self.resolve_fbo.read(components=1, attachment=-1, dtype="f4")
         return np.frombuffer(raw, dtype=np.float32).reshape(h, w)[::-1].copy()
 
     def to_image(self):
@@ -192,6 +223,10 @@ class RenderTarget:
         if self._released:
             return
         self._released = True
+        if getattr(self._context, "released", False):
+            return  # the context is gone and took its objects with it
+        if hasattr(self._context, "ensure_current"):
+            self._context.ensure_current()
         ctx = self._context.ctx
         if ctx.fbo is not None and ctx.fbo.glo in (self.fbo.glo, self.resolve_fbo.glo):
             # moderngl: releasing the bound framebuffer leaves a dangling binding
@@ -209,4 +244,4 @@ class RenderTarget:
 
     def __repr__(self) -> str:
         w, h = self.size
-        return f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples})"
+        return f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples}, depth_dtype={self.depth_dtype!r})"

@@ -1,0 +1,109 @@
+"""Raw OpenGL entry points that moderngl does not expose, via ctypes.
+
+moderngl 5.13 has no clip-control setting and no float depth format.  The
+function addresses come from the loader moderngl itself used for the context
+(``ctx.mglo._context.load_opengl_function``: glcontext's EGL backend, or
+shadelab's OSMesa loader), so they belong to the same driver and context.
+
+Only what reversed-Z needs is here: ``glClipControl`` (GL 4.5 /
+ARB_clip_control) and re-specifying a depth texture or renderbuffer as
+``GL_DEPTH_COMPONENT32F``.  Every call restores the bindings it touched.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from typing import Any
+
+from .errors import ShadelabError
+
+__all__ = ["GLFunctions", "gl_functions", "GL_DEPTH_COMPONENT32F"]
+
+GL_TEXTURE_2D = 0x0DE1
+GL_TEXTURE_BINDING_2D = 0x8069
+GL_RENDERBUFFER = 0x8D41
+GL_RENDERBUFFER_BINDING = 0x8CA7
+GL_DEPTH_COMPONENT = 0x1902
+GL_DEPTH_COMPONENT32F = 0x8CAC
+GL_FLOAT = 0x1406
+GL_LOWER_LEFT = 0x8CA1
+GL_NEGATIVE_ONE_TO_ONE = 0x935E
+GL_ZERO_TO_ONE = 0x935F
+GL_CLIP_ORIGIN = 0x935C
+GL_CLIP_DEPTH_MODE = 0x935D
+GL_NO_ERROR = 0
+
+_u = ctypes.c_uint
+_i = ctypes.c_int
+_SIGS = {
+    "glClipControl": (None, (_u, _u)),
+    "glGetIntegerv": (None, (_u, ctypes.POINTER(_i))),
+    "glBindTexture": (None, (_u, _u)),
+    "glTexImage2D": (None, (_u, _i, _i, _i, _i, _i, _u, _u, ctypes.c_void_p)),
+    "glBindRenderbuffer": (None, (_u, _u)),
+    "glRenderbufferStorageMultisample": (None, (_u, _i, _u, _i, _i)),
+    "glGetError": (_u, ()),
+}
+
+
+class GLFunctions:
+    """The few raw GL functions of one moderngl context."""
+
+    def __init__(self, ctx: Any) -> None:
+        try:
+            loader = ctx.mglo._context
+            load = loader.load_opengl_function
+        except AttributeError as exc:
+            raise ShadelabError(
+                "reversed_z: this moderngl build does not expose its GL loader "
+                f"(ctx.mglo._context.load_opengl_function): {exc}"
+            ) from None
+        self._fns: dict[str, Any] = {}
+        for name, (res, args) in _SIGS.items():
+            addr = int(load(name) or 0)
+            if not addr:
+                raise ShadelabError(f"reversed_z: the driver has no {name} (needs GL 4.5 or ARB_clip_control)")
+            self._fns[name] = ctypes.CFUNCTYPE(res, *args)(addr)
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self.__dict__["_fns"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def get_int(self, pname: int) -> int:
+        v = _i(0)
+        self._fns["glGetIntegerv"](pname, ctypes.byref(v))
+        return v.value
+
+    def clip_control(self) -> tuple[int, int]:
+        return self.get_int(GL_CLIP_ORIGIN), self.get_int(GL_CLIP_DEPTH_MODE)
+
+    def set_clip_control(self, origin: int, depth_mode: int) -> None:
+        self._fns["glClipControl"](origin, depth_mode)
+
+    def make_depth32f_texture(self, glo: int, size: tuple[int, int]) -> None:
+        """Re-specify the (mutable) 2D depth texture ``glo`` as GL_DEPTH_COMPONENT32F."""
+        prev = self.get_int(GL_TEXTURE_BINDING_2D)
+        self._fns["glBindTexture"](GL_TEXTURE_2D, glo)
+        self._fns["glTexImage2D"](GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size[0], size[1], 0,
+                                  GL_DEPTH_COMPONENT, GL_FLOAT, None)
+        self._fns["glBindTexture"](GL_TEXTURE_2D, prev)
+        self._check("glTexImage2D(GL_DEPTH_COMPONENT32F)")
+
+    def make_depth32f_renderbuffer(self, glo: int, size: tuple[int, int], samples: int) -> None:
+        prev = self.get_int(GL_RENDERBUFFER_BINDING)
+        self._fns["glBindRenderbuffer"](GL_RENDERBUFFER, glo)
+        self._fns["glRenderbufferStorageMultisample"](GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT32F, size[0], size[1])
+        self._fns["glBindRenderbuffer"](GL_RENDERBUFFER, prev)
+        self._check("glRenderbufferStorageMultisample(GL_DEPTH_COMPONENT32F)")
+
+    def _check(self, what: str) -> None:
+        err = self._fns["glGetError"]()
+        if err != GL_NO_ERROR:
+            raise ShadelabError(f"{what} failed with GL error 0x{err:04X}")
+
+
+def gl_functions(ctx: Any) -> GLFunctions:
+    """The :class:`GLFunctions` of a moderngl context (kept on ``ctx.extra``-free storage of the caller)."""
+    return GLFunctions(ctx)
