@@ -45,8 +45,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT of each panel (default 256x256)")
     r.add_argument("--samples", type=int, default=0, help="MSAA samples (0 = none)")
     r.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
-    c = sub.add_parser("compare", help="compare two images (PNG or .npy)", add_help=False)
+    c = sub.add_parser("compare", help="compare two images (PNG or .npy); see `shadelab compare --help`", add_help=False)
     c.add_argument("args", nargs=argparse.REMAINDER)
+    b = sub.add_parser("bench", help="speed against error report; see `shadelab bench --help`", add_help=False)
+    b.add_argument("args", nargs=argparse.REMAINDER)
     return p
 
 
@@ -56,6 +58,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .compare import main as compare_main
 
         return compare_main(argv[1:])
+    if argv[:1] == ["bench"]:
+        from .bench import main as bench_main
+
+        return bench_main(argv[1:])
     args = _parser().parse_args(argv)
     from .errors import ShadelabError
 

@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 from .errors import InvalidArgumentError
 
 __all__ = [
+    "DEFAULT_AMPLIFY",
     "DEFAULT_METRICS",
     "DEFAULT_THRESHOLD",
     "METRICS",
@@ -64,6 +65,7 @@ __all__ = [
     "neighborhood_compare",
     "psnr",
     "rmse",
+    "save_png",
     "ssim",
 ]
 
@@ -139,9 +141,17 @@ def _is_pil(x: object) -> bool:
     return mod.startswith("PIL.") and hasattr(x, "mode") and hasattr(x, "getbands")
 
 
-def _as_raw(x: object, argname: str = "image") -> tuple[NDArray, float | None]:
+class _Loaded(tuple):
+    """An image already through :func:`_as_raw`: ``(array, scale)``."""
+
+    __slots__ = ()
+
+
+def _as_raw(x: object, argname: str = "image") -> _Loaded:
     """``(array, scale)``: array (H, W, C) in its own dtype; scale 255/65535/1 for
     integer and bool images (divide to get 0..1), None for float images."""
+    if isinstance(x, _Loaded):
+        return x
     if isinstance(x, (str, Path)):
         arr = _read_file(Path(x), argname)
     elif _is_pil(x):
@@ -164,13 +174,13 @@ def _as_raw(x: object, argname: str = "image") -> tuple[NDArray, float | None]:
         raise InvalidArgumentError(f"{argname}: empty image of shape {arr.shape}")
     kind = arr.dtype.kind
     if arr.dtype == np.uint8:
-        return arr, 255.0
+        return _Loaded((arr, 255.0))
     if arr.dtype == np.uint16:
-        return arr, 65535.0
+        return _Loaded((arr, 65535.0))
     if kind == "b":
-        return arr.astype(np.uint8), 1.0
+        return _Loaded((arr.astype(np.uint8), 1.0))
     if kind == "f":
-        return arr, None
+        return _Loaded((arr, None))
     raise InvalidArgumentError(
         f"{argname}: unsupported dtype {arr.dtype} (expected uint8, uint16, bool or float)"
     )
@@ -202,7 +212,7 @@ def load_image(path_or_array: object) -> NDArray[np.float64]:
     return _to_float(raw, scale)
 
 
-def _pair(a: object, b: object) -> tuple[tuple[NDArray, float | None], tuple[NDArray, float | None]]:
+def _pair(a: object, b: object) -> tuple[_Loaded, _Loaded]:
     ra = _as_raw(a, "a")
     rb = _as_raw(b, "b")
     if ra[0].shape != rb[0].shape:
@@ -212,7 +222,7 @@ def _pair(a: object, b: object) -> tuple[tuple[NDArray, float | None], tuple[NDA
     return ra, rb
 
 
-def _absdiff(ra: tuple[NDArray, float | None], rb: tuple[NDArray, float | None]) -> NDArray[np.float64]:
+def _absdiff(ra: _Loaded, rb: _Loaded) -> NDArray[np.float64]:
     """|a - b| on the 0..1 scale, float64, same shape as the inputs."""
     (a, sa), (b, sb) = ra, rb
     if sa is not None and sa == sb:
@@ -223,7 +233,7 @@ def _absdiff(ra: tuple[NDArray, float | None], rb: tuple[NDArray, float | None])
         d = np.abs(fa - fb)
     nan_a, nan_b = np.isnan(fa), np.isnan(fb)
     d[(fa == fb) | (nan_a & nan_b)] = 0.0  # inf == inf and NaN "==" NaN
-    d[np.isnan(d)] = np.inf  # exactly one NaN, or inf - inf of opposite sign... (same sign handled above)
+    d[np.isnan(d)] = np.inf  # exactly one side NaN
     return d
 
 
@@ -347,7 +357,7 @@ class NeighborhoodResult:
 _OFFSETS = tuple((dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1))
 
 
-def _best_neighbour_diff(ra: tuple[NDArray, float | None], rb: tuple[NDArray, float | None]) -> NDArray:
+def _best_neighbour_diff(ra: _Loaded, rb: _Loaded) -> NDArray:
     """Per pixel of a: the smallest, over the 3x3 neighbourhood in b, of the
     largest channel difference."""
     a, sa = ra
@@ -376,7 +386,10 @@ def neighborhood_compare(a: object, b: object, threshold: float = DEFAULT_THRESH
     """
     t = _check_threshold(threshold)
     ra, rb = _pair(a, b)
-    m = _check_mask(mask, ra[0].shape[:2])
+    return _neighborhood(ra, rb, t, _check_mask(mask, ra[0].shape[:2]))
+
+
+def _neighborhood(ra: _Loaded, rb: _Loaded, t: float, m: NDArray | None) -> NeighborhoodResult:
     failed = (_best_neighbour_diff(ra, rb) > t) | (_best_neighbour_diff(rb, ra) > t)
     if m is not None:
         failed &= m
@@ -504,7 +517,7 @@ def diff_image(a: object, b: object, amplify: float = DEFAULT_AMPLIFY) -> NDArra
 # --------------------------------------------------------------------------- #
 # Optional perceptual metrics
 # --------------------------------------------------------------------------- #
-def _rgb_float32(raw: tuple[NDArray, float | None]) -> NDArray[np.float32]:
+def _rgb_float32(raw: _Loaded) -> NDArray[np.float32]:
     f = _to_float(*raw)
     c = f.shape[2]
     if c in (1, 2):
@@ -523,12 +536,15 @@ def flip_mean(a: object, b: object, mask: object = None, *, srgb: bool = True, h
     linear.  ``hdr=True`` uses HDR-FLIP (linear, non-negative values).
     Needs the ``flip-evaluator`` package (the ``metrics`` extra).
     """
+    ra, rb = _pair(a, b)
+    return _flip(ra, rb, _check_mask(mask, ra[0].shape[:2]), srgb=srgb, hdr=hdr)
+
+
+def _flip(ra: _Loaded, rb: _Loaded, m: NDArray | None, *, srgb: bool = True, hdr: bool = False) -> float:
     try:
         import flip_evaluator
     except ImportError as exc:
         raise ImportError(f"flip_mean needs the flip-evaluator package; {_EXTRA_HINT}") from exc
-    ra, rb = _pair(a, b)
-    m = _check_mask(mask, ra[0].shape[:2])
     ref, test = _rgb_float32(ra), _rgb_float32(rb)
     if not (np.isfinite(ref).all() and np.isfinite(test).all()):
         raise InvalidArgumentError("flip_mean: images must be finite")
@@ -548,12 +564,15 @@ def ssim(a: object, b: object, mask: object = None) -> float:
     """Mean structural similarity (1 = identical) via scikit-image, data range 1.0,
     all channels.  Uses a 7x7 window, smaller (odd, at least 3) for tiny
     images.  Needs scikit-image (the ``metrics`` extra)."""
+    ra, rb = _pair(a, b)
+    return _ssim(ra, rb, _check_mask(mask, ra[0].shape[:2]))
+
+
+def _ssim(ra: _Loaded, rb: _Loaded, m: NDArray | None) -> float:
     try:
         from skimage.metrics import structural_similarity
     except ImportError as exc:
         raise ImportError(f"ssim needs scikit-image; {_EXTRA_HINT}") from exc
-    ra, rb = _pair(a, b)
-    m = _check_mask(mask, ra[0].shape[:2])
     fa, fb = _to_float(*ra), _to_float(*rb)
     if not (np.isfinite(fa).all() and np.isfinite(fb).all()):
         raise InvalidArgumentError("ssim: images must be finite")
@@ -596,6 +615,10 @@ def compare_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_MET
     t = _check_threshold(threshold)
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
+    return _compare(ra, rb, names, t, m)
+
+
+def _compare(ra: _Loaded, rb: _Loaded, names: tuple[str, ...], t: float, m: NDArray | None) -> dict[str, float]:
     d = _absdiff(ra, rb)
     out: dict[str, float] = {}
     for n in names:
@@ -611,11 +634,11 @@ def compare_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_MET
             over = d.max(axis=2) > t
             out[n] = float(np.mean(over if m is None else over[m]))
         elif n == "neighborhood":
-            out[n] = neighborhood_compare(ra[0], rb[0], t, mask=m).fraction_failed
+            out[n] = _neighborhood(ra, rb, t, m).fraction_failed
         elif n == "flip":
-            out[n] = flip_mean(ra[0], rb[0], mask=m)
+            out[n] = _flip(ra, rb, m)
         elif n == "ssim":
-            out[n] = ssim(ra[0], rb[0], mask=m)
+            out[n] = _ssim(ra, rb, m)
     return out
 
 
@@ -690,7 +713,9 @@ def check_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_METRI
     equal: 0 for the error metrics, ``inf`` for psnr, 1 for ssim.
     """
     names = _check_metric_names(metrics)
-    values = compare_images(a, b, metrics=names, threshold=threshold, mask=mask)
+    t = _check_threshold(threshold)
+    ra, rb = _pair(a, b)
+    values = _compare(ra, rb, names, t, _check_mask(mask, ra[0].shape[:2]))
     primary = names[0]
     if tolerance is None:
         tol = _default_tolerance(primary)
@@ -701,9 +726,8 @@ def check_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_METRI
             raise InvalidArgumentError(f"tolerance: expected a number; got {tolerance!r}") from None
         if math.isnan(tol):
             raise InvalidArgumentError("tolerance: expected a number; got NaN")
-    shape = _as_raw(a, "a")[0].shape
-    return CompareResult(values, primary, tol, float(threshold), _within(primary, values[primary], tol),
-                         tuple(int(s) for s in shape))
+    shape = tuple(int(s) for s in ra[0].shape)
+    return CompareResult(values, primary, tol, t, _within(primary, values[primary], tol), shape)
 
 
 def save_png(rgb: NDArray, path: str | Path) -> Path:
@@ -771,11 +795,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     try:
-        result = check_images(args.a, args.b, metrics=tuple(args.metric or DEFAULT_METRICS),
+        a, b = _as_raw(args.a, "A"), _as_raw(args.b, "B")
+        result = check_images(a, b, metrics=tuple(args.metric or DEFAULT_METRICS),
                               tolerance=args.tolerance, threshold=args.threshold)
         if args.out:
             try:
-                save_png(diff_image(args.a, args.b), args.out)
+                save_png(diff_image(a, b), args.out)
             except OSError as exc:
                 raise InvalidArgumentError(f"--out: cannot write {args.out!r}: {exc.strerror or exc}") from None
     except (InvalidArgumentError, ImportError) as exc:
