@@ -9,6 +9,7 @@ buffer are reused while size, samples and dtype stay the same.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Sequence
@@ -191,6 +192,7 @@ class Renderer:
                  dtype: str = "u1", hdr: bool = False, context: Context | None = None,
                  device_index: int | None = None, require_gpu: bool = False, reversed_z: bool = False) -> None:
         check_size(size)
+        self._thread = threading.get_ident()
         if not isinstance(reversed_z, (bool, np.bool_)):
             raise InvalidArgumentError(f"reversed_z: expected a bool, got {reversed_z!r}")
         self.reversed_z = bool(reversed_z)
@@ -392,6 +394,11 @@ class Renderer:
     def _alive(self) -> None:
         if getattr(self, "_released", True):
             raise ShadelabError("Renderer already released")
+        if threading.get_ident() != self._thread:
+            raise ShadelabError(
+                f"Renderer was created on thread {self._thread} and used from thread {threading.get_ident()}: "
+                "a GL context is current on one thread at a time, so create one Renderer per thread"
+            )
 
     def release(self) -> None:
         """Release targets, buffers, programs and (if owned) the context; safe to call twice."""
