@@ -20,6 +20,7 @@ from .errors import (
     ShaderCompileError,
 )
 from .frame import Frame, to_pil, to_uint8
+from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
 from .montage import montage
 from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 from .lights import DirectionalLight, Material, PointLight, SpotLight
@@ -31,6 +32,9 @@ from .target import RenderTarget
 __version__ = "0.1.0"
 
 __all__ = [
+    "AmbientEffect",
+    "DiffuseEffect",
+    "SpecularEffect",
     "BasicEffect",
     "Camera",
     "Color",

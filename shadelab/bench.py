@@ -532,29 +532,23 @@ def image_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None
 
 
 def _reference_image(scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray | None, str]:
-    """The exact surface from ``shadelab.reference`` (float64), or (None, why not)."""
+    """The exact surface from ``shadelab.reference.render_analytic`` (float64 RGBA, alpha = coverage), or (None, why not)."""
     if scene.analytic is None:
         return None, "no analytic form (unlit scene)"
     try:
         from . import reference  # type: ignore[attr-defined]
+
+        surfaces = {"sphere": lambda: reference.analytic_sphere((0.0, 0.0, 0.0), 1.0),
+                    "plane": lambda: reference.analytic_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (2.0, 2.0))}
+        surf = surfaces[scene.analytic]()
+        out = reference.render_analytic(surf, scene.effect("phong"), tuple(size), camera=scene.camera(),
+                                        clear_color=(0.0, 0.0, 0.0, 0.0), dtype="f4")
     except Exception as exc:
-        return None, f"shadelab.reference unavailable ({type(exc).__name__})"
-    fn = getattr(reference, "render_analytic", None)
-    if fn is None:
-        return None, "shadelab.reference has no render_analytic"
-    cam = scene.camera()
-    effect = scene.effect("phong")
-    try:
-        out = fn(scene.analytic, effect, camera=cam, size=size)
-    except Exception as exc:
-        return None, f"render_analytic failed: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-    arr = getattr(out, "rgba", out)
-    arr = np.asarray(arr)
-    if arr.ndim != 3 or arr.shape[:2] != (size[1], size[0]):
-        return None, f"render_analytic returned shape {arr.shape}"
-    if arr.shape[2] == 3:
-        arr = np.concatenate([arr, np.ones(arr.shape[:2] + (1,))], axis=2)
-    return arr, "shadelab.reference.render_analytic"
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        return None, f"shadelab.reference unavailable or failed ({type(exc).__name__}: {msg})"
+    rgba = np.array(out.rgba, dtype=np.float64)
+    rgba[..., 3] = np.asarray(out.coverage, dtype=np.float64)
+    return rgba, "exact surface: shadelab.reference.render_analytic (float64 ray cast), interior pixels"
 
 
 # ---------------------------------------------------------------------------

@@ -13,7 +13,9 @@ Values are compared on a ``0..1`` scale: uint8 is divided by 255, uint16 by
 65535, floats are taken as they are.  Both images must have the same
 ``(H, W, C)`` shape.  Two integer images of the same kind are differenced in
 integers first, so a one-LSB difference is exactly ``1/255`` and compares
-equal to a threshold of ``1/255``.
+equal to a threshold of ``1/255``; thresholds and tolerances also allow a
+relative slack of 1e-9 so that ``k/255`` worked out from floats counts the
+same (a zero threshold stays exact).
 
 A ``mask`` is a boolean ``(H, W)`` array; metrics then count only the pixels
 where it is True (a mask selecting nothing is an error, not a silent pass).
@@ -237,6 +239,17 @@ def _absdiff(ra: _Loaded, rb: _Loaded) -> NDArray[np.float64]:
     return d
 
 
+#: Thresholds and tolerances are compared with this relative slack, so that a
+#: difference of k/255 worked out from floats (``a/255 - b/255``) still counts
+#: as k/255; zero stays exact.
+_REL_SLACK = 1e-9
+
+
+def _over(d: NDArray, t: float) -> NDArray[np.bool_]:
+    """``d > t`` allowing for rounding in how `d` was computed."""
+    return d > t * (1.0 + _REL_SLACK)
+
+
 def _check_mask(mask: object, hw: tuple[int, int], argname: str = "mask") -> NDArray[np.bool_] | None:
     if mask is None:
         return None
@@ -320,7 +333,7 @@ def fraction_over(a: object, b: object, threshold: float, mask: object = None) -
     t = _check_threshold(threshold)
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
-    over = _absdiff(ra, rb).max(axis=2) > t
+    over = _over(_absdiff(ra, rb).max(axis=2), t)
     return float(np.mean(over if m is None else over[m]))
 
 
@@ -390,7 +403,7 @@ def neighborhood_compare(a: object, b: object, threshold: float = DEFAULT_THRESH
 
 
 def _neighborhood(ra: _Loaded, rb: _Loaded, t: float, m: NDArray | None) -> NeighborhoodResult:
-    failed = (_best_neighbour_diff(ra, rb) > t) | (_best_neighbour_diff(rb, ra) > t)
+    failed = _over(_best_neighbour_diff(ra, rb), t) | _over(_best_neighbour_diff(rb, ra), t)
     if m is not None:
         failed &= m
     n_pixels = int(m.sum()) if m is not None else failed.size
@@ -433,7 +446,7 @@ def background_mask(img: object, clear_color: object, *, tolerance: float | None
     if tolerance is not None:
         tol = _check_threshold(tolerance)
         with np.errstate(invalid="ignore"):
-            return np.all(np.abs(_to_float(px, scale) - clear) <= tol, axis=2)
+            return np.all(np.abs(_to_float(px, scale) - clear) <= tol * (1.0 + _REL_SLACK), axis=2)
     if scale is None:
         return np.all(px == clear.astype(raw.dtype), axis=2)
     target = np.floor(np.clip(clear, 0.0, 1.0) * scale + 0.5)
@@ -631,7 +644,7 @@ def _compare(ra: _Loaded, rb: _Loaded, names: tuple[str, ...], t: float, m: NDAr
         elif n == "psnr":
             out[n] = _psnr_from_mse(_mse(d, m))
         elif n == "fraction":
-            over = d.max(axis=2) > t
+            over = _over(d.max(axis=2), t)
             out[n] = float(np.mean(over if m is None else over[m]))
         elif n == "neighborhood":
             out[n] = _neighborhood(ra, rb, t, m).fraction_failed
@@ -649,7 +662,8 @@ def _default_tolerance(metric: str) -> float:
 def _within(metric: str, value: float, tolerance: float) -> bool:
     if math.isnan(value):
         return False
-    return value >= tolerance if metric in HIGHER_IS_BETTER else value <= tolerance
+    slack = abs(tolerance) * _REL_SLACK if math.isfinite(tolerance) else 0.0
+    return value >= tolerance - slack if metric in HIGHER_IS_BETTER else value <= tolerance + slack
 
 
 @dataclass(frozen=True)

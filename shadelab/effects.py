@@ -128,6 +128,7 @@ class BasicEffect(Effect):
 
     def __init__(self, **kwargs: Any) -> None:
         self._dirty = EffectDirtyFlags.ALL
+        self._token = object()  # identity of this effect in program upload state
         self._version = 0
         self._world = _IDENTITY.copy()
         self._view = _IDENTITY.copy()
@@ -373,8 +374,11 @@ class BasicEffect(Effect):
         defines = self.defines(target)
         d, p, s = self.active_lights()
         lit = bool(defines["LIGHTING_ENABLED"])
-        light_state = tuple((id(l), l.version) for l in (*d, *p, *s))
-        state = (id(self), self._version, self.material.version, light_state, defines["VERTEX_COLOR_ENABLED"])
+        # The state holds the objects themselves (not id()s, which are reused after
+        # an object dies) plus their change counters.
+        light_state = tuple((l, l.version) for l in (*d, *p, *s))
+        state = (self._token, self._version, self.material, self.material.version, light_state,
+                 defines["VERTEX_COLOR_ENABLED"])
         if state == self._last_state and "uniforms" in self._cache and self._cache.get("defines") == defines:
             c = self._cache
             return PreparedDraw(c["key"], c["attributes"], c["uniforms"], c["flat"], state)

@@ -132,7 +132,7 @@ def assemble(
     chunks.append(f"#line {idx + 2} 0")
     included: set[str] = set()
     _expand(lines[idx + 1 :], idx + 2, 0, name, loader, out, included, chunks, [name], max_depth)
-    out.text = "\n".join(c for c in chunks if c != "") + "\n"
+    out.text = "\n".join(chunks) + "\n"
     return out
 
 

@@ -1,12 +1,11 @@
 """The course's three HLSL effects, ported to GLSL and usable as :class:`Effect` s.
 
-=====================  ==========================  =======================================
-class                  shaders                     colour (per vertex, world space)
-=====================  ==========================  =======================================
-:class:`AmbientEffect`   ``ambient_effect.*``      ``k_a C_a``
-:class:`DiffuseEffect`   ``diffuse_effect.*``      ``k_a C_a + max(N.L, 0) C_d``
-:class:`SpecularEffect`  ``specular_effect.*``     ``... + [N.L > 0] max(R.E, 0)^p k_s C_s``
-=====================  ==========================  =======================================
+Each class names its shader pair and computes, per vertex in world space::
+
+    AmbientEffect   (ambient_effect.vert/.frag)   colour = k_a C_a
+    DiffuseEffect   (diffuse_effect.vert/.frag)   colour = k_a C_a + max(N.L, 0) C_d
+    SpecularEffect  (specular_effect.vert/.frag)  colour = k_a C_a + max(N.L, 0) C_d
+                                                         + [N.L > 0] max(R.E, 0)^p k_s C_s
 
 with ``k_a`` = ``ambient_intensity``, ``C_a`` = ``ambient_color``, ``C_d`` =
 ``diffuse_color``, ``L = -normalize(light_direction)``, ``N`` the world normal
@@ -70,7 +69,7 @@ class HlslDirtyFlags(enum.Flag):
     ALL = WORLD | VIEW | PROJECTION | MATERIAL | LIGHT | EYE
 
 
-def _unit(name: str, v: tuple[float, float, float]) -> NDArray[np.float64]:
+def _unit(v: tuple[float, float, float]) -> NDArray[np.float64]:
     """``v`` normalised in float64 without overflow or underflow (v is finite and non-zero)."""
     a = np.asarray(v, dtype=np.float64)
     a = a / np.max(np.abs(a))
@@ -312,7 +311,7 @@ class DiffuseEffect(AmbientEffect):
         if dirty & HlslDirtyFlags.MATERIAL:
             u["diffuse_color"] = as_f4(self._diffuse_color)
         if dirty & HlslDirtyFlags.LIGHT:
-            u["light_direction"] = as_f4(_unit("light_direction", self._light_direction))
+            u["light_direction"] = as_f4(_unit(self._light_direction))
 
     def _repr_fields(self) -> str:
         return (f"{super()._repr_fields()}, diffuse_color={self._diffuse_color}, "

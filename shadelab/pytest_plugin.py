@@ -57,9 +57,9 @@ FORMATS = ("png", "npy")
 _NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
 _REPORT_METRICS = ("max_abs", "mean_abs", "rmse", "psnr")
 
-_registry_key = pytest.StashKey[dict]()
+_session_written_key = pytest.StashKey[set]()
 _written_key = pytest.StashKey[list]()
-_fixture_key = pytest.StashKey["ImageRegression"]()
+_call_passed_key = pytest.StashKey[bool]()
 
 
 class ImageComparisonFailure(AssertionError):
@@ -87,7 +87,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.stash[_registry_key] = {}
+    config.stash[_session_written_key] = set()
     config.stash[_written_key] = []
 
 
@@ -101,16 +101,10 @@ def pytest_report_header(config: pytest.Config) -> list[str] | None:
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Any:
     outcome = yield
     rep = outcome.get_result()
-    if call.when != "call" or not rep.passed:
-        return
-    reg = item.stash.get(_fixture_key, None)
-    if reg is not None and reg.n_checks == 0:
-        rep.outcome = "failed"
-        rep.longrepr = (
-            f"{item.nodeid}: the image_regression fixture was requested but "
-            "image_regression.check(...) was never called, so nothing was compared; "
-            "call it with the rendered image or drop the fixture"
-        )
+    if rep.when == "call":
+        # Read by image_regression's teardown: only a test body that passed is
+        # blamed for never calling check().
+        item.stash[_call_passed_key] = rep.passed
 
 
 def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pytest.Config) -> None:
@@ -140,14 +134,21 @@ def image_regression_renderer() -> Any:
 
 
 @pytest.fixture
-def image_regression(request: pytest.FixtureRequest, image_regression_renderer: Any) -> ImageRegression:
+def image_regression(request: pytest.FixtureRequest, image_regression_renderer: Any) -> Any:
     """Compare images with baselines: ``image_regression.check(actual, name)``.
 
-    A test that requests this fixture and never calls ``check`` fails.
+    A test that requests this fixture and never calls ``check`` (in its body or
+    in the teardown of a fixture built on this one) fails at teardown.
     """
     reg = ImageRegression(request, default_renderer=image_regression_renderer)
-    request.node.stash[_fixture_key] = reg
-    return reg
+    yield reg
+    if reg.n_checks == 0 and request.node.stash.get(_call_passed_key, False):
+        pytest.fail(
+            f"{request.node.nodeid}: the image_regression fixture was requested but "
+            "image_regression.check(...) was never called, so nothing was compared; "
+            "call it with the rendered image or drop the fixture",
+            pytrace=False,
+        )
 
 
 # --------------------------------------------------------------------------- #
@@ -160,7 +161,9 @@ class ImageCheck:
     ``status`` is ``"matched"`` (compared and within tolerance), ``"added"``
     (baseline was missing and got written), ``"regenerated"`` (baseline
     overwritten by ``--shadelab-regen``) or ``"unchanged"`` (``--shadelab-regen``
-    found the baseline and sidecar already holding exactly this).  ``method`` is ``"exact"``, ``"threshold"`` or
+    found the baseline and sidecar already holding exactly this).  Under
+    ``--shadelab-regen`` a baseline is written once per session: later checks
+    of the same name are compared with it.  ``method`` is ``"exact"``, ``"threshold"`` or
     ``"neighborhood"`` (None when nothing was compared).
     """
 
@@ -177,7 +180,6 @@ class ImageRegression:
         self._request = request
         self._default_renderer = default_renderer
         self._auto_names = 0
-        self._names: set[str] = set()
         self.n_checks = 0
         #: Folder holding this test module's baselines; assign to change it.
         self.baseline_dir: Path = _default_baseline_dir(Path(str(request.path)))
@@ -213,13 +215,6 @@ class ImageRegression:
             self._auto_names += 1
             base = _test_name(self._request.node)
             name = base if self._auto_names == 1 else f"{base}_{self._auto_names}"
-        else:
-            _check_name(name)
-        if name in self._names:
-            raise InvalidArgumentError(
-                f"image_regression.check: name {name!r} used twice in this test; give each check its own name"
-            )
-        self._names.add(name)
         if renderer is None and not _has_renderer(actual):
             renderer = self._default_renderer
         return assert_image_matches(actual, name, baseline_dir=self.baseline_dir, request=self._request,
@@ -278,26 +273,21 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     sidecar = baseline_dir / f"{name}.json"
     here = config.invocation_params.dir if config is not None else Path.cwd()
 
-    if request is not None:
-        reg = config.stash.get(_registry_key, None)
-        if reg is not None:
-            key = str((baseline_dir / name).resolve())  # png and npy share the .json
-            other = reg.setdefault(key, request.node.nodeid)
-            if other != request.node.nodeid:
-                raise InvalidArgumentError(
-                    f"baseline {_display(baseline, here)} is checked by both {other} and "
-                    f"{request.node.nodeid}; give the checks different names"
-                )
+    # Baselines this session already wrote: a later check of the same name (in
+    # this test or another) is compared with it instead of overwriting it.
+    session_written = config.stash.get(_session_written_key, set()) if config is not None else set()
+    key = str(baseline.resolve())
 
     _clear_results(result_dir, name)
 
-    if regen:
+    if regen and key not in session_written:
         existed = baseline.is_file()
         old = _load_baseline(baseline, fmt) if existed else None
         if old is not None and old.dtype == image.dtype and _equal(old, image) \
                 and _read_sidecar(sidecar) == meta:
             return ImageCheck("unchanged", baseline)
         _write_baseline(baseline, sidecar, image, meta, fmt)
+        session_written.add(key)
         status = "regenerated" if existed else "added"
         _note_written(config, status, baseline)
         return ImageCheck(status, baseline)
@@ -305,6 +295,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     if not baseline.is_file():
         if add_missing:
             _write_baseline(baseline, sidecar, image, meta, fmt)
+            session_written.add(key)
             _note_written(config, "added", baseline)
             return ImageCheck("added", baseline)
         written = _write_image(result_dir / f"{name}{suffix}", image, fmt)
@@ -347,7 +338,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
 
     d = _cmp._absdiff(ra, rb).max(axis=2)
     n_px = d.size if m is None else int(m.sum())
-    differing = d > t if method != "exact" else d > 0
+    differing = _cmp._over(d, t) if method != "exact" else d > 0
     if method == "neighborhood":
         differing = nb.failed_mask
     if m is not None:

@@ -160,6 +160,18 @@ def test_uint8_lsb_is_exact():
     assert cmp.psnr(a, b) == pytest.approx(10 * math.log10(255**2 / 2.5))
 
 
+def test_lsb_thresholds_hold_for_float_inputs_too():
+    # 33/255 - 32/255 in float64 is a hair over 1/255; it must still count as one step.
+    assert 33 / 255 - 32 / 255 > 1 / 255
+    u8 = np.arange(0, 254, dtype=np.uint8)[None, :]
+    f = (u8.astype(np.float64) + 1) / 255  # every pixel exactly one step brighter
+    assert cmp.fraction_over(u8, f, 1 / 255) == 0.0
+    assert cmp.fraction_over(u8, f, 0.9 / 255) == 1.0
+    assert cmp.neighborhood_compare(u8, f, 1 / 255).passed
+    assert cmp.check_images(u8, f, tolerance=1 / 255).passed
+    assert not cmp.check_images(u8, f, tolerance=0.0).passed
+
+
 def test_png_and_float_compare_on_one_scale():
     u8 = np.array([[0, 255]], np.uint8)
     f = np.array([[0.0, 0.5]])

@@ -586,10 +586,6 @@ def test_folded_ambient_follows_a_changed_diffuse(renderer):
     assert entry.uploads == before + 2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BasicEffect.prepare keys its state on id(self) and id(light): a new effect at the address of a "
-    "collected one, with the same version counters, is taken for it and its uniforms are not uploaded "
-    "(shadelab/effects.py, BasicEffect.prepare: use a per-instance token object instead of id)"))
 def test_new_effect_never_inherits_a_dead_effects_uniforms(make_renderer):
     r = make_renderer((8, 8), dtype="f4")
     got = []
@@ -600,11 +596,6 @@ def test_new_effect_never_inherits_a_dead_effects_uniforms(make_renderer):
     assert got == [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BasicEffect.prepare's state holds material.version but not which Material: assigning a new "
-    "Material whose version equals the old one's (e.g. both fresh, version 0) is not seen and the old "
-    "uniforms stay (shadelab/effects.py, BasicEffect.prepare: put the material object itself, or a "
-    "per-assignment counter, into the state)"))
 def test_assigning_a_new_material_is_seen(make_renderer):
     r = make_renderer((8, 8), dtype="f4")
     e = s.BasicEffect()

@@ -285,19 +285,51 @@ def test_different_mesa_version_counts_as_another_renderer(project):
 # --------------------------------------------------------------------------- #
 # The fixture itself
 # --------------------------------------------------------------------------- #
-def test_unused_fixture_fails(pytester):
+def test_unused_fixture_fails_at_teardown(pytester):
     pytester.makepyfile(test_unused="""
+        import pytest
+
         def test_forgot(image_regression):
             assert 1 + 1 == 2
 
         def test_fails_anyway(image_regression):
             assert False, "boom"
+
+        def test_skipped(image_regression):
+            pytest.skip("not today")
     """)
-    res = pytester.runpytest(*_plugin_args())
-    res.assert_outcomes(failed=2)
-    res.stdout.fnmatch_lines(["*image_regression fixture was requested but image_regression.check(...) "
-                              "was never called*"])
-    assert "boom" in res.stdout.str()  # the real failure is not replaced
+    res = pytester.runpytest(*_plugin_args(), "-rA")
+    # test_forgot's body passes, then its teardown errors; the real failure and
+    # the skip are left as they are, not buried under a second complaint.
+    res.assert_outcomes(passed=1, errors=1, failed=1, skipped=1)
+    res.stdout.fnmatch_lines([
+        "*ERROR at teardown of test_forgot*",
+        "*test_unused.py::test_forgot: the image_regression fixture was requested but "
+        "image_regression.check(...) was never called*",
+    ])
+    out = res.stdout.str()
+    assert "boom" in out
+    assert "ERROR at teardown of test_fails_anyway" not in out
+    assert "ERROR at teardown of test_skipped" not in out
+
+
+def test_check_from_a_fixture_teardown_counts(pytester):
+    pytester.makepyfile(test_deferred="""
+        import numpy as np
+        import pytest
+
+        @pytest.fixture
+        def snapshots(image_regression):
+            images = []
+            yield images
+            for i, img in enumerate(images):
+                image_regression.check(img, f"shot{i}")
+
+        def test_collects(snapshots):
+            snapshots.append(np.zeros((2, 2), np.uint8))
+    """)
+    pytester.runpytest(*_plugin_args(), "--shadelab-add-missing").assert_outcomes(passed=1)
+    assert (pytester.path / "baseline_images" / "test_deferred" / "shot0.png").is_file()
 
 
 def test_frame_supplies_renderer_and_default_name_is_the_test(pytester):
@@ -376,24 +408,39 @@ def test_npy_format_keeps_floats(pytester):
     assert {"hdr.npy", "hdr-expected.npy", "hdr-failed-diff.png", "hdr.png", "hdr-expected.png"} <= names
 
 
-def test_same_name_in_two_tests_is_an_error(pytester):
-    pytester.makepyfile(test_dup="""
-        import numpy as np
+SHARED = """
+import numpy as np
 
-        def test_a(image_regression):
-            image_regression.check(np.zeros((2, 2), np.uint8), "shared")
+def image(value):
+    return np.full((2, 2), value, np.uint8)
 
-        def test_b(image_regression):
-            image_regression.check(np.zeros((2, 2), np.uint8), "shared")
+def test_one_thread(image_regression):
+    image_regression.check(image({a}), "shared")
 
-        def test_twice(image_regression):
-            image_regression.check(np.zeros((2, 2), np.uint8), "x")
-            image_regression.check(np.zeros((2, 2), np.uint8), "x")
-    """)
+def test_four_threads(image_regression):
+    image_regression.check(image({b}), "shared")
+    image_regression.check(image({b}), "shared")  # the same name twice in one test is fine too
+"""
+
+
+def test_tests_may_share_a_baseline(pytester):
+    pytester.makepyfile(test_shared=SHARED.format(a=7, b=7))
     res = pytester.runpytest(*_plugin_args(), "--shadelab-add-missing")
-    res.assert_outcomes(passed=1, failed=2)
-    res.stdout.fnmatch_lines(["*is checked by both test_dup.py::test_a and test_dup.py::test_b*"])
-    res.stdout.fnmatch_lines(["*name 'x' used twice in this test*"])
+    res.assert_outcomes(passed=2)
+    assert res.stdout.str().count("added: baseline_images/test_shared/shared.png") == 1
+    pytester.runpytest(*_plugin_args()).assert_outcomes(passed=2)
+    pytester.runpytest(*_plugin_args(), "--shadelab-regen").assert_outcomes(passed=2)
+
+
+def test_regen_writes_a_shared_baseline_once_and_compares_the_rest(pytester):
+    pytester.makepyfile(test_shared=SHARED.format(a=7, b=9))
+    res = pytester.runpytest(*_plugin_args(), "--shadelab-regen")
+    # The first check writes it; the second test, disagreeing, fails instead of
+    # silently overwriting what the first one wrote.
+    res.assert_outcomes(passed=1, failed=1)
+    res.stdout.fnmatch_lines(["*test_four_threads*", "*does not match its baseline*"])
+    with Image.open(pytester.path / "baseline_images" / "test_shared" / "shared.png") as im:
+        assert np.asarray(im)[0, 0].tolist() == [7, 7, 7, 255]
 
 
 def test_bad_name_is_an_error(pytester):

@@ -14,8 +14,11 @@ Three kinds of test (DESIGN.md section 4):
 
 Tolerances (Mesa llvmpipe, measured; see ``F4_RTOL`` below):
 
-* f4: |gpu - ref| <= F4_RTOL |ref| + F4_ATOL  (2e-5 relative, 1e-6 absolute;
-  llvmpipe's worst case over these scenes is ~6e-6 relative, in per-pixel Phong);
+* f4: |gpu - ref| <= rtol |ref| + F4_ATOL with rtol = max(F4_RTOL, F4_RTOL_PER_POWER * p)
+  (2e-5 relative, 1e-6 absolute; llvmpipe's worst case over these scenes is ~6e-6
+  relative, per-pixel Phong with p = 128).  A specular term x^p turns a relative
+  error dx of N.H or R.V into p dx, so the bound widens with the specular power p
+  (p = 1e4 needs ~2.5e-5, the bound gives 1e-3);
 * u1: 1 LSB of the reference quantised with floor(255 x + 1/2);
 * f2: 2**-10 relative on top of the f4 bound -- llvmpipe converts float32 to
   float16 by truncation (round toward zero), an error of up to 1 ulp = 2**-10
@@ -55,6 +58,7 @@ from shadelab.reference import (
 )
 
 F4_RTOL = 2e-5
+F4_RTOL_PER_POWER = 1e-7      # ~2 float32 unit roundoffs of N.H per unit of specular power
 F4_ATOL = 1e-6
 F2_RTOL = 2.0 ** -10
 U1_LSB = 1
@@ -69,10 +73,10 @@ def gpu_depth(frame: s.Frame) -> np.ndarray:
     return np.asarray(frame.depth, dtype=np.float64)
 
 
-def tolerance(ref: np.ndarray, dtype: str) -> np.ndarray:
-    """Per-channel allowed |gpu - ref| for float targets."""
+def tolerance(ref: np.ndarray, dtype: str, power: float = 0.0) -> np.ndarray:
+    """Per-channel allowed |gpu - ref| for float targets (``power``: the largest specular power drawn)."""
     a = np.abs(ref)
-    tol = F4_RTOL * a + F4_ATOL
+    tol = max(F4_RTOL, F4_RTOL_PER_POWER * power) * a + F4_ATOL
     if dtype == "f2":
         tol = tol + F2_RTOL * a
     return tol
@@ -90,7 +94,8 @@ def neighborhood_pass(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
     return ok
 
 
-def compare_to_reference(frame: s.Frame, depth: np.ndarray, ref, dtype: str, label: str = "") -> dict:
+def compare_to_reference(frame: s.Frame, depth: np.ndarray, ref, dtype: str, label: str = "",
+                         power: float = 0.0) -> dict:
     """Interior pixels tight, edge pixels by neighbourhood; returns stats (and asserts)."""
     gpu_cov = depth < 1.0
     interior = interior_mask(ref.triangle_id) & gpu_cov & ref.coverage
@@ -105,7 +110,7 @@ def compare_to_reference(frame: s.Frame, depth: np.ndarray, ref, dtype: str, lab
     else:
         g = frame.rgba.astype(np.float64)
         diff = np.abs(g - ref.rgba)
-        excess = diff / tolerance(ref.rgba, dtype)
+        excess = diff / tolerance(ref.rgba, dtype, power)
         bad = np.any(excess > 1.0, axis=-1) & interior
         stats = {"interior_max_abs": float(diff[interior].max(initial=0.0)),
                  "interior_max_tol_ratio": float(excess[interior].max(initial=0.0)),
@@ -440,15 +445,38 @@ def test_interior_mask():
 
 
 def test_near_plane_clipping_reference_exact():
-    # a floor running from behind the eye to far in front: clipped at the near plane, the colour of
-    # every pixel is the linear colour function at the hit point (clip-space linear attributes)
+    # a floor running from behind the eye to far in front, seen steeply from above with a far-out near
+    # plane: the near plane cuts a visible hole in it.  Coverage must be exactly the pixels whose ray
+    # hits the floor triangle at a view depth >= near (by hand), and the colour of every pixel the
+    # linear colour function at the hit point (attributes linear in clip space)
     pos = np.array([[-3.0, -0.5, 4.0], [3.0, -0.5, 4.0], [0.0, -0.5, -8.0]])
     fcol = lambda p: np.c_[(p[:, 0] + 3) / 6, (p[:, 2] + 8) / 12, np.full(len(p), 0.25), np.ones(len(p))]
     m = s.Mesh(pos, np.array([[0, 1, 2]]), colors=fcol(pos))
-    cam = s.Camera(eye=(0, 0, 1.0), target=(0, -0.2, 0), near=0.3, far=50.0)
+    near = 0.9
+    cam = s.Camera(eye=(0, 0, 1.0), target=(0, -0.6, 0), near=near, far=50.0)
     ref = render_reference(m, s.BasicEffect(vertex_color_enabled=True), SIZE, camera=cam)
-    assert ref.coverage[-1].all()            # the bottom row is covered: the near clip keeps the floor up to the eye
     assert np.all(ref.depth[ref.coverage] >= 0.0) and np.all(ref.depth[ref.coverage] <= 1.0)
+    fwd = np.array([0.0, -0.6, -1.0]) / np.linalg.norm([0.0, -0.6, -1.0])
+    # every pixel centre's world ray, by hand (vectorised centre_ray)
+    w, h = SIZE
+    yy, xx = np.mgrid[0:h, 0:w]
+    ndc = np.stack([2.0 * (xx + 0.5) / w - 1.0, 1.0 - 2.0 * (yy + 0.5) / h], -1).reshape(-1, 2)
+    inv = np.linalg.inv(cam.view @ cam.projection_for(w / h))
+    a = np.c_[ndc, -np.ones(len(ndc)), np.ones(len(ndc))] @ inv
+    b = np.c_[ndc, np.ones(len(ndc)), np.ones(len(ndc))] @ inv
+    o, d = a[:, :3] / a[:, 3:], b[:, :3] / b[:, 3:] - a[:, :3] / a[:, 3:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hit = o + ((-0.5 - o[:, 1]) / d[:, 1])[:, None] * d
+    t2 = pos[:, [0, 2]]
+    q = hit[:, [0, 2]]
+    sg = np.stack([(t2[(k + 1) % 3, 0] - t2[k, 0]) * (q[:, 1] - t2[k, 1])
+                   - (t2[(k + 1) % 3, 1] - t2[k, 1]) * (q[:, 0] - t2[k, 0]) for k in range(3)], 1)
+    inside = (d[:, 1] < 0) & (np.all(sg > 0, axis=1) | np.all(sg < 0, axis=1))
+    view_depth = (hit - np.array([0.0, 0.0, 1.0])) @ fwd
+    want = (inside & (view_depth >= near)).reshape(h, w)
+    cut = int((inside & (view_depth < near)).sum())
+    assert cut > 200                                        # the near plane really removes part of the floor
+    assert int((want != ref.coverage).sum()) <= 3, int((want != ref.coverage).sum())   # boundary centres only
     ys, xs = np.nonzero(ref.coverage)
     for y, x in zip(ys[::11], xs[::11]):
         o, d = centre_ray(cam, SIZE, x + 0.5, y + 0.5)
@@ -619,7 +647,9 @@ def test_gpu_matches_reference_features(make_renderer, name):
         f = r.render(mesh, e, camera=cam, with_depth=True)
         ref = render_reference(mesh, e, SIZE, camera=cam)
     assert np.isfinite(f.rgba).all()
-    compare_to_reference(f, gpu_depth(f), ref, "f4", name)
+    effects = [e] if e is not None else [pe for _, pe in mesh]
+    power = max(x.specular_power for x in effects)
+    compare_to_reference(f, gpu_depth(f), ref, "f4", name, power)
 
 
 @pytest.mark.parametrize("hdr", [False, True])
