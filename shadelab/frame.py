@@ -50,6 +50,7 @@ class Frame:
     dtype: str
     samples: int = 0
     variants: tuple = ()
+    mesa_version: str | None = None
     _depth: NDArray | None = field(default=None, repr=False)
     _linear_depth: NDArray | None = field(default=None, repr=False)
 
@@ -84,4 +85,4 @@ class Frame:
     @property
     def metadata(self) -> dict[str, Any]:
         return {"renderer": self.renderer, "backend": self.backend, "size": list(self.size),
-                "dtype": self.dtype, "samples": self.samples}
+                "dtype": self.dtype, "samples": self.samples, "mesa_version": self.mesa_version}

@@ -281,13 +281,13 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     _clear_results(result_dir, name)
 
     if regen and key not in session_written:
+        session_written.add(key)
         existed = baseline.is_file()
         old = _load_baseline(baseline, fmt) if existed else None
         if old is not None and old.dtype == image.dtype and _equal(old, image) \
                 and _read_sidecar(sidecar) == meta:
             return ImageCheck("unchanged", baseline)
         _write_baseline(baseline, sidecar, image, meta, fmt)
-        session_written.add(key)
         status = "regenerated" if existed else "added"
         _note_written(config, status, baseline)
         return ImageCheck(status, baseline)

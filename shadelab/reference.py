@@ -532,7 +532,9 @@ def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None
 # =============================================================================
 
 def _draw_pairs(mesh: Any, effect: Any) -> list[tuple[Any, BasicEffect]]:
-    if isinstance(mesh, (list, tuple)) and effect is None:
+    if isinstance(mesh, (list, tuple)) and effect is not None:
+        raise InvalidArgumentError("effect: pass either (mesh, effect) or a list of (mesh, effect) pairs, not both")
+    if isinstance(mesh, (list, tuple)):
         pairs = []
         for i, pair in enumerate(mesh):
             if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
@@ -550,6 +552,8 @@ def _draw_pairs(mesh: Any, effect: Any) -> list[tuple[Any, BasicEffect]]:
 
 
 def _check_common(size: Any, dtype: str) -> tuple[int, int]:
+    if size is None:
+        raise InvalidArgumentError("size: expected (width, height), got None")
     w, h = check_size(size)
     if dtype not in DTYPES:
         raise InvalidArgumentError(f"dtype: expected one of {', '.join(map(repr, DTYPES))}, got {dtype!r}")
@@ -722,20 +726,30 @@ def _rasterize(tris: _Tris, W: int, H: int, subpixel_bits: int | None,
     vx = [x0, x1, x2]
     vy = [y0, y1, y2]
 
+    # work records (triangle, first row, rows), in triangle order; a bounding box larger than a
+    # chunk is split into bands of rows so that no chunk holds more than ~chunk_pixels candidates
     order = np.flatnonzero(count > 0)
-    csum = np.cumsum(count[order])
+    rows_per = np.maximum(1, chunk_pixels // np.maximum(nx[order], 1))
+    nbands = -(-ny[order] // rows_per)
+    rec_t = np.repeat(order, nbands)
+    band = np.arange(len(rec_t)) - np.repeat(np.cumsum(nbands) - nbands, nbands)
+    rp = np.repeat(rows_per, nbands)
+    rec_y0 = iy0[rec_t] + band * rp
+    rec_ny = np.minimum(rp, iy1[rec_t] - rec_y0 + 1)
+    rec_cnt = nx[rec_t] * rec_ny
+    csum = np.cumsum(rec_cnt)
     start = 0
-    while start < len(order):
+    while start < len(rec_t):
         base = csum[start - 1] if start else 0
         stop = int(np.searchsorted(csum, base + chunk_pixels, side="right"))
         stop = max(stop, start + 1)
-        ids = order[start:stop]
-        cnt = count[ids]
-        t = np.repeat(ids, cnt)
+        cnt = rec_cnt[start:stop]
+        r_i = np.repeat(np.arange(start, stop), cnt)
+        t = rec_t[r_i]
         offs = np.repeat(np.cumsum(cnt) - cnt, cnt)
         local = np.arange(len(t)) - offs
         px = ix0[t] + local % nx[t]
-        py = iy0[t] + local // nx[t]
+        py = rec_y0[r_i] + local // nx[t]
         cx = (px + 0.5) * unit
         cy = (py + 0.5) * unit
         ok = np.ones(len(t), dtype=bool)
@@ -857,7 +871,7 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
 
 
 def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: BasicEffect | None = None,
-                     size: tuple[int, int] = (64, 64), *, camera: Camera | None = None,
+                     size: tuple[int, int] | None = None, *, camera: Camera | None = None,
                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), dtype: str = "f4", hdr: bool = False,
                      subpixel_bits: int | None = SUBPIXEL_BITS) -> ReferenceFrame:
     """Render like :meth:`Renderer.render`, in float64 NumPy (no GL).
@@ -866,8 +880,10 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     ----------
     mesh, effect
         A :class:`Mesh` and a :class:`BasicEffect`, or a list of (mesh, effect)
-        pairs (``effect=None``) drawn in order with the depth test.
+        pairs (``effect=None``) drawn in order with the depth test:
+        ``render_reference(pairs, size=(w, h))``.
     size : (width, height)
+        Required.
     camera : Camera, optional
         Sets each effect's ``view`` and ``projection`` (for the aspect
         ``width / height``), as the renderer does.
@@ -1166,6 +1182,7 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
         defs = e.defines(target)
         wv = np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)
         proj = np.asarray(e.projection, dtype=np.float64)
+        nmat = _normal_matrix(wv)       # also: a singular world cannot place an analytic surface
         o_v, d_v = _pixel_rays(proj, W, H, sx, sy)
         inv_wv = np.linalg.inv(wv)
         o_o = np.concatenate([o_v, np.ones((n, 1))], axis=1) @ inv_wv
@@ -1182,12 +1199,12 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
         best_z[win] = z[win]
         Pw = P[win]
         if defs["LIGHTING_ENABLED"]:
-            N = safe_normalize(n_obj[win] @ _normal_matrix(wv))
+            N = safe_normalize(n_obj[win] @ nmat)
             m = effect_material(e)
             rgb = shade(Pw, N, m, lighting_state(e, target))
             c = np.concatenate([rgb, np.full((len(Pw), 1), m.alpha)], axis=1)
         else:
-            N = safe_normalize(n_obj[win] @ np.linalg.inv(wv[:3, :3]).T)
+            N = safe_normalize(n_obj[win] @ nmat)
             mat = e.material
             base = np.append(_a3(mat.diffuse_color) + _a3(mat.emissive_color), float(mat.alpha))
             c = np.broadcast_to(base, (len(Pw), 4)).copy()
@@ -1201,7 +1218,7 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
 
 
 def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, BasicEffect]],
-                    effect: BasicEffect | None = None, size: tuple[int, int] = (64, 64), *,
+                    effect: BasicEffect | None = None, size: tuple[int, int] | None = None, *,
                     camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                     dtype: str = "f4", hdr: bool = False, supersample: int = 1) -> ReferenceFrame:
     """Ray-cast exact surfaces in float64 and light every hit per pixel with :func:`shade`.

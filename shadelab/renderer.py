@@ -375,8 +375,9 @@ class Renderer:
         if with_depth:
             depth = tgt.read_depth()
             lin = _linear_depth(depth, pairs[0][1] if pairs else None, self.reversed_z)
-        return Frame(rgba, self.context.info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
-                     tuple(variants), depth, lin)
+        info = self.context.info
+        return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
+                     tuple(variants), info.mesa_version, depth, lin)
 
     def _upload(self, entry: _Program, p: PreparedDraw) -> None:
         if entry.last_state == p.state:

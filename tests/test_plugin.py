@@ -441,6 +441,10 @@ def test_regen_writes_a_shared_baseline_once_and_compares_the_rest(pytester):
     res.stdout.fnmatch_lines(["*test_four_threads*", "*does not match its baseline*"])
     with Image.open(pytester.path / "baseline_images" / "test_shared" / "shared.png") as im:
         assert np.asarray(im)[0, 0].tolist() == [7, 7, 7, 255]
+    # Again, now that the first check finds its baseline unchanged: still no overwrite.
+    pytester.runpytest(*_plugin_args(), "--shadelab-regen").assert_outcomes(passed=1, failed=1)
+    with Image.open(pytester.path / "baseline_images" / "test_shared" / "shared.png") as im:
+        assert np.asarray(im)[0, 0].tolist() == [7, 7, 7, 255]
 
 
 def test_bad_name_is_an_error(pytester):

@@ -495,6 +495,14 @@ def test_reference_validates_like_renderer():
         render_reference(s.uv_sphere(4, 8), s.BasicEffect(), SIZE, dtype="f8")
     with pytest.raises(s.InvalidArgumentError, match="vertex colours"):
         render_reference(s.uv_sphere(4, 8), s.BasicEffect(vertex_color_enabled=True), SIZE)
+    with pytest.raises(s.InvalidArgumentError, match="not both"):
+        render_reference([(s.uv_sphere(4, 8), s.BasicEffect())], s.BasicEffect(), SIZE)
+    with pytest.raises(s.InvalidArgumentError, match="size"):
+        render_reference(s.uv_sphere(4, 8), s.BasicEffect())
+    with pytest.raises(s.InvalidArgumentError, match="singular"):
+        e2 = s.BasicEffect(lighting_enabled=True)
+        e2.world = np.diag([1.0, 1.0, 0.0, 1.0])
+        render_analytic(analytic_sphere(), e2, SIZE)
 
 
 def test_output_clamps_per_dtype():
@@ -579,7 +587,7 @@ def _vc_mesh() -> s.Mesh:
 
 
 def _scenario(name: str):
-    """(mesh or list of pairs, effect or None) for the feature scenarios below."""
+    """(mesh or list of pairs, effect or None, camera or None) for the feature scenarios below."""
     m = _vc_mesh()
     e = s.BasicEffect(lighting_enabled=True, shading="gouraud")
     if name.startswith("vertex_color"):
@@ -612,12 +620,41 @@ def _scenario(name: str):
         e1 = s.BasicEffect(lighting_enabled=True, shading="phong")
         e2 = s.BasicEffect(lighting_enabled=True, shading="flat", diffuse_color=(1, 0.2, 0.2))
         e2.world = np.array([[0.7, 0, 0, 0], [0, 0.7, 0, 0], [0, 0, 0.7, 0], [0.6, 0.2, 0.4, 1]])
-        return [(m, e1), (s.cube(), e2)], None
+        return [(m, e1), (s.cube(), e2)], None, None
     elif name.startswith("power"):
         p = float(name.split(":")[1])
         e = s.BasicEffect(lighting_enabled=True, shading="phong", specular_power=p)
         e.directional_light0.direction = (-0.2, -0.3, -1)
         e.directional_light0.specular_color = (0.5, 0.5, 0.5)
+    elif name.startswith("normals_scaled"):
+        k = float(name.split(":")[1])
+        m = m.with_normals(m.normals.astype(np.float64) * k)     # 1e-20, 1e20 and 0 (zero normals)
+        e = s.BasicEffect(lighting_enabled=True, shading=name.split(":")[2], ambient_light_color=(0.2, 0.2, 0.2))
+        e.directional_light0.specular_color = (1, 1, 1)
+        # not the default (0, -1, 0): that puts the sphere's equator ring exactly on the terminator, where
+        # the [N.L > 0] specular step flips on float32 noise in either implementation
+        e.directional_light0.direction = (0.3, -1.0, -0.4)
+    elif name == "degenerate_faces_flat":
+        idx = m.indices.copy()
+        idx[::3, 2] = idx[::3, 1]
+        m = s.Mesh(m.positions, idx, normals=m.normals)
+        e = s.BasicEffect(lighting_enabled=True, shading="flat", ambient_light_color=(0.2, 0.2, 0.2))
+    elif name.startswith("spot_cutoff"):
+        e = s.BasicEffect(lighting_enabled=True, shading="gouraud")
+        e.directional_light0.enabled = False
+        e.spot_lights.append(s.SpotLight(position=(0, 0, 3), direction=(0, -0.1, -1),
+                                         cutoff=float(name.split(":")[1]), exponent=1.0))
+    elif name == "far_from_origin_world":
+        # the world matrix carries the offset: world @ view is folded in float64, so float32 stays exact
+        off = np.array([1e4, -2e4, 5e3])
+        e = s.BasicEffect(lighting_enabled=True, shading="phong")
+        e.world = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [*off, 1.0]])
+        e.point_lights.append(s.PointLight(position=tuple(off + [1, 1, 2])))
+        return m, e, s.Camera(eye=tuple(off + [0, 0.5, 3]), target=tuple(off))
+    elif name == "orthographic":
+        e = s.BasicEffect(lighting_enabled=True, shading="phong")
+        e.directional_light0.specular_color = (1, 1, 1)
+        return m, e, s.Camera(eye=(0, 0.5, 3), ortho_height=3.0)
     elif name == "light_on_surface_and_spot_cones":
         e = s.BasicEffect(lighting_enabled=True, shading="gouraud")
         e.directional_light0.enabled = False
@@ -625,21 +662,24 @@ def _scenario(name: str):
         e.spot_lights.append(s.SpotLight(position=(0, 0, 3), direction=(0, 0, -1), cutoff=180.0))
         e.spot_lights.append(s.SpotLight(position=(0, 2, 0), direction=(0, -1, 0), cutoff=90.0, exponent=2.0,
                                          diffuse_color=(0.3, 0.2, 0.1)))
-    return m, e
+    return m, e, None
 
 
 SCENARIOS = ["vertex_color:1:flat", "vertex_color:1:gouraud", "vertex_color:1:phong",
              "vertex_color:2:gouraud", "vertex_color:2:phong",
              "unlit:flat", "unlit:gouraud", "fog:linear", "fog:exp", "fog:exp2",
              "viewer:local", "viewer:infinite", "default_rig_nonuniform_world", "mirrored_world",
-             "two_draws", "power:0", "power:0.001", "power:128", "power:10000", "light_on_surface_and_spot_cones"]
+             "two_draws", "power:0", "power:0.001", "power:128", "power:10000", "light_on_surface_and_spot_cones",
+             "normals_scaled:1e-20:phong", "normals_scaled:1e20:gouraud", "normals_scaled:0:phong",
+             "normals_scaled:0:gouraud", "degenerate_faces_flat", "spot_cutoff:0", "spot_cutoff:5",
+             "spot_cutoff:90", "far_from_origin_world", "orthographic"]
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_gpu_matches_reference_features(make_renderer, name):
     r = make_renderer(SIZE, dtype="f4")
-    cam = s.Camera(eye=(0, 0.5, 3))
-    mesh, e = _scenario(name)
+    mesh, e, cam = _scenario(name)
+    cam = cam or s.Camera(eye=(0, 0.5, 3))
     if e is None:
         f = r.render(mesh, camera=cam, with_depth=True)
         ref = render_reference(mesh, size=SIZE, camera=cam)
