@@ -566,6 +566,7 @@ def _matrix_effect(shading: str, light: str, model: str) -> s.BasicEffect:
 @pytest.mark.parametrize("model", ["blinn", "phong"])
 @pytest.mark.parametrize("light", ["dir", "point", "spot"])
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.gl
 def test_gpu_matches_reference(make_renderer, shading, light, model, dtype):
     r = make_renderer(SIZE, dtype=dtype)
     cam = s.Camera(**CAMERA)
@@ -676,6 +677,7 @@ SCENARIOS = ["vertex_color:1:flat", "vertex_color:1:gouraud", "vertex_color:1:ph
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.gl
 def test_gpu_matches_reference_features(make_renderer, name):
     r = make_renderer(SIZE, dtype="f4")
     mesh, e, cam = _scenario(name)
@@ -693,6 +695,7 @@ def test_gpu_matches_reference_features(make_renderer, name):
 
 
 @pytest.mark.parametrize("hdr", [False, True])
+@pytest.mark.gl
 def test_gpu_matches_reference_hdr_gouraud(make_renderer, hdr):
     # many lights summing past 1: per-vertex colours are clamped before interpolation unless hdr
     r = make_renderer(SIZE, dtype="f4", hdr=hdr)
@@ -713,6 +716,7 @@ def test_gpu_matches_reference_hdr_gouraud(make_renderer, hdr):
         assert ref.rgba[cov][:, :3].max() <= 1.0 + 1e-12
 
 
+@pytest.mark.gl
 def test_gpu_near_plane_clipping(make_renderer):
     # a lit floor from behind the eye to the distance, and a vertex-coloured triangle crossing the near plane
     r = make_renderer(SIZE, dtype="f4")
@@ -738,6 +742,7 @@ def test_gpu_near_plane_clipping(make_renderer):
     compare_to_reference(f, gpu_depth(f), ref, "f4", "near-clip triangle")
 
 
+@pytest.mark.gl
 def test_gpu_coverage_fill_rule(make_renderer):
     # ties on every edge: the GPU's and the reference's coverage agree exactly, triangle by triangle
     r = make_renderer(SIZE, dtype="f4")
@@ -757,6 +762,7 @@ def test_gpu_coverage_fill_rule(make_renderer):
         assert np.allclose(gpu_depth(f)[ref.coverage], ref.depth[ref.coverage], atol=2e-7)
 
 
+@pytest.mark.gl
 def test_gpu_depth_matches_reference(make_renderer):
     # Frame.depth / Frame.linear_depth against the reference's window depth and view depth
     r = make_renderer(SIZE, dtype="f4")
@@ -797,6 +803,7 @@ def _rmse(img: np.ndarray, exact, mask: np.ndarray) -> float:
     return float(np.sqrt(np.mean((img[..., :3] - exact.rgba[..., :3])[mask] ** 2)))
 
 
+@pytest.mark.gl
 def test_phong_converges_to_analytic_sphere(make_renderer):
     r = make_renderer(SIZE, dtype="f4")
     cam = s.Camera(eye=(0, 0.8, 3.2))
@@ -818,6 +825,7 @@ def test_phong_converges_to_analytic_sphere(make_renderer):
 
 
 @pytest.mark.parametrize("tess", [(12, 24), (24, 48)])
+@pytest.mark.gl
 def test_flat_worse_than_gouraud_worse_than_phong(make_renderer, tess):
     r = make_renderer(SIZE, dtype="f4")
     cam = s.Camera(eye=(0, 0.8, 3.2))
@@ -834,6 +842,7 @@ def test_flat_worse_than_gouraud_worse_than_phong(make_renderer, tess):
     assert err["flat"] > 1.3 * err["gouraud"] > 1.3 * 1.3 * err["phong"], err
 
 
+@pytest.mark.gl
 def test_analytic_box_and_bounded_plane_match_meshes(make_renderer):
     # a cube (flat faces) and the bounded plane: tessellation is exact, so GPU and analytic agree to float32
     r = make_renderer(SIZE, dtype="f4")
