@@ -27,8 +27,6 @@ Prints markdown; writes JSON to bench/results/core-<timestamp>.json.
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -174,6 +172,42 @@ def cold_cli(n=5):
     return out
 
 
+def attribute_upload(r, rows, n):
+    """First-use cost of a 262k-triangle sphere's buffers: only what the phong variant reads vs all attributes.
+
+    Uses the renderer's private _GpuMesh; "all" also uploads texcoords and white vertex colours
+    (the VAO still binds only what the program declares).
+    """
+    from shadelab.renderer import _GpuMesh
+
+    sc = SCENES["sphere"]
+    base = sc.make_mesh((256, 512))
+    mesh = sl.Mesh(base.positions, base.indices, normals=base.normals, texcoords=base.texcoords,
+                   colors=np.ones((len(base.positions), 4), np.float32))
+    e = sc.effect("phong")
+    p = e.prepare(TargetFormat(r.target.dtype, r.hdr), 330)
+    entry = r.programs.get(p.key)
+    out = {}
+    for label, attrs in (("needed " + "+".join(p.attributes), p.attributes),
+                         ("all position+normal+color+texcoord", ("position", "normal", "color", "texcoord"))):
+        ts = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            gm = _GpuMesh(r.ctx, mesh)
+            for a in attrs:
+                gm._buffer(a)
+            gm.vao(entry, p.attributes)
+            r.ctx.finish()
+            ts.append((time.perf_counter() - t0) * 1e3)
+            gm.release()
+        out[label] = summarize(ts)
+    base_ms = list(out.values())[0]["median"]
+    for k, s in out.items():
+        rows.append(f"| attribute upload, 262k tris | {k} | {s['median']:.3f} | {s['min']:.3f} | {s['max']:.3f} | "
+                    f"{s['median'] / base_ms:.3f} (vs needed) |")
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=30)
@@ -233,14 +267,14 @@ def main(argv=None):
 
             compare(f"uniforms {tag}", {"upload everything": forced,
                                         "dirty flags": lambda: r.render(mesh, e, clear_color=CLEAR)}, F, W, rows, res)
-            # the upload step alone with the everything-enabled variant (~200 uniforms): a frame of
+            # the upload step alone with the everything-enabled variant (138 uniforms): a frame of
             # that variant is pixel-bound on llvmpipe, so time Renderer._upload itself
             small = SCENES["sphere"].make_mesh((4, 8))
             esmall, csmall = maximal_effect(e, small)
             r.render(csmall, esmall, clear_color=CLEAR, read=False)
             pmax = esmall.prepare(TargetFormat(r.target.dtype, r.hdr), 330)
             emax_entry = r.programs.get(pmax.key)
-            res[f"maximal variant uniforms"] = len(pmax.uniforms)
+            res["maximal variant uniforms"] = len(pmax.uniforms)
 
             def forced_upload():
                 emax_entry.last.clear()
@@ -268,6 +302,8 @@ def main(argv=None):
                                         "fbo.read_into, no flip": lambda: tgt.resolve_fbo.read_into(out, components=4, dtype="f1"),
                                         "numpy memcpy same bytes": lambda: np.copyto(out, src)},
                     F, W, rows, res, base="read_into (reused)")
+        # attributes: upload + VAO of what the variant reads vs every attribute the mesh has
+        res["attribute_upload"] = attribute_upload(r, rows, 3 if args.quick else 7)
         res["cold_cli"] = cold_cli(3 if args.quick else 5)
     m = res["machine"]
     print(f"Machine: {m['cpu']}, {m['cores']} cores; {m.get('gl_renderer')}; {m.get('gl_version')}; "
@@ -278,7 +314,7 @@ def main(argv=None):
         print(f"| {k} | {s['median']:.0f} | {s['min']:.0f} | {s['max']:.0f} |")
     print()
     for k, v in res.items():
-        if "max diff" in k or "variant" in k and isinstance(v, str):
+        if "max diff" in k or ("variant" in k and not isinstance(v, dict)):
             print(f"* {k}: {v}")
     print("\nTargets: shadelab/raw <= 1.05 per frame; cold CLI < 400 ms; memcpy/readback >= 0.8.")
     path = write_json(res, Path(args.out) / f"core-{time.strftime('%Y%m%d-%H%M%S')}.json")

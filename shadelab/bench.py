@@ -129,7 +129,7 @@ def machine_info(renderer: Any = None) -> dict[str, Any]:
     if renderer is not None:
         ci = renderer.context.info
         info.update(backend=renderer.context.backend, gl_vendor=ci.vendor, gl_renderer=ci.renderer,
-                    gl_version=ci.version, software=getattr(ci, "software", None))
+                    gl_version=ci.version, software=getattr(ci, "is_software", None))
     return info
 
 
@@ -813,6 +813,8 @@ def _first_frame(r: Any, mesh: Any, effect: Any, clear) -> dict[str, float]:
     out["compile_cached"] = cached
     t0 = pc()
     try:  # private API: fall back to lumping upload into the first draw
+        rec = r._meshes.get(id(mesh))
+        out["upload_cached"] = bool(rec is not None and rec[0]() is mesh and (not p.flat or rec[2] is not None))
         gm = r._gpu_mesh(mesh, p.flat)
         gm.vao(entry, p.attributes)
         r.ctx.finish()
@@ -826,7 +828,7 @@ def _first_frame(r: Any, mesh: Any, effect: Any, clear) -> dict[str, float]:
     t0 = pc()
     tgt.read_rgba()
     out["read"] = (pc() - t0) * 1e3
-    out["total"] = sum(v for k, v in out.items() if k not in ("compile_cached",) and v is not None)
+    out["total"] = sum(v for k, v in out.items() if not k.endswith("_cached") and v is not None)
     return out
 
 
