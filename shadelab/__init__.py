@@ -27,7 +27,10 @@ from .lights import DirectionalLight, Material, PointLight, SpotLight
 from .mesh import Mesh
 from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
 from .renderer import Renderer
+from .scene import Scene
+from .batch import render_many
 from .target import RenderTarget
+from .texture import Texture
 
 __version__ = "0.1.0"
 
@@ -53,9 +56,12 @@ __all__ = [
     "PointLight",
     "RenderTarget",
     "Renderer",
+    "Scene",
+    "render_many",
     "ShadelabError",
     "ShaderCompileError",
     "SpotLight",
+    "Texture",
     "color_cube",
     "create_context",
     "cube",

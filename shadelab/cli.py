@@ -32,6 +32,26 @@ def _size(text: str) -> tuple[int, int]:
     return size
 
 
+def _sweep(text: str) -> tuple[str, list[float]]:
+    try:
+        param, rng = text.split("=", 1)
+        start, stop, n = rng.split(":")
+        a, b, k = float(start), float(stop), int(n)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected PARAM=START:STOP:N such as camera.eye[0]=-3:3:10, got {text!r}") from None
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"expected N >= 1 in {text!r}")
+    if not param:
+        raise argparse.ArgumentTypeError(f"expected a key path before '=' in {text!r}")
+    import numpy as np
+
+    return param.strip(), [float(v) for v in np.linspace(a, b, k)]
+
+
+def _is_scene_file(name: str) -> bool:
+    return name.lower().endswith((".toml", ".json"))
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="shadelab", description="Render lit 3D scenes offscreen and prove the pixels right.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -39,12 +59,38 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     info.add_argument("--json", action="store_true", help="print JSON")
     sub.add_parser("demos", help="list the demos")
-    r = sub.add_parser("render", help="render a demo to a PNG")
-    r.add_argument("demo", help="demo name (see `shadelab demos`), or 'all'")
-    r.add_argument("-o", "--output", required=True, help="output PNG (a folder for 'all')")
-    r.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT of each panel (default 256x256)")
-    r.add_argument("--samples", type=int, default=0, help="MSAA samples (0 = none)")
+    r = sub.add_parser("render", help="render a demo or a scene file (.toml/.json) to a PNG")
+    r.add_argument("demo", help="demo name (see `shadelab demos`), 'all', or a scene file ending in .toml/.json")
+    r.add_argument("-o", "--output", required=True, help="output PNG or .npy (a folder for 'all')")
+    r.add_argument("--size", type=_size, default=None,
+                   help="WIDTHxHEIGHT of each panel (default 256x256; a scene file's own size)")
+    r.add_argument("--samples", type=int, default=None, help="MSAA samples (0 = none; default: 0, or the scene's)")
     r.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
+    m = sub.add_parser("render-many", help="render many scene files or a parameter sweep into a folder")
+    m.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (.toml/.json)")
+    m.add_argument("-o", "--output", required=True, help="output folder")
+    m.add_argument("--sweep", action="append", default=[], type=_sweep, metavar="PARAM=START:STOP:N",
+                   help="vary a key path over N evenly spaced values, e.g. camera.eye[0]=-3:3:10 "
+                        "(repeat for a grid)")
+    m.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    m.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a Dask cluster (tcp://host:8786); needs the 'dask' extra")
+    m.add_argument("--format", default="png", choices=("png", "npy"), help="file format of each frame")
+    m.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT (default: each scene's)")
+    m.add_argument("--as-completed", action="store_true", help="write the manifest in completion order")
+    m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    m.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
+    t = sub.add_parser("turntable", help="orbit the camera around a scene into a GIF or MP4 (needs the 'anim' extra)")
+    t.add_argument("scene", help="scene file (.toml/.json)")
+    t.add_argument("-o", "--output", required=True, help="output animation (.gif, or .mp4 with imageio-ffmpeg)")
+    t.add_argument("--frames", type=int, default=120, help="frames per turn (default 120)")
+    t.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    t.add_argument("--degrees", type=float, default=360.0, help="angle turned over all frames (default 360)")
+    t.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT (default: the scene's)")
+    t.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    t.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     c = sub.add_parser("compare", help="compare two images (PNG or .npy); see `shadelab compare --help`", add_help=False)
     c.add_argument("args", nargs=argparse.REMAINDER)
     b = sub.add_parser("bench", help="speed against error report; see `shadelab bench --help`", add_help=False)
@@ -89,7 +135,15 @@ def _run(args: argparse.Namespace) -> int:
         for name, title in list_demos().items():
             print(f"{name:18s} {title}")
         return 0
+    if args.command == "render" and _is_scene_file(args.demo):
+        return _render_scene(args)
+    if args.command == "render-many":
+        return _render_many(args)
+    if args.command == "turntable":
+        return _turntable(args)
     if args.command == "render":
+        if args.samples is None:
+            args.samples = 0
         names = list(list_demos()) if args.demo == "all" else [args.demo]
         if args.demo != "all" and args.demo not in list_demos():
             raise sl.InvalidArgumentError(f"demo: expected one of {', '.join(list_demos())} or 'all', got {args.demo!r}")
@@ -107,6 +161,164 @@ def _run(args: argparse.Namespace) -> int:
                 print(path)
         return 0
     raise AssertionError(args.command)  # pragma: no cover
+
+
+def _render_scene(args: argparse.Namespace) -> int:
+    import shadelab as sl
+
+    scene = sl.Scene.load(args.demo)
+    if args.size is not None:
+        scene.size = args.size
+    if args.samples is not None:
+        if args.samples < 0:
+            raise sl.InvalidArgumentError(f"--samples: expected >= 0, got {args.samples}")
+        scene.samples = args.samples
+    out = Path(args.output)
+    if out.parent and not out.parent.exists():
+        raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
+    with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
+                     reversed_z=scene.camera.reversed_z) as r:
+        scene.render(r).save(out)
+    print(out)
+    return 0
+
+
+def _executor(args: argparse.Namespace):
+    """(executor or None, client to close or None) for --scheduler / --workers."""
+    import shadelab as sl
+
+    if args.workers is not None and args.workers < 1:
+        raise sl.InvalidArgumentError(f"--workers: expected >= 1, got {args.workers}")
+    if args.scheduler is None:
+        return None, None
+    try:
+        from distributed import Client
+    except ImportError:
+        raise sl.ShadelabError("--scheduler needs dask distributed: pip install 'shadelab[dask]'") from None
+    try:
+        client = Client(args.scheduler, timeout=10)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise sl.ShadelabError(f"--scheduler: cannot connect to {args.scheduler!r}: {exc}") from None
+    return client.get_executor(), client
+
+
+def _progress(results, total: int, enabled: bool):
+    """Wrap an iterator of results in a tqdm bar (frames done, frames/s, ETA) when tqdm is installed."""
+    if not enabled:
+        return results, None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return results, None
+    bar = tqdm(total=total, unit="frame", desc="render", file=sys.stderr, dynamic_ncols=True)
+
+    def gen():
+        for r in results:
+            bar.update(1)
+            yield r
+        bar.close()
+
+    return gen(), bar
+
+
+def _render_many(args: argparse.Namespace) -> int:
+    import itertools
+    import time
+
+    import shadelab as sl
+    from .scene import _parse_path
+
+    scenes = []
+    for name in args.scenes:
+        if not _is_scene_file(name):
+            raise sl.InvalidArgumentError(f"SCENE: expected a .toml or .json file, got {name!r}")
+        scenes.append((name, sl.Scene.load(name)))
+    for param, _ in args.sweep:
+        _parse_path(param)
+    grids = [[(p, v) for v in values] for p, values in args.sweep]
+    jobs, meta = [], []
+    for name, scene in scenes:
+        for combo in itertools.product(*grids):
+            ov = dict(combo)
+            if args.size is not None:
+                ov["size"] = list(args.size)
+            jobs.append((scene, ov))
+            meta.append({"scene": name, "overrides": ov})
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    executor, client = _executor(args)
+    t0 = time.perf_counter()
+    failed = 0
+    manifest = []
+    try:
+        results = sl.render_many(jobs, executor, workers=args.workers, ordered=not args.as_completed,
+                                 output_dir=out, fmt=args.format, backend=args.backend)
+        it, bar = _progress(results, len(jobs), not args.no_progress)
+        for r in it:
+            entry = {"index": r.index, **meta[r.index], "path": None if r.path is None else r.path.name,
+                     "error": None if r.error is None else str(r.error).splitlines()[0]}
+            manifest.append(entry)
+            if r.error is not None:
+                failed += 1
+                msg = f"shadelab: job {r.index} ({meta[r.index]['scene']} {meta[r.index]['overrides']}): {entry['error']}"
+                (bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr))
+    finally:
+        if client is not None:
+            client.close()
+    dt = time.perf_counter() - t0
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    done = len(jobs) - failed
+    print(f"rendered {done} of {len(jobs)} frames into {out} in {dt:.2f} s ({done / dt if dt > 0 else 0:.1f} frames/s)"
+          + (f"; {failed} failed" if failed else ""))
+    return 1 if failed else 0
+
+
+def _turntable(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import shadelab as sl
+    from .batch import turntable_jobs
+
+    try:
+        import imageio.v3 as iio
+    except ImportError:
+        raise sl.ShadelabError("turntable needs imageio: pip install 'shadelab[anim]'") from None
+    if args.fps <= 0:
+        raise sl.InvalidArgumentError(f"--fps: expected > 0, got {args.fps}")
+    out = Path(args.output)
+    if not out.suffix:
+        raise sl.InvalidArgumentError(f"-o: expected a file name ending in .gif or .mp4, got {args.output!r}")
+    if out.parent and not out.parent.exists():
+        raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
+    if not _is_scene_file(args.scene):
+        raise sl.InvalidArgumentError(f"scene: expected a .toml or .json file, got {args.scene!r}")
+    scene = sl.Scene.load(args.scene)
+    if args.size is not None:
+        scene.size = args.size
+    jobs = turntable_jobs(scene, args.frames, args.degrees)
+    executor, client = _executor(args)
+    frames = []
+    try:
+        results = sl.render_many(jobs, executor, workers=args.workers, ordered=True, backend=args.backend)
+        it, _ = _progress(results, len(jobs), not args.no_progress)
+        for r in it:
+            if r.error is not None:
+                raise sl.ShadelabError(f"frame {r.index}: {r.error}")
+            frames.append(sl.to_uint8(r.frame.rgba)[..., :3])
+    finally:
+        if client is not None:
+            client.close()
+    stack = np.stack(frames)
+    try:
+        if out.suffix.lower() == ".gif":
+            iio.imwrite(out, stack, duration=1000.0 / args.fps, loop=0)
+        else:
+            iio.imwrite(out, stack, fps=args.fps)
+    except Exception as exc:  # a missing video plugin, an unknown extension
+        hint = " (video formats need a plugin: pip install imageio-ffmpeg)" if out.suffix.lower() != ".gif" else ""
+        raise sl.ShadelabError(f"-o: could not write {str(out)!r}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}{hint}") from None
+    print(out)
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,470 @@
+"""Render many scenes on any ``concurrent.futures.Executor``.
+
+::
+
+    import shadelab as sl
+
+    scene = sl.Scene.load("examples/torus.toml")
+    jobs = [(scene, {"camera.eye": [3 * math.sin(a), 1.5, 3 * math.cos(a)]}) for a in angles]
+    for r in sl.render_many(jobs, workers=2, output_dir="frames"):
+        print(r.index, r.path, r.error)
+
+By default the jobs run on a local process pool (``spawn`` context: a worker
+never inherits a GL context by ``fork``).  Each worker creates one
+:class:`~shadelab.Renderer` the first time it needs one and reuses it (its
+context, compiled programs and mesh buffers) for every later job; llvmpipe's
+raster threads are split across the workers (``LP_NUM_THREADS = cores //
+workers``).  Any other executor works the same way, including Dask
+distributed's ``client.get_executor()`` (the ``dask`` extra) for running on
+a cluster: the workers need shadelab installed, and mesh files and
+``output_dir`` must be reachable from them under the same paths.
+
+Jobs travel as the scene's dictionary form (plain data), overrides applied
+in the parent; a job that fails (a bad override, a mesh file that is
+missing, a GL error) comes back as a :class:`Result` with ``error`` set and
+the others carry on.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import pickle
+import socket
+import threading
+import time
+import traceback as _tb
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping
+
+from .errors import InvalidArgumentError, ShadelabError
+from .frame import Frame
+from .scene import Scene, apply_overrides
+
+__all__ = ["render_many", "Result", "BatchResults", "JobError", "lp_threads_for", "turntable_jobs"]
+
+_FORMATS = ("png", "npy")
+
+
+class JobError(ShadelabError):
+    """A job's exception that could not travel back from its worker as itself."""
+
+
+@dataclass
+class Result:
+    """The outcome of one job.
+
+    Attributes
+    ----------
+    index : position of the job in ``jobs``
+    frame : the :class:`~shadelab.Frame` (None when written to ``path`` or on error)
+    path : the file written (with ``output_dir``)
+    error : the exception, or None
+    traceback : the worker's traceback text (on error)
+    worker : ``"host:pid"`` of the process that ran it
+    seconds : time the job took in the worker (build + render + save)
+    max_rss : peak resident memory of that worker process so far, bytes (Linux)
+    lp_threads : ``LP_NUM_THREADS`` in that worker (None: Mesa's default)
+    worker_jobs : how many jobs that worker's renderer has rendered, this one included
+        (the renderer is created once per worker and reused)
+    """
+
+    index: int
+    frame: Frame | None = None
+    path: Path | None = None
+    error: BaseException | None = None
+    traceback: str | None = None
+    worker: str | None = None
+    seconds: float = 0.0
+    max_rss: int | None = None
+    lp_threads: int | None = None
+    worker_jobs: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+    def raise_error(self) -> None:
+        """Raise this job's error, if it has one."""
+        if self.error is not None:
+            raise self.error
+
+
+# ----------------------------------------------------------------------------- worker side
+
+_local = threading.local()
+
+
+def lp_threads_for(workers: int, cores: int | None = None) -> int:
+    """llvmpipe raster threads per worker: ``max(1, cores // workers)``."""
+    if cores is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover - not Linux
+            cores = os.cpu_count() or 1
+    return max(1, cores // max(1, workers))
+
+
+def _set_lp_threads(lp_threads: int | None) -> None:
+    # Mesa reads LP_NUM_THREADS when it creates the screen, i.e. before the first context.
+    if lp_threads and "LP_NUM_THREADS" not in os.environ:
+        os.environ["LP_NUM_THREADS"] = str(int(lp_threads))
+
+
+def _worker_init(lp_threads: int | None, backend: str) -> None:
+    """ProcessPoolExecutor initializer: set LP_NUM_THREADS, then create this worker's renderer once."""
+    if lp_threads:
+        os.environ["LP_NUM_THREADS"] = str(int(lp_threads))
+    _renderer(False, backend)
+
+
+def _renderer(reversed_z: bool, backend: str):
+    """This thread's renderer (one per reversed-Z setting), created on first use and kept."""
+    rs = getattr(_local, "renderers", None)
+    if rs is None:
+        rs = _local.renderers = {}
+    entry = rs.get((reversed_z, backend))
+    if entry is None:
+        from .renderer import Renderer
+
+        entry = rs[(reversed_z, backend)] = [Renderer((64, 64), backend=backend, reversed_z=reversed_z), 0]
+    return entry
+
+
+def _lp_env() -> int | None:
+    try:
+        return int(os.environ["LP_NUM_THREADS"])
+    except (KeyError, ValueError):
+        return None
+
+
+def _portable(exc: BaseException) -> BaseException:
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        return JobError(f"{type(exc).__name__}: {exc}")
+
+
+def _max_rss() -> int | None:
+    try:
+        import resource
+
+        return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
+    except Exception:  # pragma: no cover
+        return None
+
+
+def _run_job(index: int, scene_dict: dict, base_dir: str | None, out_path: str | None,
+             lp_threads: int | None, backend: str) -> Result:
+    """Build, render and (optionally) save one job; never raises."""
+    t0 = time.perf_counter()
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    try:
+        _set_lp_threads(lp_threads)
+        scene = Scene.from_dict(scene_dict, base_dir=base_dir)
+        entry = _renderer(scene.camera.reversed_z, backend)
+        frame = scene.render(entry[0])
+        entry[1] += 1
+        path = None
+        if out_path is not None:
+            p = Path(out_path)
+            p.parent.mkdir(parents=True, exist_ok=True)
+            frame.save(p)
+            path, frame = p, None
+        return Result(index, frame, path, None, None, worker, time.perf_counter() - t0, _max_rss(),
+                      _lp_env(), entry[1])
+    except Exception as exc:  # a failing job reports, the batch goes on
+        return Result(index, None, None, _portable(exc), _tb.format_exc(), worker,
+                      time.perf_counter() - t0, _max_rss(), _lp_env())
+
+
+# ----------------------------------------------------------------------------- parent side
+
+def _wire(job: Any) -> tuple[dict, str | None]:
+    """A job -> (scene dict with overrides applied, base_dir)."""
+    overrides: Mapping[str, Any] | None = None
+    if isinstance(job, (tuple, list)):
+        if len(job) != 2:
+            raise InvalidArgumentError(f"expected a Scene or (Scene, overrides), got a {len(job)}-tuple")
+        job, overrides = job
+        if overrides is not None and not isinstance(overrides, Mapping):
+            raise InvalidArgumentError(f"overrides: expected a dict of key path -> value, got {type(overrides).__name__}")
+    if isinstance(job, Scene):
+        d = job._to_dict(full=bool(overrides), arrays="numpy")  # noqa: SLF001
+        base = job.base_dir
+    elif isinstance(job, Mapping):
+        d, base = dict(job), None
+    else:
+        raise InvalidArgumentError(f"expected a Scene, a scene dict or (Scene, overrides), got {type(job).__name__}")
+    if overrides:
+        d = apply_overrides(d, overrides)
+    return d, (None if base is None else os.path.abspath(base))
+
+
+class BatchResults(Iterator[Result]):
+    """The iterator :func:`render_many` returns: results as they are ready.
+
+    At most ``max_in_flight`` jobs are submitted or waiting to be yielded at
+    any time, so ``jobs`` may be a long (lazy) iterable.  ``total`` is
+    ``len(jobs)`` when it has one.  Closing it (or leaving a ``with`` block,
+    or exhausting it) cancels what has not started and shuts down the pool
+    it created; an executor that was passed in is left running.
+    """
+
+    def __init__(self, jobs: Iterable[Any], executor: cf.Executor | None, *, workers: int | None,
+                 ordered: bool, output_dir: str | os.PathLike | None, fmt: str, name: str,
+                 max_in_flight: int | None, lp_threads: int | None, backend: str,
+                 mp_context: str) -> None:
+        if fmt not in _FORMATS:
+            raise InvalidArgumentError(f"fmt: expected one of {', '.join(map(repr, _FORMATS))}, got {fmt!r}")
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+            raise InvalidArgumentError(f"workers: expected an integer >= 1, got {workers!r}")
+        if executor is not None and not isinstance(executor, cf.Executor):
+            raise InvalidArgumentError(
+                f"executor: expected a concurrent.futures.Executor (e.g. dask's client.get_executor()), "
+                f"got {type(executor).__name__}")
+        try:
+            name.format(index=0)
+        except (KeyError, IndexError, ValueError) as exc:
+            raise InvalidArgumentError(f"name: expected a format string using {{index}}, got {name!r} ({exc})") from None
+        self.total = len(jobs) if hasattr(jobs, "__len__") else None  # type: ignore[arg-type]
+        self.ordered = bool(ordered)
+        self.output_dir = None if output_dir is None else Path(output_dir).resolve()
+        self.fmt, self.name = fmt, name
+        self.backend = backend
+        self._own = executor is None
+        if self._own:
+            n = workers or min(os.cpu_count() or 1, self.total or os.cpu_count() or 1) or 1
+            self.workers = n
+            self.lp_threads = lp_threads or _lp_env() or lp_threads_for(n)
+            self.executor: cf.Executor = cf.ProcessPoolExecutor(
+                max_workers=n, mp_context=multiprocessing.get_context(mp_context),
+                initializer=_worker_init, initargs=(self.lp_threads, backend))
+        else:
+            self.workers = workers
+            self.lp_threads = lp_threads or (lp_threads_for(workers) if workers else None)
+            self.executor = executor  # type: ignore[assignment]
+        if self.output_dir is not None:
+            self.output_dir.mkdir(parents=True, exist_ok=True)
+        self.max_in_flight = max_in_flight or 4 * (self.workers or 16)
+        self._jobs = enumerate(iter(jobs))
+        self._exhausted = False
+        self._pending: dict[cf.Future, int] = {}
+        self._ready: dict[int, Result] = {}
+        self._next = 0
+        self._closed = False
+        self._fill()
+
+    # -- submission -----------------------------------------------------------
+    def _out_path(self, index: int) -> str | None:
+        if self.output_dir is None:
+            return None
+        return str(self.output_dir / f"{self.name.format(index=index)}.{self.fmt}")
+
+    def _fill(self) -> None:
+        while not self._exhausted and len(self._pending) + len(self._ready) < self.max_in_flight:
+            try:
+                index, job = next(self._jobs)
+            except StopIteration:
+                self._exhausted = True
+                break
+            try:
+                d, base = _wire(job)
+            except Exception as exc:
+                self._ready[index] = Result(index, error=exc, traceback=_tb.format_exc(), worker="parent")
+                continue
+            try:
+                fut = self.executor.submit(_run_job, index, d, base, self._out_path(index),
+                                           self.lp_threads, self.backend)
+            except Exception as exc:  # e.g. a broken pool
+                self._ready[index] = Result(index, error=exc, traceback=_tb.format_exc(), worker="parent")
+                continue
+            self._pending[fut] = index
+
+    def _collect(self, fut: cf.Future) -> None:
+        index = self._pending.pop(fut)
+        try:
+            res = fut.result()
+        except BaseException as exc:  # the worker died, the future was cancelled, ...
+            res = Result(index, error=exc, traceback="".join(_tb.format_exception(exc)), worker=None)
+        if not isinstance(res, Result):
+            res = Result(index, error=JobError(f"worker returned {type(res).__name__}, not a Result"))
+        self._ready[index] = res
+
+    def _wait(self, head: int | None) -> None:
+        futs = list(self._pending)
+        if head is not None:
+            futs = [f for f, i in self._pending.items() if i == head] or futs
+        done, _ = cf.wait(futs, return_when=cf.FIRST_COMPLETED)
+        for f in done:
+            if f in self._pending:
+                self._collect(f)
+        # harvest everything else that is already finished, cheaply
+        for f in [f for f in self._pending if f.done()]:
+            self._collect(f)
+
+    # -- iteration ------------------------------------------------------------
+    def __iter__(self) -> "BatchResults":
+        return self
+
+    def __next__(self) -> Result:
+        if self._closed:
+            raise StopIteration
+        while True:
+            if self.ordered:
+                if self._next in self._ready:
+                    res = self._ready.pop(self._next)
+                    self._next += 1
+                    self._fill()
+                    return res
+            elif self._ready:
+                res = self._ready.pop(min(self._ready))
+                self._fill()
+                return res
+            if not self._pending:
+                self._fill()
+                if not self._pending and not self._ready:
+                    self.close()
+                    raise StopIteration
+                continue
+            self._wait(self._next if self.ordered else None)
+
+    def close(self) -> None:
+        """Cancel jobs not yet started and shut down the pool this batch created."""
+        if self._closed:
+            return
+        self._closed = True
+        for f in self._pending:
+            f.cancel()
+        if self._own:
+            self.executor.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> "BatchResults":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - best effort
+        try:
+            if not self._closed and self._own:
+                self._closed = True
+                self.executor.shutdown(wait=False, cancel_futures=True)
+        except Exception:
+            pass
+
+
+def render_many(jobs: Iterable[Any], executor: cf.Executor | None = None, *, workers: int | None = None,
+                ordered: bool = True, output_dir: str | os.PathLike | None = None, fmt: str = "png",
+                name: str = "{index:05d}", max_in_flight: int | None = None, lp_threads: int | None = None,
+                backend: str = "auto", mp_context: str = "spawn", progress: bool = False) -> BatchResults:
+    """Render many scenes; returns an iterator of :class:`Result` (work starts at once).
+
+    Parameters
+    ----------
+    jobs : iterable
+        Each a :class:`~shadelab.Scene`, a scene dict (the file form), or a
+        ``(scene, overrides)`` pair, ``overrides`` a dict of key path ->
+        value (``{"camera.eye": [0, 1, 4], "effect.diffuse_color": [1, 0, 0]}``;
+        see :func:`shadelab.scene.apply_overrides`).
+    executor : concurrent.futures.Executor, optional
+        Where to run.  None: a local process pool of ``workers`` processes
+        (default: the number of cores), shut down when the results are
+        exhausted or :meth:`BatchResults.close` is called.  Dask:
+        ``distributed.Client(address).get_executor()``.
+    ordered : bool
+        True: results in job order; False: as they complete.
+    output_dir : path, optional
+        Write each frame there from the worker (``name.format(index=i)`` +
+        ``.png`` or ``.npy`` by ``fmt``) and return only its ``path``; the
+        folder must be reachable from the workers.
+    max_in_flight : int
+        Jobs submitted but not yet yielded (default 4 per worker, 64 for an
+        executor of unknown size).
+    lp_threads : int
+        ``LP_NUM_THREADS`` for the workers; default: an ``LP_NUM_THREADS``
+        already in the environment, else ``cores // workers``.  With a
+        foreign executor it is only set when ``workers`` is given (and only
+        in workers whose environment has none).
+    backend : passed to each worker's Renderer.
+    mp_context : "spawn" (default) or "forkserver"; never "fork" (unsafe after GL init).
+    progress : show a tqdm progress bar (the ``progress`` extra).
+    """
+    if mp_context not in ("spawn", "forkserver"):
+        raise InvalidArgumentError(f"mp_context: expected 'spawn' or 'forkserver', got {mp_context!r}")
+    res = BatchResults(jobs, executor, workers=workers, ordered=ordered, output_dir=output_dir, fmt=fmt,
+                       name=name, max_in_flight=max_in_flight, lp_threads=lp_threads, backend=backend,
+                       mp_context=mp_context)
+    if progress:
+        return _with_progress(res)  # type: ignore[return-value]
+    return res
+
+
+def _tqdm():
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        raise ImportError("a progress bar needs tqdm: pip install 'shadelab[progress]'") from None
+    return tqdm
+
+
+class _Progress(Iterator[Result]):
+    def __init__(self, inner: BatchResults, bar: Any) -> None:
+        self.inner, self.bar = inner, bar
+        self.total = inner.total
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> Result:
+        try:
+            r = next(self.inner)
+        except StopIteration:
+            self.bar.close()
+            raise
+        self.bar.update(1)
+        return r
+
+    def close(self) -> None:
+        self.bar.close()
+        self.inner.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _with_progress(res: BatchResults, **kw: Any) -> _Progress:
+    tqdm = _tqdm()
+    bar = tqdm(total=res.total, unit="frame", desc="render", **kw)
+    return _Progress(res, bar)
+
+
+def turntable_jobs(scene: Scene, frames: int, degrees: float = 360.0) -> list[tuple[Scene, dict[str, Any]]]:
+    """Jobs orbiting the camera's eye around its target, about its ``up`` axis.
+
+    Frame ``i`` turns the eye by ``degrees * i / frames`` (so a full turn
+    loops without repeating the first frame); pass the result to
+    :func:`render_many`.
+    """
+    import numpy as np
+
+    from .transforms import rotation
+
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+        raise InvalidArgumentError(f"frames: expected an integer >= 1, got {frames!r}")
+    if not isinstance(scene, Scene):
+        raise InvalidArgumentError(f"scene: expected a shadelab.Scene, got {type(scene).__name__}")
+    cam = scene.camera
+    target = np.asarray(cam.target, dtype=np.float64)
+    v = np.append(np.asarray(cam.eye, dtype=np.float64) - target, 0.0)
+    jobs = []
+    for i in range(frames):
+        eye = (v @ rotation(cam.up, degrees * i / frames))[:3] + target
+        jobs.append((scene, {"camera.eye": [float(x) for x in eye]}))
+    return jobs

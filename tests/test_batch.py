@@ -1,0 +1,191 @@
+"""render_many on a local process pool and on Dask; the render-many and turntable CLI."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shadelab as sl
+from shadelab.batch import lp_threads_for, turntable_jobs
+from shadelab.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+TORUS = ROOT / "examples" / "torus.toml"
+
+
+@pytest.fixture(scope="module")
+def scene():
+    s = sl.Scene.load(TORUS)
+    s.size = (32, 32)
+    return s
+
+
+def _jobs(scene, n=5):
+    jobs = [(scene, {"camera.eye": [3 * math.sin(a), 2.0, 3 * math.cos(a)], "effect.diffuse_color": [0.2 * i, 0.5, 0.8]})
+            for i, a in enumerate(np.linspace(0, 2, n))]
+    jobs.insert(2, (scene, {"meshes[0].effect.specular_power": -1}))  # fails in the worker
+    jobs.insert(4, (scene, {"camera..eye": 1}))                      # fails in the parent
+    return jobs
+
+
+def _expected(gl_context, job):
+    s, ov = job
+    with sl.Renderer((8, 8), context=gl_context) as r:
+        return s.with_overrides(ov).render(r).rgba
+
+
+def test_local_pool_streams_results_in_order_and_reports_failures(scene, gl_context):
+    jobs = _jobs(scene)
+    results = list(sl.render_many(jobs, workers=2))
+    assert [r.index for r in results] == list(range(len(jobs)))
+    bad = {r.index: r for r in results if not r.ok}
+    assert set(bad) == {2, 4}
+    assert str(bad[2].error) == "meshes[0].effect.specular_power: expected >= 0, got -1"
+    assert isinstance(bad[2].error, sl.InvalidArgumentError) and "Traceback" in bad[2].traceback
+    assert "cannot parse" in str(bad[4].error) and bad[4].worker == "parent"
+    for r in results:
+        if r.ok:
+            assert r.path is None and r.frame.rgba.shape == (32, 32, 4)
+            assert np.array_equal(r.frame.rgba, _expected(gl_context, jobs[r.index])), r.index
+    good = [r for r in results if r.ok]
+    assert len({r.worker for r in good}) <= 2
+    # one renderer per worker, created once and reused: its job counter runs 1, 2, ... per worker
+    for w in {r.worker for r in good}:
+        counts = sorted(r.worker_jobs for r in good if r.worker == w)
+        assert counts == list(range(counts[0], counts[0] + len(counts)))
+    assert max(r.worker_jobs for r in good) >= 2
+    lp = int(os.environ.get("LP_NUM_THREADS") or lp_threads_for(2))
+    assert {r.lp_threads for r in results if r.worker != "parent"} == {lp}
+    assert all(r.max_rss and r.max_rss > 10 * 2**20 for r in good)
+
+
+def test_as_completed_and_straight_to_files(scene, tmp_path, gl_context):
+    jobs = _jobs(scene, 4)
+    with sl.render_many(iter(jobs), workers=1, ordered=False, output_dir=tmp_path / "png", max_in_flight=2) as res:
+        got = list(res)
+    assert sorted(r.index for r in got) == list(range(len(jobs)))
+    for r in got:
+        if r.ok:
+            assert r.frame is None and r.path == tmp_path / "png" / f"{r.index:05d}.png"
+            assert r.path.stat().st_size > 100
+    assert not (tmp_path / "png" / "00002.png").exists()  # the failed job wrote nothing
+    out = list(sl.render_many(jobs[:2], workers=1, output_dir=tmp_path / "npy", fmt="npy", name="f{index}"))
+    arr = np.load(out[1].path)
+    assert out[1].path.name == "f1.npy" and np.array_equal(arr, _expected(gl_context, jobs[1]))
+
+
+def test_bad_batch_arguments_fail_before_any_work(scene):
+    for kw, msg in [({"fmt": "jpg"}, "fmt: expected one of 'png', 'npy'"),
+                    ({"workers": 0}, "workers: expected an integer >= 1"),
+                    ({"mp_context": "fork"}, "mp_context: expected 'spawn' or 'forkserver'"),
+                    ({"name": "{idx}"}, "name: expected a format string")]:
+        with pytest.raises(sl.InvalidArgumentError, match=msg):
+            sl.render_many([scene], **kw)
+    with pytest.raises(sl.InvalidArgumentError, match="executor: expected a concurrent.futures.Executor"):
+        sl.render_many([scene], executor="tcp://localhost:8786")
+    assert lp_threads_for(2, cores=2) == 1 and lp_threads_for(3, cores=16) == 5 and lp_threads_for(4, cores=2) == 1
+
+
+def test_a_broken_future_becomes_an_error_result(scene):
+    class Failing(cf.Executor):
+        def submit(self, fn, *args, **kwargs):
+            f = cf.Future()
+            f.set_exception(RuntimeError("worker lost"))
+            return f
+
+    (r,) = list(sl.render_many([scene], Failing()))
+    assert r.index == 0 and isinstance(r.error, RuntimeError) and "worker lost" in str(r.error)
+
+
+@pytest.fixture(scope="module")
+def dask_cluster():
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        yield cluster, client
+
+
+def test_dask_distributed_executor(scene, dask_cluster, gl_context, capsys):
+    _, client = dask_cluster
+    jobs = _jobs(scene, 3)
+    results = list(sl.render_many(jobs, client.get_executor(), ordered=False, progress=True))
+    assert "5/5" in capsys.readouterr().err  # the tqdm bar
+    assert sorted(r.index for r in results) == list(range(len(jobs)))
+    for r in results:
+        if r.index in (2, 4):
+            assert not r.ok
+        else:
+            assert r.ok, r.traceback
+            assert np.array_equal(r.frame.rgba, _expected(gl_context, jobs[r.index]))
+    assert len({r.worker for r in results if r.worker != "parent"}) == 1
+
+
+def test_cli_render_many_over_dask_scheduler(scene, dask_cluster, tmp_path, capsys):
+    cluster, _ = dask_cluster
+    out = tmp_path / "d"
+    assert main(["render-many", str(TORUS), "--sweep", "camera.eye[0]=-1:1:3", "--size", "24x24",
+                 "--scheduler", cluster.scheduler_address, "-o", str(out), "--no-progress"]) == 0
+    assert sorted(p.name for p in out.glob("*.png")) == ["00000.png", "00001.png", "00002.png"]
+    assert "rendered 3 of 3 frames" in capsys.readouterr().out
+
+
+def test_cli_render_many_sweeps_a_grid_with_progress_and_a_manifest(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    code = main(["render-many", str(TORUS), "--sweep", "effect.specular_power=-1:15:2",
+                 "--sweep", "meshes[0].transform.rotate[1]=0:90:2", "--size", "16x16", "--workers", "1", "-o", str(out)])
+    assert code == 1  # specular_power -1 fails for two of the four jobs
+    captured = capsys.readouterr()
+    assert "frame/s" in captured.err and "4/4" in captured.err  # tqdm: frames done, rate, ETA
+    assert captured.err.count("meshes[0].effect.specular_power: expected >= 0, got -1") == 2
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert [m["index"] for m in manifest] == [0, 1, 2, 3]
+    assert manifest[3]["overrides"] == {"effect.specular_power": 15.0, "meshes[0].transform.rotate[1]": 90.0,
+                                        "size": [16, 16]}
+    assert [m["error"] is None for m in manifest] == [False, False, True, True]
+    assert sorted(p.name for p in out.glob("*.png")) == ["00002.png", "00003.png"]
+    assert "rendered 2 of 4 frames" in captured.out
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["render-many", "x.toml", "-o", "d", "--sweep", "camera.eye[0]=1:2"], "expected PARAM=START:STOP:N"),
+    (["render-many", "scene.png", "-o", "d"], "SCENE: expected a .toml or .json file"),
+    (["render-many", str(TORUS), "-o", "d", "--workers", "0"], "--workers: expected >= 1"),
+    (["turntable", str(TORUS), "-o", "spin"], "-o: expected a file name ending in .gif or .mp4"),
+])
+def test_batch_cli_bad_arguments_exit_2(args, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(args))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1
+
+
+def test_turntable_writes_a_looping_gif(tmp_path, capsys, gl_context):
+    import imageio.v3 as iio
+
+    out = tmp_path / "spin.gif"
+    assert main(["turntable", str(TORUS), "--frames", "6", "--size", "24x24", "--workers", "1", "-o", str(out),
+                 "--no-progress"]) == 0
+    frames = iio.imread(out, index=None)
+    assert frames.shape[:3] == (6, 24, 24)
+    assert not np.array_equal(frames[0], frames[3])  # the camera moved
+    s = sl.Scene.load(TORUS)
+    eyes = [ov["camera.eye"] for _, ov in turntable_jobs(s, 4)]
+    np.testing.assert_allclose(eyes[0], s.camera.eye, atol=1e-12)
+    np.testing.assert_allclose(eyes[2], [-s.camera.eye[0], s.camera.eye[1], -s.camera.eye[2]], atol=1e-12)
+
+
+def test_turntable_without_imageio_names_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio", None)
+    monkeypatch.setitem(sys.modules, "imageio.v3", None)
+    assert main(["turntable", str(TORUS), "--frames", "2", "-o", str(tmp_path / "s.gif")]) == 2
+    assert "pip install 'shadelab[anim]'" in capsys.readouterr().err
