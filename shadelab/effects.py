@@ -17,6 +17,7 @@ Dirty flags (as XNA's EffectDirtyFlags)::
                                      world_view_normal = inv(world_view[:3,:3]).T
                 WORLD_VIEW|LIGHTS -> light positions/directions into view space
                 MATERIAL          -> material colours (unlit: diffuse := diffuse + emissive, XNA's fold)
+                                     and back_material's (two_sided)
     renderer:   uploads only uniforms whose bytes differ from what that
                 program last received.
 """
@@ -36,6 +37,7 @@ from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
 from .glsl import ProgramKey
 from .lights import DirectionalLight, Material, PointLight, SpotLight
+from .texture import Texture
 
 __all__ = [
     "Effect",
@@ -47,6 +49,8 @@ __all__ = [
     "SHADING_MODES",
     "SPECULAR_MODELS",
     "FOG_MODES",
+    "CULL_MODES",
+    "BLEND_MODES",
 ]
 
 #: Lights of each type (directional, point, spot) one BasicEffect draw may use.
@@ -56,6 +60,12 @@ MAX_LIGHTS_PER_TYPE = 8
 SHADING_MODES = ("flat", "gouraud", "phong")
 SPECULAR_MODELS = ("blinn", "phong")
 FOG_MODES = ("linear", "exp", "exp2")
+#: Face culling: "none" (default; every face drawn), "back" or "front" faces removed.
+CULL_MODES = ("none", "back", "front")
+#: "opaque" (no blending), "alpha" (straight alpha: rgb SRC_ALPHA, ONE_MINUS_SRC_ALPHA),
+#: "premultiplied" (XNA 4's BlendState.AlphaBlend: the shader outputs rgb*alpha,
+#: blended ONE, ONE_MINUS_SRC_ALPHA).  Alpha itself always blends ONE, ONE_MINUS_SRC_ALPHA.
+BLEND_MODES = ("opaque", "alpha", "premultiplied")
 _UNIFORM_COMPONENTS_PER_LIGHT = {"dir": 12, "point": 15, "spot": 21}
 _IDENTITY = np.eye(4)
 
@@ -76,6 +86,7 @@ class TargetFormat:
 
     dtype: str = "u1"
     hdr: bool = False
+    srgb: bool = False  # encode the output with the sRGB curve (SRGB_OUTPUT)
 
 
 @dataclass
@@ -87,6 +98,11 @@ class PreparedDraw:
     uniforms: dict[str, bytes]
     flat: bool  # draw the de-indexed mesh with face normals
     state: tuple  # changes whenever any uniform may have changed
+    textures: tuple = ()  # (unit, Texture) pairs to bind for this draw
+    cull: str = "none"  # one of CULL_MODES
+    blend: str = "opaque"  # one of BLEND_MODES
+    mirrored: bool = False  # det(world @ view) < 0: the front faces wind clockwise on screen
+    world_view: Any = None  # float64 4x4 (row-vector), for sorting blended draws by depth
 
 
 class Effect:
@@ -113,6 +129,8 @@ class BasicEffect(Effect):
     directional_light0..2 : :class:`DirectionalLight`; only light 0 enabled
     lighting_enabled False, prefer_per_pixel_lighting False, vertex_color_enabled False
     fog_enabled False, fog_start 0, fog_end 1, fog_color (0,0,0)
+    texture_enabled False, texture None : a :class:`~shadelab.Texture`; the texel
+        multiplies emissive + ambient + diffuse (and alpha), specular is added after
 
     Extensions
     ----------
@@ -122,6 +140,11 @@ class BasicEffect(Effect):
     specular_model : "blinn" (BasicEffect, OpenGL) | "phong" (the HLSL effects)
     local_viewer : True (BasicEffect) | False (OpenGL's infinite viewer, V = +Z in view space)
     fog_mode : "linear" (BasicEffect) | "exp" | "exp2"; fog_density for the latter
+    two_sided : False | True (OpenGL's two-sided light model: back faces lit with -N)
+    back_material : :class:`Material` for back faces when two_sided (None: `material`)
+    cull : "none" (default) | "back" | "front"; mirrored world matrices keep the right faces
+    blend : "opaque" (default) | "alpha" (straight) | "premultiplied" (XNA 4); blended
+        draws are drawn after the opaque ones, back to front, without depth writes
     """
 
     shader_name = "basic_effect"
@@ -152,6 +175,12 @@ class BasicEffect(Effect):
         self._fog_end = 1.0
         self._fog_density = 1.0
         self._fog_color = (0.0, 0.0, 0.0)
+        self._texture_enabled = False
+        self._texture: Texture | None = None
+        self._two_sided = False
+        self._back_material: Material | None = None
+        self._cull = "none"
+        self._blend = "opaque"
         self._cache: dict[str, Any] = {}
         self._last_state: tuple | None = None
         for k, v in kwargs.items():
@@ -252,6 +281,17 @@ class BasicEffect(Effect):
     fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.FOG)
     fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.FOG)
     fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.FOG)
+    texture_enabled = _switch("_texture_enabled", lambda v: flag("texture_enabled", v),
+                              doc="Multiply by `texture` sampled at the mesh's texcoords (default False).")
+    texture = _switch("_texture", lambda v: _texture_arg(v), doc="A shadelab.Texture (or None).")
+    two_sided = _switch("_two_sided", lambda v: flag("two_sided", v), EffectDirtyFlags.MATERIAL,
+                        "Light back faces with the flipped normal and `back_material` (default False).")
+    back_material = _switch("_back_material", lambda v: _material_arg("back_material", v), EffectDirtyFlags.MATERIAL,
+                            "Material of back faces when two_sided (None: the front material).")
+    cull = _switch("_cull", lambda v: choice("cull", v, CULL_MODES),
+                   doc="'none' (default), 'back' or 'front': faces to remove (CCW is front, flipped when mirrored).")
+    blend = _switch("_blend", lambda v: choice("blend", v, BLEND_MODES),
+                    doc="'opaque' (default), 'alpha' (straight) or 'premultiplied' (XNA 4's AlphaBlend).")
     del _switch
 
     @property
@@ -313,6 +353,10 @@ class BasicEffect(Effect):
         if self._vertex_color_enabled:
             vc = 2 if (lit and m.ambient_color is not None) else 1
         float_target = target.dtype in ("f2", "f4")
+        tex = self._texture_enabled
+        if tex and self._texture is None:
+            raise InvalidArgumentError(
+                "texture: texture_enabled is True but texture is None; set effect.texture = shadelab.Texture(...)")
         return {
             "LIGHTING_ENABLED": int(lit),
             "FLAT_SHADING": int(shading == "flat"),
@@ -327,6 +371,10 @@ class BasicEffect(Effect):
             "FOG_MODE": (FOG_MODES.index(self._fog_mode) + 1) if self._fog_enabled else 0,
             "CLAMP_VERTEX_COLOR": int(lit and shading != "phong" and not (float_target and target.hdr)),
             "HALF_FLOAT_OUTPUT": int(target.dtype == "f2"),
+            "TEXTURE_ENABLED": int(tex),
+            "TWO_SIDED": int(lit and self._two_sided),
+            "SRGB_OUTPUT": int(bool(getattr(target, "srgb", False))),
+            "PREMULTIPLY_ALPHA": int(self._blend == "premultiplied"),
         }
 
     @property
@@ -337,7 +385,7 @@ class BasicEffect(Effect):
     def check_uniform_limits(self, max_vertex_components: int, max_fragment_components: int) -> None:
         """Raise :class:`LimitExceededError` if the active lights exceed the GL uniform limits."""
         d, p, s = self.active_lights()
-        need = 64 + sum(n * _UNIFORM_COMPONENTS_PER_LIGHT[k] for k, n in (("dir", len(d)), ("point", len(p)), ("spot", len(s))))
+        need = 64 + (16 if self._lighting_enabled and self._two_sided else 0) + sum(n * _UNIFORM_COMPONENTS_PER_LIGHT[k] for k, n in (("dir", len(d)), ("point", len(p)), ("spot", len(s))))
         limit = min(max_vertex_components, max_fragment_components)
         if need > limit:
             raise LimitExceededError(
@@ -356,6 +404,7 @@ class BasicEffect(Effect):
             c["normal_error"] = None
             a = wv[:3, :3]
             det = float(np.linalg.det(a))
+            c["mirrored"] = bool(det < 0.0)
             scale = float(np.max(np.abs(a))) ** 3
             if not math.isfinite(det) or scale == 0.0 or abs(det) <= 1e-12 * scale:
                 c["normal_bytes"] = None
@@ -377,11 +426,11 @@ class BasicEffect(Effect):
         # The state holds the objects themselves (not id()s, which are reused after
         # an object dies) plus their change counters.
         light_state = tuple((l, l.version) for l in (*d, *p, *s))
+        back = self._back_material
         state = (self._token, self._version, self.material, self.material.version, light_state,
-                 defines["VERTEX_COLOR_ENABLED"])
-        if state == self._last_state and "uniforms" in self._cache and self._cache.get("defines") == defines:
-            c = self._cache
-            return PreparedDraw(c["key"], c["attributes"], c["uniforms"], c["flat"], state)
+                 defines["VERTEX_COLOR_ENABLED"], back, None if back is None else back.version)
+        if state == self._last_state and "prepared" in self._cache and self._cache.get("defines") == defines:
+            return self._cache["prepared"]
 
         c = self._derived()
         if lit and c["normal_bytes"] is None:
@@ -400,6 +449,18 @@ class BasicEffect(Effect):
             # XNA: with lighting off the emissive colour is added to the diffuse.
             u["material.diffuse"] = as_f4(np.add(m.diffuse_color, m.emissive_color))
         u["material.alpha"] = as_f4([m.alpha])
+        if defines["TWO_SIDED"]:
+            b = m if back is None else back
+            u["back_material.diffuse"] = as_f4(b.diffuse_color)
+            u["back_material.ambient"] = as_f4(b.effective_ambient)
+            u["back_material.emissive"] = as_f4(b.emissive_color)
+            u["back_material.specular"] = as_f4(b.specular_color)
+            u["back_material.specular_power"] = as_f4([b.specular_power])
+            u["back_material.alpha"] = as_f4([b.alpha])
+        textures: tuple = ()
+        if defines["TEXTURE_ENABLED"]:
+            u["texture_sampler"] = np.int32(0).tobytes()
+            textures = ((0, self._texture),)
         if lit:
             view = self._view
             v3 = view[:3, :3]
@@ -442,19 +503,53 @@ class BasicEffect(Effect):
             attrs.append("normal")
         if defines["VERTEX_COLOR_ENABLED"]:
             attrs.append("color")
+        if defines["TEXTURE_ENABLED"]:
+            attrs.append("texcoord")
         key = ProgramKey.make(self.shader_name, defines, glsl_version)
         flat = bool(lit and defines["FLAT_SHADING"])
-        self._cache.update(key=key, attributes=tuple(attrs), uniforms=u, flat=flat, defines=defines)
+        prepared = PreparedDraw(key, tuple(attrs), u, flat, state, textures=textures, cull=self._cull,
+                                blend=self._blend, mirrored=bool(c.get("mirrored", False)),
+                                world_view=c["world_view"])
+        self._cache.update(key=key, attributes=tuple(attrs), uniforms=u, flat=flat, defines=defines,
+                           prepared=prepared)
         self._dirty = EffectDirtyFlags.NONE
         self._last_state = state
-        return PreparedDraw(key, tuple(attrs), u, flat, state)
+        return prepared
 
     def __repr__(self) -> str:
         return f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r}, variant={self.variant})"
 
 
+def _texture_arg(v: Any) -> Texture | None:
+    if v is None or isinstance(v, Texture):
+        return v
+    raise InvalidArgumentError(
+        f"texture: expected a shadelab.Texture or None, got {type(v).__name__} "
+        "(wrap images, arrays and paths with shadelab.Texture(...))")
+
+
+def _material_arg(name: str, v: Any) -> Material | None:
+    if v is None or isinstance(v, Material):
+        return v
+    raise InvalidArgumentError(f"{name}: expected a shadelab.Material or None, got {type(v).__name__}")
+
+
+#: The switches added with textures, two-sided lighting, sRGB output and
+#: premultiplied alpha, in the bit order all_variant_defines() cycles them.
+_EXTRA_SWITCHES = ("TEXTURE_ENABLED", "TWO_SIDED", "SRGB_OUTPUT", "PREMULTIPLY_ALPHA")
+
+
 def all_variant_defines() -> list[dict[str, int]]:
-    """A covering set of BasicEffect define combinations (for the compile-everything test)."""
+    """A covering set of BasicEffect define combinations (for the compile-everything test).
+
+    The product of the older switches (3312 combinations) is listed in full;
+    the four later ones (TEXTURE_ENABLED, TWO_SIDED, SRGB_OUTPUT,
+    PREMULTIPLY_ALPHA) are not multiplied in (16x the compile time) but cycled
+    through all 16 of their patterns plus all-off, a period of 17 that is
+    coprime with every loop length above, so each of their values meets each
+    value of every older switch (and each other) many times.  TWO_SIDED is
+    cleared where lighting is off, as :meth:`BasicEffect.defines` does.
+    """
     out = []
     for lit in (0, 1):
         for flat, ppl in ((0, 0), (1, 0), (0, 1)):
@@ -469,11 +564,16 @@ def all_variant_defines() -> list[dict[str, int]]:
                     for vc in (0, 1, 2):
                         for fog in (0, 1, 2, 3):
                             for clamp, half in ((0, 0), (1, 0), (0, 1)):
+                                pattern = len(out) % 17
+                                bits = {name: (pattern >> i) & 1 if pattern < 16 else 0
+                                        for i, name in enumerate(_EXTRA_SWITCHES)}
+                                bits["TWO_SIDED"] &= lit
                                 out.append({
                                     "LIGHTING_ENABLED": lit, "FLAT_SHADING": flat, "PER_PIXEL_LIGHTING": ppl,
                                     "NUM_DIR_LIGHTS": nd, "NUM_POINT_LIGHTS": np_, "NUM_SPOT_LIGHTS": ns,
                                     "SPECULAR_ENABLED": spec, "SPECULAR_BLINN": blinn, "LOCAL_VIEWER": local,
                                     "VERTEX_COLOR_ENABLED": vc, "FOG_MODE": fog,
                                     "CLAMP_VERTEX_COLOR": clamp, "HALF_FLOAT_OUTPUT": half,
+                                    **bits,
                                 })
     return out

@@ -4,11 +4,18 @@ Per frame the renderer does only what changed: a program is compiled once per
 (effect, defines) key; a mesh's attributes are uploaded once, and only those
 the variant reads are bound; uniforms are written only when their bytes
 differ from what that program last received; the target and its readback
-buffer are reused while size, samples and dtype stay the same.
+buffer are reused while size, samples and dtype stay the same; a texture is
+uploaded once per context (held weakly, like a mesh) and only bound per draw.
+
+Draw order (docs/COLOR.md): the opaque draws of a frame (``blend="opaque"``)
+in the order given, then the blended ones (``"alpha"``, ``"premultiplied"``)
+sorted back to front by the view-space depth of their mesh's bounding-box
+centre (ties keep the given order), depth-tested but with depth writes off.
 """
 
 from __future__ import annotations
 
+import ctypes
 import threading
 import weakref
 from dataclasses import dataclass, field
@@ -25,6 +32,7 @@ from .frame import Frame
 from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error
 from .mesh import Mesh
 from .target import RenderTarget, check_size
+from .texture import Texture
 
 __all__ = ["Renderer", "ProgramCache"]
 
@@ -157,6 +165,56 @@ class _GpuMesh:
         self.buffers.clear()
 
 
+_GL_TEXTURE_2D = 0x0DE1
+_GL_TEXTURE_BINDING_2D = 0x8069
+_GL_TEXTURE_WRAP_S = 0x2802
+_GL_TEXTURE_WRAP_T = 0x2803
+_GL_WRAP = {"repeat": 0x2901, "clamp": 0x812F, "mirror": 0x8370}  # REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT
+_GL_SRGB8_ALPHA8 = 0x8C43
+_BLEND_FUNCS = {
+    # rgb: straight alpha weights the source by its alpha; alpha: always "over" (ONE, 1 - a_s)
+    "alpha": (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA),
+    "premultiplied": (moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA),
+}
+
+
+def _set_wrap(ctx: moderngl.Context, tex: moderngl.Texture, wrap: tuple[str, str]) -> None:
+    """GL_TEXTURE_WRAP_S/T through raw GL (moderngl only knows repeat and clamp-to-edge)."""
+    load = ctx.mglo._context.load_opengl_function
+    get = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))(int(load("glGetIntegerv")))
+    bind = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint)(int(load("glBindTexture")))
+    param = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_int)(int(load("glTexParameteri")))
+    before = ctypes.c_int(0)
+    get(_GL_TEXTURE_BINDING_2D, ctypes.byref(before))
+    bind(_GL_TEXTURE_2D, tex.glo)
+    param(_GL_TEXTURE_2D, _GL_TEXTURE_WRAP_S, _GL_WRAP[wrap[0]])
+    param(_GL_TEXTURE_2D, _GL_TEXTURE_WRAP_T, _GL_WRAP[wrap[1]])
+    bind(_GL_TEXTURE_2D, before.value)
+
+
+def _upload_texture(ctx: moderngl.Context, texture: Texture) -> moderngl.Texture:
+    data = texture.upload_rows()
+    kw = {"internal_format": _GL_SRGB8_ALPHA8} if texture.srgb else {}
+    t = ctx.texture(texture.size, 4, data.tobytes(), dtype="f1" if texture.dtype == "u1" else "f4", **kw)
+    try:
+        near = texture.filter == "nearest"
+        mag = moderngl.NEAREST if near else moderngl.LINEAR
+        if texture.mipmaps:
+            t.build_mipmaps()
+            t.filter = (moderngl.NEAREST_MIPMAP_NEAREST if near else moderngl.LINEAR_MIPMAP_LINEAR, mag)
+        else:
+            t.filter = (mag, mag)
+        if all(w in ("repeat", "clamp") for w in texture.wrap):
+            t.repeat_x = texture.wrap[0] == "repeat"
+            t.repeat_y = texture.wrap[1] == "repeat"
+        else:
+            _set_wrap(ctx, t, texture.wrap)
+    except Exception:
+        t.release()
+        raise
+    return t
+
+
 class Renderer:
     """Renders meshes with effects into an offscreen target and reads the pixels back.
 
@@ -173,6 +231,10 @@ class Renderer:
     hdr : bool
         On float targets, keep per-vertex lit colours above 1 (no clamp before
         interpolation).  RGBA8 targets always saturate.
+    srgb : bool
+        The default target is an sRGB output target (``RenderTarget(srgb=True)``):
+        the final colour is clamped and encoded with the exact sRGB curve in
+        the shader; the clear colour is encoded too (``docs/COLOR.md``).
     context : shadelab.Context, optional
         Share an existing context (the renderer then does not release it).
     reversed_z : bool
@@ -190,7 +252,8 @@ class Renderer:
 
     def __init__(self, size: tuple[int, int] = (512, 512), *, backend: str = "auto", samples: int = 0,
                  dtype: str = "u1", hdr: bool = False, context: Context | None = None,
-                 device_index: int | None = None, require_gpu: bool = False, reversed_z: bool = False) -> None:
+                 device_index: int | None = None, require_gpu: bool = False, reversed_z: bool = False,
+                 srgb: bool = False) -> None:
         check_size(size)
         self._thread = threading.get_ident()
         if not isinstance(reversed_z, (bool, np.bool_)):
@@ -202,10 +265,12 @@ class Renderer:
         self.ctx: moderngl.Context = self.context.ctx
         self.programs = ProgramCache(self.ctx)
         self._meshes: dict[int, tuple[weakref.ref, _GpuMesh, _GpuMesh | None]] = {}
+        self._textures: dict[int, tuple[weakref.ref, moderngl.Texture]] = {}
+        self.texture_uploads = 0  # textures uploaded so far (for tests and the benchmark)
         self.hdr = bool(hdr)
         try:
             self.target = RenderTarget(self.context, size, samples=samples, dtype=dtype,
-                                       depth_dtype="f4" if self.reversed_z else "u3")
+                                       depth_dtype="f4" if self.reversed_z else "u3", srgb=srgb)
             if self.reversed_z:
                 from ._gl import gl_functions
 
@@ -232,7 +297,7 @@ class Renderer:
         if tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype:
             return
         new = RenderTarget(self.context, tuple(size), samples=samples, dtype=dtype,
-                           depth_dtype="f4" if self.reversed_z else "u3")
+                           depth_dtype="f4" if self.reversed_z else "u3", srgb=self.target.srgb)
         self.target.release()
         self.target = new
 
@@ -266,9 +331,36 @@ class Renderer:
     def n_cached_meshes(self) -> int:
         return len(self._meshes)
 
-    def forget(self, mesh: Mesh) -> None:
-        """Release the GL buffers of ``mesh`` now (they are also freed when it is garbage-collected)."""
-        self._drop_mesh(id(mesh))
+    # -- textures ------------------------------------------------------------------
+    def _gpu_texture(self, texture: Texture) -> moderngl.Texture:
+        key = id(texture)
+        rec = self._textures.get(key)
+        if rec is None or rec[0]() is not texture:
+            if rec is not None:
+                self._drop_texture(key)
+            ref = weakref.ref(texture, lambda _r, k=key: self._drop_texture(k))
+            rec = (ref, _upload_texture(self.ctx, texture))
+            self._textures[key] = rec
+            self.texture_uploads += 1
+        return rec[1]
+
+    def _drop_texture(self, key: int) -> None:
+        rec = self._textures.pop(key, None)
+        if rec is None or getattr(self, "_released", True):
+            return
+        self.context.ensure_current()
+        rec[1].release()
+
+    @property
+    def n_cached_textures(self) -> int:
+        return len(self._textures)
+
+    def forget(self, mesh: Mesh | Texture) -> None:
+        """Release the GL objects of ``mesh`` (or a texture) now (they are also freed when it is garbage-collected)."""
+        if isinstance(mesh, Texture):
+            self._drop_texture(id(mesh))
+        else:
+            self._drop_mesh(id(mesh))
 
     # -- drawing -------------------------------------------------------------------
     def _check_draws(self, mesh: Any, effect: Any) -> list[tuple[Mesh, Effect]]:
@@ -302,6 +394,11 @@ class Renderer:
         (for the target's aspect).  All arguments are validated and every
         effect prepared before the first GL call.  Returns a :class:`Frame`
         (``read=False`` skips the readback and returns a frame with empty rgba).
+
+        Opaque draws go first, in the order given; blended draws
+        (``effect.blend != "opaque"``) follow, back to front by the view depth
+        of their mesh's bounding-box centre, with depth writes off.
+        ``clear_color`` is linear (encoded on an sRGB target).
         """
         self._alive()
         tgt = target if target is not None else self.target
@@ -324,7 +421,13 @@ class Renderer:
             for _, e in pairs:
                 e.view = view
                 e.projection = proj
-        fmt = TargetFormat(tgt.dtype, self.hdr)
+        srgb = bool(getattr(tgt, "srgb", False))
+        if srgb:
+            from .colorspace import linear_to_srgb
+
+            rgb = linear_to_srgb(np.clip(np.asarray(cc[:3], dtype=np.float64), 0.0, 1.0))
+            cc = (float(rgb[0]), float(rgb[1]), float(rgb[2]), float(min(max(cc[3], 0.0), 1.0)))
+        fmt = TargetFormat(tgt.dtype, self.hdr, srgb)
         glsl = 330
         prepared: list[tuple[Mesh, PreparedDraw]] = []
         for i, (m, e) in enumerate(pairs):
@@ -339,10 +442,19 @@ class Renderer:
                 if a == "color" and not m.has_colors:
                     raise InvalidArgumentError(
                         f"draws[{i}] mesh: vertex_color_enabled needs vertex colours and {m!r} has none")
+                if a == "texcoord" and not m.has_texcoords:
+                    raise InvalidArgumentError(
+                        f"draws[{i}] mesh: texture_enabled needs texture coordinates and {m!r} has none; "
+                        "use mesh.with_texcoords(uv) (the primitives generate them)")
+            if srgb and ("SRGB_OUTPUT", "1") not in p.key.defines:
+                raise InvalidArgumentError(
+                    f"draws[{i}] effect: {type(e).__name__} cannot encode sRGB output; draw it into a "
+                    "linear target (srgb=False) and convert with shadelab.colorspace")
             if hasattr(e, "check_uniform_limits"):
                 info = self.context.info
                 e.check_uniform_limits(info.max_vertex_uniform_components, info.max_fragment_uniform_components)
             prepared.append((m, p))
+        prepared = _draw_order(prepared)
 
         ctx = self.ctx
         self.context.ensure_current()
@@ -352,6 +464,7 @@ class Renderer:
         ctx.enable_only(moderngl.DEPTH_TEST)
         tgt.clear(cc, depth=0.0 if self.reversed_z else 1.0)
         variants = []
+        raster = None  # (cull, mirrored, blend) last set
         if self.reversed_z:
             clip_before = self._gl.clip_control()
             ctx.depth_func = ">"
@@ -363,9 +476,17 @@ class Renderer:
                 variants.append(p.key)
                 if m.n_triangles == 0:
                     continue
+                want = (getattr(p, "cull", "none"), bool(getattr(p, "mirrored", False)), getattr(p, "blend", "opaque"))
+                if want != raster:
+                    self._set_raster_state(tgt, *want)
+                    raster = want
+                for unit, tex in getattr(p, "textures", ()):
+                    self._gpu_texture(tex).use(location=unit)
                 gm = self._gpu_mesh(m, p.flat)
                 gm.vao(entry, p.attributes).render()
         finally:
+            if raster is not None and raster != ("none", False, "opaque"):
+                self._set_raster_state(tgt, "none", False, "opaque")
             if self.reversed_z:
                 self._gl.set_clip_control(*clip_before)
                 ctx.depth_func = "<"
@@ -378,6 +499,25 @@ class Renderer:
         info = self.context.info
         return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
                      tuple(variants), info.mesa_version, depth, lin)
+
+    def _set_raster_state(self, tgt: RenderTarget, cull: str, mirrored: bool, blend: str) -> None:
+        ctx = self.ctx
+        # A mirroring world*view turns counter-clockwise front faces clockwise on
+        # screen: flip GL's front face so culling and gl_FrontFacing stay right.
+        ctx.front_face = "cw" if mirrored else "ccw"
+        if cull == "none":
+            ctx.disable(moderngl.CULL_FACE)
+        else:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = cull
+        if blend == "opaque":
+            ctx.disable(moderngl.BLEND)
+            tgt.fbo.depth_mask = True
+        else:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_equation = moderngl.FUNC_ADD
+            ctx.blend_func = _BLEND_FUNCS[blend]
+            tgt.fbo.depth_mask = False
 
     def _upload(self, entry: _Program, p: PreparedDraw) -> None:
         if entry.last_state == p.state:
@@ -413,6 +553,8 @@ class Renderer:
             rec[1].release()
             if rec[2] is not None:
                 rec[2].release()
+        for key in list(getattr(self, "_textures", {})):
+            self._textures.pop(key)[1].release()
         if hasattr(self, "target"):
             self.target.release()
         if hasattr(self, "programs"):
@@ -429,6 +571,23 @@ class Renderer:
     def __repr__(self) -> str:
         w, h = self.target.size
         return f"Renderer({w}x{h}, {self.context!r})"
+
+
+def _draw_order(prepared: list[tuple[Mesh, PreparedDraw]]) -> list[tuple[Mesh, PreparedDraw]]:
+    """Opaque draws in the given order, then blended ones back to front (stable)."""
+    opaque = [d for d in prepared if getattr(d[1], "blend", "opaque") == "opaque"]
+    blended = [d for d in prepared if getattr(d[1], "blend", "opaque") != "opaque"]
+    if len(blended) > 1:
+        def depth(d: tuple[Mesh, PreparedDraw]) -> float:
+            m, p = d
+            if p.world_view is None or m.n_vertices == 0:
+                return 0.0
+            lo, hi = m.bounds
+            centre = np.append((lo + hi) * 0.5, 1.0) @ np.asarray(p.world_view, dtype=np.float64)
+            return float(-centre[2])  # view-space distance along -Z
+
+        blended = sorted(blended, key=depth, reverse=True)  # farthest first; sorted() is stable
+    return opaque + blended
 
 
 def _linear_depth(depth: np.ndarray, effect: Any, reversed_z: bool = False) -> np.ndarray:

@@ -3,8 +3,9 @@
 One readback contract: :meth:`RenderTarget.read_rgba` returns ``(H, W, 4)``
 with a top-left origin (row 0 is the top of the image), ``uint8`` for an
 RGBA8 (``"u1"``) target and ``float32`` for ``"f2"`` / ``"f4"`` targets, in
-the colour space the shader wrote (linear unless sRGB output was asked for).
-Multisampled targets are resolved on read.
+the colour space the shader wrote: linear, or sRGB-encoded for a target
+created with ``srgb=True`` (``docs/COLOR.md``).  Multisampled targets are
+resolved on read.
 """
 
 from __future__ import annotations
@@ -79,11 +80,22 @@ class RenderTarget:
         ``"u3"``: 24-bit fixed point (moderngl's default); ``"f4"``:
         GL_DEPTH_COMPONENT32F, created through raw GL (``shadelab._gl``), for
         reversed-Z (``Renderer(reversed_z=True)``).
+    srgb : bool
+        An sRGB output target: effects that draw into it encode their final
+        linear colour with the exact sRGB curve after clamping to [0, 1] (the
+        ``SRGB_OUTPUT`` define) and the renderer encodes the clear colour the
+        same way.  The storage is the same plain RGBA8 / float format (no
+        ``GL_SRGB8_ALPHA8``, no ``GL_FRAMEBUFFER_SRGB``), so readback returns
+        the encoded values and blending happens on encoded values.  Alpha is
+        never encoded.
     """
 
     def __init__(self, context: Any, size: tuple[int, int], samples: int = 0, dtype: str = "u1", depth: bool = True,
-                 depth_dtype: str = "u3") -> None:
+                 depth_dtype: str = "u3", srgb: bool = False) -> None:
         limits = _limits_of(context)
+        if not isinstance(srgb, (bool, np.bool_)):
+            raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
+        self.srgb = bool(srgb)
         self.size = check_size(size, limits)
         if dtype not in DTYPES:
             raise InvalidArgumentError(f"dtype: expected one of {', '.join(map(repr, DTYPES))}, got {dtype!r}")
@@ -244,4 +256,5 @@ class RenderTarget:
 
     def __repr__(self) -> str:
         w, h = self.size
-        return f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples}, depth_dtype={self.depth_dtype!r})"
+        srgb = ", srgb=True" if self.srgb else ""
+        return f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples}, depth_dtype={self.depth_dtype!r}{srgb})"

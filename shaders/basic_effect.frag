@@ -2,37 +2,103 @@
 // shadelab BasicEffect, fragment stage (see basic_effect.vert for the defines).
 // Per-pixel (Phong) shading lights every pixel with the interpolated,
 // renormalised normal; otherwise the vertex stage's colour is passed on.
+//
+// After lighting, in this order (docs/COLOR.md):
+//   TEXTURE_ENABLED   c *= texel (rgb and alpha); with specular, the specular
+//                     colour is added after the texel (separate specular)
+//   TWO_SIDED         back faces (gl_FrontFacing false) use -N and back_material
+//                     (per pixel) or the vertex stage's back colour
+//   FOG_MODE          c.rgb = mix(fog_color, c.rgb, f), in linear space
+//   HALF_FLOAT_OUTPUT saturate at +-65504
+//   SRGB_OUTPUT       c.rgb = encode(clamp(c.rgb, 0, 1)), alpha clamped (not encoded)
+//   PREMULTIPLY_ALPHA c.rgb *= c.a (blend = "premultiplied", XNA 4's AlphaBlend)
 
 #include "chunks/structures.glsl"
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
 #include "chunks/lighting.glsl"
 uniform Material material;
+#if TWO_SIDED
+uniform Material back_material;
+#endif
 in vec3 v_position;
 in vec3 v_normal;
 #endif
 #include "chunks/fog.glsl"
+#include "chunks/srgb.glsl"
 
 #if FLAT_SHADING
-flat in vec4 v_color;
+#define SHADE_IN flat in
 #else
-in vec4 v_color;
+#define SHADE_IN in
+#endif
+SHADE_IN vec4 v_color;
+#if LIGHTING_ENABLED && !PER_PIXEL_LIGHTING
+#if SEPARATE_SPECULAR
+SHADE_IN vec3 v_specular;
+#endif
+#if TWO_SIDED
+SHADE_IN vec4 v_color_back;
+#if SEPARATE_SPECULAR
+SHADE_IN vec3 v_specular_back;
+#endif
+#endif
 #endif
 in float v_depth;
+#if TEXTURE_ENABLED
+uniform sampler2D texture_sampler;   // effect.texture (GLSL reserves the name `texture`)
+in vec2 v_texcoord;
+#endif
 
 out vec4 f_color;
 
 void main() {
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
+#if TWO_SIDED
+    Material m;
+    vec3 N = safe_normalize(v_normal);
+    if (gl_FrontFacing) {
+        m = material_with_color(material, v_color);
+    } else {
+        m = material_with_color(back_material, v_color);
+        N = -N;
+    }
+    vec4 c = vec4(shade(v_position, N, m), m.alpha);
+#else
     Material m = material_with_color(material, v_color);
     vec4 c = vec4(shade(v_position, safe_normalize(v_normal), m), m.alpha);
+#endif
+#if SEPARATE_SPECULAR
+    vec3 specular = shade_specular;
+#endif
+#elif LIGHTING_ENABLED && TWO_SIDED
+    vec4 c = gl_FrontFacing ? v_color : v_color_back;
+#if SEPARATE_SPECULAR
+    vec3 specular = gl_FrontFacing ? v_specular : v_specular_back;
+#endif
 #else
     vec4 c = v_color;
+#if SEPARATE_SPECULAR
+    vec3 specular = v_specular;
+#endif
+#endif
+#if TEXTURE_ENABLED
+    c *= texture(texture_sampler, v_texcoord);
+#endif
+#if SEPARATE_SPECULAR
+    c.rgb += specular;
 #endif
 #if FOG_MODE > 0
     c.rgb = mix(fog_color, c.rgb, fog_visibility(v_depth));
 #endif
 #if HALF_FLOAT_OUTPUT
     c = clamp(c, -65504.0, 65504.0);   // a float16 target saturates instead of overflowing to inf
+#endif
+#if SRGB_OUTPUT
+    c.rgb = linear_to_srgb(c.rgb);
+    c.a = clamp(c.a, 0.0, 1.0);
+#endif
+#if PREMULTIPLY_ALPHA
+    c.rgb *= c.a;
 #endif
     f_color = c;
 }

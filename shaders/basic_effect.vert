@@ -5,7 +5,14 @@
 //   LIGHTING_ENABLED, FLAT_SHADING, PER_PIXEL_LIGHTING (Phong shading),
 //   NUM_DIR_LIGHTS, NUM_POINT_LIGHTS, NUM_SPOT_LIGHTS, SPECULAR_ENABLED,
 //   SPECULAR_BLINN, LOCAL_VIEWER, VERTEX_COLOR_ENABLED, FOG_MODE,
-//   CLAMP_VERTEX_COLOR.
+//   CLAMP_VERTEX_COLOR, TEXTURE_ENABLED, TWO_SIDED (fragment: HALF_FLOAT_OUTPUT,
+//   SRGB_OUTPUT, PREMULTIPLY_ALPHA).
+// Textures (TEXTURE_ENABLED): the texcoord is passed on; with specular the
+// lit colour is split into primary (v_color) and specular (v_specular), the
+// fragment stage multiplies the texel into the primary only (separate specular).
+// Two-sided lighting per vertex (TWO_SIDED, Gouraud/flat): both sides are lit
+// here -- the front with N and `material`, the back with -N and
+// `back_material` -- and the fragment stage picks one by gl_FrontFacing.
 // Flat shading: the mesh is de-indexed with float64 face normals on the CPU
 // and the colour varying is `flat` with the FIRST vertex as provoking vertex,
 // so each triangle takes its first vertex's (lit) colour.
@@ -21,6 +28,9 @@ uniform mat4 projection;
 uniform mat3 world_view_normal;     // inverse transpose of world_view's 3x3
 #endif
 uniform Material material;
+#if LIGHTING_ENABLED && TWO_SIDED && !PER_PIXEL_LIGHTING
+uniform Material back_material;
+#endif
 
 in vec3 in_position;
 #if LIGHTING_ENABLED
@@ -29,11 +39,27 @@ in vec3 in_normal;
 #if VERTEX_COLOR_ENABLED
 in vec4 in_color;
 #endif
+#if TEXTURE_ENABLED
+in vec2 in_texcoord;
+out vec2 v_texcoord;
+#endif
 
 #if FLAT_SHADING
-flat out vec4 v_color;
+#define SHADE_OUT flat out
 #else
-out vec4 v_color;
+#define SHADE_OUT out
+#endif
+SHADE_OUT vec4 v_color;
+#if LIGHTING_ENABLED && !PER_PIXEL_LIGHTING
+#if SEPARATE_SPECULAR
+SHADE_OUT vec3 v_specular;
+#endif
+#if TWO_SIDED
+SHADE_OUT vec4 v_color_back;
+#if SEPARATE_SPECULAR
+SHADE_OUT vec3 v_specular_back;
+#endif
+#endif
 #endif
 out float v_depth;
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
@@ -45,6 +71,9 @@ void main() {
     vec4 P = world_view * vec4(in_position, 1.0);
     gl_Position = projection * P;
     v_depth = -P.z;
+#if TEXTURE_ENABLED
+    v_texcoord = in_texcoord;
+#endif
 #if VERTEX_COLOR_ENABLED
     vec4 vc = in_color;
 #else
@@ -66,5 +95,27 @@ void main() {
     c = clamp(c, 0.0, 1.0);
 #endif
     v_color = vec4(c, m.alpha);
+#if SEPARATE_SPECULAR
+#if CLAMP_VERTEX_COLOR
+    v_specular = clamp(shade_specular, 0.0, 1.0);
+#else
+    v_specular = shade_specular;
+#endif
+#endif
+#if TWO_SIDED
+    Material mb = material_with_color(back_material, vc);
+    vec3 cb = shade(P.xyz, -N, mb);
+#if CLAMP_VERTEX_COLOR
+    cb = clamp(cb, 0.0, 1.0);
+#endif
+    v_color_back = vec4(cb, mb.alpha);
+#if SEPARATE_SPECULAR
+#if CLAMP_VERTEX_COLOR
+    v_specular_back = clamp(shade_specular, 0.0, 1.0);
+#else
+    v_specular_back = shade_specular;
+#endif
+#endif
+#endif
 #endif
 }

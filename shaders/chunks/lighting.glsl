@@ -61,11 +61,19 @@ float spot_factor(SpotLight s, vec3 L) {
     return f;
 }
 
+#if SEPARATE_SPECULAR
+// The specular (secondary) colour of the last shade() call; shade() returns
+// the primary colour (emissive + ambient + diffuse) alone in this variant.
+vec3 shade_specular;
+#endif
+
 // Accumulates one light's contribution.  `scale` = att * spot.
 void add_light(inout vec3 acc, float scale, vec3 N, vec3 L, vec3 V,
                vec3 la, vec3 ld, vec3 ls, Material m) {
     vec3 c = la * m.ambient + lambert(N, L) * ld * m.diffuse;
-#if SPECULAR_ENABLED
+#if SEPARATE_SPECULAR
+    shade_specular += scale * (specular_term(N, L, V, m.specular_power) * ls * m.specular);
+#elif SPECULAR_ENABLED
     c += specular_term(N, L, V, m.specular_power) * ls * m.specular;
 #endif
     acc += scale * c;
@@ -102,7 +110,11 @@ uniform SpotLight spot_lights[NUM_SPOT_LIGHTS];
 uniform vec3 ambient_light_color;   // A_global
 
 // Full equation at view-space point P with unit normal N (or zero).
+// (SEPARATE_SPECULAR: without the specular term, which goes to shade_specular.)
 vec3 shade(vec3 P, vec3 N, Material m) {
+#if SEPARATE_SPECULAR
+    shade_specular = vec3(0.0);
+#endif
     vec3 acc = m.emissive + ambient_light_color * m.ambient;
     vec3 V = view_vector(P, N);
 #if NUM_DIR_LIGHTS > 0

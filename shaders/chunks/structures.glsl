@@ -13,6 +13,29 @@
 #ifndef NUM_SPOT_LIGHTS
 #define NUM_SPOT_LIGHTS 0
 #endif
+#ifndef TEXTURE_ENABLED
+#define TEXTURE_ENABLED 0
+#endif
+#ifndef TWO_SIDED
+#define TWO_SIDED 0
+#endif
+#ifndef SRGB_OUTPUT
+#define SRGB_OUTPUT 0
+#endif
+#ifndef PREMULTIPLY_ALPHA
+#define PREMULTIPLY_ALPHA 0
+#endif
+
+// Separate specular (OpenGL's GL_SEPARATE_SPECULAR_COLOR, BasicEffect's
+// AddSpecular): with a texture, the specular term is kept apart (shade()
+// leaves it in `shade_specular`) and added after the texel has multiplied the
+// rest (emissive + ambient + diffuse).  Without a texture the sum is one
+// colour, as before.
+#if TEXTURE_ENABLED && SPECULAR_ENABLED
+#define SEPARATE_SPECULAR 1
+#else
+#define SEPARATE_SPECULAR 0
+#endif
 
 struct DirectionalLight {
     vec3 direction;       // unit vector the light travels along (view space)

@@ -1,0 +1,186 @@
+"""Textures: an immutable image plus its sampler settings (no GL code here).
+
+A :class:`Texture` is built from a Pillow image, a numpy array or a file path
+and validated once.  The renderer uploads it once per context (cached by the
+object, freed when it dies, as meshes are) and binds it to unit 0 for a draw
+whose effect has ``texture_enabled``.
+
+Orientation: row 0 of the image is its **top**; texture coordinates are v-up
+(``v = 0`` is the bottom row of the image, ``docs/CONVENTIONS.md``), so the
+rows are flipped on upload.  Texel (i, j) -- row i from the top, column j --
+has its centre at ``u = (j + 0.5) / W``, ``v = 1 - (i + 0.5) / H``.
+
+Colour: texels are taken as given, like every colour in shadelab: bytes are
+``b / 255`` and floats are used as they are (linear), with no decoding.  Pass
+``srgb=True`` for an image whose bytes are sRGB-encoded (an ordinary photo or
+painted PNG): GL then decodes each texel with the exact sRGB curve *before*
+filtering (an ``GL_SRGB8_ALPHA8`` texture), which is the correct order.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InvalidArgumentError
+
+__all__ = ["Texture", "FILTERS", "WRAP_MODES"]
+
+FILTERS = ("nearest", "linear")
+WRAP_MODES = ("repeat", "clamp", "mirror")
+
+
+def _image_array(source: Any) -> NDArray[Any]:
+    from PIL import Image
+
+    if isinstance(source, (str, os.PathLike)):
+        path = os.fspath(source)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"source: no such file: {path!r}")
+        with Image.open(path) as img:
+            img.load()
+            source = img.copy()
+    if isinstance(source, Image.Image):
+        img = source
+        if img.mode not in ("RGB", "RGBA"):
+            img = img.convert("RGBA" if ("A" in img.getbands() or "transparency" in img.info) else "RGB")
+        return np.asarray(img, dtype=np.uint8)
+    try:
+        return np.asarray(source)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(f"source: could not convert to an array ({exc})") from None
+
+
+class Texture:
+    """An RGBA texture and how it is sampled.
+
+    Parameters
+    ----------
+    source : PIL.Image.Image, ndarray or path
+        A Pillow image (converted to RGB/RGBA), an ``(H, W, 3)`` or
+        ``(H, W, 4)`` array -- ``uint8`` (bytes, ``b / 255``) or float (used
+        as given; stored float32, values outside [0, 1] allowed) -- or the path
+        of an image file.  Row 0 is the top of the image.  RGB gets alpha 1.
+    filter : {"linear", "nearest"}
+        Magnification and minification filter: bilinear or nearest texel.
+    mipmaps : bool
+        Build a mipmap chain on upload and minify through it (trilinear with
+        ``"linear"``, nearest-mipmap-nearest with ``"nearest"``).
+    wrap : {"repeat", "clamp", "mirror"} or (wrap_u, wrap_v)
+        What coordinates outside [0, 1] read: ``GL_REPEAT``,
+        ``GL_CLAMP_TO_EDGE`` or ``GL_MIRRORED_REPEAT``.
+    srgb : bool
+        The bytes are sRGB-encoded: decode them to linear when sampling (only
+        for ``uint8`` sources).
+    name : str, optional
+        A label for ``repr``.
+
+    A texture is immutable (its pixels are a read-only array); use
+    :meth:`with_sampler` for the same pixels sampled differently.
+    """
+
+    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_name", "__weakref__")
+
+    def __init__(self, source: Any, *, filter: str = "linear", mipmaps: bool = False,
+                 wrap: str | tuple[str, str] = "repeat", srgb: bool = False, name: str | None = None) -> None:
+        arr = _image_array(source)
+        if arr.ndim != 3 or arr.shape[2] not in (3, 4) or arr.shape[0] < 1 or arr.shape[1] < 1:
+            raise InvalidArgumentError(f"source: expected an (H, W, 3) or (H, W, 4) image, got shape {arr.shape}")
+        if arr.dtype == np.uint8:
+            data = arr
+        elif arr.dtype.kind == "f":
+            if not np.all(np.isfinite(arr)):
+                raise InvalidArgumentError("source: expected finite texel values, got NaN/Inf")
+            data = arr.astype(np.float32)
+        else:
+            raise InvalidArgumentError(f"source: expected uint8 or float texels, got dtype {arr.dtype}")
+        if data.shape[2] == 3:
+            one = np.full(data.shape[:2] + (1,), 255 if data.dtype == np.uint8 else 1.0, dtype=data.dtype)
+            data = np.concatenate([data, one], axis=2)
+        data = np.array(data, order="C", copy=True)
+        data.flags.writeable = False
+        if not isinstance(srgb, (bool, np.bool_)):
+            raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
+        if srgb and data.dtype != np.uint8:
+            raise InvalidArgumentError("srgb: sRGB decoding applies to uint8 texels; give float texels in linear space")
+        if name is not None and not isinstance(name, str):
+            raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
+        self._data = data
+        self._srgb = bool(srgb)
+        self._name = name
+        self._set_sampler(filter, mipmaps, wrap)
+
+    def _set_sampler(self, filter: Any, mipmaps: Any, wrap: Any) -> None:
+        if filter not in FILTERS:
+            raise InvalidArgumentError(f"filter: expected one of {', '.join(map(repr, FILTERS))}, got {filter!r}")
+        if not isinstance(mipmaps, (bool, np.bool_)):
+            raise InvalidArgumentError(f"mipmaps: expected True or False, got {mipmaps!r}")
+        pair = (wrap, wrap) if isinstance(wrap, str) else tuple(wrap) if isinstance(wrap, (tuple, list)) else None
+        if pair is None or len(pair) != 2 or any(w not in WRAP_MODES for w in pair):
+            raise InvalidArgumentError(
+                f"wrap: expected one of {', '.join(map(repr, WRAP_MODES))} or a (wrap_u, wrap_v) pair of them, got {wrap!r}")
+        self._filter = filter
+        self._mipmaps = bool(mipmaps)
+        self._wrap = (str(pair[0]), str(pair[1]))
+
+    # -- views -------------------------------------------------------------------
+    @property
+    def data(self) -> NDArray[Any]:
+        """The texels, ``(H, W, 4)`` uint8 or float32, row 0 = top (read-only)."""
+        return self._data
+
+    @property
+    def width(self) -> int:
+        return int(self._data.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self._data.shape[0])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) in texels."""
+        return self.width, self.height
+
+    @property
+    def dtype(self) -> str:
+        """``"u1"`` (bytes) or ``"f4"`` (float32 texels)."""
+        return "u1" if self._data.dtype == np.uint8 else "f4"
+
+    @property
+    def filter(self) -> str:
+        return self._filter
+
+    @property
+    def mipmaps(self) -> bool:
+        return self._mipmaps
+
+    @property
+    def wrap(self) -> tuple[str, str]:
+        """(wrap_u, wrap_v)."""
+        return self._wrap
+
+    @property
+    def srgb(self) -> bool:
+        return self._srgb
+
+    def with_sampler(self, *, filter: str | None = None, mipmaps: bool | None = None,
+                     wrap: str | tuple[str, str] | None = None) -> "Texture":
+        """The same pixels (shared, not copied) with other sampler settings."""
+        t = Texture.__new__(Texture)
+        t._data, t._srgb, t._name = self._data, self._srgb, self._name
+        t._set_sampler(self._filter if filter is None else filter, self._mipmaps if mipmaps is None else mipmaps,
+                       self._wrap if wrap is None else wrap)
+        return t
+
+    def upload_rows(self) -> NDArray[Any]:
+        """The texels in GL's row order (row 0 = bottom = v 0), C-contiguous."""
+        return np.ascontiguousarray(self._data[::-1])
+
+    def __repr__(self) -> str:
+        label = f"{self._name!r}, " if self._name else ""
+        return (f"Texture({label}{self.width}x{self.height} {self.dtype}, filter={self._filter!r}, "
+                f"mipmaps={self._mipmaps}, wrap={self._wrap!r}{', srgb=True' if self._srgb else ''})")
