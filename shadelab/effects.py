@@ -413,7 +413,10 @@ class BasicEffect(Effect):
                     f"{det:.3g}), so normals cannot be transformed; lighting needs an invertible world matrix"
                 )
             else:
-                c["normal_bytes"] = as_f4(np.linalg.inv(a).T)
+                nm = np.linalg.inv(a).T
+                # scale to a largest entry of 1: directions are unchanged and the
+                # shader's normalize never sees tiny or huge vectors
+                c["normal_bytes"] = as_f4(nm / np.max(np.abs(nm)))
         if dirty & EffectDirtyFlags.PROJECTION or "projection" not in c:
             c["projection"] = as_f4(self._projection)
         return c

@@ -21,12 +21,13 @@ Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)
     clip        Sutherland-Hodgman in homogeneous space against z >= -w (near),
                 z <= w (far), w >= eps and a wide x/y guard band; attributes are
                 linear in clip space; the polygon is fanned into triangles
-    viewport    x_win = (x_ndc + 1) W / 2, y_win = (y_ndc + 1) H / 2 (y up),
-                depth = z_ndc / 2 + 1/2; output row 0 is the TOP row
+    viewport    x_win = (x_ndc + 1) W / 2, y_win = (1 - y_ndc) H / 2: the shaders
+                negate clip y so that framebuffer row 0 is the image's TOP row;
+                depth = z_ndc / 2 + 1/2
     raster      pixel centres (i + 1/2, j + 1/2); vertices snapped to 1/2**8 pixel
                 (``subpixel_bits``, as llvmpipe); edge functions evaluated exactly;
-                a centre on an edge belongs to a left or bottom edge (y-up window
-                coordinates; "top-left" in the top-left-origin image), so an edge
+                a centre on an edge belongs to a left or "bottom" edge in GL's window
+                coordinates (framebuffer rows, y growing down the image), so an edge
                 shared by two triangles is covered exactly once; no face culling
     interp      screen barycentrics from the unsnapped vertices, then perspective
                 correct (lambda_i / w_i, normalised); depth screen-linear
@@ -670,7 +671,8 @@ def _setup_triangles(clip: _F, tri: NDArray[np.int64], src: NDArray[np.int64], W
     c = np.einsum("tkj,tjc->tkc", wts, clip[cidx])          # (T, 3, 4)
     wc = c[..., 3]
     ndc = c[..., :3] / wc[..., None]
-    xy = np.stack([(ndc[..., 0] + 1.0) * (W / 2.0), (ndc[..., 1] + 1.0) * (H / 2.0)], axis=-1)
+    # framebuffer rows run from the image top (shaders/chunks/framebuffer.glsl negates clip y)
+    xy = np.stack([(ndc[..., 0] + 1.0) * (W / 2.0), (1.0 - ndc[..., 1]) * (H / 2.0)], axis=-1)
     z = ndc[..., 2] * 0.5 + 0.5
     return _Tris(np.concatenate(srcs) if srcs else np.zeros(0, np.int64), wts, xy, z, wc)
 
@@ -969,7 +971,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
 
     def img(a: NDArray, ch: int | None = None) -> NDArray:
         a = a.reshape(H, W) if ch is None else a.reshape(H, W, ch)
-        return np.ascontiguousarray(a[::-1])   # y-up rows -> top-left origin
+        return np.ascontiguousarray(a)   # framebuffer rows are already top-left origin
 
     return ReferenceFrame(img(rgba, 4), img(depth), img(tri_id >= 0), img(tri_id), img(draw_id),
                           img(normals, 3), img(position, 3), img(lin), dtype, img(bary_out, 3))

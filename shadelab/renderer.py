@@ -126,12 +126,20 @@ class _GpuMesh:
             data = {"position": mesh.positions, "normal": mesh.normals,
                     "color": mesh.colors, "texcoord": mesh.texcoords}[attr]
             if attr == "normal":
-                # Normalise in float64 so tiny (1e-20) and huge (1e20) normals behave like unit ones.
+                # Normalise in float64 so tiny (1e-20) and huge (1e20) normals behave like
+                # unit ones: a plain n / |n| where |n|^2 is a normal float64, a scaled
+                # one (divide by the largest component first) for the rare rest.
                 n = np.asarray(data, dtype=np.float64)
-                length = np.linalg.norm(n / np.maximum(np.max(np.abs(n), axis=1, keepdims=True), 1e-300), axis=1)
-                scale = np.max(np.abs(n), axis=1) * length
+                sq = np.einsum("ij,ij->i", n, n)
+                ok = (sq > 1e-280) & (sq < 1e280)
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    n = np.where(scale[:, None] > 0, n / np.where(scale > 0, scale, 1.0)[:, None], 0.0)
+                    n = n / np.sqrt(np.where(ok, sq, 1.0))[:, None]
+                    if not ok.all():
+                        rest = np.asarray(data, dtype=np.float64)[~ok]
+                        m = np.max(np.abs(rest), axis=1, keepdims=True)
+                        scaled = rest / np.where(m > 0, m, 1.0)
+                        length = np.linalg.norm(scaled, axis=1, keepdims=True)
+                        n[~ok] = np.where(m > 0, scaled / np.where(length > 0, length, 1.0), 0.0)
                 data = n.astype(np.float32)
             buf = self.ctx.buffer(np.ascontiguousarray(data).tobytes())
             self.buffers[attr] = buf
@@ -387,7 +395,8 @@ class Renderer:
 
     def render(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
                camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
-               target: RenderTarget | None = None, with_depth: bool = False, read: bool = True) -> Frame:
+               target: RenderTarget | None = None, with_depth: bool = False, read: bool = True,
+               out: np.ndarray | None = None) -> Frame:
         """Draw ``mesh`` with ``effect`` (or a list of (mesh, effect) pairs, depth-tested) and read back.
 
         ``camera``, when given, sets each effect's ``view`` and ``projection``
@@ -398,17 +407,16 @@ class Renderer:
         Opaque draws go first, in the order given; blended draws
         (``effect.blend != "opaque"``) follow, back to front by the view depth
         of their mesh's bounding-box centre, with depth writes off.
-        ``clear_color`` is linear (encoded on an sRGB target).
+        ``clear_color`` is linear (encoded on an sRGB target).  ``out``, an
+        ``(H, W, 4)`` array of the target's readback dtype, receives the pixels
+        (no allocation per frame; ``frame.rgba`` is then ``out``).
         """
         self._alive()
         tgt = target if target is not None else self.target
         pairs = self._check_draws(mesh, effect)
-        from .color import Color
-
-        try:
-            cc = tuple(Color.from_any(clear_color, argname="clear_color"))
-        except TypeError:
-            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+        cc = self._clear_rgba(clear_color)
+        if out is not None:
+            tgt.check_out(out)
         if camera is not None:
             if not isinstance(camera, Camera):
                 raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
@@ -491,7 +499,12 @@ class Renderer:
                 self._gl.set_clip_control(*clip_before)
                 ctx.depth_func = "<"
         w, h = tgt.size
-        rgba = tgt.read_rgba() if read else np.empty((0, 0, 4), dtype=tgt.out_dtype)
+        if not read:
+            rgba = np.empty((0, 0, 4), dtype=tgt.out_dtype)
+        elif out is not None:
+            rgba = tgt.read_into(out)
+        else:
+            rgba = tgt.read_rgba()
         depth = lin = None
         if with_depth:
             depth = tgt.read_depth()
@@ -500,11 +513,28 @@ class Renderer:
         return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
                      tuple(variants), info.mesa_version, depth, lin)
 
+    def _clear_rgba(self, clear_color: Any) -> tuple[float, float, float, float]:
+        """The clear colour as 4 floats; the last conversion is remembered (it is per-frame work)."""
+        last = self.__dict__.get("_last_clear")
+        if last is not None and type(clear_color) is tuple and last[0] == clear_color:
+            return last[1]
+        from .color import Color
+
+        try:
+            cc = tuple(Color.from_any(clear_color, argname="clear_color"))
+        except TypeError:
+            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+        if type(clear_color) is tuple:
+            self._last_clear = (clear_color, cc)
+        return cc  # type: ignore[return-value]
+
     def _set_raster_state(self, tgt: RenderTarget, cull: str, mirrored: bool, blend: str) -> None:
         ctx = self.ctx
         # A mirroring world*view turns counter-clockwise front faces clockwise on
         # screen: flip GL's front face so culling and gl_FrontFacing stay right.
-        ctx.front_face = "cw" if mirrored else "ccw"
+        # The shaders negate clip y (chunks/framebuffer.glsl: row 0 = image top), which
+        # also turns counter-clockwise faces clockwise in window space.
+        ctx.front_face = "ccw" if mirrored else "cw"
         if cull == "none":
             ctx.disable(moderngl.CULL_FACE)
         else:

@@ -153,7 +153,7 @@ class RenderTarget:
         self.color_texture = self.resolve_fbo.color_attachments[0]
         w, h = self.size
         out_dtype = np.uint8 if dtype == "u1" else np.float32
-        self._scratch = np.empty((h, w, 4), dtype=out_dtype)
+        self._out_dtype = np.dtype(out_dtype)
         self._released = False
 
     @property
@@ -166,7 +166,7 @@ class RenderTarget:
 
     @property
     def out_dtype(self) -> np.dtype:
-        return self._scratch.dtype
+        return self._out_dtype
 
     def use(self) -> None:
         self._alive()
@@ -188,28 +188,32 @@ class RenderTarget:
         if self.samples:
             self._context.ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
 
+    def check_out(self, out: object) -> None:
+        """Raise :class:`InvalidArgumentError` unless ``out`` can receive this target's pixels."""
+        w, h = self.size
+        if not isinstance(out, np.ndarray) or out.shape != (h, w, 4) or out.dtype != self._out_dtype:
+            got = f"{out.shape} {out.dtype}" if isinstance(out, np.ndarray) else type(out).__name__
+            raise InvalidArgumentError(f"out: expected a ({h}, {w}, 4) {self._out_dtype} array, got {got}")
+        if not out.flags.c_contiguous or not out.flags.writeable:
+            raise InvalidArgumentError("out: expected a writeable C-contiguous array")
+
     def read_into(self, out: NDArray) -> NDArray:
         """Read the colour buffer into ``out`` ((H, W, 4), this target's out_dtype, C-contiguous).
 
-        Returns ``out``.  The read goes to a reused scratch buffer and is
-        flipped into ``out`` (one copy), so no allocation happens per frame.
+        Returns ``out``.  shadelab's shaders store the image top row first, so
+        this is one straight copy from GL into ``out``: no flip, no allocation.
         """
-        w, h = self.size
-        if not isinstance(out, np.ndarray) or out.shape != (h, w, 4) or out.dtype != self._scratch.dtype:
-            got = f"{out.shape} {out.dtype}" if isinstance(out, np.ndarray) else type(out).__name__
-            raise InvalidArgumentError(f"out: expected a ({h}, {w}, 4) {self._scratch.dtype} array, got {got}")
-        if not out.flags.c_contiguous or not out.flags.writeable:
-            raise InvalidArgumentError("out: expected a writeable C-contiguous array")
+        self.check_out(out)
         self.resolve()
         gl_dtype = "f1" if self.dtype == "u1" else "f4"
-        self.resolve_fbo.read_into(self._scratch, components=4, dtype=gl_dtype)
-        np.copyto(out, self._scratch[::-1])
+        # framebuffer row 0 is the image's top row (chunks/framebuffer.glsl): one straight copy
+        self.resolve_fbo.read_into(out, components=4, dtype=gl_dtype)
         return out
 
     def read_rgba(self) -> NDArray:
         """A new ``(H, W, 4)`` array, top-left origin; uint8 (u1) or float32 (f2/f4)."""
         w, h = self.size
-        return self.read_into(np.empty((h, w, 4), dtype=self._scratch.dtype))
+        return self.read_into(np.empty((h, w, 4), dtype=self._out_dtype))
 
     def read_depth(self) -> NDArray[np.float32]:
         """Window-space depth ``(H, W)`` float32 in [0, 1], top-left origin."""
@@ -219,7 +223,7 @@ class RenderTarget:
         self.resolve()
         w, h = self.size
         raw = self.resolve_fbo.read(components=1, attachment=-1, dtype="f4")
-        return np.frombuffer(raw, dtype=np.float32).reshape(h, w)[::-1].copy()
+        return np.frombuffer(raw, dtype=np.float32).reshape(h, w).copy()
 
     def to_image(self):
         """The colour buffer as a Pillow RGBA image (float targets clamped to [0, 1] and quantised)."""

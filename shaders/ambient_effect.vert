@@ -26,6 +26,7 @@
 //
 // Defines: CLAMP_VERTEX_COLOR, HALF_FLOAT_OUTPUT (fragment stage).
 
+#include "chunks/framebuffer.glsl"
 uniform mat4 world;
 uniform mat4 view;
 uniform mat4 projection;
@@ -38,7 +39,7 @@ out vec4 v_color;
 
 void main() {
     vec4 world_position = world * vec4(in_position, 1.0);
-    gl_Position = projection * (view * world_position);
+    gl_Position = to_framebuffer(projection * (view * world_position));
     vec3 c = ambient_intensity * ambient_color;
 #if CLAMP_VERTEX_COLOR
     c = clamp(c, 0.0, 1.0);

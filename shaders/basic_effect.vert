@@ -17,6 +17,7 @@
 // and the colour varying is `flat` with the FIRST vertex as provoking vertex,
 // so each triangle takes its first vertex's (lit) colour.
 
+#include "chunks/framebuffer.glsl"
 #include "chunks/structures.glsl"
 #if LIGHTING_ENABLED
 #include "chunks/lighting.glsl"
@@ -69,7 +70,7 @@ out vec3 v_normal;
 
 void main() {
     vec4 P = world_view * vec4(in_position, 1.0);
-    gl_Position = projection * P;
+    gl_Position = to_framebuffer(projection * P);
     v_depth = -P.z;
 #if TEXTURE_ENABLED
     v_texcoord = in_texcoord;

@@ -29,6 +29,7 @@
 //
 // Defines: CLAMP_VERTEX_COLOR, HALF_FLOAT_OUTPUT (fragment stage).
 
+#include "chunks/framebuffer.glsl"
 uniform mat4 world;
 uniform mat4 view;
 uniform mat4 projection;
@@ -54,7 +55,7 @@ vec3 safe_normalize(vec3 v) {
 
 void main() {
     vec4 world_position = world * vec4(in_position, 1.0);
-    gl_Position = projection * (view * world_position);
+    gl_Position = to_framebuffer(projection * (view * world_position));
     vec3 N = safe_normalize(world_inverse_transpose * in_normal);
     vec3 L = -light_direction;
     vec3 ambient = ambient_intensity * ambient_color;

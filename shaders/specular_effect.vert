@@ -43,6 +43,7 @@
 //
 // Defines: CLAMP_VERTEX_COLOR, HALF_FLOAT_OUTPUT (fragment stage).
 
+#include "chunks/framebuffer.glsl"
 uniform mat4 world;
 uniform mat4 view;
 uniform mat4 projection;
@@ -78,7 +79,7 @@ float guarded_pow(float x, float p) {
 
 void main() {
     vec4 world_position = world * vec4(in_position, 1.0);
-    gl_Position = projection * (view * world_position);
+    gl_Position = to_framebuffer(projection * (view * world_position));
     vec3 P = world_position.xyz / world_position.w;     // the HLSL's worldPos / worldPos.w
     vec3 N = safe_normalize(world_inverse_transpose * in_normal);
     vec3 L = -light_direction;

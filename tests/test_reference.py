@@ -401,7 +401,7 @@ def _grid_triangles(W: int, H: int) -> s.Mesh:
     return s.Mesh(pts, np.array(idx))
 
 
-def test_fill_rule_shared_edges_exactly_once():
+def test_fill_rule_shared_edges_exactly_once(make_renderer):
     W, H = SIZE
     m = _grid_triangles(W, H)
     e = s.BasicEffect()
@@ -409,13 +409,18 @@ def test_fill_rule_shared_edges_exactly_once():
     for t in range(m.n_triangles):
         one = s.Mesh(m.positions, m.indices[t:t + 1])
         count += render_reference(one, e, SIZE).coverage
-    # y-up window x in [8.5, 47.5), y in [6.5, 50.5): left and bottom edges in, right and top out
+    # NDC y = gy/H*2-1 lands on framebuffer row coordinate H - gy (row 0 = image top): the grid
+    # spans x in [8.5, 47.5), rows in [H-50.5, H-6.5); left edges and the edge at the smaller
+    # framebuffer row are in, right edges and the larger-row edge out
     cols = (np.arange(W) + 0.5 >= 8.5) & (np.arange(W) + 0.5 < 47.5)
-    rows_up = (np.arange(H) + 0.5 >= 6.5) & (np.arange(H) + 0.5 < 50.5)
-    want = rows_up[::-1, None] & cols[None, :]
+    rows = (np.arange(H) + 0.5 >= H - 50.5) & (np.arange(H) + 0.5 < H - 6.5)
+    want = rows[:, None] & cols[None, :]
     assert np.array_equal(count, want.astype(int))
     whole = render_reference(m, e, SIZE)
     assert np.array_equal(whole.coverage, want)
+    # and llvmpipe agrees, pixel for pixel, on every tie
+    gpu = make_renderer(SIZE).render(m, e, clear_color=(0, 0, 0, 0)).rgba[..., 3] > 0
+    assert np.array_equal(gpu, want)
 
 
 def test_depth_test_order_and_ties():

@@ -14,13 +14,14 @@
 
 #define ATTENUATION_MIN_DENOM 1e-6
 
-// normalize() that survives tiny (1e-20) and huge (1e20) vectors and returns
-// 0 for a zero vector instead of NaN.
+// normalize() that returns 0 for a zero vector instead of NaN; branchless
+// (a fast path costs measurably more on llvmpipe).  Exact for lengths in
+// about [1e-18, 1e18]: normals arrive unit length (normalised in float64 at
+// upload) and the normal matrix is scaled to a largest entry of 1 on the CPU,
+// so tiny (1e-20) and huge (1e20) normal attributes behave like unit ones;
+// light and view vectors are view-space differences of float32 positions.
 vec3 safe_normalize(vec3 v) {
-    float m = max(max(abs(v.x), abs(v.y)), abs(v.z));
-    if (!(m > 0.0) || isinf(m)) return vec3(0.0);
-    v /= m;
-    return v * inversesqrt(dot(v, v));
+    return v * inversesqrt(max(dot(v, v), 1e-36));
 }
 
 // max(x, 0)^p with p = 0 -> 1 (defined here, undefined in GLSL).
