@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from .errors import InvalidArgumentError
 
-__all__ = ["finite_float", "vec3", "color3", "choice", "flag"]
+__all__ = ["finite_float", "vec3", "color3", "choice", "flag", "draw_pairs"]
 
 
 def finite_float(name: str, value: object, *, lo: float | None = None, hi: float | None = None,
@@ -76,3 +76,26 @@ def flag(name: str, value: object) -> bool:
 
 def as_f4(a: NDArray) -> bytes:
     return np.ascontiguousarray(a, dtype=np.float32).tobytes()
+
+
+def draw_pairs(mesh: object, effect: object, *, single: type, effect_hint: str) -> list[tuple]:
+    """``(mesh, effect)`` or a list of such pairs, as a list of pairs (pairing errors only).
+
+    ``single`` is the type a lone first argument must have; the callers check
+    the types inside the pairs themselves.
+    """
+    if isinstance(mesh, (list, tuple)):
+        if effect is not None:
+            raise InvalidArgumentError("effect: pass either (mesh, effect) or a list of (mesh, effect) pairs, not both")
+        pairs = []
+        for i, pair in enumerate(mesh):
+            if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
+                raise InvalidArgumentError(f"draws[{i}]: expected a (mesh, effect) pair, got {type(pair).__name__}")
+            pairs.append(tuple(pair))
+        return pairs
+    if not isinstance(mesh, single):
+        raise InvalidArgumentError(
+            f"mesh: expected a shadelab.{single.__name__} or a list of (mesh, effect) pairs, got {type(mesh).__name__}")
+    if effect is None:
+        raise InvalidArgumentError(f"effect: expected {effect_hint}, got None")
+    return [(mesh, effect)]

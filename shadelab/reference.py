@@ -60,6 +60,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .camera import Camera
 from .effects import BasicEffect, TargetFormat
+from ._validate import draw_pairs
 from .errors import InvalidArgumentError
 from .lights import SpotLight
 from .mesh import Mesh
@@ -533,18 +534,7 @@ def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None
 # =============================================================================
 
 def _draw_pairs(mesh: Any, effect: Any) -> list[tuple[Any, BasicEffect]]:
-    if isinstance(mesh, (list, tuple)) and effect is not None:
-        raise InvalidArgumentError("effect: pass either (mesh, effect) or a list of (mesh, effect) pairs, not both")
-    if isinstance(mesh, (list, tuple)):
-        pairs = []
-        for i, pair in enumerate(mesh):
-            if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
-                raise InvalidArgumentError(f"draws[{i}]: expected a (mesh, effect) pair, got {type(pair).__name__}")
-            pairs.append(tuple(pair))
-    else:
-        if effect is None:
-            raise InvalidArgumentError("effect: expected a BasicEffect, got None")
-        pairs = [(mesh, effect)]
+    pairs = draw_pairs(mesh, effect, single=object, effect_hint="a BasicEffect")
     for i, (_, e) in enumerate(pairs):
         if not isinstance(e, BasicEffect):
             raise InvalidArgumentError(

@@ -27,6 +27,7 @@ import numpy as np
 from .camera import Camera
 from .context import Context, create_context
 from .effects import Effect, PreparedDraw, TargetFormat
+from ._validate import draw_pairs
 from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
 from .frame import Frame
 from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error
@@ -372,20 +373,7 @@ class Renderer:
 
     # -- drawing -------------------------------------------------------------------
     def _check_draws(self, mesh: Any, effect: Any) -> list[tuple[Mesh, Effect]]:
-        if isinstance(mesh, Mesh):
-            if effect is None:
-                raise InvalidArgumentError("effect: expected an Effect (e.g. shadelab.BasicEffect()), got None")
-            pairs = [(mesh, effect)]
-        elif isinstance(mesh, (list, tuple)):
-            if effect is not None:
-                raise InvalidArgumentError("effect: pass either (mesh, effect) or a list of (mesh, effect) pairs, not both")
-            pairs = []
-            for i, pair in enumerate(mesh):
-                if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
-                    raise InvalidArgumentError(f"draws[{i}]: expected a (mesh, effect) pair, got {type(pair).__name__}")
-                pairs.append(tuple(pair))
-        else:
-            raise InvalidArgumentError(f"mesh: expected a shadelab.Mesh or a list of (mesh, effect) pairs, got {type(mesh).__name__}")
+        pairs = draw_pairs(mesh, effect, single=Mesh, effect_hint="an Effect (e.g. shadelab.BasicEffect())")
         for i, (m, e) in enumerate(pairs):
             if not isinstance(m, Mesh):
                 raise InvalidArgumentError(f"draws[{i}] mesh: expected a shadelab.Mesh, got {type(m).__name__}")
