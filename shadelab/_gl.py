@@ -5,9 +5,11 @@ function addresses come from the loader moderngl itself used for the context
 (``ctx.mglo._context.load_opengl_function``: glcontext's EGL backend, or
 shadelab's OSMesa loader), so they belong to the same driver and context.
 
-Only what reversed-Z needs is here: ``glClipControl`` (GL 4.5 /
+Only what shadelab needs is here: ``glClipControl`` (GL 4.5 /
 ARB_clip_control) and re-specifying a depth texture or renderbuffer as
-``GL_DEPTH_COMPONENT32F``.  Every call restores the bindings it touched.
+``GL_DEPTH_COMPONENT32F`` for reversed-Z, and texture wrap modes moderngl
+cannot set (``GL_MIRRORED_REPEAT``).  Functions are looked up on first use;
+every call restores the bindings it touched.
 """
 
 from __future__ import annotations
@@ -43,7 +45,11 @@ _SIGS = {
     "glBindRenderbuffer": (None, (_u, _u)),
     "glRenderbufferStorageMultisample": (None, (_u, _i, _u, _i, _i)),
     "glGetError": (_u, ()),
+    "glTexParameteri": (None, (_u, _u, _i)),
 }
+GL_TEXTURE_WRAP_S = 0x2802
+GL_TEXTURE_WRAP_T = 0x2803
+GL_WRAP_MODES = {"repeat": 0x2901, "clamp": 0x812F, "mirror": 0x8370}  # REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT
 
 
 class GLFunctions:
@@ -51,55 +57,72 @@ class GLFunctions:
 
     def __init__(self, ctx: Any) -> None:
         try:
-            loader = ctx.mglo._context
-            load = loader.load_opengl_function
+            self._load = ctx.mglo._context.load_opengl_function
         except AttributeError as exc:
             raise ShadelabError(
-                "reversed_z: this moderngl build does not expose its GL loader "
+                "this moderngl build does not expose its GL loader "
                 f"(ctx.mglo._context.load_opengl_function): {exc}"
             ) from None
         self._fns: dict[str, Any] = {}
-        for name, (res, args) in _SIGS.items():
-            addr = int(load(name) or 0)
+
+    def _fn(self, name: str) -> Any:
+        fn = self._fns.get(name)
+        if fn is None:
+            res, args = _SIGS[name]
+            addr = int(self._load(name) or 0)
             if not addr:
-                raise ShadelabError(f"reversed_z: the driver has no {name} (needs GL 4.5 or ARB_clip_control)")
-            self._fns[name] = ctypes.CFUNCTYPE(res, *args)(addr)
+                raise ShadelabError(f"the driver has no {name} (glClipControl needs GL 4.5 or ARB_clip_control)")
+            fn = self._fns[name] = ctypes.CFUNCTYPE(res, *args)(addr)
+        return fn
 
     def __getattr__(self, name: str) -> Any:
-        try:
-            return self.__dict__["_fns"][name]
-        except KeyError:
-            raise AttributeError(name) from None
+        if name in _SIGS:
+            return self._fn(name)
+        raise AttributeError(name)
+
+    def require(self, *names: str) -> "GLFunctions":
+        """Look the functions up now (so that a missing one fails early)."""
+        for n in names:
+            self._fn(n)
+        return self
+
+    def set_texture_wrap(self, glo: int, wrap_s: str, wrap_t: str) -> None:
+        """GL_TEXTURE_WRAP_S/T of 2D texture ``glo`` ("repeat", "clamp", "mirror")."""
+        prev = self.get_int(GL_TEXTURE_BINDING_2D)
+        self._fn("glBindTexture")(GL_TEXTURE_2D, glo)
+        self._fn("glTexParameteri")(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_WRAP_MODES[wrap_s])
+        self._fn("glTexParameteri")(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_WRAP_MODES[wrap_t])
+        self._fn("glBindTexture")(GL_TEXTURE_2D, prev)
 
     def get_int(self, pname: int) -> int:
         v = _i(0)
-        self._fns["glGetIntegerv"](pname, ctypes.byref(v))
+        self._fn("glGetIntegerv")(pname, ctypes.byref(v))
         return v.value
 
     def clip_control(self) -> tuple[int, int]:
         return self.get_int(GL_CLIP_ORIGIN), self.get_int(GL_CLIP_DEPTH_MODE)
 
     def set_clip_control(self, origin: int, depth_mode: int) -> None:
-        self._fns["glClipControl"](origin, depth_mode)
+        self._fn("glClipControl")(origin, depth_mode)
 
     def make_depth32f_texture(self, glo: int, size: tuple[int, int]) -> None:
         """Re-specify the (mutable) 2D depth texture ``glo`` as GL_DEPTH_COMPONENT32F."""
         prev = self.get_int(GL_TEXTURE_BINDING_2D)
-        self._fns["glBindTexture"](GL_TEXTURE_2D, glo)
-        self._fns["glTexImage2D"](GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size[0], size[1], 0,
+        self._fn("glBindTexture")(GL_TEXTURE_2D, glo)
+        self._fn("glTexImage2D")(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size[0], size[1], 0,
                                   GL_DEPTH_COMPONENT, GL_FLOAT, None)
-        self._fns["glBindTexture"](GL_TEXTURE_2D, prev)
+        self._fn("glBindTexture")(GL_TEXTURE_2D, prev)
         self._check("glTexImage2D(GL_DEPTH_COMPONENT32F)")
 
     def make_depth32f_renderbuffer(self, glo: int, size: tuple[int, int], samples: int) -> None:
         prev = self.get_int(GL_RENDERBUFFER_BINDING)
-        self._fns["glBindRenderbuffer"](GL_RENDERBUFFER, glo)
-        self._fns["glRenderbufferStorageMultisample"](GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT32F, size[0], size[1])
-        self._fns["glBindRenderbuffer"](GL_RENDERBUFFER, prev)
+        self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, glo)
+        self._fn("glRenderbufferStorageMultisample")(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT32F, size[0], size[1])
+        self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, prev)
         self._check("glRenderbufferStorageMultisample(GL_DEPTH_COMPONENT32F)")
 
     def _check(self, what: str) -> None:
-        err = self._fns["glGetError"]()
+        err = self._fn("glGetError")()
         if err != GL_NO_ERROR:
             raise ShadelabError(f"{what} failed with GL error 0x{err:04X}")
 

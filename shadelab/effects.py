@@ -156,7 +156,7 @@ class BasicEffect(Effect):
         self._world = _IDENTITY.copy()
         self._view = _IDENTITY.copy()
         self._projection = _IDENTITY.copy()
-        self.material = Material()
+        self._material = Material()
         self._ambient_light_color = (0.0, 0.0, 0.0)
         self.directional_light0 = DirectionalLight(enabled=True)
         self.directional_light1 = DirectionalLight(enabled=False)
@@ -228,6 +228,17 @@ class BasicEffect(Effect):
     @projection.setter
     def projection(self, m: Any) -> None:
         self._set("_projection", as_matrix("projection", m), EffectDirtyFlags.PROJECTION)
+
+    @property
+    def material(self) -> Material:
+        """The front :class:`Material`; the BasicEffect colour properties are views of it."""
+        return self._material
+
+    @material.setter
+    def material(self, m: Material) -> None:
+        if not isinstance(m, Material):
+            raise InvalidArgumentError(f"material: expected a shadelab.Material, got {type(m).__name__}")
+        self._material = m
 
     # -- material views (BasicEffect's colour properties) --------------------
     def _mat_prop(name: str, doc: str):  # type: ignore[misc]

@@ -15,7 +15,6 @@ centre (ties keep the given order), depth-tested but with depth writes off.
 
 from __future__ import annotations
 
-import ctypes
 import threading
 import weakref
 from dataclasses import dataclass, field
@@ -25,6 +24,7 @@ import moderngl
 import numpy as np
 
 from .camera import Camera
+from ._gl import gl_functions
 from .context import Context, create_context
 from .effects import Effect, PreparedDraw, TargetFormat
 from ._validate import draw_pairs
@@ -174,31 +174,12 @@ class _GpuMesh:
         self.buffers.clear()
 
 
-_GL_TEXTURE_2D = 0x0DE1
-_GL_TEXTURE_BINDING_2D = 0x8069
-_GL_TEXTURE_WRAP_S = 0x2802
-_GL_TEXTURE_WRAP_T = 0x2803
-_GL_WRAP = {"repeat": 0x2901, "clamp": 0x812F, "mirror": 0x8370}  # REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT
 _GL_SRGB8_ALPHA8 = 0x8C43
 _BLEND_FUNCS = {
     # rgb: straight alpha weights the source by its alpha; alpha: always "over" (ONE, 1 - a_s)
     "alpha": (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA),
     "premultiplied": (moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA),
 }
-
-
-def _set_wrap(ctx: moderngl.Context, tex: moderngl.Texture, wrap: tuple[str, str]) -> None:
-    """GL_TEXTURE_WRAP_S/T through raw GL (moderngl only knows repeat and clamp-to-edge)."""
-    load = ctx.mglo._context.load_opengl_function
-    get = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))(int(load("glGetIntegerv")))
-    bind = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint)(int(load("glBindTexture")))
-    param = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_int)(int(load("glTexParameteri")))
-    before = ctypes.c_int(0)
-    get(_GL_TEXTURE_BINDING_2D, ctypes.byref(before))
-    bind(_GL_TEXTURE_2D, tex.glo)
-    param(_GL_TEXTURE_2D, _GL_TEXTURE_WRAP_S, _GL_WRAP[wrap[0]])
-    param(_GL_TEXTURE_2D, _GL_TEXTURE_WRAP_T, _GL_WRAP[wrap[1]])
-    bind(_GL_TEXTURE_2D, before.value)
 
 
 def _upload_texture(ctx: moderngl.Context, texture: Texture) -> moderngl.Texture:
@@ -217,7 +198,7 @@ def _upload_texture(ctx: moderngl.Context, texture: Texture) -> moderngl.Texture
             t.repeat_x = texture.wrap[0] == "repeat"
             t.repeat_y = texture.wrap[1] == "repeat"
         else:
-            _set_wrap(ctx, t, texture.wrap)
+            gl_functions(ctx).set_texture_wrap(t.glo, *texture.wrap)  # moderngl has no mirrored repeat
     except Exception:
         t.release()
         raise
@@ -281,9 +262,7 @@ class Renderer:
             self.target = RenderTarget(self.context, size, samples=samples, dtype=dtype,
                                        depth_dtype="f4" if self.reversed_z else "u3", srgb=srgb)
             if self.reversed_z:
-                from ._gl import gl_functions
-
-                self._gl = gl_functions(self.ctx)
+                self._gl = gl_functions(self.ctx).require("glClipControl", "glGetIntegerv")
         except Exception:
             self.release()
             raise
@@ -455,6 +434,8 @@ class Renderer:
         ctx = self.ctx
         self.context.ensure_current()
         self.context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
+        # compile (or fetch) every program first: a compile error leaves the target untouched
+        entries = [self.programs.get(p.key) for _, p in prepared]
         tgt.use()
         ctx.viewport = (0, 0, *tgt.size)
         ctx.enable_only(moderngl.DEPTH_TEST)
@@ -466,8 +447,7 @@ class Renderer:
             ctx.depth_func = ">"
             self._gl.set_clip_control(0x8CA1, 0x935F)  # GL_LOWER_LEFT, GL_ZERO_TO_ONE
         try:
-            for m, p in prepared:
-                entry = self.programs.get(p.key)
+            for (m, p), entry in zip(prepared, entries):
                 self._upload(entry, p)
                 variants.append(p.key)
                 if m.n_triangles == 0:
