@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
@@ -124,32 +125,38 @@ class RenderTarget:
 
             gl = gl_functions(ctx)
 
+        def keep(obj: Any) -> Any:
+            self._objects.append(obj)  # released (in reverse) if a later step fails
+            return obj
+
         def depth_tex():
-            t = ctx.depth_texture(self.size)
+            t = keep(ctx.depth_texture(self.size))
             if gl is not None:
-                try:
-                    gl.make_depth32f_texture(t.glo, self.size)
-                except Exception:
-                    t.release()
-                    raise
+                gl.make_depth32f_texture(t.glo, self.size)
             return t
 
-        if self.samples:
-            color = ctx.renderbuffer(self.size, 4, samples=self.samples, dtype=gl_dtype)
-            dep = ctx.depth_renderbuffer(self.size, samples=self.samples) if depth else None
-            if gl is not None and dep is not None:
-                gl.make_depth32f_renderbuffer(dep.glo, self.size, self.samples)
-            self.fbo = ctx.framebuffer([color], dep)
-            rcolor = ctx.texture(self.size, 4, dtype=gl_dtype)
-            rdep = depth_tex() if depth else None
-            self.resolve_fbo = ctx.framebuffer([rcolor], rdep)
-            self._objects += [self.fbo, color, self.resolve_fbo, rcolor] + ([dep, rdep] if depth else [])
-        else:
-            color = ctx.texture(self.size, 4, dtype=gl_dtype)
-            dep = depth_tex() if depth else None
-            self.fbo = ctx.framebuffer([color], dep)
-            self.resolve_fbo = self.fbo
-            self._objects += [self.fbo, color] + ([dep] if depth else [])
+        try:
+            if self.samples:
+                color = keep(ctx.renderbuffer(self.size, 4, samples=self.samples, dtype=gl_dtype))
+                dep = keep(ctx.depth_renderbuffer(self.size, samples=self.samples)) if depth else None
+                if gl is not None and dep is not None:
+                    gl.make_depth32f_renderbuffer(dep.glo, self.size, self.samples)
+                self.fbo = keep(ctx.framebuffer([color], dep))
+                rcolor = keep(ctx.texture(self.size, 4, dtype=gl_dtype))
+                rdep = depth_tex() if depth else None
+                self.resolve_fbo = keep(ctx.framebuffer([rcolor], rdep))
+            else:
+                color = keep(ctx.texture(self.size, 4, dtype=gl_dtype))
+                dep = depth_tex() if depth else None
+                self.fbo = keep(ctx.framebuffer([color], dep))
+                self.resolve_fbo = self.fbo
+        except Exception:
+            for obj in reversed(self._objects):
+                obj.release()
+            self._objects.clear()
+            raise
+        # framebuffers first, then their attachments
+        self._objects.sort(key=lambda o: not isinstance(o, moderngl.Framebuffer))
         self.color_texture = self.resolve_fbo.color_attachments[0]
         w, h = self.size
         out_dtype = np.uint8 if dtype == "u1" else np.float32
