@@ -19,7 +19,20 @@ raw+sl/raw = shader cost.
 Also: the specialised variant vs an everything-enabled variant of the same
 image, per-vertex vs per-pixel, dirty-flag uploads vs uploading everything
 each frame, reused vs fresh readback buffers (and readback vs a numpy memcpy
-of the same bytes), and the cold ``shadelab render colorcube`` process.
+of the same bytes), the cold ``shadelab render colorcube`` process, and
+(issue 6 item 3 and feature costs):
+
+* batch: ``--batch-frames`` (100) frames of the sphere with an orbiting
+  camera, as whole loops interleaved ``--batch-reps`` (3) times: one
+  ``render(camera=...)`` per frame with a fresh output array, the same into a
+  reused ``out=`` buffer, raw moderngl doing the same loop (per-frame
+  world-view, normal-matrix and light-direction uniforms, clear, draw,
+  ``read_into`` + flip), and ``read=False`` frames (draw only: with a
+  ``ctx.finish()`` per frame, and with one at the end of the loop), so
+  readback = reused - draw only (finish per frame);
+* features, same 20k sphere, per frame: textured (64x64 checker
+  ``shadelab.Texture``) vs untextured, two-sided vs one-sided, blended
+  (``blend="alpha"``, alpha 0.5) vs opaque, an sRGB target vs a linear one.
 
 Prints markdown; writes JSON to bench/results/core-<timestamp>.json.
 """
@@ -39,6 +52,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import shadelab as sl  # noqa: E402
+from shadelab.target import RenderTarget  # noqa: E402
 from shadelab.bench import SCENES, RawScene, interleave, machine_info, summarize, write_json  # noqa: E402
 from shadelab.effects import TargetFormat  # noqa: E402
 
@@ -208,16 +222,174 @@ def attribute_upload(r, rows, n):
     return out
 
 
+# ---------------------------------------------------------------------------
+# batching many frames of one scene (issue 6 item 3)
+# ---------------------------------------------------------------------------
+
+def orbit_eyes(n, radius=3.0, height=0.5):
+    """``n`` eye positions on a circle around the Y axis (angle 2 pi i / n), all at ``radius`` from the origin."""
+    t = 2.0 * np.pi * np.arange(n) / max(n, 1)
+    r = np.sqrt(max(radius * radius - height * height, 0.0))
+    return np.stack([r * np.sin(t), np.full(n, height), r * np.cos(t)], axis=1)
+
+
+def raw_frame_uniforms(view, world=None, light_dir=None):
+    """What the raw loop uploads when the camera moves: world_view, normal_matrix, d_dir (view space), float32 bytes."""
+    view = np.asarray(view, dtype=np.float64)
+    wv = view if world is None else np.asarray(world, dtype=np.float64) @ view
+    u = {"world_view": np.ascontiguousarray(wv, np.float32).tobytes(),
+         "normal_matrix": np.ascontiguousarray(np.linalg.inv(wv[:3, :3]).T, np.float32).tobytes()}
+    if light_dir is not None:
+        d = np.asarray(light_dir, dtype=np.float64) @ view[:3, :3]
+        u["d_dir"] = (d / np.linalg.norm(d)).astype(np.float32).tobytes()
+    return u
+
+
+def per_frame_ms(loop_ms, n):
+    """Loop totals (ms) -> summarize() of ms per frame."""
+    return summarize([t / n for t in loop_ms])
+
+
+def batch_ratios(stats, base="render(out=) reused", draw="read=False, finish per frame"):
+    """Ratios of a batch comparison: every contender / ``base``, and the readback share of ``base``.
+
+    ``stats``: contender -> summarize() dict of ms per frame.  ``readback_ms``
+    is ``base - draw`` medians (what the readback adds per frame), ``readback_share``
+    that over ``base``; both None without a ``draw`` contender.
+    """
+    b = stats[base]["median"]
+    out = {"ratio_to": base, "ratios": {k: s["median"] / b for k, s in stats.items()},
+           "readback_ms": None, "readback_share": None}
+    if draw in stats:
+        rb = b - stats[draw]["median"]
+        out["readback_ms"] = rb
+        out["readback_share"] = rb / b
+    return out
+
+
+def batch_frames(r, size, n, reps, rows, results):
+    """``n`` frames of the 20k sphere with an orbiting camera: whole loops, interleaved ``reps`` times."""
+    sc = SCENES["sphere"]
+    mesh = sc.make_mesh(SPHERE_LEVEL)
+    e = sc.effect("phong")
+    cams = [sl.Camera(eye=tuple(eye), fov_y=40.0, near=0.5, far=20.0) for eye in orbit_eyes(n)]
+    raw = sc.raw(r.ctx, size, mesh, clear_color=CLEAR)
+    prog = raw.program
+    light = sc.dir_light["direction"]
+    views = [c.view for c in cams]
+    buf = np.empty((size[1], size[0], 4), r.target.out_dtype)
+    ctx = r.ctx
+
+    def fresh(cs=cams):
+        for c in cs:
+            r.render(mesh, e, camera=c, clear_color=CLEAR)
+
+    def reused(cs=cams):
+        for c in cs:
+            r.render(mesh, e, camera=c, clear_color=CLEAR, out=buf)
+
+    def raw_loop(vs=views):
+        for v in vs:
+            for name, data in raw_frame_uniforms(v, light_dir=light).items():
+                prog[name].write(data)
+            raw.frame()
+
+    def draw_sync(cs=cams):
+        for c in cs:
+            r.render(mesh, e, camera=c, clear_color=CLEAR, read=False)
+            ctx.finish()
+
+    def draw_async(cs=cams):
+        for c in cs:
+            r.render(mesh, e, camera=c, clear_color=CLEAR, read=False)
+        ctx.finish()
+
+    loops = {"render() fresh array": fresh, "render(out=) reused": reused, "raw moderngl": raw_loop,
+             "read=False, finish per frame": draw_sync, "read=False, one finish": draw_async}
+    for fn in loops.values():          # warm-up: compile, upload, a few frames each
+        fn(cams[:5]) if fn is not raw_loop else fn(views[:5])
+    a = r.render(mesh, e, camera=cams[0], clear_color=CLEAR).rgba.copy()
+    raw_loop(views[:1])
+    res_diff = int(np.abs(a.astype(int) - raw.out.astype(int)).max())
+    times = interleave(loops, frames=reps, warmup=0)
+    raw.release()
+    stats = {k: per_frame_ms(v, n) for k, v in times.items()}
+    tag = f"{size[0]}x{size[1]}"
+    rat = batch_ratios(stats)
+    results[f"batch {tag}"] = {"frames": n, "reps": reps, "ms_per_frame": stats, **rat,
+                               "max diff vs raw (1/255)": res_diff}
+    for k, s in stats.items():
+        rows.append(f"| batch {n} frames {tag} (ms/frame) | {k} | {s['median']:.3f} | {s['min']:.3f} | "
+                    f"{s['max']:.3f} | {rat['ratios'][k]:.3f} (vs {rat['ratio_to']}) |")
+    return results[f"batch {tag}"]
+
+
+# ---------------------------------------------------------------------------
+# feature costs: texture, two-sided, blending, sRGB target
+# ---------------------------------------------------------------------------
+
+def checker(n=64, squares=8):
+    """An (n, n, 4) uint8 checkerboard of ``squares`` x ``squares`` cells, white and mid grey, alpha 255."""
+    i = (np.arange(n) * squares // n)
+    on = (i[:, None] + i[None, :]) % 2 == 0
+    img = np.empty((n, n, 4), np.uint8)
+    img[..., :3] = np.where(on[..., None], 255, 96)
+    img[..., 3] = 255
+    return img
+
+
+def feature_costs(r, size, frames, warmup, rows, results):
+    """Per-frame cost of each optional feature on the 20k sphere, against the same frame without it."""
+    sc = SCENES["sphere"]
+    mesh = sc.make_mesh(SPHERE_LEVEL)
+    cam = sc.camera()
+    proj = cam.projection_for(size[0] / size[1])
+
+    def effect(**kw):
+        e = sc.effect("phong")
+        e.view, e.projection = cam.view, proj
+        for k, v in kw.items():
+            setattr(e, k, v)
+        return e
+
+    base = effect()
+    tex = sl.Texture(checker())
+    textured = effect(texture=tex, texture_enabled=True)
+    two = effect(two_sided=True)
+    blended = effect(blend="alpha", alpha=0.5)
+    tag = f"{size[0]}x{size[1]}"
+    srgb_t = RenderTarget(r.context, size, srgb=True)
+    try:
+        for name, a, b in (
+                ("textured", ("textured (64x64 checker)", lambda: r.render(mesh, textured, clear_color=CLEAR)),
+                 ("untextured", lambda: r.render(mesh, base, clear_color=CLEAR))),
+                ("two-sided", ("two-sided", lambda: r.render(mesh, two, clear_color=CLEAR)),
+                 ("one-sided", lambda: r.render(mesh, base, clear_color=CLEAR))),
+                ("blended", ("blend='alpha', alpha 0.5", lambda: r.render(mesh, blended, clear_color=CLEAR)),
+                 ("opaque", lambda: r.render(mesh, base, clear_color=CLEAR))),
+                ("srgb target", ("sRGB target", lambda: r.render(mesh, base, clear_color=CLEAR, target=srgb_t)),
+                 ("linear target", lambda: r.render(mesh, base, clear_color=CLEAR)))):
+            compare(f"feature {name} {tag}", dict((a, b)), frames, warmup, rows, results)
+    finally:
+        srgb_t.release()
+    results[f"texture uploads {tag}"] = r.texture_uploads
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--sizes", type=_parse_sizes, default=[(512, 512), (1920, 1080)])
     ap.add_argument("--quick", action="store_true", help="10 frames, 512x512 only, 3 CLI runs")
+    ap.add_argument("--batch-frames", type=int, default=100, help="frames per batch loop (default 100)")
+    ap.add_argument("--batch-reps", type=int, default=3, help="interleaved repetitions of each batch loop (default 3)")
+    ap.add_argument("--batch-sizes", type=_parse_sizes, default=[(256, 256), (512, 512)],
+                    help="sizes of the batch comparison (default 256,512)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     args = ap.parse_args(argv)
     if args.quick:
         args.frames, args.sizes = 10, [(512, 512)]
+        args.batch_frames, args.batch_reps, args.batch_sizes = 30, 2, [(512, 512)]
     F, W = args.frames, args.warmup
     rows = ["| comparison | contender | median ms | min | max | ratio |", "|---|---|---|---|---|---|"]
     res: dict = {"frames": F, "warmup": W}
@@ -302,6 +474,12 @@ def main(argv=None):
                                         "fbo.read_into, no flip": lambda: tgt.resolve_fbo.read_into(out, components=4, dtype="f1"),
                                         "numpy memcpy same bytes": lambda: np.copyto(out, src)},
                     F, W, rows, res, base="read_into (reused)")
+            # optional features against the same frame without them
+            feature_costs(r, size, F, W, rows, res)
+        # batching many frames of one scene (issue 6 item 3)
+        for size in args.batch_sizes:
+            r.resize(size)
+            batch_frames(r, size, args.batch_frames, args.batch_reps, rows, res)
         # attributes: upload + VAO of what the variant reads vs every attribute the mesh has
         res["attribute_upload"] = attribute_upload(r, rows, 3 if args.quick else 7)
         res["cold_cli"] = cold_cli(3 if args.quick else 5)
@@ -316,6 +494,9 @@ def main(argv=None):
     for k, v in res.items():
         if "max diff" in k or ("variant" in k and not isinstance(v, dict)):
             print(f"* {k}: {v}")
+        if k.startswith("batch "):
+            print(f"* {k}: readback {v['readback_ms']:.3f} ms/frame = {100 * v['readback_share']:.1f} % of a reused-buffer "
+                  f"frame; max diff shadelab vs raw at frame 0 (1/255): {v['max diff vs raw (1/255)']}")
     print("\nTargets: shadelab/raw <= 1.05 per frame; cold CLI < 400 ms; memcpy/readback >= 0.8.")
     path = write_json(res, Path(args.out) / f"core-{time.strftime('%Y%m%d-%H%M%S')}.json")
     print(f"\nwrote {path}")

@@ -16,7 +16,9 @@ Figures per configuration (see ``docs/BENCHMARKS.md``):
 * ``error``: max abs, RMSE, PSNR and the fraction of interior pixels over
   1/255 and 8/255 against the exact surface (``shadelab.reference``) when it
   is available, else ``None`` (or, with ``--proxy-error``, against the finest
-  per-pixel float render, labelled as a proxy).
+  per-pixel float render, labelled as a proxy), plus ``flip`` (FLIP mean on the
+  same interior pixels, ``shadelab.compare.flip_mean``) when the optional
+  ``flip-evaluator`` package (the ``metrics`` extra) is importable.
 
 On Mesa llvmpipe every time is a CPU time: absolute numbers mean something
 only on a GPU; the ratios are what to read.
@@ -55,6 +57,8 @@ __all__ = [
     "Scene",
     "SCENES",
     "image_error",
+    "flip_available",
+    "flip_error",
     "write_json",
     "write_markdown",
     "markdown_table",
@@ -531,6 +535,39 @@ def image_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None
     }
 
 
+def flip_available() -> bool:
+    """Whether FLIP mean can be computed: the optional ``flip-evaluator`` package is importable."""
+    try:
+        import flip_evaluator  # noqa: F401
+    except Exception:
+        return False
+    return True
+
+
+FLIP_MISSING_NOTE = ("FLIP mean not computed: the flip-evaluator package is not installed "
+                     "(pip install 'shadelab[metrics]'); no flip column")
+
+
+def flip_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None) -> float | None:
+    """FLIP mean of ``img`` against ``ref`` over the interior pixels :func:`image_error` uses.
+
+    FLIP itself is evaluated on the whole image (it is a spatial metric) and its
+    per-pixel map averaged over the interior mask.  LDR: values clipped to
+    [0, 1] and read as sRGB-encoded, as a viewer shows the bytes
+    (:func:`shadelab.compare.flip_mean` defaults).  Returns None when nothing
+    is covered; raises ImportError without ``flip-evaluator``.
+    """
+    from .compare import flip_mean
+
+    if mask is None:
+        alpha = ref[..., 3].astype(np.float64) / (255.0 if ref.dtype == np.uint8 else 1.0)
+        mask = alpha > 0.5
+    inner = _interior(np.asarray(mask, dtype=bool))
+    if not inner.any():
+        return None
+    return float(flip_mean(ref[..., :3], img[..., :3], inner))
+
+
 def _reference_image(scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray | None, str]:
     """The exact surface from ``shadelab.reference.render_analytic`` (float64 RGBA, alpha = coverage), or (None, why not)."""
     if scene.analytic is None:
@@ -664,10 +701,13 @@ def _fmt(v: Any, spec: str = ".3g") -> str:
 def markdown_table(configs: Sequence[dict]) -> str:
     """One row per configuration: ms (median/min/max), ratio to raw, first frame, error."""
     has_err = any(c.get("error") for c in configs)
+    has_flip = any((c.get("error") or {}).get("flip") is not None for c in configs)
     head = ["scene", "shading", "tris", "size", "msaa", "dtype", "median ms", "min", "max", "raw ms", "ratio",
             "first frame ms"]
     if has_err:
         head += ["max abs", "RMSE", "PSNR", ">1/255", ">8/255"]
+    if has_flip:
+        head += ["flip"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in configs:
         w, h = c["size"]
@@ -680,6 +720,8 @@ def markdown_table(configs: Sequence[dict]) -> str:
             e = c.get("error") or {}
             row += [_fmt(e.get("max_abs"), ".4f"), _fmt(e.get("rmse"), ".5f"), _fmt(e.get("psnr"), ".1f"),
                     _fmt(e.get("frac_over_1"), ".3f"), _fmt(e.get("frac_over_8"), ".3f")]
+        if has_flip:
+            row += [_fmt((c.get("error") or {}).get("flip"), ".4f")]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
@@ -836,8 +878,11 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
               shadings: Sequence[str] = SHADINGS, levels: Sequence[int] | None = None,
               samples: Sequence[int] = (0, 4), dtypes: Sequence[str] = ("u1", "f4"), frames: int = 30,
               warmup: int = 5, raw: bool = True, proxy_error: bool = False, progress: bool = True,
-              backend: str = "auto", context: Any = None) -> dict[str, Any]:
+              backend: str = "auto", context: Any = None, flip: bool | None = None) -> dict[str, Any]:
     """Measure every configuration; returns the results dict (see the module docstring).
+
+    ``flip``: add FLIP mean (``error["flip"]``) to the error figures; None (default)
+    = when ``flip-evaluator`` is importable, False = never (a note says so either way).
 
     ``levels``: indices into each scene's tessellation levels (None: all).
     ``context``: an existing :class:`shadelab.Context` to share (else one is created, timed and released).
@@ -848,12 +893,18 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
     for s in scenes:
         if s not in SCENES:
             raise ValueError(f"scene: expected one of {', '.join(SCENES)}, got {s!r}")
+    have_flip = flip_available() if flip is None or flip else False
+    if flip and not have_flip:
+        raise ImportError("flip=True needs the flip-evaluator package (pip install 'shadelab[metrics]')")
     pc = time.perf_counter
     t0 = pc()
     r = Renderer(size=tuple(sizes[0]), backend=backend, context=context)
     context_ms = (pc() - t0) * 1e3
     results: dict[str, Any] = {"machine": machine_info(r), "context_ms": context_ms, "frames": frames,
                                "warmup": warmup, "configs": [], "notes": []}
+    results["flip"] = have_flip
+    if not have_flip:
+        results["notes"].append(FLIP_MISSING_NOTE if flip is None else "FLIP mean not computed (--no-flip)")
     clear = (0.0, 0.0, 0.0, 0.0)
     plan = []
     for sname in scenes:
@@ -923,6 +974,8 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
             ref, src = refs[(sname, size)]
             if ref is not None:
                 rec["error"] = image_error(frame.rgba, ref)
+                if have_flip and rec["error"] is not None:
+                    rec["error"]["flip"] = flip_error(frame.rgba, ref)
                 rec["error_source"] = src
             elif proxy_error and sc.lit:
                 pkey = (sname, size, "proxy")
@@ -931,6 +984,8 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
                     r.resize(size, samples=ns, dtype=dt)
                 pref, psrc = refs[pkey]
                 rec["error"] = image_error(frame.rgba, pref)
+                if have_flip and rec["error"] is not None:
+                    rec["error"]["flip"] = flip_error(frame.rgba, pref)
                 rec["error_source"] = src = psrc
             sources.add(src)
             results["configs"].append(rec)
@@ -1013,7 +1068,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="folder for bench.json, bench.md and bench.png")
     p.add_argument("--advise", action="store_true", help="print the fastest configuration under --max-error")
     p.add_argument("--max-error", type=parse_fraction, default=1 / 255, help="error budget, e.g. 1/255 (default)")
-    p.add_argument("--metric", default="rmse", choices=("rmse", "max_abs"), help="error figure the budget applies to")
+    p.add_argument("--metric", default="rmse", choices=("rmse", "max_abs", "flip"),
+                   help="error figure the budget applies to (flip needs flip-evaluator)")
+    p.add_argument("--no-flip", action="store_true", help="skip FLIP mean even when flip-evaluator is installed")
     p.add_argument("--proxy-error", action="store_true",
                    help="without shadelab.reference, measure error against the finest per-pixel f4 render (a proxy)")
     p.add_argument("--no-raw", action="store_true", help="skip the raw moderngl baseline")
@@ -1040,12 +1097,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         levels = args.levels
         samples = args.samples if args.samples is not None else [0, 4]
         dtypes = args.dtypes or ["u1", "f4"]
+    if args.metric == "flip" and (args.no_flip or not flip_available()):
+        print("shadelab: error: --metric flip needs the flip-evaluator package (pip install 'shadelab[metrics]') "
+              "and no --no-flip", file=sys.stderr)
+        return 2
     from .errors import ShadelabError
 
     try:
         results = run_bench(scenes, sizes, args.shading or SHADINGS, levels, samples, dtypes, frames=args.frames,
                             warmup=args.warmup, raw=not args.no_raw, proxy_error=args.proxy_error,
-                            progress=not args.no_progress, backend=args.backend)
+                            progress=not args.no_progress, backend=args.backend,
+                            flip=False if args.no_flip else None)
     except ShadelabError as exc:
         print(f"shadelab: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2

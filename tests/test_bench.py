@@ -185,3 +185,140 @@ def test_main_quick_end_to_end_writes_valid_json(tmp_path, gl_context, capsys):
     assert (tmp_path / "bench.md").read_text().startswith("# shadelab bench")
     out = capsys.readouterr().out
     assert "| colorcube | gouraud |" in out and "wrote" in out
+
+
+# -- FLIP mean in the error figures ---------------------------------------------------------------
+
+def _disc(n=48):
+    yy, xx = np.mgrid[:n, :n]
+    inside = (xx - n / 2 + 0.5) ** 2 + (yy - n / 2 + 0.5) ** 2 < (n / 3) ** 2
+    ref = np.zeros((n, n, 4), np.float64)
+    ref[inside] = (0.6, 0.4, 0.2, 1.0)
+    return ref, inside
+
+
+def test_flip_error_interior_only():
+    pytest.importorskip("flip_evaluator")
+    ref, inside = _disc()
+    u8 = (ref * 255).round().astype(np.uint8)
+    assert bench.flip_error(u8, ref) == pytest.approx(0.0, abs=1e-3)
+    edge = u8.copy()
+    edge[~bench._interior(inside)] = 255                   # only pixels outside the eroded disc change
+    far = u8.copy()
+    far[bench._interior(inside)] = 255                      # every interior pixel changes
+    assert bench.flip_error(edge, ref) < bench.flip_error(far, ref)
+    assert bench.flip_error(far, ref) > 0.1
+    assert bench.flip_error(u8, np.zeros_like(ref)) is None  # nothing covered
+
+
+def test_flip_available_false_without_the_package(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name.startswith("flip_evaluator"):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    assert bench.flip_available() is False
+
+
+def test_markdown_table_flip_column_only_when_measured():
+    with_flip = _rec(rmse=0.002)
+    with_flip["error"]["flip"] = 0.01234
+    table = bench.markdown_table([with_flip, _rec(rmse=0.003), _rec(shading="flat", rmse=None)])
+    lines = table.splitlines()
+    assert lines[0].rstrip(" |").endswith("flip")
+    assert all(line.count("|") == lines[0].count("|") for line in lines)
+    assert "| 0.0123 |" in lines[2] and lines[3].endswith("| - |")
+    assert "flip" not in bench.markdown_table([_rec(rmse=0.002)])
+
+
+def test_cli_metric_flip_without_flip_evaluator_exits_2(monkeypatch, capsys):
+    monkeypatch.setattr(bench, "flip_available", lambda: False)
+    assert bench.main(["--quick", "--metric", "flip", "--advise"]) == 2
+    assert "flip-evaluator" in capsys.readouterr().err
+
+
+def test_advise_on_flip():
+    a, b = _rec(ms=1.0, rmse=0.001), _rec(ms=2.0, rmse=0.001)
+    a["error"]["flip"], b["error"]["flip"] = 0.2, 0.01
+    [ans] = bench.advise([a, b], 0.05, metric="flip")
+    assert ans["config"]["ms"]["median"] == 2.0
+
+
+@pytest.mark.gl
+def test_run_bench_flip_column_or_note(gl_context, monkeypatch):
+    kw = dict(levels=[0], samples=[0], dtypes=["u1"], frames=1, warmup=0, raw=False, progress=False,
+              context=gl_context)
+    monkeypatch.setattr(bench, "flip_available", lambda: False)
+    res = bench.run_bench(["sphere"], [(32, 32)], ["phong"], **kw)
+    assert res["flip"] is False and "flip" not in res["configs"][0]["error"]
+    assert any("flip-evaluator" in n for n in res["notes"])
+    res = bench.run_bench(["sphere"], [(32, 32)], ["phong"], flip=False, **kw)
+    assert any("--no-flip" in n for n in res["notes"])
+    monkeypatch.undo()
+    if bench.flip_available():
+        res = bench.run_bench(["sphere"], [(32, 32)], ["phong"], **kw)
+        f = res["configs"][0]["error"]["flip"]
+        assert res["flip"] is True and 0.0 <= f <= 1.0
+        assert not any("FLIP" in n for n in res["notes"])
+
+
+# -- bench/bench_core.py pure helpers ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def core():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "bench" / "bench_core.py"
+    spec = importlib.util.spec_from_file_location("bench_core_under_test", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_orbit_eyes(core):
+    eyes = core.orbit_eyes(8, radius=3.0, height=0.5)
+    assert eyes.shape == (8, 3)
+    assert np.allclose(np.linalg.norm(eyes, axis=1), 3.0)
+    assert np.allclose(eyes[:, 1], 0.5)
+    assert np.allclose(eyes[0], (0.0, 0.5, np.sqrt(9 - 0.25)))
+    assert len({tuple(np.round(e, 6)) for e in eyes}) == 8          # every frame moves the camera
+
+
+def test_raw_frame_uniforms(core):
+    import shadelab as sl
+
+    cam = sl.Camera(eye=(1.0, 2.0, 3.0))
+    u = core.raw_frame_uniforms(cam.view, light_dir=(0.0, 0.0, -2.0))
+    wv = np.frombuffer(u["world_view"], np.float32).reshape(4, 4)
+    assert np.allclose(wv, cam.view, atol=1e-6)
+    nm = np.frombuffer(u["normal_matrix"], np.float32).reshape(3, 3)
+    assert np.allclose(nm, np.linalg.inv(cam.view[:3, :3]).T, atol=1e-6)
+    d = np.frombuffer(u["d_dir"], np.float32)
+    assert np.isclose(np.linalg.norm(d), 1.0) and np.allclose(d, np.array([0, 0, -1.0]) @ cam.view[:3, :3], atol=1e-6)
+    assert "d_dir" not in core.raw_frame_uniforms(np.eye(4))
+
+
+def test_per_frame_ms_and_batch_ratios(core):
+    assert core.per_frame_ms([100.0, 300.0, 200.0], 100) == {"median": 2.0, "min": 1.0, "max": 3.0, "n": 3}
+    stats = {"render(out=) reused": {"median": 10.0}, "render() fresh array": {"median": 11.0},
+             "raw moderngl": {"median": 9.5}, "read=False, finish per frame": {"median": 8.0}}
+    r = core.batch_ratios(stats)
+    assert r["ratio_to"] == "render(out=) reused"
+    assert r["ratios"]["render() fresh array"] == pytest.approx(1.1) and r["ratios"]["raw moderngl"] == pytest.approx(0.95)
+    assert r["readback_ms"] == pytest.approx(2.0) and r["readback_share"] == pytest.approx(0.2)
+    r = core.batch_ratios({"render(out=) reused": {"median": 4.0}})
+    assert r["readback_ms"] is None and r["readback_share"] is None
+
+
+def test_checker(core):
+    img = core.checker(16, 4)
+    assert img.shape == (16, 16, 4) and img.dtype == np.uint8
+    assert (img[..., 3] == 255).all()
+    assert img[0, 0, 0] == 255 and img[0, 4, 0] == 96 and img[4, 4, 0] == 255 and img[3, 3, 0] == 255
+    assert (img[..., 0] == 255).mean() == 0.5
