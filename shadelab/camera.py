@@ -72,12 +72,28 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) 
         Non-finite input, ``eye == target``, or ``up`` parallel to the view direction.
     """
     e, t, u = _vec3("eye", eye), _vec3("target", target), _vec3("up", up)
-    fwd = t - e
-    if np.linalg.norm(fwd) == 0.0:
+    # plain float arithmetic: this runs every frame of a moving camera, and
+    # numpy's cross/normalise on 3-vectors cost ~0.1 ms each
+    fx, fy, fz = t[0] - e[0], t[1] - e[1], t[2] - e[2]
+    fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if fn == 0.0:
         raise InvalidArgumentError(f"target: must differ from eye, both are {e.tolist()}")
-    if np.linalg.norm(np.cross(fwd, u)) <= 1e-12 * np.linalg.norm(fwd) * max(np.linalg.norm(u), 1e-300):
-        raise InvalidArgumentError(f"up: must not be parallel to the view direction {fwd.tolist()}, got {u.tolist()}")
-    return np.asarray(matrix44.create_look_at(e, t, u, dtype=np.float64), dtype=np.float64)
+    fx, fy, fz = fx / fn, fy / fn, fz / fn
+    sx, sy, sz = fy * u[2] - fz * u[1], fz * u[0] - fx * u[2], fx * u[1] - fy * u[0]   # f x up
+    sn = math.sqrt(sx * sx + sy * sy + sz * sz)
+    un = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    if sn <= 1e-12 * max(un, 1e-300):
+        raise InvalidArgumentError(f"up: must not be parallel to the view direction {[fx * fn, fy * fn, fz * fn]}, got {u.tolist()}")
+    sx, sy, sz = sx / sn, sy / sn, sz / sn
+    ux, uy, uz = sy * fz - sz * fy, sz * fx - sx * fz, sx * fy - sy * fx                # s x f
+    # row-vector view matrix: columns are the camera axes (s, u, -f); last row the translation
+    return np.array([
+        [sx, ux, -fx, 0.0],
+        [sy, uy, -fy, 0.0],
+        [sz, uz, -fz, 0.0],
+        [-(sx * e[0] + sy * e[1] + sz * e[2]), -(ux * e[0] + uy * e[1] + uz * e[2]),
+         fx * e[0] + fy * e[1] + fz * e[2], 1.0],
+    ])
 
 
 def perspective(fov_y: float, aspect: float, near: float, far: float, *, reversed_z: bool = False) -> NDArray[np.float64]:

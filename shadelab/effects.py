@@ -519,7 +519,9 @@ class BasicEffect(Effect):
             attrs.append("color")
         if defines["TEXTURE_ENABLED"]:
             attrs.append("texcoord")
-        key = ProgramKey.make(self.shader_name, defines, glsl_version)
+        key = self._cache.get("key")
+        if key is None or self._cache.get("defines") != defines or key.glsl_version != glsl_version:
+            key = ProgramKey.make(self.shader_name, defines, glsl_version)
         flat = bool(lit and defines["FLAT_SHADING"])
         prepared = PreparedDraw(key, tuple(attrs), u, flat, state, textures=textures, cull=self._cull,
                                 blend=self._blend, mirrored=bool(c.get("mirrored", False)),

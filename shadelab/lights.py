@@ -29,7 +29,7 @@ class _Versioned:
                 f"{type(self).__name__}: unknown argument(s) {sorted(unknown)}; expected some of {sorted(self._fields)}"
             )
         for name in self._fields:
-            object.__setattr__(self, "_" + name, None)
+            object.__setattr__(self, name, None)
         object.__setattr__(self, "_initialising", True)
         for name, default in self._fields.items():
             setattr(self, name, kwargs.get(name, default))
@@ -47,21 +47,21 @@ class _Versioned:
         if name not in self._fields:
             raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
         v = self._validate(name, value)
-        old = getattr(self, "_" + name)
+        old = self.__dict__[name]
         if old != v:
-            object.__setattr__(self, "_" + name, v)
+            object.__setattr__(self, name, v)  # plain instance attribute: reads are direct
             if self._initialising:
                 return
             try:
                 self._check()
             except InvalidArgumentError:
-                object.__setattr__(self, "_" + name, old)
+                object.__setattr__(self, name, old)
                 raise
             object.__setattr__(self, "version", self.version + 1)
 
     def __getattr__(self, name: str) -> Any:
         if name in type(self)._fields:
-            return object.__getattribute__(self, "_" + name)
+            return self.__dict__[name]
         raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
 
     def as_dict(self) -> dict[str, Any]:
@@ -176,10 +176,10 @@ class SpotLight(PointLight):
         return super()._validate_extra(name, value)
 
     def _check(self) -> None:
-        ic = self._inner_cutoff
-        if ic is not None and self._cutoff is not None and self._cutoff != 180.0 and ic > self._cutoff:
+        ic, cut = self.inner_cutoff, self.cutoff
+        if ic is not None and cut is not None and cut != 180.0 and ic > cut:
             raise InvalidArgumentError(
-                f"SpotLight.inner_cutoff: expected <= cutoff ({self._cutoff:g}), got {ic:g}"
+                f"SpotLight.inner_cutoff: expected <= cutoff ({cut:g}), got {ic:g}"
             )
 
     @property
