@@ -24,19 +24,38 @@ Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)
     viewport    x_win = (x_ndc + 1) W / 2, y_win = (1 - y_ndc) H / 2: the shaders
                 negate clip y so that framebuffer row 0 is the image's TOP row;
                 depth = z_ndc / 2 + 1/2
+    faces       front = (signed area of the snapped window triangle < 0) XOR
+                (det(world @ view)[:3, :3] < 0): GL's front face is "cw" in the
+                y-negated framebuffer, "ccw" for a mirroring world*view (renderer.py);
+                cull "back" / "front" drops those triangles before the depth test
     raster      pixel centres (i + 1/2, j + 1/2); vertices snapped to 1/2**8 pixel
                 (``subpixel_bits``, as llvmpipe); edge functions evaluated exactly;
                 a centre on an edge belongs to a left or "bottom" edge in GL's window
                 coordinates (framebuffer rows, y growing down the image), so an edge
-                shared by two triangles is covered exactly once; no face culling
+                shared by two triangles is covered exactly once
     interp      screen barycentrics from the unsnapped vertices, then perspective
                 correct (lambda_i / w_i, normalised); depth screen-linear
-    depth test  LESS against the cleared 1.0, in draw and triangle order (ties: earlier wins)
+    order       opaque draws first, in the order given, depth test LESS against the
+                cleared 1.0 with depth writes (ties: earlier wins); then the blended
+                draws (blend "alpha" / "premultiplied") back to front by the view depth
+                of their mesh's bounding-box centre (stable), each fragment depth-tested
+                against the opaque depth, no depth writes, blended in triangle order
     shading     flat: the triangle's FIRST vertex lit with the float64 face normal
                 gouraud: lit per vertex, clamped to [0, 1] unless CLAMP_VERTEX_COLOR is 0
                 phong: lit per pixel with the interpolated normal, renormalised
-    fog         on the interpolated view depth -P.z;  output clamp: [0, 1] (u1),
-                +-65504 (f2), none (f4)
+                two-sided: back faces lit with -N and the back material (per vertex:
+                both sides lit and clamped at the vertex, picked per pixel)
+                textured + specular: primary (emissive + ambient + diffuse) and
+                specular apart (each clamped per vertex), colour = primary x texel + specular
+    texture     at the interpolated texcoord: nearest / bilinear at texel centres
+                (s = u W - 1/2), repeat / clamp / mirrored-repeat, sRGB texels decoded
+                before filtering; unorm8 bilinear in llvmpipe's 8-bit fixed point
+                (``texture_filter_bits``); mipmapped textures are not modelled (refused)
+    tail        fog on the interpolated view depth -P.z; f2: +-65504; sRGB target:
+                rgb = encode(clamp(rgb)), alpha clamped; premultiplied: rgb *= alpha
+    output      straight / premultiplied "over" on the target: u1 clamps to [0, 1] and
+                (with blended draws) quantises floor(255 x + 1/2) after every blend, as
+                the GPU stores each result in RGBA8; f2 +-65504; f4 as is
 
 Examples
 --------
@@ -65,6 +84,7 @@ from .errors import InvalidArgumentError
 from .lights import SpotLight
 from .mesh import Mesh
 from .target import DTYPES, check_size
+from .texture import Texture
 
 __all__ = [
     # GLSL twins (chunks/lighting.glsl, chunks/structures.glsl, chunks/fog.glsl)
@@ -81,6 +101,7 @@ __all__ = [
     "light_vector",
     "view_vector",
     "shade",
+    "shade_parts",
     "material_with_color",
     "fog_visibility",
     "apply_fog",
@@ -98,6 +119,12 @@ __all__ = [
     "to_uint8",
     "output_clamp",
     "interior_mask",
+    "draw_order",
+    "blend_over",
+    # textures
+    "TEXTURE_FILTER_BITS",
+    "texture_texels",
+    "sample_texture",
     # analytic
     "AnalyticSurface",
     "analytic_sphere",
@@ -113,6 +140,10 @@ ATTENUATION_MIN_DENOM = 1e-6
 HALF_MAX = 65504.0
 #: Sub-pixel precision of llvmpipe's rasteriser (FIXED_ORDER): vertices snap to 1/256 pixel.
 SUBPIXEL_BITS = 8
+#: Bilinear filtering of unorm8 (non-sRGB) textures in llvmpipe's fixed point: texel-space
+#: coordinates rounded to 1/2**8 texel, each lerp ``x + (((y - x) w + 128) >> 8)`` on 8-bit
+#: codes, the result an 8-bit code (measured bit-exact on llvmpipe; None: float64 weights).
+TEXTURE_FILTER_BITS = 8
 
 _F = NDArray[np.float64]
 
@@ -262,6 +293,40 @@ def shade(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState"
     return acc
 
 
+def shade_parts(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState") -> tuple[_F, _F]:
+    """``shade`` under SEPARATE_SPECULAR (TEXTURE_ENABLED with specular): (primary, specular).
+
+    primary = M_e + A (x) M_a + sum_i att_i spot_i (L_a,i M_a + max(N.L_i, 0) L_d,i M_d)
+    specular = sum_i att_i spot_i [N.L_i > 0] s_i(p) L_s,i M_s   (``shade_specular`` in lighting.glsl)
+
+    The texel multiplies the primary colour only; the specular is added after it.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
+    one = np.ones(P.shape[:-1] + (1,))
+    acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
+    spec = np.zeros_like(P)
+    V = view_vector(P, N, state.local_viewer)
+    blinn = state.specular_blinn
+
+    def one_light(scale, L, l):
+        nonlocal acc, spec
+        acc = add_light(acc, scale, N, L, V, l.ambient_color, l.diffuse_color, l.specular_color, m, False, blinn)
+        if state.specular_enabled:
+            s_ = specular_term(N, L, V, m.specular_power, blinn) * np.asarray(l.specular_color) * m.specular
+            spec = spec + scale * s_
+
+    for l in state.dir_lights:
+        one_light(one, np.broadcast_to(-l.direction, P.shape), l)
+    for l in state.point_lights:
+        L, d = light_vector(l.position, P, N)
+        one_light(attenuation_factor(l.attenuation, d), L, l)
+    for l in state.spot_lights:
+        L, d = light_vector(l.position, P, N)
+        one_light(attenuation_factor(l.attenuation, d) * spot_factor(l, L), L, l)
+    return acc, spec
+
+
 def material_with_color(m: "ShadeMaterial", vc: ArrayLike | None, mode: int) -> "ShadeMaterial":
     """``material_with_color`` of structures.glsl for VERTEX_COLOR_ENABLED = ``mode``.
 
@@ -393,9 +458,15 @@ def lighting_state(effect: BasicEffect, target: TargetFormat = TargetFormat()) -
                          bool(defs["SPECULAR_ENABLED"]), bool(defs["SPECULAR_BLINN"]), bool(defs["LOCAL_VIEWER"]))
 
 
-def effect_material(effect: BasicEffect) -> ShadeMaterial:
-    """The ``material`` uniform of a lit variant: M_a is the effective ambient (M_d when unset)."""
+def effect_material(effect: BasicEffect, back: bool = False) -> ShadeMaterial:
+    """The ``material`` uniform of a lit variant: M_a is the effective ambient (M_d when unset).
+
+    ``back=True``: the ``back_material`` uniform of a two-sided variant (the
+    effect's ``back_material``, or the front material when that is None).
+    """
     m = effect.material
+    if back and effect.back_material is not None:
+        m = effect.back_material
     return ShadeMaterial(_a3(m.emissive_color), _a3(m.effective_ambient), _a3(m.diffuse_color),
                          _a3(m.specular_color), float(m.specular_power), float(m.alpha))
 
@@ -415,6 +486,162 @@ def _normal_matrix(wv: _F) -> _F:
 def _unit_rows_f64(n: ArrayLike) -> _F:
     """Normalise rows in float64, robust to tiny/huge rows, zero rows stay zero (as the renderer's upload)."""
     return safe_normalize(np.asarray(n, dtype=np.float64))
+
+
+# =============================================================================
+# Textures (the sampler of basic_effect.frag, texture.py's upload)
+# =============================================================================
+
+def texture_texels(texture: Texture) -> _F:
+    """The texels as the sampler reads them: (H, W, 4) float64 in GL row order (row 0 = v 0, the image's bottom).
+
+    Bytes are ``b / 255``; with ``srgb=True`` the colour channels are decoded
+    with the exact sRGB curve (alpha is linear), before any filtering, as a
+    ``GL_SRGB8_ALPHA8`` texture is; float texels are used as given.
+    """
+    from .colorspace import srgb_to_linear
+
+    data = texture.upload_rows()
+    if data.dtype == np.uint8:
+        f = data.astype(np.float64) / 255.0
+        if texture.srgb:
+            f[..., :3] = srgb_to_linear(f[..., :3])
+        return f
+    return data.astype(np.float64)
+
+
+def _wrap_index(i: NDArray[np.int64], n: int, mode: str) -> NDArray[np.int64]:
+    """Integer texel index under GL_REPEAT / GL_CLAMP_TO_EDGE / GL_MIRRORED_REPEAT."""
+    if mode == "repeat":
+        return np.mod(i, n)
+    if mode == "clamp":
+        return np.clip(i, 0, n - 1)
+    t, r = np.divmod(i, n)
+    return np.where(t % 2 == 0, r, n - 1 - r)
+
+
+def sample_texture(texture: Texture, uv: ArrayLike, filter_bits: int | None = TEXTURE_FILTER_BITS) -> _F:
+    """``texture(texture_sampler, uv)`` at points uv (n, 2): (n, 4) float64, level 0 only.
+
+    nearest: texel (floor(u W), floor(v H)) after wrapping; linear: the four
+    texels around s = u W - 1/2, t = v H - 1/2 weighted by their fractions
+    (GL's bilinear filter at texel centres), each index wrapped.  A unorm8,
+    non-sRGB texture without a mirrored-repeat axis, with ``filter_bits`` = b,
+    filters as llvmpipe's 8-bit path does (measured bit-exact): s and t
+    rounded to 1/2**b texel, integer lerps ``x + (((y - x) w + 2**(b-1)) >> b)``
+    of the 8-bit codes (first along s, then t), the result an 8-bit code;
+    ``filter_bits=None`` filters in float64 (sRGB and float textures always do,
+    and so does llvmpipe for them and for GL_MIRRORED_REPEAT).
+    Mipmaps are not modelled (level 0 is sampled; :func:`render_reference`
+    refuses mipmapped textures).
+    """
+    uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+    W, H = texture.size
+    wu, wv = texture.wrap
+    u, v = uv[:, 0], uv[:, 1]
+    if texture.filter == "nearest":
+        f = texture_texels(texture)
+        i = _wrap_index(np.floor(u * W).astype(np.int64), W, wu)
+        j = _wrap_index(np.floor(v * H).astype(np.int64), H, wv)
+        return f[j, i]
+    s_ = u * W - 0.5
+    t_ = v * H - 0.5
+    if filter_bits is not None and texture.dtype == "u1" and not texture.srgb and "mirror" not in (wu, wv):
+        b = int(filter_bits)
+        one = 1 << b
+        S = np.round(s_ * one).astype(np.int64)
+        T = np.round(t_ * one).astype(np.int64)
+        i0, wi = S >> b, (S & (one - 1))[:, None]
+        j0, wj = T >> b, (T & (one - 1))[:, None]
+        codes = texture.upload_rows().astype(np.int64)
+        I0, I1 = _wrap_index(i0, W, wu), _wrap_index(i0 + 1, W, wu)
+        J0, J1 = _wrap_index(j0, H, wv), _wrap_index(j0 + 1, H, wv)
+        half = one >> 1
+
+        def lerp(x, y, w):
+            return x + (((y - x) * w + half) >> b)
+
+        lo = lerp(codes[J0, I0], codes[J0, I1], wi)
+        hi = lerp(codes[J1, I0], codes[J1, I1], wi)
+        return lerp(lo, hi, wj).astype(np.float64) / 255.0
+    f = texture_texels(texture)
+    i0 = np.floor(s_).astype(np.int64)
+    j0 = np.floor(t_).astype(np.int64)
+    a = (s_ - i0)[:, None]
+    c = (t_ - j0)[:, None]
+    I0, I1 = _wrap_index(i0, W, wu), _wrap_index(i0 + 1, W, wu)
+    J0, J1 = _wrap_index(j0, H, wv), _wrap_index(j0 + 1, H, wv)
+    return ((1.0 - c) * ((1.0 - a) * f[J0, I0] + a * f[J0, I1])
+            + c * ((1.0 - a) * f[J1, I0] + a * f[J1, I1]))
+
+
+# =============================================================================
+# Blending and draw order (renderer.py's _draw_order and _set_raster_state)
+# =============================================================================
+
+def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> _F:
+    """One blended fragment onto the target: the "over" operator of docs/COLOR.md section 4.
+
+    ``src`` is the shader output (already premultiplied for ``"premultiplied"``),
+    ``dst`` what the target holds.  rgb: ``a c + (1 - a) d`` (``"alpha"``:
+    SRC_ALPHA, ONE_MINUS_SRC_ALPHA) or ``c + (1 - a) d`` (``"premultiplied"``:
+    ONE, ONE_MINUS_SRC_ALPHA); alpha: ``a + (1 - a) d_a`` in both.  A u1
+    target clamps the source to [0, 1] first (fixed-point blending) and
+    stores the result as an 8-bit code (returned as code / 255), as the GPU
+    does after every blend: source and destination as 8-bit codes, each
+    product ``x y / 255`` rounded, a saturating sum (llvmpipe's unorm8 blend);
+    f2 saturates at +-65504 (float16 rounding not modelled); f4 is as is.
+    """
+    dst = np.asarray(dst, dtype=np.float64)
+    src = output_clamp(np.asarray(src, dtype=np.float64), dtype)
+    if mode not in ("alpha", "premultiplied"):
+        raise InvalidArgumentError(f"mode: expected 'alpha' or 'premultiplied', got {mode!r}")
+    if dtype == "u1":
+        # in the target's format, as llvmpipe blends unorm8: source and destination as 8-bit
+        # codes, every product x y / 255 rounded, a saturating sum (measured: alpha bit-exact,
+        # rgb within 1 code)
+        cs = to_uint8(src).astype(np.int64)
+        cd = to_uint8(dst).astype(np.int64)
+        a8 = cs[..., 3:4]
+
+        def mul(x: NDArray[np.int64], y: NDArray[np.int64]) -> NDArray[np.int64]:
+            t = x * y + 128
+            return (t + (t >> 8)) >> 8                             # round(x y / 255), exactly
+
+        c = mul(cs[..., :3], a8) if mode == "alpha" else cs[..., :3]
+        out8 = np.concatenate([c + mul(cd[..., :3], 255 - a8), a8 + mul(cd[..., 3:4], 255 - a8)], axis=-1)
+        return np.minimum(out8, 255).astype(np.float64) / 255.0
+    a = src[..., 3:4]
+    if mode == "alpha":
+        rgb = a * src[..., :3] + (1.0 - a) * dst[..., :3]
+    else:
+        rgb = src[..., :3] + (1.0 - a) * dst[..., :3]
+    out = np.concatenate([rgb, a + (1.0 - a) * dst[..., 3:4]], axis=-1)
+    return output_clamp(out, dtype)
+
+
+def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
+    """Indices of ``pairs`` in the order the renderer draws them.
+
+    Opaque draws in the order given, then the blended ones sorted back to
+    front (farthest first) by the view depth ``-z`` of their mesh's
+    bounding-box centre ``(min + max) / 2`` transformed by ``world @ view``
+    (float64), ties in the order given (renderer.py's ``_draw_order``).
+    """
+    opaque = [i for i, (_, e) in enumerate(pairs) if e.blend == "opaque"]
+    blended = [i for i, (_, e) in enumerate(pairs) if e.blend != "opaque"]
+
+    def depth(i: int) -> float:
+        m, e = pairs[i]
+        if m.n_vertices == 0:
+            return 0.0
+        lo, hi = m.bounds
+        wv = np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)
+        return float(-(np.append((lo + hi) * 0.5, 1.0) @ wv)[2])
+
+    if len(blended) > 1:
+        blended = sorted(blended, key=depth, reverse=True)
+    return opaque + blended
 
 
 # =============================================================================
@@ -471,6 +698,13 @@ class ReferenceFrame:
         Perspective-correct barycentrics w.r.t. the visible triangle's vertices.
     coverage_fraction : (H, W) float64 or None
         Analytic scenes with ``supersample > 1``: fraction of sub-samples hit.
+    layers : (H, W, K) int64 or None
+        Scenes with blended draws: the global triangle ids of every fragment
+        written to the pixel, in the order they were (the opaque winner, then
+        each blended fragment that passed the depth test), -1 padded.  With
+        blending, ``coverage`` / ``triangle_id`` / ``draw_id`` / ``normals`` /
+        ``position`` describe the LAST fragment written, while ``depth`` is the
+        depth buffer (blended draws do not write it: 1.0 where only they drew).
     """
 
     rgba: _F
@@ -484,6 +718,7 @@ class ReferenceFrame:
     dtype: str = "f4"
     barycentrics: _F | None = None
     coverage_fraction: _F | None = None
+    layers: NDArray[np.int64] | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -677,15 +912,14 @@ def _edge_owner(dx: _F, dy: _F) -> NDArray[np.bool_]:
     return (dy < 0.0) | ((dy == 0.0) & (dx > 0.0))
 
 
-def _rasterize(tris: _Tris, W: int, H: int, subpixel_bits: int | None,
-               chunk_pixels: int = 1 << 21) -> tuple[NDArray[np.int64], _F]:
-    """Depth-tested coverage: per pixel (flat index, y-up rows) the winning triangle (-1) and its depth."""
-    npx = W * H
-    best_t = np.full(npx, -1, dtype=np.int64)
-    best_z = np.full(npx, np.inf)
+def _fragments(tris: _Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixels: int = 1 << 21):
+    """Every covered (triangle, pixel) of ``tris``, in chunks of (t, pix, z) arrays in triangle order.
+
+    ``pix`` is the flat framebuffer index (row * W + column), ``z`` the window depth.
+    """
     T = len(tris.src)
     if T == 0:
-        return best_t, best_z
+        return
     if subpixel_bits is None:
         X = tris.xy
         unit = 1.0
@@ -751,19 +985,39 @@ def _rasterize(tris: _Tris, W: int, H: int, subpixel_bits: int | None,
         t, px, py = t[ok], px[ok], py[ok]
         if len(t):
             z = _screen_interp(xs[t], zs[t], a_u[t], px + 0.5, py + 0.5, X[t] / unit, area[t] / unit ** 2)
-            pix = py * W + px
-            # nearest per pixel, ties to the earliest triangle (depth test LESS in draw order)
-            srt = np.lexsort((t, z, pix))
-            pix_s = pix[srt]
-            first = np.ones(len(srt), dtype=bool)
-            first[1:] = pix_s[1:] != pix_s[:-1]
-            sel = srt[first]
-            p_sel, z_sel, t_sel = pix[sel], z[sel], t[sel]
-            win = z_sel < best_z[p_sel]
-            best_z[p_sel[win]] = z_sel[win]
-            best_t[p_sel[win]] = t_sel[win]
+            yield t, py * W + px, z
         start = stop
+
+
+def _rasterize(tris: _Tris, W: int, H: int, subpixel_bits: int | None,
+               chunk_pixels: int = 1 << 21) -> tuple[NDArray[np.int64], _F]:
+    """Depth-tested coverage: per pixel (flat framebuffer index) the winning triangle (-1) and its depth."""
+    npx = W * H
+    best_t = np.full(npx, -1, dtype=np.int64)
+    best_z = np.full(npx, np.inf)
+    for t, pix, z in _fragments(tris, W, H, subpixel_bits, chunk_pixels):
+        # nearest per pixel, ties to the earliest triangle (depth test LESS in draw order)
+        srt = np.lexsort((t, z, pix))
+        pix_s = pix[srt]
+        first = np.ones(len(srt), dtype=bool)
+        first[1:] = pix_s[1:] != pix_s[:-1]
+        sel = srt[first]
+        p_sel, z_sel, t_sel = pix[sel], z[sel], t[sel]
+        win = z_sel < best_z[p_sel]
+        best_z[p_sel[win]] = z_sel[win]
+        best_t[p_sel[win]] = t_sel[win]
     return best_t, best_z
+
+
+def _window_area(tris: _Tris, subpixel_bits: int | None) -> _F:
+    """Signed area (x2) of each window triangle as the rasteriser sees it (snapped vertices)."""
+    X = tris.xy if subpixel_bits is None else np.round(tris.xy * float(1 << subpixel_bits))
+    return ((X[:, 1, 0] - X[:, 0, 0]) * (X[:, 2, 1] - X[:, 0, 1])
+            - (X[:, 2, 0] - X[:, 0, 0]) * (X[:, 1, 1] - X[:, 0, 1]))
+
+
+def _subset(tris: _Tris, keep: NDArray[np.bool_]) -> _Tris:
+    return _Tris(tris.src[keep], tris.weights[keep], tris.xy[keep], tris.z[keep], tris.w[keep])
 
 
 def _screen_bary(xs: _F, a_u: _F, px: _F, py: _F, xs_snap: _F, a_snap: _F) -> _F:
@@ -793,11 +1047,41 @@ class _DrawData:
     tri: NDArray[np.int64]
     P: _F                 # (V, 3) view-space positions
     clip: _F              # (V, 4)
+    mirrored: bool = False          # det(world @ view)[:3, :3] < 0: GL's front face flipped to "ccw"
     normal_view: _F | None = None   # (V, 3) unnormalised view normals (GLSL world_view_normal * in_normal)
     face_normal_view: _F | None = None  # (T, 3) flat: safe_normalize(nmat-applied face normal)
     colors: _F | None = None        # (V, 4)
-    vertex_rgba: _F | None = None   # (V, 4) gouraud / unlit colour
+    texcoords: _F | None = None     # (V, 2) float64 of the float32 attribute (TEXTURE_ENABLED)
+    # per-vertex (gouraud / unlit) and per-triangle (flat) colours: front, and back (TWO_SIDED);
+    # the specular parts only under SEPARATE_SPECULAR (texture with specular)
+    vertex_rgba: _F | None = None   # (V, 4)
+    vertex_spec: _F | None = None   # (V, 3)
+    vertex_rgba_back: _F | None = None
+    vertex_spec_back: _F | None = None
     flat_rgba: _F | None = None     # (T, 4) flat colour (first vertex)
+    flat_spec: _F | None = None     # (T, 3)
+    flat_rgba_back: _F | None = None
+    flat_spec_back: _F | None = None
+
+
+def _separate_specular(defs: dict) -> bool:
+    """SEPARATE_SPECULAR of structures.glsl: TEXTURE_ENABLED && SPECULAR_ENABLED."""
+    return bool(defs["TEXTURE_ENABLED"] and defs["SPECULAR_ENABLED"])
+
+
+def _lit_vertex(P: _F, N: _F, m: ShadeMaterial, state: LightingState, sep: bool, clamp: bool,
+                n: int) -> tuple[_F, _F | None]:
+    """basic_effect.vert's per-vertex colour (rgba) and, under SEPARATE_SPECULAR, specular; clamped apart."""
+    if sep:
+        c, sp = shade_parts(P, N, m, state)
+    else:
+        c, sp = shade(P, N, m, state), None
+    if clamp:
+        c = np.clip(c, 0.0, 1.0)
+        if sp is not None:
+            sp = np.clip(sp, 0.0, 1.0)
+    alpha = np.broadcast_to(np.asarray(m.alpha, dtype=np.float64), (n, 1))
+    return np.concatenate([c, alpha], axis=1), sp
 
 
 def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: int) -> _DrawData:
@@ -814,14 +1098,26 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
         raise InvalidArgumentError(
             f"draws[{index}] mesh: lighting needs vertex normals and {mesh!r} has none; "
             "use mesh.compute_vertex_normals() or shading='flat'")
+    if defs["TEXTURE_ENABLED"]:
+        if not mesh.has_texcoords:
+            raise InvalidArgumentError(
+                f"draws[{index}] mesh: texture_enabled needs texture coordinates and {mesh!r} has none; "
+                "use mesh.with_texcoords(uv) (the primitives generate them)")
+        if effect.texture.mipmaps:
+            raise InvalidArgumentError(
+                f"draws[{index}] effect: the reference does not model mipmapped textures (GL's level "
+                "selection from screen-space derivatives); use Texture(..., mipmaps=False)")
     wv = np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64)
     proj = np.asarray(effect.projection, dtype=np.float64)
     pos = mesh.positions.astype(np.float64)
     P4 = np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ wv
     clip = P4 @ proj
-    d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip)
+    d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip,
+                  mirrored=bool(np.linalg.det(wv[:3, :3]) < 0.0))
     vc = mesh.colors.astype(np.float64) if (vc_mode and mesh.has_colors) else None
     d.colors = vc
+    if defs["TEXTURE_ENABLED"]:
+        d.texcoords = mesh.texcoords.astype(np.float64)
     mat = effect.material
     if not lit:
         # XNA: unlit colour = (diffuse + emissive) * vertex colour
@@ -836,6 +1132,9 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
     nmat = _normal_matrix(wv)
     state = lighting_state(effect, target)
     m = effect_material(effect)
+    mb = effect_material(effect, back=True)
+    two = bool(defs["TWO_SIDED"])
+    sep = _separate_specular(defs)
     clamp = bool(defs["CLAMP_VERTEX_COLOR"])
     if flat:
         # de-indexed mesh with float64 unit face normals, first vertex provoking
@@ -843,74 +1142,100 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
         N = safe_normalize(fn @ nmat)
         d.face_normal_view = N
         i0 = d.tri[:, 0]
-        mm = material_with_color(m, None if vc is None else vc[i0], vc_mode)
-        c = shade(d.P[i0], N, mm, state)
-        if clamp:
-            c = np.clip(c, 0.0, 1.0)
-        alpha = np.broadcast_to(np.asarray(mm.alpha, dtype=np.float64), (len(i0), 1))
-        d.flat_rgba = np.concatenate([c, alpha], axis=1)
+        vci = None if vc is None else vc[i0]
+        d.flat_rgba, d.flat_spec = _lit_vertex(d.P[i0], N, material_with_color(m, vci, vc_mode), state, sep,
+                                               clamp, len(i0))
+        if two:
+            d.flat_rgba_back, d.flat_spec_back = _lit_vertex(d.P[i0], -N, material_with_color(mb, vci, vc_mode),
+                                                             state, sep, clamp, len(i0))
         return d
     n_unit = _unit_rows_f64(mesh.normals)
     d.normal_view = n_unit @ nmat
     if not defs["PER_PIXEL_LIGHTING"]:
-        mm = material_with_color(m, vc, vc_mode)
-        c = shade(d.P, safe_normalize(d.normal_view), mm, state)
-        if clamp:
-            c = np.clip(c, 0.0, 1.0)
-        alpha = np.broadcast_to(np.asarray(mm.alpha, dtype=np.float64), (len(pos), 1))
-        d.vertex_rgba = np.concatenate([c, alpha], axis=1)
+        N = safe_normalize(d.normal_view)
+        d.vertex_rgba, d.vertex_spec = _lit_vertex(d.P, N, material_with_color(m, vc, vc_mode), state, sep,
+                                                   clamp, len(pos))
+        if two:
+            d.vertex_rgba_back, d.vertex_spec_back = _lit_vertex(d.P, -N, material_with_color(mb, vc, vc_mode),
+                                                                 state, sep, clamp, len(pos))
     return d
 
 
 def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: BasicEffect | None = None,
                      size: tuple[int, int] | None = None, *, camera: Camera | None = None,
                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), dtype: str = "f4", hdr: bool = False,
-                     subpixel_bits: int | None = SUBPIXEL_BITS) -> ReferenceFrame:
+                     subpixel_bits: int | None = SUBPIXEL_BITS, srgb: bool = False,
+                     texture_filter_bits: int | None = TEXTURE_FILTER_BITS) -> ReferenceFrame:
     """Render like :meth:`Renderer.render`, in float64 NumPy (no GL).
 
     Parameters
     ----------
     mesh, effect
         A :class:`Mesh` and a :class:`BasicEffect`, or a list of (mesh, effect)
-        pairs (``effect=None``) drawn in order with the depth test:
-        ``render_reference(pairs, size=(w, h))``.
+        pairs (``effect=None``): ``render_reference(pairs, size=(w, h))``.
+        Drawn as the renderer draws them (:func:`draw_order`): opaque draws in
+        the order given with the depth test, then blended draws back to front,
+        depth-tested without depth writes and blended "over" the target.
     size : (width, height)
         Required.
     camera : Camera, optional
         Sets each effect's ``view`` and ``projection`` (for the aspect
         ``width / height``), as the renderer does.
     clear_color : colour
-        Where nothing is drawn (clamped per ``dtype`` like everything else).
-    dtype, hdr
+        Where nothing is drawn (encoded on an sRGB target, then clamped per
+        ``dtype`` like everything else).
+    dtype, hdr, srgb
         The target: ``"u1"`` clamps to [0, 1], ``"f2"`` to +-65504, ``"f4"``
         not at all; ``hdr`` on a float target keeps Gouraud vertex colours
-        above 1 (CLAMP_VERTEX_COLOR 0).
+        above 1 (CLAMP_VERTEX_COLOR 0); ``srgb`` is an sRGB output target
+        (SRGB_OUTPUT: the shader encodes its final colour, docs/COLOR.md).
     subpixel_bits : int or None
-        Vertex snapping for coverage (8: llvmpipe's 1/256 pixel); None for
-        exact float64 edges.  Interpolation always uses the unsnapped vertices.
+        Vertex snapping for coverage and facing (8: llvmpipe's 1/256 pixel);
+        None for exact float64 edges.  Interpolation always uses the unsnapped vertices.
+    texture_filter_bits : int or None
+        Bilinear filtering of unorm8 textures in b-bit fixed point, as llvmpipe
+        (8, :data:`TEXTURE_FILTER_BITS`); None for float64 weights.
 
     Returns
     -------
     ReferenceFrame
     """
     W, H = _check_common(size, dtype)
+    if not isinstance(srgb, (bool, np.bool_)):
+        raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
     pairs = _draw_pairs(mesh, effect)
     _apply_camera(camera, [e for _, e in pairs], W, H)
-    clear = output_clamp(_clear_rgba(clear_color), dtype)
-    target = TargetFormat(dtype, bool(hdr))
-    draws = [_prepare_draw(m, e, target, i) for i, (m, e) in enumerate(pairs)]
+    clear = _clear_rgba(clear_color)
+    if srgb:
+        from .colorspace import linear_to_srgb
 
-    # one triangle list over all draws, in draw order
+        clear = np.append(linear_to_srgb(np.clip(clear[:3], 0.0, 1.0)), np.clip(clear[3], 0.0, 1.0))
+    clear = output_clamp(clear, dtype)
+    target = TargetFormat(dtype, bool(hdr), bool(srgb))
+    draws = [_prepare_draw(m, e, target, i) for i, (m, e) in enumerate(pairs)]
+    order = draw_order(pairs)
+    opaque = [i for i in order if pairs[i][1].blend == "opaque"]
+    blended = [i for i in order if pairs[i][1].blend != "opaque"]
+
+    # global triangle ids over all draws in the order given
     offs = np.cumsum([0] + [len(d.tri) for d in draws])
-    vbase = np.cumsum([0] + [len(d.P) for d in draws])
-    if draws:
-        clip = np.concatenate([d.clip for d in draws]) if vbase[-1] else np.zeros((0, 4))
-        tri = np.concatenate([d.tri + vbase[i] for i, d in enumerate(draws)]) if offs[-1] else np.zeros((0, 3), np.int64)
-    else:
-        clip, tri = np.zeros((0, 4)), np.zeros((0, 3), np.int64)
-    src = np.arange(len(tri), dtype=np.int64)
-    tris = _setup_triangles(clip, tri, src, W, H)
-    best_t, best_z = _rasterize(tris, W, H, subpixel_bits)
+
+    def triangles(ids: Sequence[int]) -> _Tris:
+        """Clipped, culled window triangles of these draws (in this order), with their facing."""
+        vb = np.cumsum([0] + [len(draws[i].P) for i in ids])
+        if ids and vb[-1] and sum(len(draws[i].tri) for i in ids):
+            clip = np.concatenate([draws[i].clip for i in ids])
+            tri = np.concatenate([draws[i].tri + vb[k] for k, i in enumerate(ids)])
+            src = np.concatenate([offs[i] + np.arange(len(draws[i].tri), dtype=np.int64) for i in ids])
+        else:
+            clip, tri, src = np.zeros((0, 4)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
+        tris = _setup_triangles(clip, tri, src, W, H)
+        d_of = np.searchsorted(offs, tris.src, side="right") - 1
+        mirrored = np.array([d.mirrored for d in draws] + [False], dtype=bool)[d_of]
+        front = (_window_area(tris, subpixel_bits) < 0.0) != mirrored
+        cull = np.array([d.effect.cull for d in draws] + ["none"])[d_of]
+        keep = (cull == "none") | ((cull == "back") & front) | ((cull == "front") & ~front)
+        return _subset(tris, keep), front[keep]
 
     npx = W * H
     rgba = np.broadcast_to(clear, (npx, 4)).copy()
@@ -921,13 +1246,12 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     position = np.full((npx, 3), np.nan)
     lin = np.full(npx, np.inf)
     bary_out = np.zeros((npx, 3))
+    unit = 1.0 if subpixel_bits is None else float(1 << subpixel_bits)
 
-    pix = np.flatnonzero(best_t >= 0)
-    if len(pix):
-        t = best_t[pix]
+    def fragment_colours(tris: _Tris, front: NDArray[np.bool_], t: NDArray[np.int64], pix: NDArray[np.int64]):
+        """Shade fragments (raster triangle t at framebuffer pixel pix): rgba, normal, P, barycentrics, ids."""
         px = (pix % W) + 0.5
         py = (pix // W) + 0.5
-        unit = 1.0 if subpixel_bits is None else float(1 << subpixel_bits)
         Xs = tris.xy[t] if subpixel_bits is None else np.round(tris.xy[t] * unit) / unit
         a_s = ((Xs[:, 1, 0] - Xs[:, 0, 0]) * (Xs[:, 2, 1] - Xs[:, 0, 1])
                - (Xs[:, 2, 0] - Xs[:, 0, 0]) * (Xs[:, 1, 1] - Xs[:, 0, 1]))
@@ -939,43 +1263,107 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         b = q / np.sum(q, axis=1, keepdims=True)                  # perspective-correct, clipped triangle
         B = np.einsum("nk,nkj->nj", b, tris.weights[t])           # w.r.t. the source triangle's vertices
         g = tris.src[t]
-        depth[pix] = best_z[pix]
-        tri_id[pix] = g
         d_of = np.searchsorted(offs, g, side="right") - 1
-        draw_id[pix] = d_of
-        bary_out[pix] = B
-        for di, d in enumerate(draws):
+        n = len(t)
+        c, nn, P = np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3))
+        for di in np.unique(d_of):
             sel = d_of == di
-            if not sel.any():
-                continue
-            ppix = pix[sel]
+            d = draws[di]
             lt = g[sel] - offs[di]
-            Bs = B[sel]
-            idx = d.tri[lt]
-            c, n, P = _shade_pixels(d, lt, idx, Bs, target)
-            rgba[ppix] = c
-            normals[ppix] = n
-            position[ppix] = P
-            lin[ppix] = -P[:, 2]
-        rgba[pix] = output_clamp(rgba[pix], dtype)
+            c[sel], nn[sel], P[sel] = _shade_pixels(d, lt, d.tri[lt], B[sel], target, front[t[sel]],
+                                                    texture_filter_bits)
+        return output_clamp(c, dtype), nn, P, B, g, d_of
+
+    def record(p, c, nn, P, B, g, d_of):
+        rgba[p] = c
+        normals[p] = nn
+        position[p] = P
+        lin[p] = -P[:, 2]
+        bary_out[p] = B
+        tri_id[p] = g
+        draw_id[p] = d_of
+
+    # 1. opaque draws, in the order given, depth test LESS with depth writes
+    tris, front = triangles(opaque)
+    best_t, best_z = _rasterize(tris, W, H, subpixel_bits)
+    pix = np.flatnonzero(best_t >= 0)
+    if len(pix):
+        depth[pix] = best_z[pix]
+        record(pix, *fragment_colours(tris, front, best_t[pix], pix))
+
+    # 2. blended draws, back to front; every fragment that passes the depth test against the
+    #    opaque depth (no depth writes) blends, in triangle order, onto what the target holds
+    layers = None
+    if blended:
+        if dtype == "u1":
+            rgba = to_uint8(rgba).astype(np.float64) / 255.0      # the target holds 8-bit codes
+        lay = [np.where(best_t >= 0, tri_id, -1)[:, None]]
+        for i in blended:
+            tris, front = triangles([i])
+            frags = [(t, p, z) for t, p, z in _fragments(tris, W, H, subpixel_bits)]
+            if not frags:
+                continue
+            t = np.concatenate([f[0] for f in frags])
+            p = np.concatenate([f[1] for f in frags])
+            z = np.concatenate([f[2] for f in frags])
+            ok = z < depth[p]
+            t, p = t[ok], p[ok]
+            if not len(t):
+                continue
+            srt = np.lexsort((t, p))                                # per pixel, in triangle order
+            t, p = t[srt], p[srt]
+            c, nn, P, B, g, d_of = fragment_colours(tris, front, t, p)
+            start = np.ones(len(p), dtype=bool)
+            start[1:] = p[1:] != p[:-1]
+            first = np.flatnonzero(start)
+            rank = np.arange(len(p)) - np.repeat(first, np.diff(np.append(first, len(p))))
+            mode = pairs[i][1].blend
+            for r_ in range(int(rank.max()) + 1):
+                s_ = rank == r_
+                ps = p[s_]
+                rgba[ps] = blend_over(rgba[ps], c[s_], mode, dtype)
+                record(ps, rgba[ps], nn[s_], P[s_], B[s_], g[s_], d_of[s_])
+                col = np.full((npx, 1), -1, dtype=np.int64)
+                col[ps, 0] = g[s_]
+                lay.append(col)
+        layers = np.concatenate(lay, axis=1)
+        keep = np.any(layers >= 0, axis=0)
+        keep[0] = True
+        layers = layers[:, keep]
 
     def img(a: NDArray, ch: int | None = None) -> NDArray:
         a = a.reshape(H, W) if ch is None else a.reshape(H, W, ch)
         return np.ascontiguousarray(a)   # framebuffer rows are already top-left origin
 
     return ReferenceFrame(img(rgba, 4), img(depth), img(tri_id >= 0), img(tri_id), img(draw_id),
-                          img(normals, 3), img(position, 3), img(lin), dtype, img(bary_out, 3))
+                          img(normals, 3), img(position, 3), img(lin), dtype, img(bary_out, 3),
+                          None, None if layers is None else img(layers, layers.shape[1]))
 
 
 def _interp(vals: _F, idx: NDArray[np.int64], B: _F) -> _F:
     return np.einsum("nj,njc->nc", B, vals[idx])
 
 
+def _pick(front: NDArray[np.bool_], a: _F, b: _F | None) -> _F:
+    """gl_FrontFacing ? a : b (b None: one-sided, a everywhere)."""
+    if b is None:
+        return a
+    return np.where(front[:, None], a, b)
+
+
 def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B: _F,
-                  target: TargetFormat) -> tuple[_F, _F, _F]:
-    """Fragment stage for one draw's pixels: (rgba (n, 4), normal (n, 3), view position (n, 3))."""
+                  target: TargetFormat, front: NDArray[np.bool_] | None = None,
+                  texture_filter_bits: int | None = TEXTURE_FILTER_BITS) -> tuple[_F, _F, _F]:
+    """Fragment stage for one draw's pixels: (rgba (n, 4), normal (n, 3), view position (n, 3)).
+
+    ``front``: gl_FrontFacing per pixel (None: all front).
+    """
     defs = d.defines
     e = d.effect
+    n = len(lt)
+    if front is None:
+        front = np.ones(n, dtype=bool)
+    two = bool(defs["TWO_SIDED"])
     P = _interp(d.P, idx, B)
     if d.normal_view is not None:
         N = safe_normalize(_interp(d.normal_view, idx, B))
@@ -983,28 +1371,65 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
         N = d.face_normal_view[lt]
     else:
         N = np.zeros_like(P)
+    spec = None
     if defs["FLAT_SHADING"]:
-        c = d.flat_rgba[lt].copy()
+        c = _pick(front, d.flat_rgba[lt], None if d.flat_rgba_back is None else d.flat_rgba_back[lt])
+        if d.flat_spec is not None:
+            spec = _pick(front, d.flat_spec[lt], None if d.flat_spec_back is None else d.flat_spec_back[lt])
     elif defs["LIGHTING_ENABLED"] and defs["PER_PIXEL_LIGHTING"]:
         vc = _interp(d.colors, idx, B) if d.colors is not None else None
-        mm = material_with_color(effect_material(e), vc, int(defs["VERTEX_COLOR_ENABLED"]))
-        rgb = shade(P, N, mm, lighting_state(e, target))
-        alpha = np.broadcast_to(np.asarray(mm.alpha, dtype=np.float64), (len(P), 1))
-        c = np.concatenate([rgb, alpha], axis=1)
+        mode = int(defs["VERTEX_COLOR_ENABLED"])
+        state = lighting_state(e, target)
+        sep = _separate_specular(defs)
+
+        def lit(N_: _F, m: ShadeMaterial) -> tuple[_F, _F | None]:
+            if sep:
+                rgb, sp = shade_parts(P, N_, m, state)
+            else:
+                rgb, sp = shade(P, N_, m, state), None
+            alpha = np.broadcast_to(np.asarray(m.alpha, dtype=np.float64), (n, 1))
+            return np.concatenate([rgb, alpha], axis=1), sp
+
+        c, spec = lit(N, material_with_color(effect_material(e), vc, mode))
+        if two and not front.all():
+            # gl_FrontFacing false: -N and back_material (both sides lit, one picked)
+            cb, spb = lit(-N, material_with_color(effect_material(e, back=True), vc, mode))
+            c = _pick(front, c, cb)
+            spec = None if spec is None else _pick(front, spec, spb)
+            N = np.where(front[:, None], N, -N)
     else:
         c = _interp(d.vertex_rgba, idx, B)
+        if d.vertex_rgba_back is not None:
+            c = _pick(front, c, _interp(d.vertex_rgba_back, idx, B))
+        if d.vertex_spec is not None:
+            spec = _interp(d.vertex_spec, idx, B)
+            if d.vertex_spec_back is not None:
+                spec = _pick(front, spec, _interp(d.vertex_spec_back, idx, B))
+    if defs["TEXTURE_ENABLED"]:
+        c = c * sample_texture(e.texture, _interp(d.texcoords, idx, B), texture_filter_bits)
+    if spec is not None:
+        c = c.copy()
+        c[:, :3] = c[:, :3] + spec
     c = _fragment_tail(c, -P[:, 2:3], e, defs)
     return c, N, P
 
 
 def _fragment_tail(c: _F, z: _F, e: BasicEffect, defs: dict) -> _F:
-    """Fog on the view depth, then the half-float saturation (basic_effect.frag)."""
+    """basic_effect.frag after texturing: fog on the view depth, the half-float saturation,
+    the sRGB encode (rgb = encode(clamp(rgb)), alpha clamped, never encoded), then the
+    premultiplication (rgb *= alpha) -- in this order."""
     mode = int(defs["FOG_MODE"])
     if mode:
         c = c.copy()
         c[:, :3] = apply_fog(c[:, :3], z, mode, e.fog_color, e.fog_start, e.fog_end, e.fog_density)
     if defs["HALF_FLOAT_OUTPUT"]:
         c = np.clip(c, -HALF_MAX, HALF_MAX)
+    if defs.get("SRGB_OUTPUT"):
+        from .colorspace import linear_to_srgb
+
+        c = np.concatenate([linear_to_srgb(np.clip(c[:, :3], 0.0, 1.0)), np.clip(c[:, 3:4], 0.0, 1.0)], axis=1)
+    if defs.get("PREMULTIPLY_ALPHA"):
+        c = np.concatenate([c[:, :3] * c[:, 3:4], c[:, 3:4]], axis=1)
     return c
 
 
