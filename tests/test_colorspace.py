@@ -93,7 +93,6 @@ def test_srgb_encode_ramp_matches_numpy_code_for_code(make_renderer):
     exact_codes = decode(np.arange(256) / 255.0)          # decodes of every code: encode to that code
     ramp = np.linspace(-0.05, 1.05, 1024 - len(special) - 256)
     x = np.concatenate([special, exact_codes, ramp]).astype(np.float32).astype(np.float64)
-    expected = encode8(x)
     # the shader encodes in float32: a value whose exact code is within 1e-3 of a rounding
     # boundary may legitimately round either way, so those (and only those) are left out
     frac = encode(np.clip(x, 0, 1)) * 255.0 % 1.0

@@ -4,7 +4,7 @@ import pytest
 
 from shadelab._resources import read_shader_file, shader_exists
 from shadelab.errors import ShaderCompileError
-from shadelab.glsl import AssembledSource, ProgramKey, assemble, define_header, format_compile_error
+from shadelab.glsl import ProgramKey, assemble, define_header, format_compile_error
 
 
 def _loader(files):

@@ -16,7 +16,7 @@ import pytest
 
 import shadelab as sl
 from shadelab.camera import DEPTH_RATIO_WARN
-from shadelab.transforms import rotation_x, rotation_y, scaling, translation
+from shadelab.transforms import rotation_x, scaling, translation
 
 SIZE = 48
 SHADINGS = ("flat", "gouraud", "phong")
