@@ -72,7 +72,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Sequence, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -145,7 +145,7 @@ SUBPIXEL_BITS = 8
 #: codes, the result an 8-bit code (measured bit-exact on llvmpipe; None: float64 weights).
 TEXTURE_FILTER_BITS = 8
 
-_F = NDArray[np.float64]
+_F: TypeAlias = NDArray[np.float64]
 
 
 def _dot(a: _F, b: _F) -> _F:
