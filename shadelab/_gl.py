@@ -37,7 +37,7 @@ GL_NO_ERROR = 0
 
 _u = ctypes.c_uint
 _i = ctypes.c_int
-_SIGS = {
+_SIGS: dict[str, tuple[Any, tuple[Any, ...]]] = {  # name -> (restype, argtypes)
     "glClipControl": (None, (_u, _u)),
     "glGetIntegerv": (None, (_u, ctypes.POINTER(_i))),
     "glBindTexture": (None, (_u, _u)),

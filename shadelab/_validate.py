@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike
 
 from .errors import InvalidArgumentError
 
@@ -74,7 +74,7 @@ def flag(name: str, value: object) -> bool:
     return bool(value)
 
 
-def as_f4(a: NDArray) -> bytes:
+def as_f4(a: ArrayLike) -> bytes:
     return np.ascontiguousarray(a, dtype=np.float32).tobytes()
 
 

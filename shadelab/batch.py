@@ -227,9 +227,14 @@ class BatchResults(Iterator[Result]):
                 f"executor: expected a concurrent.futures.Executor (e.g. dask's client.get_executor()), "
                 f"got {type(executor).__name__}")
         try:
-            name.format(index=0)
-        except (KeyError, IndexError, ValueError) as exc:
+            distinct = name.format(index=0) != name.format(index=1)
+        except (KeyError, IndexError, ValueError, AttributeError) as exc:
             raise InvalidArgumentError(f"name: expected a format string using {{index}}, got {name!r} ({exc})") from None
+        if not distinct:  # every job would write (and race on) the same file
+            raise InvalidArgumentError(f"name: expected a format string using {{index}}, got {name!r}")
+        for arg, v in (("max_in_flight", max_in_flight), ("lp_threads", lp_threads)):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise InvalidArgumentError(f"{arg}: expected an integer >= 1 or None, got {v!r}")
         self.total = len(jobs) if hasattr(jobs, "__len__") else None  # type: ignore[arg-type]
         self.ordered = bool(ordered)
         self.output_dir = None if output_dir is None else Path(output_dir).resolve()
@@ -238,8 +243,8 @@ class BatchResults(Iterator[Result]):
         self._own = executor is None
         if self._own:
             n = workers or min(os.cpu_count() or 1, self.total or os.cpu_count() or 1) or 1
-            self.workers = n
-            self.lp_threads = lp_threads or _lp_env() or lp_threads_for(n)
+            self.workers: int | None = n
+            self.lp_threads: int | None = lp_threads or _lp_env() or lp_threads_for(n)
             self.executor: cf.Executor = cf.ProcessPoolExecutor(
                 max_workers=n, mp_context=multiprocessing.get_context(mp_context),
                 initializer=_worker_init, initargs=(self.lp_threads, backend))

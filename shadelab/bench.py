@@ -42,7 +42,7 @@ import tracemalloc
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence, cast
 
 import numpy as np
 
@@ -121,7 +121,7 @@ def machine_info(renderer: Any = None) -> dict[str, Any]:
     try:
         import moderngl
 
-        info["moderngl"] = moderngl.__version__
+        info["moderngl"] = moderngl.__version__  # type: ignore[attr-defined]  # not in moderngl's stubs
     except Exception:  # pragma: no cover
         pass
     try:
@@ -578,7 +578,7 @@ def _reference_image(scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray | 
         surfaces = {"sphere": lambda: reference.analytic_sphere((0.0, 0.0, 0.0), 1.0),
                     "plane": lambda: reference.analytic_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (2.0, 2.0))}
         surf = surfaces[scene.analytic]()
-        out = reference.render_analytic(surf, scene.effect("phong"), tuple(size), camera=scene.camera(),
+        out = reference.render_analytic(surf, scene.effect("phong"), cast("tuple[int, int]", tuple(size)), camera=scene.camera(),
                                         clear_color=(0.0, 0.0, 0.0, 0.0), dtype="f4")
     except Exception as exc:
         msg = str(exc).splitlines()[0] if str(exc) else ""
@@ -635,7 +635,7 @@ def advise(results: Any, max_error: float, metric: str = "rmse") -> list[dict[st
         groups.setdefault((rec["scene"], tuple(rec["size"])), []).append(rec)
     out = []
     for (scene, size), recs in groups.items():
-        ok = [r for r in recs if _err(r, metric) is not None and _err(r, metric) <= max_error]
+        ok = [r for r in recs if _err(r, metric) is not None and cast(float, _err(r, metric)) <= max_error]
         ans: dict[str, Any] = {"scene": scene, "size": list(size), "metric": metric, "max_error": max_error,
                                "config": None, "baseline": None, "speedup": None}
         if not any(_err(r, metric) is not None for r in recs):
@@ -794,7 +794,8 @@ def write_plot(results: dict, path: str | Path, metric: str = "rmse") -> str | N
             sel = [p for c, p in zip(cs, pts) if c["shading"] == sh]
             if sel:
                 ax.scatter(*zip(*sel), marker=marker[sh], label=sh, alpha=0.6)
-        front = [pts[i] for i in pareto_front(pts)]
+        # configs holds only records with an error figure, so no None in pts
+        front = [pts[i] for i in pareto_front(cast("list[tuple[float, float]]", pts))]
         if front:
             ax.step(*zip(*front), where="post", color="k", lw=1.5, label="Pareto frontier")
         ax.set_xscale("log")
@@ -840,12 +841,12 @@ def _progress(total: int, enabled: bool = True):
         return _Plain()
 
 
-def _first_frame(r: Any, mesh: Any, effect: Any, clear) -> dict[str, float]:
+def _first_frame(r: Any, mesh: Any, effect: Any, clear) -> dict[str, float | None]:
     """Compile / upload / first draw / read of one configuration, ms (compile 0 when cached)."""
     from .effects import TargetFormat
 
     pc = time.perf_counter
-    out: dict[str, float] = {}
+    out: dict[str, float | None] = {}
     tgt = r.target
     p = effect.prepare(TargetFormat(tgt.dtype, r.hdr), 330)
     cached = p.key in r.programs
@@ -898,7 +899,7 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
         raise ImportError("flip=True needs the flip-evaluator package (pip install 'shadelab[metrics]')")
     pc = time.perf_counter
     t0 = pc()
-    r = Renderer(size=tuple(sizes[0]), backend=backend, context=context)
+    r = Renderer(size=cast("tuple[int, int]", tuple(sizes[0])), backend=backend, context=context)
     context_ms = (pc() - t0) * 1e3
     results: dict[str, Any] = {"machine": machine_info(r), "context_ms": context_ms, "frames": frames,
                                "warmup": warmup, "configs": [], "notes": []}
@@ -916,9 +917,10 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
                     for li in lv:
                         for sh in shadings:
                             if sh in sc.shadings:
-                                plan.append((sname, tuple(size), ns, dt, li, sh))
+                                plan.append((sname, cast("tuple[int, int]", tuple(size)), ns, dt, li, sh))
     bar = _progress(len(plan), progress)
-    refs: dict[tuple[str, tuple[int, int]], tuple[np.ndarray | None, str]] = {}
+    # keys: (scene, size) for the exact surface, (scene, size, "proxy") for the proxy reference
+    refs: dict[tuple[str, tuple[int, int]] | tuple[str, tuple[int, int], str], tuple[np.ndarray | None, str]] = {}
     sources = set()
     meshes: dict[tuple[str, int], Any] = {}
     raws: dict[tuple, RawScene] = {}
@@ -946,7 +948,7 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
             def sl_frame(effect=effect, mesh=mesh):
                 r.render(mesh, effect, clear_color=clear)
 
-            contenders = {"shadelab": sl_frame}
+            contenders: dict[str, Callable[[], Any]] = {"shadelab": sl_frame}
             rkey = (sname, li, size, ns, dt)
             if raw:
                 if rkey not in raws:
@@ -982,10 +984,10 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
                 if pkey not in refs:
                     refs[pkey] = (_proxy_reference(r, sc, size), "proxy: finest per-pixel f4 render, 4x MSAA")
                     r.resize(size, samples=ns, dtype=dt)
-                pref, psrc = refs[pkey]
-                rec["error"] = image_error(frame.rgba, pref)
+                pref, psrc = refs[pkey]  # _proxy_reference always returns an image
+                rec["error"] = image_error(frame.rgba, cast(np.ndarray, pref))
                 if have_flip and rec["error"] is not None:
-                    rec["error"]["flip"] = flip_error(frame.rgba, pref)
+                    rec["error"]["flip"] = flip_error(frame.rgba, cast(np.ndarray, pref))
                 rec["error_source"] = src = psrc
             sources.add(src)
             results["configs"].append(rec)

@@ -8,15 +8,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 __all__ = ["main"]
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
         print(f"shadelab: error: {message}", file=sys.stderr)
         raise SystemExit(2)
 
@@ -46,6 +47,17 @@ def _sweep(text: str) -> tuple[str, list[float]]:
     import numpy as np
 
     return param.strip(), [float(v) for v in np.linspace(a, b, k)]
+
+
+def _save(path: Path, save) -> None:
+    """Run ``save(path)``; a format Pillow cannot write (no suffix, .jpg for RGBA ...) is bad input."""
+    import shadelab as sl
+
+    try:
+        save(path)
+    except (ValueError, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise sl.InvalidArgumentError(f"-o: cannot write {str(path)!r} (use .png or .npy): {msg}") from None
 
 
 def _is_scene_file(name: str) -> bool:
@@ -119,6 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     import shadelab as sl
     from .demos import DEFAULT_SIZE, list_demos, render_demo
 
@@ -157,7 +171,11 @@ def _run(args: argparse.Namespace) -> int:
         with sl.Renderer(size=args.size or DEFAULT_SIZE, backend=args.backend, samples=args.samples) as r:
             for name in names:
                 path = out / f"{name}.png" if args.demo == "all" else out
-                sl.to_pil(render_demo(name, r)).save(path)
+                img = render_demo(name, r)
+                if path.suffix.lower() == ".npy":
+                    _save(path, lambda p: np.save(p, img))
+                else:
+                    _save(path, lambda p: sl.to_pil(img).save(p))
                 print(path)
         return 0
     raise AssertionError(args.command)  # pragma: no cover
@@ -178,7 +196,8 @@ def _render_scene(args: argparse.Namespace) -> int:
         raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
     with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
                      reversed_z=scene.camera.reversed_z) as r:
-        scene.render(r).save(out)
+        frame = scene.render(r)
+        _save(out, frame.save)
     print(out)
     return 0
 
@@ -250,6 +269,7 @@ def _render_many(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     failed = 0
     manifest = []
+    results = None
     try:
         results = sl.render_many(jobs, executor, workers=args.workers, ordered=not args.as_completed,
                                  output_dir=out, fmt=args.format, backend=args.backend)
@@ -263,6 +283,8 @@ def _render_many(args: argparse.Namespace) -> int:
                 msg = f"shadelab: job {r.index} ({meta[r.index]['scene']} {meta[r.index]['overrides']}): {entry['error']}"
                 (bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr))
     finally:
+        if results is not None:
+            results.close()
         if client is not None:
             client.close()
     dt = time.perf_counter() - t0
@@ -283,7 +305,7 @@ def _turntable(args: argparse.Namespace) -> int:
         import imageio.v3 as iio
     except ImportError:
         raise sl.ShadelabError("turntable needs imageio: pip install 'shadelab[anim]'") from None
-    if args.fps <= 0:
+    if not (args.fps > 0 and math.isfinite(args.fps)):
         raise sl.InvalidArgumentError(f"--fps: expected > 0, got {args.fps}")
     out = Path(args.output)
     if not out.suffix:
@@ -298,6 +320,7 @@ def _turntable(args: argparse.Namespace) -> int:
     jobs = turntable_jobs(scene, args.frames, args.degrees)
     executor, client = _executor(args)
     frames = []
+    results = None
     try:
         results = sl.render_many(jobs, executor, workers=args.workers, ordered=True, backend=args.backend)
         it, _ = _progress(results, len(jobs), not args.no_progress)
@@ -306,6 +329,8 @@ def _turntable(args: argparse.Namespace) -> int:
                 raise sl.ShadelabError(f"frame {r.index}: {r.error}")
             frames.append(sl.to_uint8(r.frame.rgba)[..., :3])
     finally:
+        if results is not None:
+            results.close()  # a failed frame must not leave the pool rendering the rest
         if client is not None:
             client.close()
     stack = np.stack(frames)

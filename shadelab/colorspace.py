@@ -101,8 +101,17 @@ def convert_png(src: str | os.PathLike[str] | Any, dst: str | os.PathLike[str], 
 
     if to not in ("linear", "srgb"):
         raise InvalidArgumentError(f"to: expected 'linear' or 'srgb', got {to!r}")
-    img = src if isinstance(src, Image.Image) else Image.open(os.fspath(src))
+    if isinstance(src, Image.Image):
+        img = src
+    else:
+        try:
+            img = Image.open(os.fspath(src))
+            img.load()
+        except (OSError, SyntaxError) as exc:  # missing, unreadable or not an image
+            raise InvalidArgumentError(f"src: cannot read {os.fspath(src)!r} as an image: {exc}") from None
     img.load()
+    if img.mode in ("I", "F") or img.mode.startswith("I;"):  # Pillow's convert would clip, not scale
+        raise InvalidArgumentError(f"src: expected an 8-bit image, got mode {img.mode!r}")
     if img.mode not in _PNG_MODES:
         img = img.convert("RGBA")
     a = np.asarray(img, dtype=np.uint8)

@@ -38,7 +38,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -224,7 +224,7 @@ def _pair(a: object, b: object) -> tuple[_Loaded, _Loaded]:
     return ra, rb
 
 
-def _absdiff(ra: _Loaded, rb: _Loaded) -> NDArray[np.float64]:
+def _absdiff(ra: tuple[NDArray, float | None], rb: tuple[NDArray, float | None]) -> NDArray[np.float64]:
     """|a - b| on the 0..1 scale, float64, same shape as the inputs."""
     (a, sa), (b, sb) = ra, rb
     if sa is not None and sa == sb:
@@ -606,7 +606,7 @@ def _check_metric_names(metrics: object) -> tuple[str, ...]:
     if isinstance(metrics, str):
         metrics = (metrics,)
     try:
-        names = tuple(metrics)  # type: ignore[arg-type]
+        names: tuple[str, ...] = tuple(metrics)  # type: ignore[arg-type]
     except TypeError:
         raise InvalidArgumentError(f"metrics: expected a sequence of names from {METRICS}; got {metrics!r}") from None
     if not names:
@@ -740,7 +740,7 @@ def check_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_METRI
             raise InvalidArgumentError(f"tolerance: expected a number; got {tolerance!r}") from None
         if math.isnan(tol):
             raise InvalidArgumentError("tolerance: expected a number; got NaN")
-    shape = tuple(int(s) for s in ra[0].shape)
+    shape = cast("tuple[int, int, int]", tuple(int(s) for s in ra[0].shape))  # (H, W, C): _as_raw made it 3-D
     return CompareResult(values, primary, tol, t, _within(primary, values[primary], tol), shape)
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -110,6 +110,11 @@ class Effect:
 
     #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
     shader_name: str = ""
+
+    #: 4x4 view and projection matrices (row-vector); every effect has them
+    #: (``Renderer.render(camera=...)`` sets them).  Declared here for typing only.
+    view: Any
+    projection: Any
 
     def prepare(self, target: TargetFormat, glsl_version: int = 330) -> PreparedDraw:
         raise NotImplementedError
@@ -229,6 +234,16 @@ class BasicEffect(Effect):
     def projection(self, m: Any) -> None:
         self._set("_projection", as_matrix("projection", m), EffectDirtyFlags.PROJECTION)
 
+    def copy(self) -> "BasicEffect":
+        """An independent copy (materials and lights copied, the texture shared) with fresh upload state."""
+        import copy as _copy
+
+        tex = self._texture
+        dup = _copy.deepcopy(self, {} if tex is None else {id(tex): tex})
+        dup._token = object()  # a new identity: programs must not take it for this effect
+        dup._cache, dup._last_state, dup._dirty = {}, None, EffectDirtyFlags.ALL
+        return dup
+
     @property
     def material(self) -> Material:
         """The front :class:`Material`; the BasicEffect colour properties are views of it."""
@@ -338,6 +353,7 @@ class BasicEffect(Effect):
         """Enabled lights of each type, in slot order (what the variant is built for)."""
         if not self._lighting_enabled:
             return [], [], []
+        lst: Sequence[object]  # reused below for lists of every light type
         for kind, lst, cls in (("point_lights", self.point_lights, PointLight), ("spot_lights", self.spot_lights, SpotLight)):
             for i, light in enumerate(lst):
                 if not isinstance(light, cls):
@@ -494,18 +510,18 @@ class BasicEffect(Effect):
                 u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
                 u[pre + "specular_color"] = as_f4(l.specular_color)
             for prefix, lst in (("point_lights", p), ("spot_lights", s)):
-                for i, l in enumerate(lst):
+                for i, pl in enumerate(lst):
                     pre = f"{prefix}[{i}]."
-                    u[pre + "position"] = as_f4(to_view_pos(l.position)[:3])
-                    u[pre + "ambient_color"] = as_f4(l.ambient_color)
-                    u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
-                    u[pre + "specular_color"] = as_f4(l.specular_color)
-                    u[pre + "attenuation"] = as_f4(l.attenuation)
-                    if isinstance(l, SpotLight):
-                        u[pre + "direction"] = as_f4(to_view_dir(l.direction))
-                        u[pre + "cos_cutoff"] = as_f4([l.cos_cutoff])
-                        u[pre + "cos_inner"] = as_f4([l.cos_inner])
-                        u[pre + "exponent"] = as_f4([l.exponent])
+                    u[pre + "position"] = as_f4(to_view_pos(pl.position)[:3])
+                    u[pre + "ambient_color"] = as_f4(pl.ambient_color)
+                    u[pre + "diffuse_color"] = as_f4(pl.diffuse_color)
+                    u[pre + "specular_color"] = as_f4(pl.specular_color)
+                    u[pre + "attenuation"] = as_f4(pl.attenuation)
+                    if isinstance(pl, SpotLight):
+                        u[pre + "direction"] = as_f4(to_view_dir(pl.direction))
+                        u[pre + "cos_cutoff"] = as_f4([pl.cos_cutoff])
+                        u[pre + "cos_inner"] = as_f4([pl.cos_inner])
+                        u[pre + "exponent"] = as_f4([pl.exponent])
         if defines["FOG_MODE"]:
             u["fog_color"] = as_f4(self._fog_color)
             u["fog_start"] = as_f4([self._fog_start])
@@ -566,7 +582,7 @@ def all_variant_defines() -> list[dict[str, int]]:
     value of every older switch (and each other) many times.  TWO_SIDED is
     cleared where lighting is off, as :meth:`BasicEffect.defines` does.
     """
-    out = []
+    out: list[dict[str, int]] = []
     for lit in (0, 1):
         for flat, ppl in ((0, 0), (1, 0), (0, 1)):
             if ppl and not lit:

@@ -373,7 +373,7 @@ class Mesh:
         return mesh
 
     def _replace(self, **changes: Any) -> "Mesh":
-        fields = dict(
+        fields: dict[str, Any] = dict(
             positions=self._positions,
             indices=self._indices,
             normals=self._normals,
@@ -867,7 +867,7 @@ class Mesh:
             if stored is not None and np.shape(stored) == np.shape(tm.vertices):
                 normals = np.asarray(stored)
         colors = texcoords = None
-        visual = getattr(tm, "visual", None)
+        visual: Any = getattr(tm, "visual", None)
         kind = getattr(visual, "kind", None)
         if kind == "vertex":
             colors = np.asarray(visual.vertex_colors)
@@ -923,7 +923,7 @@ class Mesh:
             raise FileNotFoundError(f"path: no such file: {fspath!r}")
         kw.setdefault("process", False)
         load_scene = getattr(trimesh, "load_scene", None)
-        loaded = load_scene(fspath, **kw) if load_scene else trimesh.load(fspath, force="scene", **kw)
+        loaded: Any = load_scene(fspath, **kw) if load_scene else trimesh.load(fspath, force="scene", **kw)
 
         parts: list[Mesh] = []
         if isinstance(loaded, trimesh.Trimesh):

@@ -27,7 +27,7 @@ import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn, cast
 
 import numpy as np
 import pytest
@@ -325,7 +325,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
         method, t = "exact", 0.0
         ok = _equal(image, expected) if m is None else _equal(image[m], expected[m])
     elif same:
-        method, t = "threshold", threshold
+        method, t = "threshold", cast(float, threshold)  # not None: the branch above took that
         ok = _cmp._compare(ra, rb, ("fraction",), t, m)["fraction"] == 0.0
     else:
         method = "neighborhood"
@@ -354,7 +354,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
 # --------------------------------------------------------------------------- #
 # Helpers
 # --------------------------------------------------------------------------- #
-def _fail(msg: str) -> None:
+def _fail(msg: str) -> NoReturn:
     __tracebackhide__ = True
     raise ImageComparisonFailure(msg)
 
@@ -446,6 +446,11 @@ def _normalise(actual: Any, fmt: str) -> NDArray:
     if fmt == "npy":
         return raw.astype(np.float32) if scale == 1.0 else np.array(raw, copy=True)
     if scale is None:
+        n_nan = int(np.isnan(raw).any(axis=2).sum())
+        if n_nan:  # to_uint8 would store NaN as 0, and a NaN render would match a black baseline
+            raise InvalidArgumentError(
+                f"actual: {n_nan} pixel(s) hold NaN, which a PNG baseline cannot store; "
+                "fix the render, or use fmt='npy' to keep (and compare) NaN")
         u8 = to_uint8(raw)
     elif scale == 255.0:
         u8 = np.asarray(raw, dtype=np.uint8)

@@ -72,7 +72,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence, TypeAlias
+from typing import Any, Sequence, TypeAlias, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -282,14 +282,14 @@ def shade(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState"
     for l in state.dir_lights:
         acc = add_light(acc, one, N, np.broadcast_to(-l.direction, P.shape), V,
                         l.ambient_color, l.diffuse_color, l.specular_color, m, spec, blinn)
-    for l in state.point_lights:
-        L, d = light_vector(l.position, P, N)
-        acc = add_light(acc, attenuation_factor(l.attenuation, d), N, L, V,
-                        l.ambient_color, l.diffuse_color, l.specular_color, m, spec, blinn)
-    for l in state.spot_lights:
-        L, d = light_vector(l.position, P, N)
-        scale = attenuation_factor(l.attenuation, d) * spot_factor(l, L)
-        acc = add_light(acc, scale, N, L, V, l.ambient_color, l.diffuse_color, l.specular_color, m, spec, blinn)
+    for pl in state.point_lights:
+        L, d = light_vector(pl.position, P, N)
+        acc = add_light(acc, attenuation_factor(pl.attenuation, d), N, L, V,
+                        pl.ambient_color, pl.diffuse_color, pl.specular_color, m, spec, blinn)
+    for sl in state.spot_lights:
+        L, d = light_vector(sl.position, P, N)
+        scale = attenuation_factor(sl.attenuation, d) * spot_factor(sl, L)
+        acc = add_light(acc, scale, N, L, V, sl.ambient_color, sl.diffuse_color, sl.specular_color, m, spec, blinn)
     return acc
 
 
@@ -318,12 +318,12 @@ def shade_parts(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "Lighting
 
     for l in state.dir_lights:
         one_light(one, np.broadcast_to(-l.direction, P.shape), l)
-    for l in state.point_lights:
-        L, d = light_vector(l.position, P, N)
-        one_light(attenuation_factor(l.attenuation, d), L, l)
-    for l in state.spot_lights:
-        L, d = light_vector(l.position, P, N)
-        one_light(attenuation_factor(l.attenuation, d) * spot_factor(l, L), L, l)
+    for pl in state.point_lights:
+        L, d = light_vector(pl.position, P, N)
+        one_light(attenuation_factor(pl.attenuation, d), L, pl)
+    for sl in state.spot_lights:
+        L, d = light_vector(sl.position, P, N)
+        one_light(attenuation_factor(sl.attenuation, d) * spot_factor(sl, L), L, sl)
     return acc, spec
 
 
@@ -757,7 +757,7 @@ def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None
             if lo is not None:
                 dn = d[1 + dy:h - 1 + dy, 1 + dx:w - 1 + dx]
                 lo = np.minimum(lo, dn)
-                hi = np.maximum(hi, dn)
+                hi = np.maximum(cast(_F, hi), dn)  # hi is set together with lo
     if lo is not None:
         inner &= (hi - lo) <= depth_jump
     ok[1:-1, 1:-1] = inner
@@ -1020,7 +1020,8 @@ def _subset(tris: _Tris, keep: NDArray[np.bool_]) -> _Tris:
     return _Tris(tris.src[keep], tris.weights[keep], tris.xy[keep], tris.z[keep], tris.w[keep])
 
 
-def _screen_bary(xs: _F, a_u: _F, px: _F, py: _F, xs_snap: _F, a_snap: _F) -> _F:
+def _screen_bary(xs: _F, a_u: _F, px: NDArray[np.floating[Any]], py: NDArray[np.floating[Any]], xs_snap: _F,
+                 a_snap: _F) -> _F:
     """Screen-space barycentrics (n, 3) at (px, py) from the unsnapped vertices (snapped if those are degenerate)."""
     use = np.where(np.abs(a_u) > 0.0, 1.0, 0.0)[:, None, None]
     v = xs * use + xs_snap * (1.0 - use)
@@ -1114,10 +1115,11 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
     clip = P4 @ proj
     d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip,
                   mirrored=bool(np.linalg.det(wv[:3, :3]) < 0.0))
-    vc = mesh.colors.astype(np.float64) if (vc_mode and mesh.has_colors) else None
+    # mesh.has_colors / has_texcoords say these are not None
+    vc = cast("NDArray[np.float32]", mesh.colors).astype(np.float64) if (vc_mode and mesh.has_colors) else None
     d.colors = vc
     if defs["TEXTURE_ENABLED"]:
-        d.texcoords = mesh.texcoords.astype(np.float64)
+        d.texcoords = cast("NDArray[np.float32]", mesh.texcoords).astype(np.float64)
     mat = effect.material
     if not lit:
         # XNA: unlit colour = (diffuse + emissive) * vertex colour
@@ -1149,7 +1151,7 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
             d.flat_rgba_back, d.flat_spec_back = _lit_vertex(d.P[i0], -N, material_with_color(mb, vci, vc_mode),
                                                              state, sep, clamp, len(i0))
         return d
-    n_unit = _unit_rows_f64(mesh.normals)
+    n_unit = _unit_rows_f64(cast(_F, mesh.normals))  # lit, not flat: _prepare_draw checked has_normals
     d.normal_view = n_unit @ nmat
     if not defs["PER_PIXEL_LIGHTING"]:
         N = safe_normalize(d.normal_view)
@@ -1220,7 +1222,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     # global triangle ids over all draws in the order given
     offs = np.cumsum([0] + [len(d.tri) for d in draws])
 
-    def triangles(ids: Sequence[int]) -> _Tris:
+    def triangles(ids: Sequence[int]) -> tuple[_Tris, NDArray[np.bool_]]:
         """Clipped, culled window triangles of these draws (in this order), with their facing."""
         vb = np.cumsum([0] + [len(draws[i].P) for i in ids])
         if ids and vb[-1] and sum(len(draws[i].tri) for i in ids):
@@ -1373,7 +1375,8 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
         N = np.zeros_like(P)
     spec = None
     if defs["FLAT_SHADING"]:
-        c = _pick(front, d.flat_rgba[lt], None if d.flat_rgba_back is None else d.flat_rgba_back[lt])
+        # _prepare_draw fills flat_rgba for every FLAT_SHADING draw
+        c = _pick(front, cast(_F, d.flat_rgba)[lt], None if d.flat_rgba_back is None else d.flat_rgba_back[lt])
         if d.flat_spec is not None:
             spec = _pick(front, d.flat_spec[lt], None if d.flat_spec_back is None else d.flat_spec_back[lt])
     elif defs["LIGHTING_ENABLED"] and defs["PER_PIXEL_LIGHTING"]:
@@ -1398,7 +1401,7 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
             spec = None if spec is None else _pick(front, spec, spb)
             N = np.where(front[:, None], N, -N)
     else:
-        c = _interp(d.vertex_rgba, idx, B)
+        c = _interp(cast(_F, d.vertex_rgba), idx, B)  # set for every per-vertex-lit or unlit draw
         if d.vertex_rgba_back is not None:
             c = _pick(front, c, _interp(d.vertex_rgba_back, idx, B))
         if d.vertex_spec is not None:
@@ -1406,7 +1409,7 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
             if d.vertex_spec_back is not None:
                 spec = _pick(front, spec, _interp(d.vertex_spec_back, idx, B))
     if defs["TEXTURE_ENABLED"]:
-        c = c * sample_texture(e.texture, _interp(d.texcoords, idx, B), texture_filter_bits)
+        c = c * sample_texture(e.texture, _interp(cast(_F, d.texcoords), idx, B), texture_filter_bits)
     if spec is not None:
         c = c.copy()
         c[:, :3] = c[:, :3] + spec
@@ -1459,10 +1462,11 @@ class AnalyticSurface:
     def intersect(self, o: _F, d: _F, t_min: float = 0.0, t_max: float = 1.0) -> tuple[_F, _F]:
         """First hit of rays o + t d (object space) with t in [t_min, t_max]: (t (n,) inf where none, normal (n, 3))."""
         n = len(o)
+        # each kind's fields are set (by the analytic_* constructors): the casts below only say so
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if self.kind == "ellipsoid":
-                q = (o - self.center) / self.radii
-                e = d / self.radii
+                q = (o - self.center) / cast(_F, self.radii)
+                e = d / cast(_F, self.radii)
                 a = np.sum(e * e, axis=1)
                 b = np.sum(q * e, axis=1)                    # half of the linear coefficient
                 c = np.sum(q * q, axis=1) - 1.0
@@ -1478,22 +1482,22 @@ class AnalyticSurface:
                 t = np.where(ok & (t_lo >= t_min) & (t_lo <= t_max), t_lo,
                              np.where(ok & (t_hi >= t_min) & (t_hi <= t_max), t_hi, np.inf))
                 hit = o + np.where(np.isfinite(t), t, 0.0)[:, None] * d
-                nrm = (hit - self.center) / (self.radii * self.radii)
+                nrm = (hit - self.center) / (cast(_F, self.radii) * cast(_F, self.radii))
                 return t, nrm
             if self.kind == "plane":
-                nn = self.normal
+                nn = cast(_F, self.normal)
                 den = d @ nn
                 t = ((self.center - o) @ nn) / den
                 ok = np.isfinite(t) & (t >= t_min) & (t <= t_max)
                 if self.half_extents is not None:
                     hit = o + np.where(ok, t, 0.0)[:, None] * d
                     rel = hit - self.center
-                    ok &= (np.abs(rel @ self.u_axis) <= self.half_extents[0])
-                    ok &= (np.abs(rel @ self.v_axis) <= self.half_extents[1])
+                    ok &= (np.abs(rel @ cast(_F, self.u_axis)) <= self.half_extents[0])
+                    ok &= (np.abs(rel @ cast(_F, self.v_axis)) <= self.half_extents[1])
                 return np.where(ok, t, np.inf), np.broadcast_to(nn, (n, 3)).copy()
             if self.kind == "box":
-                lo = self.center - self.half_extents
-                hi = self.center + self.half_extents
+                lo = self.center - cast(_F, self.half_extents)
+                hi = self.center + cast(_F, self.half_extents)
                 t1 = (lo - o) / d
                 t2 = (hi - o) / d
                 tn = np.minimum(t1, t2)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import threading
 import weakref
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Sequence, cast
 
 import moderngl
 import numpy as np
@@ -284,7 +284,7 @@ class Renderer:
         dtype = self.target.dtype if dtype is None else dtype
         if tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype:
             return
-        new = RenderTarget(self.context, tuple(size), samples=samples, dtype=dtype,
+        new = RenderTarget(self.context, cast("tuple[int, int]", tuple(size)), samples=samples, dtype=dtype,
                            depth_dtype="f4" if self.reversed_z else "u3", srgb=self.target.srgb)
         self.target.release()
         self.target = new
@@ -296,7 +296,8 @@ class Renderer:
         if rec is None or rec[0]() is not mesh:
             if rec is not None:
                 self._drop_mesh(key)
-            ref = weakref.ref(mesh, lambda _r, k=key: self._drop_mesh(k))
+            # mypy cannot infer a lambda whose extra (key-binding) parameter has a default
+            ref = weakref.ref(mesh, lambda _r, k=key: self._drop_mesh(k))  # type: ignore[misc]
             rec = (ref, _GpuMesh(self.ctx, mesh), None)
             self._meshes[key] = rec
         if not flat:
@@ -304,7 +305,7 @@ class Renderer:
         if rec[2] is None:
             rec = (rec[0], rec[1], _GpuMesh(self.ctx, mesh.flat(), owned=True))
             self._meshes[key] = rec
-        return rec[2]
+        return cast(_GpuMesh, rec[2])  # filled just above when it was None
 
     def _drop_mesh(self, key: int) -> None:
         rec = self._meshes.pop(key, None)
@@ -326,7 +327,8 @@ class Renderer:
         if rec is None or rec[0]() is not texture:
             if rec is not None:
                 self._drop_texture(key)
-            ref = weakref.ref(texture, lambda _r, k=key: self._drop_texture(k))
+            # mypy cannot infer a lambda whose extra (key-binding) parameter has a default
+            ref = weakref.ref(texture, lambda _r, k=key: self._drop_texture(k))  # type: ignore[misc]
             rec = (ref, _upload_texture(self.ctx, texture))
             self._textures[key] = rec
             self.texture_uploads += 1
@@ -513,8 +515,10 @@ class Renderer:
             tgt.fbo.depth_mask = True
         else:
             ctx.enable(moderngl.BLEND)
-            ctx.blend_equation = moderngl.FUNC_ADD
-            ctx.blend_func = _BLEND_FUNCS[blend]
+            # moderngl's stubs type both as 2-tuples; a lone equation and a separate
+            # rgb/alpha 4-tuple are documented (and accepted) values
+            ctx.blend_equation = moderngl.FUNC_ADD  # type: ignore[assignment]
+            ctx.blend_func = _BLEND_FUNCS[blend]  # type: ignore[assignment]
             tgt.fbo.depth_mask = False
 
     def _upload(self, entry: _Program, p: PreparedDraw) -> None:
@@ -524,7 +528,7 @@ class Renderer:
         last = entry.last
         for name, data in p.uniforms.items():
             if last.get(name) != data and name in prog:
-                prog[name].write(data)
+                cast("moderngl.Uniform", prog[name]).write(data)  # p.uniforms names plain uniforms only
                 last[name] = data
                 entry.uploads += 1
         entry.last_state = p.state

@@ -30,7 +30,7 @@ import re
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Literal, Mapping, Sequence, cast
 
 import numpy as np
 
@@ -40,7 +40,7 @@ from .camera import Camera, as_matrix
 from .color import Color
 from .effects import BasicEffect
 from .errors import InvalidArgumentError, ShadelabError
-from .lights import DirectionalLight, Material, PointLight, SpotLight
+from .lights import DirectionalLight, Material, PointLight, SpotLight, _Versioned
 from .mesh import WEIGHTINGS, Mesh
 from .target import check_size
 from .transforms import rotation_x, rotation_y, rotation_z, scaling, translation
@@ -52,7 +52,7 @@ __all__ = ["Scene", "SceneMesh", "Transform", "apply_overrides", "SCENE_FORMAT_V
 SCENE_FORMAT_VERSION = 1
 
 #: Primitive names a scene mesh may use, with their builders.
-PRIMITIVES = {
+PRIMITIVES: dict[str, Callable[..., Mesh]] = {
     "cube": _primitives.cube,
     "plane": _primitives.plane,
     "uv_sphere": _primitives.uv_sphere,
@@ -192,7 +192,7 @@ class Transform:
         if "matrix" in d and len(d) > 1:
             others = sorted(set(d) - {"matrix"})
             raise _err(_join(path, "matrix"), f"give either matrix or translate/rotate/scale, not both (also got {others})")
-        kw = {}
+        kw: dict[str, Any] = {}
         for k in d:
             try:
                 if k == "matrix":
@@ -208,7 +208,7 @@ class Transform:
 
 # ----------------------------------------------------------------------------- effect <-> dict
 
-def _light_from_dict(cls: type, d: Any, path: str, base: Any = None) -> Any:
+def _light_from_dict(cls: type[_Versioned], d: Any, path: str, base: Any = None) -> Any:
     allowed = tuple(cls._fields)
     d = _check_keys(path, d, allowed)
     light = base if base is not None else cls()
@@ -313,7 +313,7 @@ _MESH_CACHE: "OrderedDict[Any, Mesh]" = OrderedDict()
 _MESH_CACHE_SIZE = 32
 
 
-def _cached(key: Any, build) -> Mesh:
+def _cached(key: Any, build: Callable[[], Mesh]) -> Mesh:
     m = _MESH_CACHE.get(key)
     if m is None:
         m = build()
@@ -392,19 +392,20 @@ class SceneMesh:
         if not (cn is None or isinstance(cn, bool) or cn in WEIGHTINGS):
             raise _err("compute_normals", f"expected one of {', '.join(WEIGHTINGS)}, true or false, got {cn!r}")
 
-    def _weighting(self, has_normals: bool) -> str | None:
+    def _weighting(self, has_normals: bool) -> Literal["mean", "area", "angle"] | None:
         cn = self.compute_normals
         if cn is None:
             return None if has_normals else "mean"
         if cn is False:
             return None
-        return "mean" if cn is True else cn
+        # __post_init__ checked that a string compute_normals is one of WEIGHTINGS
+        return "mean" if cn is True else cast('Literal["mean", "area", "angle"]', cn)
 
     def resolve(self, base_dir: str | os.PathLike | None = None, path: str = "mesh") -> Mesh:
         """The :class:`Mesh` to draw (primitives and files are cached by their spec)."""
         if self.primitive is not None:
             mesh = _cached(("primitive", self.primitive, _frozen(self.params)),
-                           lambda: _build_primitive(self.primitive, self.params, path))
+                           lambda: _build_primitive(cast(str, self.primitive), self.params, path))
             w = self._weighting(True)
             return mesh.compute_vertex_normals(w) if w else mesh
         if self.file is not None:
@@ -426,8 +427,9 @@ class SceneMesh:
                 return m.compute_vertex_normals(w) if w else m
 
             return _cached(("file", str(p.resolve()), st.st_mtime_ns, st.st_size, self.compute_normals), load)
-        w = self._weighting(self.mesh.has_normals)
-        return self.mesh.compute_vertex_normals(w) if w else self.mesh
+        mesh = cast(Mesh, self.mesh)  # neither primitive nor file: __post_init__ made sure of a mesh
+        w = self._weighting(mesh.has_normals)
+        return mesh.compute_vertex_normals(w) if w else mesh
 
     def to_dict(self, full: bool = False, arrays: str = "list") -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -440,7 +442,7 @@ class SceneMesh:
         elif self.file is not None:
             out["file"] = self.file
         else:
-            m = self.mesh
+            m = cast(Mesh, self.mesh)  # the one source left
             for k, attr in (("positions", m.positions), ("indices", m.indices), ("normals", m.normals),
                             ("colors", m.colors), ("texcoords", m.texcoords)):
                 if attr is not None:
@@ -594,7 +596,8 @@ class Scene:
         except InvalidArgumentError as exc:
             raise _reprefix("hdr", exc) from None
         try:
-            self.background = tuple(Color.from_any(self.background, argname="background"))
+            self.background = cast("tuple[float, float, float, float]",
+                                   tuple(Color.from_any(self.background, argname="background")))
         except (InvalidArgumentError, TypeError, ValueError) as exc:
             raise _reprefix("background", exc) from None
         if self.base_dir is not None:
@@ -664,7 +667,11 @@ class Scene:
         p = Path(path)
         if not p.is_file():
             raise InvalidArgumentError(f"scene: no such file: {str(p)!r}")
-        return cls.loads(p.read_text(encoding="utf-8"), _format(p), base_dir=p.parent.resolve(), source=str(p))
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise InvalidArgumentError(f"{str(p)}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+        return cls.loads(text, _format(p), base_dir=p.parent.resolve(), source=str(p))
 
     @classmethod
     def loads(cls, text: str, fmt: str = "toml", *, base_dir: str | os.PathLike | None = None,
@@ -714,10 +721,15 @@ class Scene:
     def draws(self) -> list[tuple[Mesh, BasicEffect]]:
         """(mesh, effect) pairs with each effect's ``world`` set from its transform."""
         out = []
+        seen: set[int] = set()
         for i, m in enumerate(self.meshes):
             mesh = m.resolve(self.base_dir, f"meshes[{i}]")
-            m.effect.world = m.transform.world()
-            out.append((mesh, m.effect))
+            effect = m.effect
+            if id(effect) in seen:  # one effect on several meshes: each draw needs its own world
+                effect = effect.copy()
+            seen.add(id(m.effect))
+            effect.world = m.transform.world()
+            out.append((mesh, effect))
         return out
 
     def render(self, renderer: Any = None, *, with_depth: bool = False):
@@ -829,7 +841,7 @@ def apply_overrides(d: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[
             targets = [keys]
         for t in targets:
             if t[-1] == "default_lighting" and len(t) >= 2 and t[-2] == "effect" and value is True:
-                eff = out
+                eff: Any = out
                 try:
                     for k in t[:-1]:
                         eff = eff[k]

@@ -25,7 +25,7 @@ DEPTH_DTYPES = ("u3", "f4")
 _GL_DTYPE = {"u1": "f1", "f2": "f2", "f4": "f4"}
 
 
-def check_size(size: Any, limits: dict[str, int] | None = None, name: str = "size") -> tuple[int, int]:
+def check_size(size: Any, limits: dict[str, Any] | None = None, name: str = "size") -> tuple[int, int]:
     """Validate a ``(width, height)`` pair, optionally against GL limits."""
     try:
         w, h = size

@@ -40,9 +40,12 @@ def _image_array(source: Any) -> NDArray[Any]:
         path = os.fspath(source)
         if not os.path.isfile(path):
             raise FileNotFoundError(f"source: no such file: {path!r}")
-        with Image.open(path) as img:
-            img.load()
-            source = img.copy()
+        try:
+            with Image.open(path) as img:
+                img.load()
+                source = img.copy()
+        except (OSError, SyntaxError) as exc:  # UnidentifiedImageError, truncated files
+            raise InvalidArgumentError(f"source: cannot read {path!r} as an image: {exc}") from None
     if isinstance(source, Image.Image):
         img = source
         if img.mode not in ("RGB", "RGBA"):
@@ -92,9 +95,10 @@ class Texture:
         if arr.dtype == np.uint8:
             data = arr
         elif arr.dtype.kind == "f":
-            if not np.all(np.isfinite(arr)):
+            with np.errstate(over="ignore"):
+                data = arr.astype(np.float32)
+            if not np.all(np.isfinite(data)):  # after the cast: float64 beyond float32's range is inf
                 raise InvalidArgumentError("source: expected finite texel values, got NaN/Inf")
-            data = arr.astype(np.float32)
         else:
             raise InvalidArgumentError(f"source: expected uint8 or float texels, got dtype {arr.dtype}")
         if data.shape[2] == 3:

@@ -189,3 +189,15 @@ def test_turntable_without_imageio_names_the_extra(tmp_path, capsys, monkeypatch
     monkeypatch.setitem(sys.modules, "imageio.v3", None)
     assert main(["turntable", str(TORUS), "--frames", "2", "-o", str(tmp_path / "s.gif")]) == 2
     assert "pip install 'shadelab[anim]'" in capsys.readouterr().err
+
+
+def test_a_name_without_index_would_overwrite_one_file_and_is_refused(scene, tmp_path):
+    with pytest.raises(sl.InvalidArgumentError, match=r"name: .*\{index\}"):
+        sl.render_many([scene, scene], output_dir=tmp_path, name="frame")
+
+
+@pytest.mark.parametrize("kw", [{"max_in_flight": -1}, {"max_in_flight": 1.5}, {"lp_threads": -2}])
+def test_bad_max_in_flight_or_lp_threads_is_refused_not_an_empty_batch(scene, kw):
+    key = next(iter(kw))
+    with pytest.raises(sl.InvalidArgumentError, match=rf"{key}: expected an integer >= 1"):
+        sl.render_many([scene], **kw)

@@ -77,3 +77,58 @@ def test_no_context_exits_2_with_the_fix():
 def test_console_entry_point_runs_as_module():
     r = _run("demos")
     assert r.returncode == 0 and "colorcube" in r.stdout
+
+
+# ----------------------------------------------------------------------------- review regressions
+
+TORUS = ROOT / "examples" / "torus.toml"
+
+
+def test_render_a_demo_to_npy_as_the_help_says(tmp_path, capsys):
+    out = tmp_path / "cc.npy"
+    assert main(["render", "colorcube", "-o", str(out), "--size", "16x16"]) == 0
+    arr = np.load(out)
+    assert arr.dtype == np.uint8 and arr.ndim == 3 and arr.shape[2] == 4
+
+
+@pytest.mark.parametrize("args", [
+    ["render", str(TORUS), "-o", "x.jpg", "--size", "16x16"],
+    ["render", str(TORUS), "-o", "x", "--size", "16x16"],
+    ["render", "colorcube", "-o", "x.frob", "--size", "16x16"],
+    ["turntable", str(TORUS), "-o", "s.gif", "--frames", "2", "--fps", "nan", "--size", "16x16", "--no-progress"],
+    ["turntable", str(TORUS), "-o", "s.gif", "--frames", "2", "--fps", "inf", "--size", "16x16", "--no-progress"],
+])
+def test_unwritable_output_or_bad_fps_exit_2_with_one_line(args, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("shadelab: error:"), err
+
+
+def test_render_a_scene_file_that_is_not_utf8_exits_2(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_bytes(b"\xff\xfe\x00")
+    assert main(["render", str(p), "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "UTF-8" in err
+
+
+def test_turntable_closes_its_batch_when_a_frame_fails(tmp_path, capsys, monkeypatch):
+    import shadelab as sl
+
+    scene = tmp_path / "missing.toml"
+    scene.write_text('size = [16, 16]\n[[meshes]]\nfile = "nowhere.obj"\n')
+    closed = []
+    real = sl.render_many
+
+    def spy(*a, **kw):
+        res = real(*a, **kw)
+        orig = res.close
+        res.close = lambda: (closed.append(True), orig())[1]
+        return res
+
+    monkeypatch.setattr(sl, "render_many", spy)
+    code = main(["turntable", str(scene), "-o", str(tmp_path / "s.gif"), "--frames", "3", "--workers", "1",
+                 "--no-progress"])
+    assert code == 2 and "no such file" in capsys.readouterr().err
+    assert closed, "the pool of a failed turntable was left running"

@@ -212,3 +212,17 @@ def test_convert_png_grey_and_errors(tmp_path):
     with pytest.raises(InvalidArgumentError, match=r"to: expected 'linear' or 'srgb', got 'gamma'"):
         colorspace.convert_png(tmp_path / "g.png", tmp_path / "x.png", to="gamma")
     assert math.isclose(float(colorspace.SRGB_LINEAR_KNEE * 12.92), 0.040449936, rel_tol=1e-8)
+
+
+def test_convert_png_refuses_16_bit_images_instead_of_clipping_them(tmp_path):
+    Image.fromarray(np.array([[0, 1000, 65535]], np.uint16)).save(tmp_path / "g16.png")
+    with pytest.raises(InvalidArgumentError, match=r"src: expected an 8-bit image"):
+        colorspace.convert_png(tmp_path / "g16.png", tmp_path / "o.png")
+    assert not (tmp_path / "o.png").exists()
+
+
+def test_convert_png_unreadable_or_missing_source_is_an_invalid_argument(tmp_path):
+    (tmp_path / "text.png").write_text("hello")
+    for src in (tmp_path / "text.png", tmp_path / "missing.png"):
+        with pytest.raises(InvalidArgumentError, match=r"src: "):
+            colorspace.convert_png(src, tmp_path / "o.png")

@@ -527,3 +527,20 @@ def test_frame_input_works_with_plain_function(tmp_path, monkeypatch):
     assert json.loads((tmp_path / "f.json").read_text())["renderer"] == LLVMPIPE
     moved = Frame(scene(shift=1), GPU, "egl", (16, 16), "f1")
     assert assert_image_matches(moved, "f", baseline_dir=tmp_path).method == "neighborhood"
+
+
+def test_nan_in_a_float_image_is_not_quantised_to_black_and_passed(tmp_path):
+    black = np.zeros((4, 4, 4), np.float32)
+    black[..., 3] = 1.0
+    base = tmp_path / "base"
+    assert_image_matches(black, "img", baseline_dir=base, result_dir=tmp_path / "res", add_missing=True)
+    bad = black.copy()
+    bad[1, 2, 0] = np.nan
+    with pytest.raises((ImageComparisonFailure, InvalidArgumentError), match=r"NaN"):
+        assert_image_matches(bad, "img", baseline_dir=base, result_dir=tmp_path / "res")
+    with pytest.raises((ImageComparisonFailure, InvalidArgumentError), match=r"NaN"):
+        assert_image_matches(bad, "other", baseline_dir=base, result_dir=tmp_path / "res", add_missing=True)
+    assert not (base / "other.png").exists()
+    # fmt="npy" keeps NaN and compares it as NaN (equal only to NaN)
+    assert_image_matches(bad, "raw", baseline_dir=base, result_dir=tmp_path / "res", fmt="npy", add_missing=True)
+    assert assert_image_matches(bad, "raw", baseline_dir=base, result_dir=tmp_path / "res", fmt="npy").status == "matched"

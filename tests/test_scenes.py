@@ -277,3 +277,24 @@ def test_cli_scene_errors_exit_2_with_one_line(tmp_path, capsys):
     assert err == "shadelab: error: meshes[1].effect.specular_power: expected >= 0, got -1"
     assert main(["render", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "x.png")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- review regressions
+
+def test_one_effect_shared_by_two_meshes_draws_each_at_its_own_transform(gl_context):
+    e = sl.BasicEffect(diffuse_color=(1.0, 0.0, 0.0))
+    meshes = [SceneMesh(primitive="cube", params={"size": 0.5}, effect=e, transform=Transform(translate=(-1, 0, 0))),
+              SceneMesh(primitive="cube", params={"size": 0.5}, effect=e, transform=Transform(translate=(1, 0, 0)))]
+    s = sl.Scene(meshes=meshes, camera=sl.Camera(eye=(0.0, 0.0, 5.0)), size=(64, 32))
+    with sl.Renderer((64, 32), context=gl_context) as r:
+        shared = s.render(r).rgba
+        separate = sl.Scene.from_dict(s.to_dict()).render(r).rgba
+    assert shared[16, :32, 0].max() == 255 and shared[16, 32:, 0].max() == 255  # both cubes drawn
+    assert np.array_equal(shared, separate)
+
+
+def test_load_a_scene_file_that_is_not_utf8_is_an_invalid_argument(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_bytes(b"\xff\xfe\x00size = [1, 2]")
+    with pytest.raises(sl.InvalidArgumentError, match=r"bad.toml: .*UTF-8"):
+        sl.Scene.load(p)

@@ -294,3 +294,15 @@ def test_covering_list_mixes_the_new_switches_with_every_old_one():
     for a, b in itertools.combinations(_EXTRA_SWITCHES, 2):
         assert {(v[a], v[b]) for v in variants if v["LIGHTING_ENABLED"]} == set(itertools.product((0, 1), repeat=2))
     assert not any(v["TWO_SIDED"] and not v["LIGHTING_ENABLED"] for v in variants)
+
+
+def test_float64_texels_that_overflow_float32_are_refused_not_stored_as_inf():
+    with pytest.raises(InvalidArgumentError, match=r"source: expected finite texel values"):
+        sl.Texture(np.full((2, 2, 3), 1e39))
+
+
+def test_an_image_file_pillow_cannot_read_is_an_invalid_argument(tmp_path):
+    p = tmp_path / "not_an_image.png"
+    p.write_text("hello")
+    with pytest.raises(InvalidArgumentError, match=r"source: cannot read"):
+        sl.Texture(p)
