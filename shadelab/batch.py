@@ -253,7 +253,12 @@ class BatchResults(Iterator[Result]):
             self.lp_threads = lp_threads or (lp_threads_for(workers) if workers else None)
             self.executor = executor  # type: ignore[assignment]
         if self.output_dir is not None:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
+            try:
+                self.output_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                if self._own:
+                    self.executor.shutdown(wait=False, cancel_futures=True)
+                raise InvalidArgumentError(f"output_dir: cannot create {self.output_dir}: {exc}") from None
         self.max_in_flight = max_in_flight or 4 * (self.workers or 16)
         self._jobs = enumerate(iter(jobs))
         self._exhausted = False
@@ -400,6 +405,8 @@ def render_many(jobs: Iterable[Any], executor: cf.Executor | None = None, *, wor
     """
     if mp_context not in ("spawn", "forkserver"):
         raise InvalidArgumentError(f"mp_context: expected 'spawn' or 'forkserver', got {mp_context!r}")
+    if progress:
+        _tqdm()  # fail before any worker starts when the extra is missing
     res = BatchResults(jobs, executor, workers=workers, ordered=ordered, output_dir=output_dir, fmt=fmt,
                        name=name, max_in_flight=max_in_flight, lp_threads=lp_threads, backend=backend,
                        mp_context=mp_context)

@@ -201,3 +201,14 @@ def test_bad_max_in_flight_or_lp_threads_is_refused_not_an_empty_batch(scene, kw
     key = next(iter(kw))
     with pytest.raises(sl.InvalidArgumentError, match=rf"{key}: expected an integer >= 1"):
         sl.render_many([scene], **kw)
+
+
+def test_an_output_dir_that_cannot_be_created_is_refused_and_starts_no_pool(tmp_path):
+    import multiprocessing
+
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    before = len(multiprocessing.active_children())
+    with pytest.raises(sl.InvalidArgumentError, match="output_dir: cannot create"):
+        sl.render_many([], output_dir=blocker / "sub", workers=1)
+    assert len(multiprocessing.active_children()) <= before
