@@ -18,7 +18,7 @@ from __future__ import annotations
 import threading
 import weakref
 from dataclasses import dataclass, field
-from typing import Any, Sequence, cast
+from typing import Any, Callable, Generic, Sequence, TypeVar, cast
 
 import moderngl
 import numpy as np
@@ -205,6 +205,59 @@ def _upload_texture(ctx: moderngl.Context, texture: Texture) -> moderngl.Texture
     return t
 
 
+K = TypeVar("K")
+V = TypeVar("V")
+
+
+class _WeakGLCache(Generic[K, V]):
+    """GL resources per Python object, keyed by identity and held weakly.
+
+    An entry is freed (``on_drop(payload)``) when its object is garbage
+    collected, on :meth:`drop`, or on :meth:`clear`.  The weak reference also
+    guards against ``id()`` reuse: an entry whose object has died is rebuilt.
+    """
+
+    def __init__(self, on_drop: Callable[[V], None]) -> None:
+        self._items: dict[int, tuple[weakref.ref[Any], V]] = {}
+        self._on_drop = on_drop
+
+    def get(self, obj: K, make: Callable[[K], V]) -> V:
+        key = id(obj)
+        rec = self._items.get(key)
+        if rec is None or rec[0]() is not obj:
+            if rec is not None:
+                self.drop(key)
+            ref = weakref.ref(obj, lambda _r, k=key: self.drop(k))  # type: ignore[misc]
+            rec = (ref, make(obj))
+            self._items[key] = rec
+        return rec[1]
+
+    def drop(self, key: int) -> None:
+        rec = self._items.pop(key, None)
+        if rec is not None:
+            self._on_drop(rec[1])
+
+    def clear(self) -> None:
+        for key in list(self._items):
+            self.drop(key)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+
+@dataclass
+class _MeshRecord:
+    """A mesh's buffers as given (smooth) and, once flat shading asks, its de-indexed copy."""
+
+    smooth: _GpuMesh
+    flat: _GpuMesh | None = None
+
+    def release(self) -> None:
+        self.smooth.release()
+        if self.flat is not None:
+            self.flat.release()
+
+
 class Renderer:
     """Renders meshes with effects into an offscreen target and reads the pixels back.
 
@@ -254,8 +307,8 @@ class Renderer:
             backend=backend, device_index=device_index, require_gpu=require_gpu)
         self.ctx: moderngl.Context = self.context.ctx
         self.programs = ProgramCache(self.ctx)
-        self._meshes: dict[int, tuple[weakref.ref, _GpuMesh, _GpuMesh | None]] = {}
-        self._textures: dict[int, tuple[weakref.ref, moderngl.Texture]] = {}
+        self._meshes: _WeakGLCache[Mesh, _MeshRecord] = _WeakGLCache(self._release_later)
+        self._textures: _WeakGLCache[Texture, moderngl.Texture] = _WeakGLCache(self._release_later)
         self.texture_uploads = 0  # textures uploaded so far (for tests and the benchmark)
         self.hdr = bool(hdr)
         try:
@@ -289,57 +342,25 @@ class Renderer:
         self.target.release()
         self.target = new
 
-    # -- meshes ------------------------------------------------------------------
+    # -- meshes and textures ---------------------------------------------------
     def _gpu_mesh(self, mesh: Mesh, flat: bool) -> _GpuMesh:
-        key = id(mesh)
-        rec = self._meshes.get(key)
-        if rec is None or rec[0]() is not mesh:
-            if rec is not None:
-                self._drop_mesh(key)
-            # mypy cannot infer a lambda whose extra (key-binding) parameter has a default
-            ref = weakref.ref(mesh, lambda _r, k=key: self._drop_mesh(k))  # type: ignore[misc]
-            rec = (ref, _GpuMesh(self.ctx, mesh), None)
-            self._meshes[key] = rec
+        rec = self._meshes.get(mesh, lambda m: _MeshRecord(_GpuMesh(self.ctx, m)))
         if not flat:
-            return rec[1]
-        if rec[2] is None:
-            rec = (rec[0], rec[1], _GpuMesh(self.ctx, mesh.flat(), owned=True))
-            self._meshes[key] = rec
-        return cast(_GpuMesh, rec[2])  # filled just above when it was None
-
-    def _drop_mesh(self, key: int) -> None:
-        rec = self._meshes.pop(key, None)
-        if rec is None or getattr(self, "_released", True):
-            return
-        self.context.ensure_current()
-        rec[1].release()
-        if rec[2] is not None:
-            rec[2].release()
+            return rec.smooth
+        if rec.flat is None:
+            rec.flat = _GpuMesh(self.ctx, mesh.flat(), owned=True)
+        return rec.flat
 
     @property
     def n_cached_meshes(self) -> int:
         return len(self._meshes)
 
-    # -- textures ------------------------------------------------------------------
     def _gpu_texture(self, texture: Texture) -> moderngl.Texture:
-        key = id(texture)
-        rec = self._textures.get(key)
-        if rec is None or rec[0]() is not texture:
-            if rec is not None:
-                self._drop_texture(key)
-            # mypy cannot infer a lambda whose extra (key-binding) parameter has a default
-            ref = weakref.ref(texture, lambda _r, k=key: self._drop_texture(k))  # type: ignore[misc]
-            rec = (ref, _upload_texture(self.ctx, texture))
-            self._textures[key] = rec
+        def upload(t: Texture) -> moderngl.Texture:
             self.texture_uploads += 1
-        return rec[1]
+            return _upload_texture(self.ctx, t)
 
-    def _drop_texture(self, key: int) -> None:
-        rec = self._textures.pop(key, None)
-        if rec is None or getattr(self, "_released", True):
-            return
-        self.context.ensure_current()
-        rec[1].release()
+        return self._textures.get(texture, upload)
 
     @property
     def n_cached_textures(self) -> int:
@@ -347,10 +368,7 @@ class Renderer:
 
     def forget(self, mesh: Mesh | Texture) -> None:
         """Release the GL objects of ``mesh`` (or a texture) now (they are also freed when it is garbage-collected)."""
-        if isinstance(mesh, Texture):
-            self._drop_texture(id(mesh))
-        else:
-            self._drop_mesh(id(mesh))
+        (self._textures if isinstance(mesh, Texture) else self._meshes).drop(id(mesh))
 
     # -- drawing -------------------------------------------------------------------
     def _check_draws(self, mesh: Any, effect: Any) -> list[tuple[Mesh, Effect]]:
@@ -543,6 +561,14 @@ class Renderer:
                 "a GL context is current on one thread at a time, so create one Renderer per thread"
             )
 
+    def _release_later(self, payload: Any) -> None:
+        """Free one cache entry's GL objects (a dead mesh or texture, forget(), or release())."""
+        if getattr(self, "_released", False) and self.context.released:
+            return  # the context went first and took its objects with it
+        if not self.context.released:
+            self.context.ensure_current()
+            payload.release()
+
     def release(self) -> None:
         """Release targets, buffers, programs and (if owned) the context; safe to call twice."""
         if getattr(self, "_released", False):
@@ -550,13 +576,9 @@ class Renderer:
         self._released = True
         if hasattr(self, "context") and not self.context.released:
             self.context.ensure_current()
-        for key in list(self._meshes):
-            rec = self._meshes.pop(key)
-            rec[1].release()
-            if rec[2] is not None:
-                rec[2].release()
-        for key in list(getattr(self, "_textures", {})):
-            self._textures.pop(key)[1].release()
+        for cache in (getattr(self, "_meshes", None), getattr(self, "_textures", None)):
+            if cache is not None:
+                cache.clear()
         if hasattr(self, "target"):
             self.target.release()
         if hasattr(self, "programs"):

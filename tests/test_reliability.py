@@ -125,6 +125,7 @@ def test_soak_10000_renders_no_growth(make_renderer, gl_context):
     for i in range(300):                 # warm up: programs compiled, allocator pools filled
         cycle(i)
     gc.collect()
+    gl_context.gc()                      # measure both ends with moderngl's release queue drained
     base_rss, base = _rss_mb(), (len(r.programs), r.n_cached_meshes, len(gl_context.ctx._objects))
     for i in range(10_000):
         cycle(i)
