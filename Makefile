@@ -16,7 +16,7 @@ demo: $(BIN)/python
 	@echo "demos rendered into $(CURDIR)/renders/"
 
 test: $(BIN)/python
-	$(BIN)/python -m pip install -q -e '.[test,mesh,metrics,dask,anim]'
+	$(BIN)/python -m pip install -q -e '.[test,mesh,metrics,dask,anim,video]'
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 bench: $(BIN)/python

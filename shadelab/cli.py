@@ -326,7 +326,9 @@ def _turntable(args: argparse.Namespace) -> int:
         it, _ = _progress(results, len(jobs), not args.no_progress)
         for r in it:
             if r.error is not None:
-                raise sl.ShadelabError(f"frame {r.index}: {r.error}")
+                # the arguments were fine and rendering began: a failed frame is exit 1, as in render-many
+                print(f"shadelab: frame {r.index} failed: {str(r.error).splitlines()[0]}", file=sys.stderr)
+                return 1
             frames.append(sl.to_uint8(r.frame.rgba)[..., :3])
     finally:
         if results is not None:
@@ -340,7 +342,7 @@ def _turntable(args: argparse.Namespace) -> int:
         else:
             iio.imwrite(out, stack, fps=args.fps)
     except Exception as exc:  # a missing video plugin, an unknown extension
-        hint = " (video formats need a plugin: pip install imageio-ffmpeg)" if out.suffix.lower() != ".gif" else ""
+        hint = " (video formats need ffmpeg: pip install 'shadelab[video]')" if out.suffix.lower() != ".gif" else ""
         raise sl.ShadelabError(f"-o: could not write {str(out)!r}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}{hint}") from None
     print(out)
     return 0

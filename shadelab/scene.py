@@ -801,6 +801,8 @@ def _set_path(d: Any, keys: list[str | int], value: Any, full: str) -> None:
             if last:
                 cur[k] = value
             else:
+                if isinstance(cur[k], tuple):
+                    cur[k] = list(cur[k])  # a tuple inside a list (e.g. a list of colours) becomes settable
                 cur = cur[k]
         else:
             if not isinstance(cur, dict):

@@ -212,3 +212,24 @@ def test_an_output_dir_that_cannot_be_created_is_refused_and_starts_no_pool(tmp_
     with pytest.raises(sl.InvalidArgumentError, match="output_dir: cannot create"):
         sl.render_many([], output_dir=blocker / "sub", workers=1)
     assert len(multiprocessing.active_children()) <= before
+
+
+def test_turntable_writes_an_mp4_whose_frames_are_the_renders(tmp_path, gl_context):
+    import imageio.v3 as iio
+
+    out = tmp_path / "spin.mp4"
+    assert main(["turntable", str(TORUS), "--frames", "8", "--size", "64x48", "--workers", "1", "-o", str(out),
+                 "--fps", "10", "--no-progress"]) == 0
+    video = iio.imread(out, index=None)
+    assert video.shape == (8, 48, 64, 3)
+    s = sl.Scene.load(TORUS)
+    s.size = (64, 48)
+    with sl.Renderer(s.size, context=gl_context) as r:
+        renders = []
+        for _, ov in turntable_jobs(s, 8):
+            s.camera.eye = ov["camera.eye"]
+            renders.append(sl.to_uint8(s.render(r).rgba)[..., :3])
+    # H.264 with 4:2:0 chroma is lossy: each decoded frame is close to its own render, far from the others
+    errs = np.array([[np.abs(v.astype(float) - q.astype(float)).mean() for q in renders] for v in video])
+    assert np.all(np.diag(errs) < 6.0), np.diag(errs)
+    assert np.all(np.argmin(errs, axis=1) == np.arange(8)), errs.round(1)

@@ -130,5 +130,7 @@ def test_turntable_closes_its_batch_when_a_frame_fails(tmp_path, capsys, monkeyp
     monkeypatch.setattr(sl, "render_many", spy)
     code = main(["turntable", str(scene), "-o", str(tmp_path / "s.gif"), "--frames", "3", "--workers", "1",
                  "--no-progress"])
-    assert code == 2 and "no such file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 1 and "frame 0 failed" in err and "no such file" in err
+    assert not (tmp_path / "s.gif").exists()
     assert closed, "the pool of a failed turntable was left running"

@@ -298,3 +298,14 @@ def test_load_a_scene_file_that_is_not_utf8_is_an_invalid_argument(tmp_path):
     p.write_bytes(b"\xff\xfe\x00size = [1, 2]")
     with pytest.raises(sl.InvalidArgumentError, match=r"bad.toml: .*UTF-8"):
         sl.Scene.load(p)
+
+
+def test_overrides_index_into_tuples_inside_lists_without_touching_the_input():
+    from shadelab.scene import apply_overrides
+
+    d = {"grid": [(0, 1), (2, 3)], "camera": {"eye": (0.0, 0.0, 4.0)}}
+    out = apply_overrides(d, {"grid[1][0]": 9, "camera.eye[2]": 5.0})
+    assert out["grid"] == [(0, 1), [9, 3]] and out["camera"]["eye"] == [0.0, 0.0, 5.0]
+    assert d == {"grid": [(0, 1), (2, 3)], "camera": {"eye": (0.0, 0.0, 4.0)}}  # a deep copy was changed
+    with pytest.raises(sl.InvalidArgumentError, match=r"grid\[1\]\[0\]\[0\] indexes something that is not a list"):
+        apply_overrides(d, {"grid[1][0][0]": 1})
