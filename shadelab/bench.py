@@ -507,6 +507,15 @@ def _interior(mask: np.ndarray, margin: int = 2) -> np.ndarray:
     return m
 
 
+def _interior_mask(ref: np.ndarray, mask: np.ndarray | None) -> np.ndarray | None:
+    """The interior of ``mask`` (default: where ``ref`` alpha > 0.5), or None when it is empty."""
+    if mask is None:
+        alpha = ref[..., 3].astype(np.float64) / (255.0 if ref.dtype == np.uint8 else 1.0)
+        mask = alpha > 0.5
+    inner = _interior(np.asarray(mask, dtype=bool))
+    return inner if inner.any() else None
+
+
 def image_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None) -> dict[str, float] | None:
     """Error of ``img`` against ``ref`` (RGB in [0,1]; uint8 is divided by 255) on interior pixels.
 
@@ -514,14 +523,11 @@ def image_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None
     Returns max_abs, rmse, psnr (dB, against a peak of 1), frac_over_1 (of 1/255)
     and frac_over_8 (of 8/255), per-pixel error = max over RGB, and n_pixels.
     """
+    inner = _interior_mask(ref, mask)
+    if inner is None:
+        return None
     a = img[..., :3].astype(np.float64) / (255.0 if img.dtype == np.uint8 else 1.0)
     b = ref[..., :3].astype(np.float64) / (255.0 if ref.dtype == np.uint8 else 1.0)
-    if mask is None:
-        alpha = ref[..., 3].astype(np.float64) / (255.0 if ref.dtype == np.uint8 else 1.0)
-        mask = alpha > 0.5
-    inner = _interior(np.asarray(mask, dtype=bool))
-    if not inner.any():
-        return None
     d = np.abs(np.clip(a, 0, 1) - np.clip(b, 0, 1))[inner]
     per_px = d.max(axis=1)
     rmse = float(np.sqrt(np.mean(d * d)))
@@ -559,11 +565,8 @@ def flip_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None)
     """
     from .compare import flip_mean
 
-    if mask is None:
-        alpha = ref[..., 3].astype(np.float64) / (255.0 if ref.dtype == np.uint8 else 1.0)
-        mask = alpha > 0.5
-    inner = _interior(np.asarray(mask, dtype=bool))
-    if not inner.any():
+    inner = _interior_mask(ref, mask)
+    if inner is None:
         return None
     return float(flip_mean(ref[..., :3], img[..., :3], inner))
 
