@@ -399,6 +399,7 @@ class BasicEffect(Effect):
             "CLAMP_VERTEX_COLOR": int(lit and shading != "phong" and not (float_target and target.hdr)),
             "HALF_FLOAT_OUTPUT": int(target.dtype == "f2"),
             "TEXTURE_ENABLED": int(tex),
+            "TEXTURE_PREMULTIPLIED": int(bool(tex and self._texture is not None and self._texture.premultiplied)),
             "TWO_SIDED": int(lit and self._two_sided),
             "SRGB_OUTPUT": int(bool(getattr(target, "srgb", False))),
             "PREMULTIPLY_ALPHA": int(self._blend == "premultiplied"),
@@ -581,6 +582,8 @@ def all_variant_defines() -> list[dict[str, int]]:
     coprime with every loop length above, so each of their values meets each
     value of every older switch (and each other) many times.  TWO_SIDED is
     cleared where lighting is off, as :meth:`BasicEffect.defines` does.
+    TEXTURE_PREMULTIPLIED (meaningful only with a texture) is set on the
+    textured patterns of every other period of 17.
     """
     out: list[dict[str, int]] = []
     for lit in (0, 1):
@@ -600,6 +603,8 @@ def all_variant_defines() -> list[dict[str, int]]:
                                 bits = {name: (pattern >> i) & 1 if pattern < 16 else 0
                                         for i, name in enumerate(_EXTRA_SWITCHES)}
                                 bits["TWO_SIDED"] &= lit
+                                # premultiplied texels ride on TEXTURE_ENABLED, on every other period
+                                bits["TEXTURE_PREMULTIPLIED"] = bits["TEXTURE_ENABLED"] & ((len(out) // 17) & 1)
                                 out.append({
                                     "LIGHTING_ENABLED": lit, "FLAT_SHADING": flat, "PER_PIXEL_LIGHTING": ppl,
                                     "NUM_DIR_LIGHTS": nd, "NUM_POINT_LIGHTS": np_, "NUM_SPOT_LIGHTS": ns,

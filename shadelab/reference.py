@@ -50,7 +50,8 @@ Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)
     texture     at the interpolated texcoord: nearest / bilinear at texel centres
                 (s = u W - 1/2), repeat / clamp / mirrored-repeat, sRGB texels decoded
                 before filtering; unorm8 bilinear in llvmpipe's 8-bit fixed point
-                (``texture_filter_bits``); mipmapped textures are not modelled (refused)
+                (``texture_filter_bits``); mipmapped textures are not modelled (refused);
+                premultiplied texels made straight after filtering (rgb / a, 0 where a = 0)
     tail        fog on the interpolated view depth -P.z; f2: +-65504; sRGB target:
                 rgb = encode(clamp(rgb)), alpha clamped; premultiplied: rgb *= alpha
     output      straight / premultiplied "over" on the target: u1 clamps to [0, 1] and
@@ -125,6 +126,7 @@ __all__ = [
     "TEXTURE_FILTER_BITS",
     "texture_texels",
     "sample_texture",
+    "unpremultiply",
     # analytic
     "AnalyticSurface",
     "analytic_sphere",
@@ -518,6 +520,15 @@ def _wrap_index(i: NDArray[np.int64], n: int, mode: str) -> NDArray[np.int64]:
         return np.clip(i, 0, n - 1)
     t, r = np.divmod(i, n)
     return np.where(t % 2 == 0, r, n - 1 - r)
+
+
+def unpremultiply(texel: ArrayLike) -> _F:
+    """Premultiplied texels (n, 4) made straight: rgb / a where a > 0, else rgb = 0 (basic_effect.frag)."""
+    t = np.array(texel, dtype=np.float64)
+    a = t[:, 3:4]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t[:, :3] = np.where(a > 0.0, t[:, :3] / np.where(a > 0.0, a, 1.0), 0.0)
+    return t
 
 
 def sample_texture(texture: Texture, uv: ArrayLike, filter_bits: int | None = TEXTURE_FILTER_BITS) -> _F:
@@ -1409,7 +1420,10 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
             if d.vertex_spec_back is not None:
                 spec = _pick(front, spec, _interp(d.vertex_spec_back, idx, B))
     if defs["TEXTURE_ENABLED"]:
-        c = c * sample_texture(e.texture, _interp(cast(_F, d.texcoords), idx, B), texture_filter_bits)
+        texel = sample_texture(e.texture, _interp(cast(_F, d.texcoords), idx, B), texture_filter_bits)
+        if defs.get("TEXTURE_PREMULTIPLIED"):
+            texel = unpremultiply(texel)
+        c = c * texel
     if spec is not None:
         c = c.copy()
         c[:, :3] = c[:, :3] + spec

@@ -78,6 +78,13 @@ class Texture:
     srgb : bool
         The bytes are sRGB-encoded: decode them to linear when sampling (only
         for ``uint8`` sources).
+    premultiplied : bool
+        The texels hold premultiplied (associated) alpha, ``(a*r, a*g, a*b, a)``
+        (XNA's content pipeline writes them so).  They are filtered as stored --
+        so a transparent texel's colour cannot bleed into its neighbours -- and
+        divided by their alpha after filtering, which makes the rest of the
+        pipeline the same as for straight texels (a texel with alpha 0 has no
+        colour).  Not with ``srgb`` (GL would decode the premultiplied bytes).
     name : str, optional
         A label for ``repr``.
 
@@ -85,10 +92,11 @@ class Texture:
     :meth:`with_sampler` for the same pixels sampled differently.
     """
 
-    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_name", "__weakref__")
+    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_premultiplied", "_name", "__weakref__")
 
     def __init__(self, source: Any, *, filter: str = "linear", mipmaps: bool = False,
-                 wrap: str | tuple[str, str] = "repeat", srgb: bool = False, name: str | None = None) -> None:
+                 wrap: str | tuple[str, str] = "repeat", srgb: bool = False, premultiplied: bool = False,
+                 name: str | None = None) -> None:
         arr = _image_array(source)
         if arr.ndim != 3 or arr.shape[2] not in (3, 4) or arr.shape[0] < 1 or arr.shape[1] < 1:
             raise InvalidArgumentError(f"source: expected an (H, W, 3) or (H, W, 4) image, got shape {arr.shape}")
@@ -110,10 +118,17 @@ class Texture:
             raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
         if srgb and data.dtype != np.uint8:
             raise InvalidArgumentError("srgb: sRGB decoding applies to uint8 texels; give float texels in linear space")
+        if not isinstance(premultiplied, (bool, np.bool_)):
+            raise InvalidArgumentError(f"premultiplied: expected True or False, got {premultiplied!r}")
+        if premultiplied and srgb:
+            raise InvalidArgumentError(
+                "premultiplied: a premultiplied texture cannot also be srgb=True (GL decodes each byte, and the "
+                "decode of a*c is not a times the decode of c); premultiply in linear space and give srgb=False")
         if name is not None and not isinstance(name, str):
             raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
         self._data = data
         self._srgb = bool(srgb)
+        self._premultiplied = bool(premultiplied)
         self._name = name
         self._set_sampler(filter, mipmaps, wrap)
 
@@ -171,11 +186,16 @@ class Texture:
     def srgb(self) -> bool:
         return self._srgb
 
+    @property
+    def premultiplied(self) -> bool:
+        """Whether the texels hold premultiplied alpha (un-premultiplied after filtering)."""
+        return self._premultiplied
+
     def with_sampler(self, *, filter: str | None = None, mipmaps: bool | None = None,
                      wrap: str | tuple[str, str] | None = None) -> "Texture":
         """The same pixels (shared, not copied) with other sampler settings."""
         t = Texture.__new__(Texture)
-        t._data, t._srgb, t._name = self._data, self._srgb, self._name
+        t._data, t._srgb, t._premultiplied, t._name = self._data, self._srgb, self._premultiplied, self._name
         t._set_sampler(self._filter if filter is None else filter, self._mipmaps if mipmaps is None else mipmaps,
                        self._wrap if wrap is None else wrap)
         return t
@@ -187,4 +207,5 @@ class Texture:
     def __repr__(self) -> str:
         label = f"{self._name!r}, " if self._name else ""
         return (f"Texture({label}{self.width}x{self.height} {self.dtype}, filter={self._filter!r}, "
-                f"mipmaps={self._mipmaps}, wrap={self._wrap!r}{', srgb=True' if self._srgb else ''})")
+                f"mipmaps={self._mipmaps}, wrap={self._wrap!r}{', srgb=True' if self._srgb else ''}"
+                f"{', premultiplied=True' if self._premultiplied else ''})")

@@ -5,7 +5,8 @@
 //
 // After lighting, in this order (docs/COLOR.md):
 //   TEXTURE_ENABLED   c *= texel (rgb and alpha); with specular, the specular
-//                     colour is added after the texel (separate specular)
+//                     colour is added after the texel (separate specular);
+//                     TEXTURE_PREMULTIPLIED: texel.rgb /= texel.a after filtering
 //   TWO_SIDED         back faces (gl_FrontFacing false) use -N and back_material
 //                     (per pixel) or the vertex stage's back colour
 //   FOG_MODE          c.rgb = mix(fog_color, c.rgb, f), in linear space
@@ -82,7 +83,12 @@ void main() {
 #endif
 #endif
 #if TEXTURE_ENABLED
-    c *= texture(texture_sampler, v_texcoord);
+    vec4 texel = texture(texture_sampler, v_texcoord);
+#if TEXTURE_PREMULTIPLIED
+    // filtered as stored (premultiplied), then made straight: a texel with alpha 0 has no colour
+    texel.rgb = texel.a > 0.0 ? texel.rgb / texel.a : vec3(0.0);
+#endif
+    c *= texel;
 #endif
 #if SEPARATE_SPECULAR
     c.rgb += specular;

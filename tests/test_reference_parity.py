@@ -424,3 +424,47 @@ def test_srgb_premultiplied_blend_with_srgb_texture(make_renderer, dtype):
     f = r.render(pairs, camera=SPHERE_CAM, clear_color=clear, with_depth=True)
     ref = render_reference(pairs, size=SIZE, camera=SPHERE_CAM, clear_color=clear, dtype=dtype, srgb=True)
     compare(f, ref, dtype, f"srgb/premultiplied/{dtype}", power=16.0, blended=True, extra_atol=SRGB_TEXEL_ATOL)
+
+
+# ============================================================================= premultiplied texels
+
+def premultiplied_texture(h=6, w=6, kind="f4", seed=14, **kw) -> s.Texture:
+    """Random texels stored premultiplied (a*rgb, a), some fully transparent (rgb 0 there)."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0.2, 1.0, (h, w))
+    a[rng.random((h, w)) < 0.2] = 0.0
+    img = np.dstack([rng.uniform(0.05, 1.0, (h, w, 3)) * a[..., None], a])
+    if kind == "u1":
+        img = np.floor(img * 255.0 + 0.5).astype(np.uint8)
+    return s.Texture(img.astype(np.float32) if kind == "f4" else img, premultiplied=True, **kw)
+
+
+@pytest.mark.parametrize("dtype", ["f4", "u1"])
+@pytest.mark.parametrize("mode", ["alpha", "premultiplied"])
+def test_premultiplied_texels_lit_and_blended(make_renderer, mode, dtype):
+    # filtered premultiplied, made straight, lit with separate specular, blended over a lit sphere
+    r = make_renderer(SIZE, dtype=dtype)
+    tex = premultiplied_texture(kind="f4", filter="linear", wrap="repeat")
+    pane = tilted_plane(1.7, -0.3)
+    e_pane = lit_textured("phong", tex, alpha=0.9, blend=mode)
+    e_pane.world = s.translation((0.0, 0.0, 0.6))
+    assert e_pane.defines()["TEXTURE_PREMULTIPLIED"] == 1
+    e_ball = s.BasicEffect(lighting_enabled=True, shading="phong")
+    pairs = [(pane, e_pane), (SPHERE, e_ball)]
+    clear = (0.3, 0.1, 0.2, 0.6)
+    f = r.render(pairs, camera=SPHERE_CAM, clear_color=clear, with_depth=True)
+    ref = render_reference(pairs, size=SIZE, camera=SPHERE_CAM, clear_color=clear, dtype=dtype)
+    compare(f, ref, dtype, f"premultiplied-texels/{mode}/{dtype}", power=12.0, blended=True)
+
+
+@pytest.mark.parametrize("dtype", ["f4", "u1"])
+@pytest.mark.parametrize("mode", ["opaque", "alpha", "premultiplied"])
+def test_premultiplied_unorm8_texels(make_renderer, mode, dtype):
+    # bytes: llvmpipe's 8-bit bilinear result, then the division by alpha, as the reference does
+    r = make_renderer(SIZE, dtype=dtype)
+    tex = premultiplied_texture(8, 8, kind="u1", seed=15, filter="linear", wrap="repeat")
+    m = tilted_plane()
+    e = s.BasicEffect(texture_enabled=True, texture=tex, diffuse_color=(0.9, 1.0, 0.8), alpha=0.9, blend=mode)
+    f, ref = render_both(r, m, e, TILT_CAM, dtype)
+    compare(f, ref, dtype, f"premultiplied-u1/{mode}/{dtype}", exclude=knife_edges(ref, m, tex),
+            blended=mode != "opaque")

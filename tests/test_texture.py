@@ -255,6 +255,9 @@ def test_texture_sources(tmp_path):
     (dict(source=np.zeros((2, 2, 4)), wrap="border"), r"wrap: expected one of 'repeat', 'clamp', 'mirror'"),
     (dict(source=np.zeros((2, 2, 4)), mipmaps=1), r"mipmaps: expected True or False, got 1"),
     (dict(source=np.zeros((2, 2, 4)), srgb=True), r"srgb: sRGB decoding applies to uint8 texels"),
+    (dict(source=np.zeros((2, 2, 4)), premultiplied="yes"), r"premultiplied: expected True or False, got 'yes'"),
+    (dict(source=np.zeros((2, 2, 4), np.uint8), premultiplied=True, srgb=True),
+     r"premultiplied: a premultiplied texture cannot also be srgb=True"),
 ])
 def test_texture_rejects_bad_input(kw, match):
     with pytest.raises(InvalidArgumentError, match=match):
@@ -279,7 +282,7 @@ def test_draw_errors(renderer):
 
 def test_covering_list_mixes_the_new_switches_with_every_old_one():
     variants = all_variant_defines()
-    old = [k for k in variants[0] if k not in _EXTRA_SWITCHES]
+    old = [k for k in variants[0] if k not in _EXTRA_SWITCHES and k != "TEXTURE_PREMULTIPLIED"]
     for new in _EXTRA_SWITCHES:
         for name in old:
             seen = {(v[new], v[name]) for v in variants}
@@ -294,6 +297,12 @@ def test_covering_list_mixes_the_new_switches_with_every_old_one():
     for a, b in itertools.combinations(_EXTRA_SWITCHES, 2):
         assert {(v[a], v[b]) for v in variants if v["LIGHTING_ENABLED"]} == set(itertools.product((0, 1), repeat=2))
     assert not any(v["TWO_SIDED"] and not v["LIGHTING_ENABLED"] for v in variants)
+    # premultiplied texels: only with a texture, and there with every value of every other switch
+    textured = [v for v in variants if v["TEXTURE_ENABLED"]]
+    for name in old + [k for k in _EXTRA_SWITCHES if k != "TEXTURE_ENABLED"]:
+        values = {v[name] for v in textured}
+        assert {(v["TEXTURE_PREMULTIPLIED"], v[name]) for v in textured} == set(itertools.product((0, 1), values)), name
+    assert not any(v["TEXTURE_PREMULTIPLIED"] and not v["TEXTURE_ENABLED"] for v in variants)
 
 
 def test_float64_texels_that_overflow_float32_are_refused_not_stored_as_inf():
@@ -306,3 +315,42 @@ def test_an_image_file_pillow_cannot_read_is_an_invalid_argument(tmp_path):
     p.write_text("hello")
     with pytest.raises(InvalidArgumentError, match=r"source: cannot read"):
         sl.Texture(p)
+
+
+# --------------------------------------------------------------------------
+# premultiplied texels
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("mode", ["opaque", "alpha", "premultiplied"])
+def test_premultiplied_texels_filter_without_bleeding(make_renderer, mode):
+    # 2x1 texels: opaque red | transparent.  Straight texels keep a colour under alpha 0 (green here),
+    # which bilinear filtering drags into the red; premultiplied ones cannot: closed form at 4x1 pixels,
+    # pixel x samples s = (x + 1/2)/2 - 1/2 = -1/4, 1/4, 3/4, 5/4 texels (clamped).
+    r = make_renderer((4, 1), dtype="f4")
+    clear = (0.0, 0.0, 1.0, 1.0)                           # blue behind
+    straight = sl.Texture(np.array([[[1, 0, 0, 1], [0, 1, 0, 0]]], np.float32), wrap="clamp")
+    premul = sl.Texture(np.array([[[1, 0, 0, 1], [0, 0, 0, 0]]], np.float32), wrap="clamp", premultiplied=True)
+    got_s = r.render(quad(), unlit(straight, blend=mode), clear_color=clear).rgba.astype(np.float64)[0]
+    got_p = r.render(quad(), unlit(premul, blend=mode), clear_color=clear).rgba.astype(np.float64)[0]
+    a = np.array([1.0, 0.75, 0.25, 0.0])                 # the filtered alpha, the same for both
+    src_s = np.c_[a, 1 - a, np.zeros(4)]                 # straight: red and green mixed
+    src_p = np.c_[np.where(a > 0, 1.0, 0.0), np.zeros(4), np.zeros(4)]   # premultiplied: red, or nothing
+    blue = np.array([0.0, 0.0, 1.0])
+    for got, src in ((got_s, src_s), (got_p, src_p)):
+        if mode == "opaque":
+            want = np.c_[src, a]
+        else:                                             # "over" (both modes give the same pixels)
+            want = np.c_[a[:, None] * src + (1 - a[:, None]) * blue, a + (1 - a) * 1.0]
+        np.testing.assert_allclose(got, want, atol=2e-6)
+    assert got_s[1, 1] > 0.1 and got_p[1, 1] == 0.0      # the bleed, and its absence
+
+
+def test_premultiplied_is_kept_by_with_sampler_and_shown_in_repr():
+    t = sl.Texture(texels(), premultiplied=True)
+    assert t.premultiplied and t.with_sampler(filter="nearest").premultiplied
+    assert "premultiplied=True" in repr(t) and not sl.Texture(texels()).premultiplied
+    e = unlit(t)
+    assert e.defines()["TEXTURE_PREMULTIPLIED"] == 1
+    e.texture = sl.Texture(texels())
+    assert e.defines()["TEXTURE_PREMULTIPLIED"] == 0
+    assert sl.BasicEffect(texture=t).defines()["TEXTURE_PREMULTIPLIED"] == 0   # texture_enabled is off

@@ -16,6 +16,9 @@
 #ifndef TEXTURE_ENABLED
 #define TEXTURE_ENABLED 0
 #endif
+#ifndef TEXTURE_PREMULTIPLIED
+#define TEXTURE_PREMULTIPLIED 0
+#endif
 #ifndef TWO_SIDED
 #define TWO_SIDED 0
 #endif
