@@ -126,6 +126,7 @@ __all__ = [
     "TEXTURE_FILTER_BITS",
     "texture_texels",
     "sample_texture",
+    "to_half",
     "unpremultiply",
     # analytic
     "AnalyticSurface",
@@ -601,7 +602,8 @@ def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> 
     stores the result as an 8-bit code (returned as code / 255), as the GPU
     does after every blend: source and destination as 8-bit codes, each
     product ``x y / 255`` rounded, a saturating sum (llvmpipe's unorm8 blend);
-    f2 saturates at +-65504 (float16 rounding not modelled); f4 is as is.
+    f2 saturates at +-65504 and stores the result as float16 rounded toward zero
+    (:func:`to_half`; the destination should hold such values); f4 is as is.
     """
     dst = np.asarray(dst, dtype=np.float64)
     src = output_clamp(np.asarray(src, dtype=np.float64), dtype)
@@ -627,8 +629,19 @@ def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> 
         rgb = a * src[..., :3] + (1.0 - a) * dst[..., :3]
     else:
         rgb = src[..., :3] + (1.0 - a) * dst[..., :3]
-    out = np.concatenate([rgb, a + (1.0 - a) * dst[..., 3:4]], axis=-1)
-    return output_clamp(out, dtype)
+    out = output_clamp(np.concatenate([rgb, a + (1.0 - a) * dst[..., 3:4]], axis=-1), dtype)
+    return to_half(out) if dtype == "f2" else out
+
+
+def to_half(x: ArrayLike) -> _F:
+    """Values as a float16 target stores them: rounded toward zero to float16 (as llvmpipe
+    converts float32 to half; test_reference.py measures it), returned as float64.
+    Finite values only (callers clamp to +-65504 first)."""
+    a = np.asarray(x, dtype=np.float64)
+    h = a.astype(np.float16)                       # round to nearest even ...
+    over = np.abs(h.astype(np.float64)) > np.abs(a)
+    h = np.where(over, np.nextafter(h, np.float16(0)), h)   # ... then one step back toward zero
+    return h.astype(np.float64)
 
 
 def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
@@ -1310,6 +1323,8 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     if blended:
         if dtype == "u1":
             rgba = to_uint8(rgba).astype(np.float64) / 255.0      # the target holds 8-bit codes
+        elif dtype == "f2":
+            rgba = to_half(rgba)                                   # the target holds float16 values
         lay = [np.where(best_t >= 0, tri_id, -1)[:, None]]
         for i in blended:
             tris, front = triangles([i])

@@ -896,3 +896,17 @@ def test_analytic_supersample_coverage_fraction():
     r_ndc = (1.0 / math.sqrt(3.0 ** 2 - 1.0)) / t     # tan of the sphere's angular radius over tan(fov/2)
     disc = math.pi * (r_ndc * 24.0) ** 2
     assert frac.sum() == pytest.approx(disc, rel=0.01)
+
+
+def test_to_half_rounds_toward_zero_like_a_float16_target():
+    from shadelab.reference import blend_over, to_half
+
+    x = np.array([1.0, 1 + 2.0 ** -11, 1 + 3 * 2.0 ** -12, -(1 + 3 * 2.0 ** -12), 65504.0, 1e-8, 7e-8, 0.1, -0.0])
+    want = np.array([1.0, 1.0, 1.0, -1.0, 65504.0, 0.0, 2.0 ** -24, 0.0999755859375, 0.0])
+    assert np.array_equal(to_half(x), want)
+    # an f2 blend stores its result so: 0.5 * 1.00146484375 + 0.5 * 1 = 1 + 3 * 2^-12, which
+    # round-to-nearest would make 1 + 2^-10 and truncation makes 1
+    dst, src = np.array([[1.0, 1.0, 1.0, 1.0]]), np.array([[1.00146484375, 0.3, 0.3, 0.5]])
+    out = blend_over(dst, src, "alpha", "f2")
+    assert out[0, 0] == 1.0 and out[0, 1] == float(np.float16(0.65)) and out[0, 3] == 1.0
+    assert blend_over(dst, src, "alpha", "f4")[0, 0] == 1 + 3 * 2.0 ** -12

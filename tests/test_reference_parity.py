@@ -39,6 +39,7 @@ F4_RTOL = 2e-5
 F4_RTOL_PER_POWER = 1e-7
 F4_ATOL = 1e-6
 U1_LSB = 1
+F2_RTOL = 2.0 ** -10            # llvmpipe stores float16 by truncation: 1 ulp (test_reference.py)
 EDGE_ATOL = 1.0 / 64
 SRGB_TEXEL_ATOL = 1.5e-3        # llvmpipe's sRGB texel decode: worst 1.19e-3 over all codes
 BILINEAR_IDEAL_LSB = 1.5        # llvmpipe's 8-bit filter vs float64 weights: worst 1.39 codes
@@ -93,6 +94,8 @@ def compare(frame, ref, dtype: str, label: str, power: float = 0.0, extra_atol: 
         g = frame.rgba.astype(np.float64)
         diff = np.abs(g - ref.rgba)
         tol = max(F4_RTOL, F4_RTOL_PER_POWER * power) * np.abs(ref.rgba) + F4_ATOL + extra_atol
+        if dtype == "f2":
+            tol = tol + F2_RTOL * np.abs(ref.rgba)
         excess = diff / tol
         bad = np.any(excess > 1.0, axis=-1) & interior
         stats = {"interior_max_abs": float(diff[interior].max(initial=0.0)),
@@ -355,7 +358,7 @@ def blend_scene(mode: str, texture: s.Texture | None = None):
 BLEND_CAM = s.Camera(eye=(0.2, 0.3, 3.4))
 
 
-@pytest.mark.parametrize("dtype", ["f4", "u1"])
+@pytest.mark.parametrize("dtype", ["f4", "f2", "u1"])
 @pytest.mark.parametrize("mode", ["alpha", "premultiplied"])
 def test_blending_order_and_over(make_renderer, mode, dtype):
     r = make_renderer(SIZE, dtype=dtype)
