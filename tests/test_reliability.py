@@ -101,6 +101,35 @@ def _rss_mb():
 
 
 # ----------------------------------------------------------------------------- soak
+_GL_IS = ("glIsBuffer", "glIsTexture", "glIsFramebuffer", "glIsRenderbuffer", "glIsVertexArray",
+          "glIsProgram", "glIsShader")
+
+
+def live_gl_names(context: sl.Context, upto: int = 4096) -> dict[str, int]:
+    """How many names 1..upto the driver says are live objects, per kind (glIs* on the raw context).
+
+    Independent of moderngl's and shadelab's bookkeeping: what GL itself still holds."""
+    import ctypes
+
+    context.ensure_current()
+    load = context.ctx.mglo._context.load_opengl_function
+    out = {}
+    for name in _GL_IS:
+        fn = ctypes.CFUNCTYPE(ctypes.c_ubyte, ctypes.c_uint)(int(load(name)))
+        out[name[4:]] = sum(1 for i in range(1, upto + 1) if fn(i))
+    return out
+
+
+def test_live_gl_names_sees_objects_come_and_go(gl_context):
+    # the counter itself can fail: a buffer and a texture show up, and go on release
+    base = live_gl_names(gl_context)
+    buf, tex = gl_context.ctx.buffer(reserve=64), gl_context.ctx.texture((4, 4), 4)
+    more = live_gl_names(gl_context)
+    assert more["Buffer"] == base["Buffer"] + 1 and more["Texture"] == base["Texture"] + 1
+    buf.release()
+    tex.release()
+    assert live_gl_names(gl_context) == base
+
 def test_soak_10000_renders_no_growth(make_renderer, gl_context):
     r = make_renderer((16, 16))
     e = sl.BasicEffect(lighting_enabled=True, shading="phong")
@@ -127,11 +156,13 @@ def test_soak_10000_renders_no_growth(make_renderer, gl_context):
     gc.collect()
     gl_context.gc()                      # measure both ends with moderngl's release queue drained
     base_rss, base = _rss_mb(), (len(r.programs), r.n_cached_meshes, len(gl_context.ctx._objects))
+    base_names = live_gl_names(gl_context)
     for i in range(10_000):
         cycle(i)
     gc.collect()
     gl_context.gc()
     assert (len(r.programs), r.n_cached_meshes, len(gl_context.ctx._objects)) == base
+    assert live_gl_names(gl_context) == base_names   # what the driver holds, not just our bookkeeping
     grown = _rss_mb() - base_rss
     assert grown < 10.0, f"RSS grew {grown:.1f} MB over 10,000 renders"
     assert gl_context.ctx.error == "GL_NO_ERROR"
