@@ -946,7 +946,6 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
             effect.projection = cam.projection_for(size[0] / size[1])
             ff = _first_frame(r, mesh, effect, clear)
             ff["context"] = context_ms
-            out = np.empty((size[1], size[0], 4), dtype=r.target.out_dtype)
 
             def sl_frame(effect=effect, mesh=mesh):
                 r.render(mesh, effect, clear_color=clear)

@@ -158,7 +158,6 @@ class RenderTarget:
         # framebuffers first, then their attachments
         self._objects.sort(key=lambda o: not isinstance(o, moderngl.Framebuffer))
         self.color_texture = self.resolve_fbo.color_attachments[0]
-        w, h = self.size
         out_dtype = np.uint8 if dtype == "u1" else np.float32
         self._out_dtype = np.dtype(out_dtype)
         self._released = False

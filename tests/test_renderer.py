@@ -146,7 +146,7 @@ def test_depth_window_and_linear(make_renderer):
     np.testing.assert_allclose(f.linear_depth, 4.0, rtol=1e-4)
     f2 = r.render(quad, sl.BasicEffect(), camera=cam)
     with pytest.raises(ShadelabError, match="with_depth=True"):
-        f2.depth
+        _ = f2.depth
 
 
 def test_frame_metadata_image_and_save(renderer, tmp_path):
