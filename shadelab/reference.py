@@ -50,7 +50,8 @@ Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)
     texture     at the interpolated texcoord: nearest / bilinear at texel centres
                 (s = u W - 1/2), repeat / clamp / mirrored-repeat, sRGB texels decoded
                 before filtering; unorm8 bilinear in llvmpipe's 8-bit fixed point
-                (``texture_filter_bits``); mipmapped textures are not modelled (refused);
+                (``texture_filter_bits``); mipmaps as glGenerateMipmap builds them and one
+                level of detail per 2x2 quad from its texcoord differences, as llvmpipe does;
                 premultiplied texels made straight after filtering (rgb / a, 0 where a = 0)
     tail        fog on the interpolated view depth -P.z; f2: +-65504; sRGB target:
                 rgb = encode(clamp(rgb)), alpha clamped; premultiplied: rgb *= alpha
@@ -72,6 +73,7 @@ Examples
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import Any, Sequence, TypeAlias, cast
 
@@ -126,6 +128,9 @@ __all__ = [
     "TEXTURE_FILTER_BITS",
     "texture_texels",
     "sample_texture",
+    "sample_texture_mipmapped",
+    "mip_chain",
+    "fast_log2",
     "to_half",
     "unpremultiply",
     # analytic
@@ -544,8 +549,7 @@ def sample_texture(texture: Texture, uv: ArrayLike, filter_bits: int | None = TE
     of the 8-bit codes (first along s, then t), the result an 8-bit code;
     ``filter_bits=None`` filters in float64 (sRGB and float textures always do,
     and so does llvmpipe for them and for GL_MIRRORED_REPEAT).
-    Mipmaps are not modelled (level 0 is sampled; :func:`render_reference`
-    refuses mipmapped textures).
+    Level 0 only: :func:`sample_texture_mipmapped` samples through the mipmaps.
     """
     uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
     W, H = texture.size
@@ -585,6 +589,117 @@ def sample_texture(texture: Texture, uv: ArrayLike, filter_bits: int | None = TE
     J0, J1 = _wrap_index(j0, H, wv), _wrap_index(j0 + 1, H, wv)
     return ((1.0 - c) * ((1.0 - a) * f[J0, I0] + a * f[J0, I1])
             + c * ((1.0 - a) * f[J1, I0] + a * f[J1, I1]))
+
+
+_MIP_CHAINS: "weakref.WeakKeyDictionary[Texture, list[Texture]]" = weakref.WeakKeyDictionary()
+
+
+def mip_chain(texture: Texture) -> list[Texture]:
+    """The mipmap levels ``glGenerateMipmap`` builds, level 0 first, as textures (same sampler).
+
+    Level ``L + 1`` (``max(w // 2, 1)`` x ``max(h // 2, 1)``) is level ``L`` sampled
+    bilinearly with clamp-to-edge at the new level's texel centres -- the blit Mesa
+    generates mipmaps with, so non-power-of-two sizes come out as it does them: unorm8
+    in llvmpipe's 8-bit fixed point (bit-exact), float texels in float64 (stored
+    float32), sRGB texels decoded, filtered and encoded again (exact curve; llvmpipe's
+    approximate one differs by up to a code).  Cached per texture.
+    """
+    chain = _MIP_CHAINS.get(texture)
+    if chain is not None:
+        return chain
+    from .colorspace import linear_to_srgb
+
+    chain = [texture]
+    cur = texture
+    while cur.width > 1 or cur.height > 1:
+        w, h = max(cur.width // 2, 1), max(cur.height // 2, 1)
+        U, V = np.meshgrid((np.arange(w) + 0.5) / w, 1.0 - (np.arange(h) + 0.5) / h)
+        uv = np.c_[U.ravel(), V.ravel()]
+        src = Texture(cur.data, filter="linear", wrap="clamp", srgb=cur.srgb)
+        if cur.dtype == "u1" and not cur.srgb:
+            data = np.rint(sample_texture(src, uv, 8) * 255.0).astype(np.uint8)
+        elif cur.srgb:
+            lin = sample_texture(src, uv, None)
+            enc = np.concatenate([linear_to_srgb(np.clip(lin[:, :3], 0.0, 1.0)), lin[:, 3:]], axis=1)
+            data = np.floor(np.clip(enc, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        else:
+            data = sample_texture(src, uv, None).astype(np.float32)
+        cur = Texture(data.reshape(h, w, 4), filter=texture.filter, wrap=texture.wrap, srgb=texture.srgb)
+        chain.append(cur)
+    _MIP_CHAINS[texture] = chain
+    return chain
+
+
+def fast_log2(x: ArrayLike) -> _F:
+    """llvmpipe's log2 for the level of detail: exponent + (mantissa - 1), exact at powers of two
+    and linear between them (measured: matches llvmpipe's trilinear weights to float32 rounding)."""
+    m, e = np.frexp(np.asarray(x, dtype=np.float64))
+    return (e - 1).astype(np.float64) + (2.0 * m - 1.0)
+
+
+def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike,
+                             filter_bits: int | None = TEXTURE_FILTER_BITS) -> _F:
+    """``texture(texture_sampler, uv)`` through the mipmaps, given the texcoord differences to the
+    right and lower neighbours of the pixel's 2x2 quad (one level of detail per quad).
+
+    rho^2 = max(|du/dx W, dv/dx H|^2, |du/dy W, dv/dy H|^2) (the Euclidean lengths GL
+    describes); magnified (rho^2 <= 1) the magnification filter reads level 0.
+    ``"nearest"`` (NEAREST_MIPMAP_NEAREST): level floor((floor(log2 rho^2) + 1) / 2), the
+    level nearest to log2 rho.  ``"linear"`` (LINEAR_MIPMAP_LINEAR): lambda = fast_log2(rho^2) / 2
+    (:func:`fast_log2`), levels floor(lambda) and the next, each bilinear, mixed by frac(lambda) --
+    for unorm8 in 8 bits, ``x + (((y - x) w + 128) >> 8)`` with ``w = floor(256 frac)``, as
+    llvmpipe does; both levels clamp to the last one.  Measured bit-exact against llvmpipe
+    for float texels and within one code for bytes (float32 derivatives at knife edges).
+    """
+    uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+    size = np.array(texture.size, dtype=np.float64)
+    dx = np.asarray(duv_dx, dtype=np.float64).reshape(-1, 2) * size
+    dy = np.asarray(duv_dy, dtype=np.float64).reshape(-1, 2) * size
+    rho2 = np.maximum(np.einsum("nc,nc->n", dx, dx), np.einsum("nc,nc->n", dy, dy))
+    rho2 = np.where(np.isfinite(rho2), rho2, 0.0)            # llvmpipe zeroes a non-finite rho
+    chain = mip_chain(texture)
+    last = len(chain) - 1
+    n = len(uv)
+    out = np.zeros((n, 4))
+    mag = rho2 <= 1.0
+    if mag.any():
+        out[mag] = sample_texture(texture, uv[mag], filter_bits)
+    mini = ~mag
+    if not mini.any():
+        return out
+    bytes8 = filter_bits is not None and texture.dtype == "u1" and not texture.srgb and "mirror" not in texture.wrap
+    if texture.filter == "nearest":
+        e = np.frexp(rho2[mini])[1] - 1                       # floor(log2 rho^2)
+        level = np.minimum((e + 1) // 2, last)
+        res = np.zeros((int(mini.sum()), 4))
+        for L in np.unique(level):
+            sel = level == L
+            res[sel] = sample_texture(chain[int(L)], uv[mini][sel], filter_bits)
+        out[mini] = res
+        return out
+    lod = 0.5 * fast_log2(rho2[mini])
+    l0 = np.floor(lod).astype(np.int64)
+    frac = lod - l0
+    l1 = np.minimum(l0 + 1, last)
+    frac = np.where(l0 >= last, 0.0, frac)
+    l0 = np.minimum(l0, last)
+    um = uv[mini]
+    a = np.zeros((len(um), 4))
+    b = np.zeros((len(um), 4))
+    for L in np.unique(l0):
+        sel = l0 == L
+        a[sel] = sample_texture(chain[int(L)], um[sel], filter_bits)
+    for L in np.unique(l1):
+        sel = l1 == L
+        b[sel] = sample_texture(chain[int(L)], um[sel], filter_bits)
+    if bytes8:
+        A = np.rint(a * 255.0).astype(np.int64)
+        Bc = np.rint(b * 255.0).astype(np.int64)
+        w8 = np.floor(frac * 256.0).astype(np.int64)[:, None]
+        out[mini] = (A + (((Bc - A) * w8 + 128) >> 8)).astype(np.float64) / 255.0
+    else:
+        out[mini] = a + (b - a) * frac[:, None]
+    return out
 
 
 # =============================================================================
@@ -1073,6 +1188,7 @@ class _DrawData:
     P: _F                 # (V, 3) view-space positions
     clip: _F              # (V, 4)
     mirrored: bool = False          # det(world @ view)[:3, :3] < 0: GL's front face flipped to "ccw"
+    mipmapped: bool = False         # samples a mipmapped texture: needs the quad's derivatives
     normal_view: _F | None = None   # (V, 3) unnormalised view normals (GLSL world_view_normal * in_normal)
     face_normal_view: _F | None = None  # (T, 3) flat: safe_normalize(nmat-applied face normal)
     colors: _F | None = None        # (V, 4)
@@ -1128,10 +1244,6 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
             raise InvalidArgumentError(
                 f"draws[{index}] mesh: texture_enabled needs texture coordinates and {mesh!r} has none; "
                 "use mesh.with_texcoords(uv) (the primitives generate them)")
-        if effect.texture.mipmaps:
-            raise InvalidArgumentError(
-                f"draws[{index}] effect: the reference does not model mipmapped textures (GL's level "
-                "selection from screen-space derivatives); use Texture(..., mipmaps=False)")
     wv = np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64)
     proj = np.asarray(effect.projection, dtype=np.float64)
     pos = mesh.positions.astype(np.float64)
@@ -1144,6 +1256,7 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
     d.colors = vc
     if defs["TEXTURE_ENABLED"]:
         d.texcoords = cast("NDArray[np.float32]", mesh.texcoords).astype(np.float64)
+        d.mipmapped = bool(effect.texture.mipmaps)
     mat = effect.material
     if not lit:
         # XNA: unlit colour = (diffuse + emissive) * vertex colour
@@ -1284,12 +1397,23 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         xs = tris.xy[t]
         a_u = ((xs[:, 1, 0] - xs[:, 0, 0]) * (xs[:, 2, 1] - xs[:, 0, 1])
                - (xs[:, 2, 0] - xs[:, 0, 0]) * (xs[:, 1, 1] - xs[:, 0, 1]))
-        lam = _screen_bary(xs, a_u, px, py, Xs, a_s)
-        q = lam / tris.w[t]
-        b = q / np.sum(q, axis=1, keepdims=True)                  # perspective-correct, clipped triangle
-        B = np.einsum("nk,nkj->nj", b, tris.weights[t])           # w.r.t. the source triangle's vertices
+        def bary(x: NDArray[np.floating[Any]], y: NDArray[np.floating[Any]]) -> _F:
+            lam = _screen_bary(xs, a_u, x, y, Xs, a_s)
+            q = lam / tris.w[t]
+            b = q / np.sum(q, axis=1, keepdims=True)              # perspective-correct, clipped triangle
+            return np.einsum("nk,nkj->nj", b, tris.weights[t])    # w.r.t. the source triangle's vertices
+
+        B = bary(px, py)
         g = tris.src[t]
         d_of = np.searchsorted(offs, g, side="right") - 1
+        quad_B = None
+        if any(draws[di].mipmapped for di in np.unique(d_of)):
+            # the 2x2 quad the GPU shades this pixel in: its pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1),
+            # the triangle's interpolation extended past its edges (helper pixels)
+            qx = (pix % W) // 2 * 2 + 0.5
+            qy = (pix // W) // 2 * 2 + 0.5
+            with np.errstate(divide="ignore", invalid="ignore"):
+                quad_B = np.stack([bary(qx, qy), bary(qx + 1.0, qy), bary(qx, qy + 1.0)], axis=1)
         n = len(t)
         c, nn, P = np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3))
         for di in np.unique(d_of):
@@ -1297,7 +1421,8 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             d = draws[di]
             lt = g[sel] - offs[di]
             c[sel], nn[sel], P[sel] = _shade_pixels(d, lt, d.tri[lt], B[sel], target, front[t[sel]],
-                                                    texture_filter_bits)
+                                                    texture_filter_bits,
+                                                    None if quad_B is None else quad_B[sel])
         return output_clamp(c, dtype), nn, P, B, g, d_of
 
     def record(p, c, nn, P, B, g, d_of):
@@ -1381,10 +1506,13 @@ def _pick(front: NDArray[np.bool_], a: _F, b: _F | None) -> _F:
 
 def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B: _F,
                   target: TargetFormat, front: NDArray[np.bool_] | None = None,
-                  texture_filter_bits: int | None = TEXTURE_FILTER_BITS) -> tuple[_F, _F, _F]:
+                  texture_filter_bits: int | None = TEXTURE_FILTER_BITS,
+                  quad_B: _F | None = None) -> tuple[_F, _F, _F]:
     """Fragment stage for one draw's pixels: (rgba (n, 4), normal (n, 3), view position (n, 3)).
 
-    ``front``: gl_FrontFacing per pixel (None: all front).
+    ``front``: gl_FrontFacing per pixel (None: all front).  ``quad_B`` (n, 3, 3): the
+    barycentrics at the pixel's quad origin and its right and lower neighbours (for the
+    texture derivatives of a mipmapped texture).
     """
     defs = d.defines
     e = d.effect
@@ -1435,7 +1563,14 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
             if d.vertex_spec_back is not None:
                 spec = _pick(front, spec, _interp(d.vertex_spec_back, idx, B))
     if defs["TEXTURE_ENABLED"]:
-        texel = sample_texture(e.texture, _interp(cast(_F, d.texcoords), idx, B), texture_filter_bits)
+        tc = cast(_F, d.texcoords)
+        if e.texture.mipmaps:
+            assert quad_B is not None, "fragment_colours passes quad barycentrics for mipmapped draws"
+            q = [_interp(tc, idx, quad_B[:, k]) for k in range(3)]
+            texel = sample_texture_mipmapped(e.texture, _interp(tc, idx, B), q[1] - q[0], q[2] - q[0],
+                                             texture_filter_bits)
+        else:
+            texel = sample_texture(e.texture, _interp(tc, idx, B), texture_filter_bits)
         if defs.get("TEXTURE_PREMULTIPLIED"):
             texel = unpremultiply(texel)
         c = c * texel

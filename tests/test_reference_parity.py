@@ -22,7 +22,11 @@ Tolerances (Mesa llvmpipe, measured, see docs/COLOR.md "The reference"):
   1.19e-3 from the exact decode over all 256 codes (bound: ``SRGB_TEXEL_ATOL`` =
   1.5e-3 times the factor multiplying the texel);
 * nearest filtering: pixels whose texel coordinate lies within 1e-3 texel of a
-  texel boundary are left out (a knife edge: either texel is right).
+  texel boundary are left out (a knife edge: either texel is right);
+* mipmaps: the chain and the per-quad level of detail are llvmpipe's (see
+  ``shadelab.reference.sample_texture_mipmapped``); unorm8 bilinear knife edges
+  are left out at every level, the margin halving with each level; sRGB levels
+  are re-encoded by llvmpipe's approximate curves (``SRGB_MIP_ATOL``).
 """
 
 from __future__ import annotations
@@ -129,9 +133,14 @@ def knife_edges(ref, mesh: s.Mesh, tex: s.Texture) -> np.ndarray:
         f = x - np.floor(x)
         knife = np.any(np.minimum(f, 1.0 - f) < NEAREST_MARGIN, axis=1)
     elif tex.dtype == "u1" and not tex.srgb:
-        y = (x - 0.5) * 256.0
-        f = y - np.floor(y)
-        knife = np.any(np.abs(f - 0.5) < FIXED_MARGIN, axis=1)
+        # with mipmaps, at every level (which two a pixel reads depends on its quad), the margin
+        # shrinking with the level as float32 texcoords' error does in its texels
+        levels = int(np.log2(max(tex.size))) + 1 if tex.mipmaps else 1
+        knife = np.zeros(len(uv), bool)
+        for level in range(levels):
+            y = (uv * np.maximum(np.array(tex.size) >> level, 1) - 0.5) * 256.0
+            f = y - np.floor(y)
+            knife |= np.any(np.abs(f - 0.5) < FIXED_MARGIN / 2 ** level, axis=1)
     else:
         knife = np.zeros(len(uv), bool)
     out = np.zeros(ref.triangle_id.shape, bool)
@@ -199,6 +208,60 @@ def test_bilinear_unorm8_fixed_point_is_measured(make_renderer, wrap):
     err = np.abs(f.rgba.astype(np.float64) - ideal.rgba)[inner] * 255.0
     print("bilinear unorm8 vs float64 weights: max", err.max(), "codes")
     assert 0.5 < err.max() <= BILINEAR_IDEAL_LSB
+
+
+# ============================================================================= mipmaps
+
+SRGB_MIP_ATOL = 0.011   # one sRGB code at full scale (the levels are re-encoded) + llvmpipe's decode
+
+
+@pytest.mark.parametrize("kind", ["u1", "f4", "srgb"])
+@pytest.mark.parametrize("size", [(16, 8), (13, 7), (37, 20)])
+def test_mip_chain_is_what_glGenerateMipmap_builds(gl_context, size, kind):
+    from shadelab.reference import mip_chain
+    from shadelab.renderer import _upload_texture
+
+    tex = random_texture(size[1], size[0], kind=kind, seed=21, mipmaps=True)
+    gpu = _upload_texture(gl_context.ctx, tex)
+    chain = mip_chain(tex)
+    assert [c.size for c in chain][:3] == [size, (size[0] // 2, size[1] // 2), (size[0] // 4, size[1] // 4)]
+    assert chain[-1].size == (1, 1)
+    for level, want in enumerate(chain[1:], start=1):
+        dt = np.uint8 if tex.dtype == "u1" else np.float32
+        got = np.frombuffer(gpu.read(level=level), dt).reshape(want.height, want.width, 4)[::-1]  # GL rows: bottom first
+        if kind == "srgb":
+            # llvmpipe's approximate sRGB curves: a code per level at most, 2 after 5 levels
+            assert np.abs(got.astype(int) - want.data.astype(int)).max() <= (1 if level < 4 else 2), level
+        elif kind == "u1":
+            assert np.array_equal(got, want.data), level
+        else:
+            np.testing.assert_allclose(got, want.data, rtol=0, atol=FLOAT_BILINEAR_ATOL)  # float32 weights
+    gpu.release()
+
+
+@pytest.mark.parametrize("dtype", ["f4", "u1"])
+@pytest.mark.parametrize("kind", ["u1", "f4", "srgb"])
+@pytest.mark.parametrize("wrap", ["repeat", "mirror"])
+@pytest.mark.parametrize("filt", ["nearest", "linear"])
+@pytest.mark.parametrize("tiling", [6.0, 1.5])
+def test_mipmapped_sampling(make_renderer, tiling, filt, wrap, kind, dtype):
+    # a 32x32 texture over a plane seen at a slant, one level of detail per 2x2 quad from its
+    # texcoord differences: tiled 6 times it is minified 1 to 4 levels deep everywhere; tiled
+    # 1.5 times about half of it is magnified (level 0, the magnification filter), in front
+    r = make_renderer(SIZE, dtype=dtype)
+    tex = random_texture(32, 32, kind=kind, filter=filt, wrap=wrap, mipmaps=True)
+    m = tilted_plane(tiling, -2.0 if tiling > 2 else 0.1)
+    e = s.BasicEffect(texture_enabled=True, texture=tex, diffuse_color=(0.9, 1.0, 0.8), alpha=0.9)
+    f, ref = render_both(r, m, e, TILT_CAM, dtype)
+    flat = render_reference(m, s.BasicEffect(texture_enabled=True, texture=tex.with_sampler(mipmaps=False),
+                                             diffuse_color=(0.9, 1.0, 0.8), alpha=0.9),
+                            SIZE, camera=TILT_CAM, clear_color=(0.1, 0.2, 0.3, 0.4), dtype=dtype)
+    same = np.all(flat.rgba == ref.rgba, axis=-1)[ref.coverage]
+    assert not same.all() and np.abs(flat.rgba - ref.rgba)[ref.coverage].max() > 0.1   # other levels read
+    assert same.any() == (tiling < 2), same.mean()               # magnified pixels read level 0 as without
+    float_path = filt == "linear" and (kind != "u1" or wrap == "mirror")
+    compare(f, ref, dtype, f"mip/{tiling}/{filt}/{wrap}/{kind}/{dtype}", exclude=knife_edges(ref, m, tex),
+            extra_atol=(SRGB_MIP_ATOL if kind == "srgb" else 0.0) + (FLOAT_BILINEAR_ATOL if float_path else 0.0))
 
 
 # ============================================================================= textured lighting
