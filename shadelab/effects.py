@@ -66,6 +66,10 @@ CULL_MODES = ("none", "back", "front")
 #: "premultiplied" (XNA 4's BlendState.AlphaBlend: the shader outputs rgb*alpha,
 #: blended ONE, ONE_MINUS_SRC_ALPHA).  Alpha itself always blends ONE, ONE_MINUS_SRC_ALPHA.
 BLEND_MODES = ("opaque", "alpha", "premultiplied")
+#: How a blended draw is ordered: "object" (default: the draw as a whole, by the view depth of
+#: its bounding-box centre; its triangles in index order) or "triangles" (its triangles too,
+#: back to front by the view depth of their centroids, re-sorted every frame).
+DEPTH_SORTS = ("object", "triangles")
 _UNIFORM_COMPONENTS_PER_LIGHT = {"dir": 12, "point": 15, "spot": 21}
 _IDENTITY = np.eye(4)
 
@@ -101,6 +105,7 @@ class PreparedDraw:
     textures: tuple = ()  # (unit, Texture) pairs to bind for this draw
     cull: str = "none"  # one of CULL_MODES
     blend: str = "opaque"  # one of BLEND_MODES
+    depth_sort: str = "object"  # one of DEPTH_SORTS (blended draws only)
     mirrored: bool = False  # det(world @ view) < 0: the front faces wind clockwise on screen
     world_view: Any = None  # float64 4x4 (row-vector), for sorting blended draws by depth
 
@@ -150,6 +155,9 @@ class BasicEffect(Effect):
     cull : "none" (default) | "back" | "front"; mirrored world matrices keep the right faces
     blend : "opaque" (default) | "alpha" (straight) | "premultiplied" (XNA 4); blended
         draws are drawn after the opaque ones, back to front, without depth writes
+    depth_sort : "object" (default) | "triangles": a blended draw's triangles are also
+        drawn back to front (by their centroids' view depth, every frame), so a
+        transparent closed or self-overlapping mesh blends in the right order
     """
 
     shader_name = "basic_effect"
@@ -186,6 +194,7 @@ class BasicEffect(Effect):
         self._back_material: Material | None = None
         self._cull = "none"
         self._blend = "opaque"
+        self._depth_sort = "object"
         self._cache: dict[str, Any] = {}
         self._last_state: tuple | None = None
         for k, v in kwargs.items():
@@ -318,6 +327,8 @@ class BasicEffect(Effect):
                    doc="'none' (default), 'back' or 'front': faces to remove (CCW is front, flipped when mirrored).")
     blend = _switch("_blend", lambda v: choice("blend", v, BLEND_MODES),
                     doc="'opaque' (default), 'alpha' (straight) or 'premultiplied' (XNA 4's AlphaBlend).")
+    depth_sort = _switch("_depth_sort", lambda v: choice("depth_sort", v, DEPTH_SORTS),
+                         doc="'object' (default) or 'triangles': also sort a blended draw's triangles back to front.")
     del _switch
 
     @property
@@ -541,7 +552,8 @@ class BasicEffect(Effect):
             key = ProgramKey.make(self.shader_name, defines, glsl_version)
         flat = bool(lit and defines["FLAT_SHADING"])
         prepared = PreparedDraw(key, tuple(attrs), u, flat, state, textures=textures, cull=self._cull,
-                                blend=self._blend, mirrored=bool(c.get("mirrored", False)),
+                                blend=self._blend, depth_sort=self._depth_sort,
+                                mirrored=bool(c.get("mirrored", False)),
                                 world_view=c["world_view"])
         self._cache.update(key=key, attributes=tuple(attrs), uniforms=u, flat=flat, defines=defines,
                            prepared=prepared)

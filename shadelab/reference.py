@@ -40,6 +40,7 @@ Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)
                 draws (blend "alpha" / "premultiplied") back to front by the view depth
                 of their mesh's bounding-box centre (stable), each fragment depth-tested
                 against the opaque depth, no depth writes, blended in triangle order
+                (depth_sort "triangles": centroids' view depth, farthest first, stable)
     shading     flat: the triangle's FIRST vertex lit with the float64 face normal
                 gouraud: lit per vertex, clamped to [0, 1] unless CLAMP_VERTEX_COLOR is 0
                 phong: lit per pixel with the interpolated normal, renormalised
@@ -128,6 +129,7 @@ __all__ = [
     "TEXTURE_FILTER_BITS",
     "texture_texels",
     "sample_texture",
+    "triangle_order",
     "sample_texture_mipmapped",
     "mip_chain",
     "fast_log2",
@@ -757,6 +759,17 @@ def to_half(x: ArrayLike) -> _F:
     over = np.abs(h.astype(np.float64)) > np.abs(a)
     h = np.where(over, np.nextafter(h, np.float16(0)), h)   # ... then one step back toward zero
     return h.astype(np.float64)
+
+
+def triangle_order(mesh: Mesh, effect: BasicEffect) -> NDArray[np.int64]:
+    """The order a ``depth_sort="triangles"`` blended draw draws its triangles in: farthest
+    first by the view depth ``-z`` of the centroid ``(p0 + p1 + p2) / 3`` transformed by
+    ``world @ view`` (float64), ties in index order."""
+    pos = mesh.positions.astype(np.float64)
+    centroid = pos[mesh.indices.astype(np.int64)].sum(axis=1) / 3.0
+    wv = np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64)
+    z = centroid @ wv[:3, 2] + wv[3, 2]
+    return np.argsort(z, kind="stable")        # most negative z (farthest) first
 
 
 def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
@@ -1463,7 +1476,13 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             t, p = t[ok], p[ok]
             if not len(t):
                 continue
-            srt = np.lexsort((t, p))                                # per pixel, in triangle order
+            if getattr(pairs[i][1], "depth_sort", "object") == "triangles":
+                # the draw's triangles back to front: each fragment ranked by its triangle's place
+                rank = np.empty(len(draws[i].tri), dtype=np.int64)
+                rank[triangle_order(*pairs[i])] = np.arange(len(draws[i].tri))
+                srt = np.lexsort((t, rank[tris.src[t] - offs[i]], p))
+            else:
+                srt = np.lexsort((t, p))                            # per pixel, in triangle order
             t, p = t[srt], p[srt]
             c, nn, P, B, g, d_of = fragment_colours(tris, front, t, p)
             start = np.ones(len(p), dtype=bool)

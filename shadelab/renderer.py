@@ -116,7 +116,8 @@ class _GpuMesh:
         self._mesh = weakref.ref(mesh)
         self.buffers: dict[str, moderngl.Buffer] = {}
         self.ibo = ctx.buffer(mesh.indices.tobytes()) if mesh.n_triangles else None
-        self.vaos: dict[tuple[int, tuple[str, ...]], moderngl.VertexArray] = {}
+        self.sorted_ibo: moderngl.Buffer | None = None  # depth_sort="triangles": rewritten every frame
+        self.vaos: dict[tuple[int, tuple[str, ...], bool], moderngl.VertexArray] = {}
         self.released = False
 
     def _buffer(self, attr: str) -> moderngl.Buffer:
@@ -146,8 +147,16 @@ class _GpuMesh:
             self.buffers[attr] = buf
         return buf
 
-    def vao(self, entry: _Program, attrs: tuple[str, ...]) -> moderngl.VertexArray:
-        k = (id(entry), attrs)
+    def write_sorted(self, order: np.ndarray) -> None:
+        """Fill the sorted index buffer with the triangles in ``order``."""
+        mesh = self._mesh()
+        assert mesh is not None and self.ibo is not None, "mesh buffers outlived their mesh"
+        if self.sorted_ibo is None:
+            self.sorted_ibo = self.ctx.buffer(reserve=self.ibo.size, dynamic=True)
+        self.sorted_ibo.write(np.ascontiguousarray(mesh.indices[order]).tobytes())
+
+    def vao(self, entry: _Program, attrs: tuple[str, ...], sorted_: bool = False) -> moderngl.VertexArray:
+        k = (id(entry), attrs, sorted_)
         vao = self.vaos.get(k)
         if vao is None:
             prog = entry.program
@@ -156,7 +165,8 @@ class _GpuMesh:
                 name, fmt = _ATTR[a]
                 if name in prog:
                     content.append((self._buffer(a), fmt, name))
-            vao = self.ctx.vertex_array(prog, content, self.ibo, mode=moderngl.TRIANGLES)
+            vao = self.ctx.vertex_array(prog, content, self.sorted_ibo if sorted_ else self.ibo,
+                                        mode=moderngl.TRIANGLES)
             self.vaos[k] = vao
         return vao
 
@@ -170,6 +180,8 @@ class _GpuMesh:
             b.release()
         if self.ibo is not None:
             self.ibo.release()
+        if self.sorted_ibo is not None:
+            self.sorted_ibo.release()
         self.vaos.clear()
         self.buffers.clear()
 
@@ -479,7 +491,11 @@ class Renderer:
                 for unit, tex in getattr(p, "textures", ()):
                     self._gpu_texture(tex).use(location=unit)
                 gm = self._gpu_mesh(m, p.flat)
-                gm.vao(entry, p.attributes).render()
+                by_triangle = (getattr(p, "blend", "opaque") != "opaque"
+                               and getattr(p, "depth_sort", "object") == "triangles" and m.n_triangles > 1)
+                if by_triangle:
+                    gm.write_sorted(_triangle_order(m, p.world_view))
+                gm.vao(entry, p.attributes, by_triangle).render()
         finally:
             if raster is not None and raster != ("none", False, "opaque"):
                 self._set_raster_state(tgt, "none", False, "opaque")
@@ -612,6 +628,18 @@ def _draw_order(prepared: list[tuple[Mesh, PreparedDraw]]) -> list[tuple[Mesh, P
 
         blended = sorted(blended, key=depth, reverse=True)  # farthest first; sorted() is stable
     return opaque + blended
+
+
+def _triangle_order(mesh: Mesh, world_view: Any) -> np.ndarray:
+    """A mesh's triangles back to front: by the view depth of their centroids, farthest first
+    (float64; ties in index order).  The flat copy keeps the triangle order, so one order fits both."""
+    c = mesh.positions.astype(np.float64)[mesh.indices].sum(axis=1) / 3.0
+    wv = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
+    depth = -(c @ wv[:3, 2] + wv[3, 2])
+    return np.argsort(-depth, kind="stable")
+
+
+_IDENTITY4 = np.eye(4)
 
 
 def _linear_depth(depth: np.ndarray, effect: Any, reversed_z: bool = False) -> np.ndarray:

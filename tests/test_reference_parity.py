@@ -534,3 +534,61 @@ def test_premultiplied_unorm8_texels(make_renderer, mode, dtype):
     f, ref = render_both(r, m, e, TILT_CAM, dtype)
     compare(f, ref, dtype, f"premultiplied-u1/{mode}/{dtype}", exclude=knife_edges(ref, m, tex),
             blended=mode != "opaque")
+
+
+# ============================================================================= per-triangle depth sort
+
+def two_panes() -> s.Mesh:
+    """One mesh of two parallel quads facing +Z: the NEAR one (z = 0.5, red) first in index order."""
+    q = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+    pos = np.r_[np.c_[q * 0.6, np.full(4, 0.5)], np.c_[q, np.full(4, -0.5)]]
+    col = np.r_[np.tile([1.0, 0.0, 0.0, 0.5], (4, 1)), np.tile([0.0, 0.0, 1.0, 0.5], (4, 1))]
+    return s.Mesh(pos, [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]], colors=col)
+
+
+@pytest.mark.parametrize("mode", ["alpha", "premultiplied"])
+def test_depth_sort_triangles_blends_a_self_overlapping_mesh_far_to_near(make_renderer, mode):
+    # closed form at the centre pixel over a black clear (alpha 0): far blue then near red is
+    # red*0.5 + (blue*0.5)*0.5; index order (near first) is the other way round
+    r = make_renderer((32, 32), dtype="f4")
+    cam = s.Camera(eye=(0.0, 0.0, 4.0))
+    e = s.BasicEffect(vertex_color_enabled=True, blend=mode)
+    as_given = r.render(two_panes(), e, camera=cam, clear_color=(0, 0, 0, 0)).rgba[16, 16]
+    e.depth_sort = "triangles"
+    sorted_ = r.render(two_panes(), e, camera=cam, clear_color=(0, 0, 0, 0)).rgba[16, 16]
+    np.testing.assert_allclose(sorted_, [0.5, 0.0, 0.25, 0.75], atol=1e-6)
+    np.testing.assert_allclose(as_given, [0.25, 0.0, 0.5, 0.75], atol=1e-6)
+    # from behind the order flips with the camera (re-sorted every frame): near is now blue
+    back = s.Camera(eye=(0.0, 0.0, -4.0))
+    np.testing.assert_allclose(r.render(two_panes(), e, camera=back, clear_color=(0, 0, 0, 0)).rgba[16, 16],
+                               [0.25, 0.0, 0.5, 0.75], atol=1e-6)
+
+
+@pytest.mark.parametrize("dtype", ["f4", "u1"])
+@pytest.mark.parametrize("shading", ["flat", "phong"])
+def test_depth_sorted_transparent_sphere(make_renderer, shading, dtype):
+    # a lit, two-sided, uncull'd glass sphere: its back half must blend before its front half
+    r = make_renderer(SIZE, dtype=dtype)
+    glass = s.uv_sphere(10, 20, radius=0.9)
+    e = s.BasicEffect(lighting_enabled=True, shading=shading, diffuse_color=(0.3, 0.6, 1.0), alpha=0.4,
+                      blend="alpha", two_sided=True, back_material=s.Material(diffuse_color=(1.0, 0.4, 0.2)),
+                      depth_sort="triangles")
+    e.enable_default_lighting()
+    floor = s.plane(3.0, 2)
+    e_floor = s.BasicEffect(lighting_enabled=True, diffuse_color=(0.6, 0.6, 0.5))
+    e_floor.world = s.rotation_x(-70.0) @ s.translation((0.0, -0.8, -0.5))
+    pairs = [(glass, e), (floor, e_floor)]
+    clear = (0.1, 0.2, 0.3, 0.4)
+    f = r.render(pairs, camera=SPHERE_CAM, clear_color=clear, with_depth=True)
+    ref = render_reference(pairs, size=SIZE, camera=SPHERE_CAM, clear_color=clear, dtype=dtype)
+    unsorted = e.copy()
+    unsorted.depth_sort = "object"
+    ref_index = render_reference([(glass, unsorted), (floor, e_floor)], size=SIZE, camera=SPHERE_CAM,
+                                 clear_color=clear, dtype=dtype)
+    assert np.abs(ref_index.rgba - ref.rgba).max() > 0.05      # the order shows
+    compare(f, ref, dtype, f"depth-sort/{shading}/{dtype}", power=16.0, blended=True)
+
+
+def test_depth_sort_is_validated():
+    with pytest.raises(s.InvalidArgumentError, match=r"depth_sort: expected one of 'object', 'triangles', got 'pixels'"):
+        s.BasicEffect(depth_sort="pixels")
