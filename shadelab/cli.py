@@ -195,6 +195,7 @@ def _render_scene(args: argparse.Namespace) -> int:
     if out.parent and not out.parent.exists():
         raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
     with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
+                     srgb=scene.srgb,
                      reversed_z=scene.camera.reversed_z) as r:
         frame = scene.render(r)
         _save(out, frame.save)

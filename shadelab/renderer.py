@@ -343,14 +343,17 @@ class Renderer:
     def size(self) -> tuple[int, int]:
         return self.target.size
 
-    def resize(self, size: tuple[int, int], samples: int | None = None, dtype: str | None = None) -> None:
-        """Replace the default target (only if something changed)."""
+    def resize(self, size: tuple[int, int], samples: int | None = None, dtype: str | None = None,
+               srgb: bool | None = None) -> None:
+        """Replace the default target (only if something changed); None keeps a setting."""
         samples = self.target.samples if samples is None else samples
         dtype = self.target.dtype if dtype is None else dtype
-        if tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype:
+        srgb = self.target.srgb if srgb is None else bool(srgb)
+        if (tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype
+                and srgb == self.target.srgb):
             return
         new = RenderTarget(self.context, cast("tuple[int, int]", tuple(size)), samples=samples, dtype=dtype,
-                           depth_dtype="f4" if self.reversed_z else "u3", srgb=self.target.srgb)
+                           depth_dtype="f4" if self.reversed_z else "u3", srgb=srgb)
         self.target.release()
         self.target = new
 

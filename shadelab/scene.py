@@ -43,6 +43,7 @@ from .errors import InvalidArgumentError, ShadelabError
 from .lights import DirectionalLight, Material, PointLight, SpotLight, _Versioned
 from .mesh import WEIGHTINGS, Mesh
 from .target import check_size
+from .texture import Texture
 from .transforms import rotation_x, rotation_y, rotation_z, scaling, translation
 
 __all__ = ["Scene", "SceneMesh", "Transform", "apply_overrides", "SCENE_FORMAT_VERSION", "PRIMITIVES",
@@ -62,7 +63,7 @@ PRIMITIVES: dict[str, Callable[..., Mesh]] = {
 }
 
 _DTYPES = ("u1", "f2", "f4")
-_SCENE_KEYS = ("version", "size", "samples", "dtype", "hdr", "background", "camera", "meshes")
+_SCENE_KEYS = ("version", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "meshes")
 _CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far", "aspect", "ortho_height", "reversed_z")
 _MESH_KEYS = ("name", "primitive", "params", "file", "positions", "indices", "normals", "colors", "texcoords",
               "compute_normals", "transform", "effect")
@@ -73,11 +74,13 @@ EFFECT_PROPERTIES = (
     "lighting_enabled", "prefer_per_pixel_lighting", "vertex_color_enabled", "shading", "specular_model",
     "local_viewer", "diffuse_color", "ambient_color", "emissive_color", "specular_color", "specular_power",
     "alpha", "ambient_light_color", "fog_enabled", "fog_mode", "fog_start", "fog_end", "fog_density",
-    "fog_color",
+    "fog_color", "texture_enabled", "two_sided", "cull", "blend", "depth_sort",
 )
 _EFFECT_LIGHT_KEYS = ("directional_light0", "directional_light1", "directional_light2", "point_lights",
                       "spot_lights")
-_EFFECT_KEYS = ("default_lighting", "material", *EFFECT_PROPERTIES, *_EFFECT_LIGHT_KEYS)
+_EFFECT_KEYS = ("default_lighting", "material", "back_material", "texture", *EFFECT_PROPERTIES,
+                *_EFFECT_LIGHT_KEYS)
+_TEXTURE_KEYS = ("file", "filter", "mipmaps", "wrap", "srgb", "premultiplied")
 _SET_BY_SCENE = {"world": "transform", "view": "camera", "projection": "camera"}
 _MATERIAL_KEYS = tuple(Material._fields)
 _LIGHT_CLASSES = {"directional": DirectionalLight, "point_lights": PointLight, "spot_lights": SpotLight}
@@ -231,8 +234,72 @@ def _light_to_dict(light: Any, default: Any, full: bool) -> dict[str, Any]:
     return out
 
 
-def effect_from_dict(d: Any, path: str = "effect") -> BasicEffect:
-    """Build a :class:`BasicEffect` from its scene-file table (see docs/SCENES.md)."""
+def _material_from_dict(d: Any, path: str) -> Material:
+    m = Material()
+    for k, v in _check_keys(path, d, _MATERIAL_KEYS).items():
+        try:
+            setattr(m, k, v)
+        except (InvalidArgumentError, TypeError, ValueError) as exc:
+            raise _reprefix(_join(path, k), exc) from None
+    return m
+
+
+_TEXTURE_CACHE: "OrderedDict[Any, Texture]" = OrderedDict()
+
+
+def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) -> Texture:
+    if isinstance(d, Texture):  # a scene's own in-memory form (Scene.with_overrides)
+        return d
+    t = _check_keys(path, d, _TEXTURE_KEYS)
+    f = t.get("file")
+    if not isinstance(f, str) or not f:
+        raise _err(_join(path, "file"), f"expected the path of an image file, got {f!r}")
+    p = Path(f)
+    if not p.is_absolute() and base_dir is not None:
+        p = Path(base_dir) / p
+    kw: dict[str, Any] = {k: (tuple(v) if k == "wrap" and isinstance(v, list) else v)
+                          for k, v in t.items() if k != "file"}
+    try:
+        st = p.stat()
+        key = (str(p.resolve()), st.st_mtime_ns, st.st_size, _frozen(kw))
+        tex = _TEXTURE_CACHE.get(key)
+        if tex is None:  # one Texture per file and sampler: a batch uploads it once per worker
+            tex = _TEXTURE_CACHE[key] = Texture(str(p), **kw)
+            while len(_TEXTURE_CACHE) > _MESH_CACHE_SIZE:
+                _TEXTURE_CACHE.popitem(last=False)
+        return tex
+    except (FileNotFoundError, NotADirectoryError):
+        raise _err(_join(path, "file"), f"no such file: {str(p)!r}") from None
+    except InvalidArgumentError as exc:
+        name = str(exc).split(":", 1)[0]
+        raise _reprefix(_join(path, name if name in _TEXTURE_KEYS else "file"), exc) from None
+
+
+def _texture_to_dict(t: Texture, base_dir: str | None, path: str) -> dict[str, Any]:
+    if t.path is None:
+        raise _err(path, "a texture made from an array or a Pillow image has no file form; "
+                         "save the image and use shadelab.Texture(path)")
+    f = t.path
+    if base_dir is not None:
+        try:
+            f = os.path.relpath(os.path.abspath(f), os.path.abspath(base_dir))
+        except ValueError:  # another drive (Windows)
+            pass
+    out: dict[str, Any] = {"file": f}
+    ref = Texture(np.zeros((1, 1, 4), np.uint8))
+    for k in ("filter", "mipmaps", "srgb", "premultiplied"):
+        if getattr(t, k) != getattr(ref, k):
+            out[k] = getattr(t, k)
+    if t.wrap != ref.wrap:
+        out["wrap"] = t.wrap[0] if t.wrap[0] == t.wrap[1] else list(t.wrap)
+    return out
+
+
+def effect_from_dict(d: Any, path: str = "effect", base_dir: str | os.PathLike | None = None) -> BasicEffect:
+    """Build a :class:`BasicEffect` from its scene-file table (see docs/SCENES.md).
+
+    ``base_dir``: the folder a relative ``texture.file`` is read from.
+    """
     d = _check_keys(path, d, _EFFECT_KEYS)
     e = BasicEffect()
     if "default_lighting" in d:
@@ -259,6 +326,12 @@ def effect_from_dict(d: Any, path: str = "effect") -> BasicEffect:
                 setattr(e, k, d[k])
             except (InvalidArgumentError, TypeError, ValueError) as exc:
                 raise _reprefix(_join(path, k), exc) from None
+    if "back_material" in d:
+        e.back_material = _material_from_dict(d["back_material"], _join(path, "back_material"))
+    if "texture" in d:
+        e.texture = _texture_from_dict(d["texture"], _join(path, "texture"), base_dir)
+    if e.texture_enabled and e.texture is None:
+        raise _err(_join(path, "texture_enabled"), "true but the effect has no texture; add a texture table")
     for i in range(3):
         k = f"directional_light{i}"
         if k in d:
@@ -277,11 +350,14 @@ def effect_from_dict(d: Any, path: str = "effect") -> BasicEffect:
     return e
 
 
-def effect_to_dict(e: BasicEffect, full: bool = False) -> dict[str, Any]:
+def effect_to_dict(e: BasicEffect, full: bool = False, base_dir: str | None = None,
+                   path: str = "effect", texture_objects: bool = False) -> dict[str, Any]:
     """The scene-file table of ``e``: only what differs from ``BasicEffect()`` unless ``full``.
 
     ``world``, ``view`` and ``projection`` are not part of it (a scene sets
-    them from the mesh's transform and the camera).
+    them from the mesh's transform and the camera).  A texture is written as its
+    file (relative to ``base_dir`` when given); one made from an array has no
+    file form (an error naming ``path``).
     """
     if not isinstance(e, BasicEffect):
         raise InvalidArgumentError(f"effect: only a BasicEffect has a file form, got {type(e).__name__}")
@@ -294,6 +370,13 @@ def effect_to_dict(e: BasicEffect, full: bool = False) -> dict[str, Any]:
         r = ref._shading if k == "shading" else getattr(ref, k)  # noqa: SLF001
         if full or v != r:
             out[k] = _plain(v)
+    if e.back_material is not None:
+        base = Material()
+        out["back_material"] = {k: _plain(getattr(e.back_material, k)) for k in _MATERIAL_KEYS
+                                if getattr(e.back_material, k) is not None
+                                and (full or getattr(e.back_material, k) != getattr(base, k))}
+    if e.texture is not None:
+        out["texture"] = e.texture if texture_objects else _texture_to_dict(e.texture, base_dir, _join(path, "texture"))
     for i in range(3):
         k = f"directional_light{i}"
         dl = _light_to_dict(getattr(e, k), getattr(ref, k), full)
@@ -431,7 +514,8 @@ class SceneMesh:
         w = self._weighting(mesh.has_normals)
         return mesh.compute_vertex_normals(w) if w else mesh
 
-    def to_dict(self, full: bool = False, arrays: str = "list") -> dict[str, Any]:
+    def to_dict(self, full: bool = False, arrays: str = "list", base_dir: str | None = None,
+                path: str = "mesh") -> dict[str, Any]:
         out: dict[str, Any] = {}
         if self.name is not None:
             out["name"] = self.name
@@ -450,11 +534,12 @@ class SceneMesh:
         if self.compute_normals is not None:
             out["compute_normals"] = self.compute_normals
         out["transform"] = self.transform.to_dict()
-        out["effect"] = effect_to_dict(self.effect, full=full)
+        out["effect"] = effect_to_dict(self.effect, full=full, base_dir=base_dir, path=_join(path, "effect"),
+                                       texture_objects=arrays == "numpy")
         return out
 
     @classmethod
-    def from_dict(cls, d: Any, path: str = "mesh") -> "SceneMesh":
+    def from_dict(cls, d: Any, path: str = "mesh", base_dir: str | os.PathLike | None = None) -> "SceneMesh":
         d = _check_keys(path, d, _MESH_KEYS)
         given = [k for k in ("primitive", "file") if k in d] + (["positions"] if "positions" in d else [])
         if len(given) != 1:
@@ -506,7 +591,7 @@ class SceneMesh:
                 if k in d:
                     raise _err(_join(path, k), "inline arrays need positions (and indices)")
         kw["transform"] = Transform.from_dict(d.get("transform", {}), _join(path, "transform"))
-        kw["effect"] = effect_from_dict(d.get("effect", {}), _join(path, "effect"))
+        kw["effect"] = effect_from_dict(d.get("effect", {}), _join(path, "effect"), base_dir)
         try:
             return cls(**kw)
         except InvalidArgumentError as exc:
@@ -563,6 +648,7 @@ class Scene:
     samples : MSAA samples (0 = none)
     dtype : "u1" (RGBA8), "f2" or "f4" (float targets)
     hdr : keep per-vertex lit colours above 1 in float targets
+    srgb : an sRGB output target (colour encoded with the sRGB transfer function)
     background : the clear colour (RGBA, linear); default opaque black
     base_dir : folder that relative mesh ``file`` paths are read from
         (the scene file's folder for :meth:`load`)
@@ -574,6 +660,7 @@ class Scene:
     samples: int = 0
     dtype: str = "u1"
     hdr: bool = False
+    srgb: bool = False
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     base_dir: str | None = field(default=None, compare=False)
 
@@ -593,8 +680,9 @@ class Scene:
             raise _err("dtype", f"expected one of {', '.join(map(repr, _DTYPES))}, got {self.dtype!r}")
         try:
             self.hdr = flag("hdr", self.hdr)
+            self.srgb = flag("srgb", self.srgb)
         except InvalidArgumentError as exc:
-            raise _reprefix("hdr", exc) from None
+            raise _reprefix(str(exc).split(":", 1)[0], exc) from None
         try:
             self.background = cast("tuple[float, float, float, float]",
                                    tuple(Color.from_any(self.background, argname="background")))
@@ -619,9 +707,11 @@ class Scene:
             "samples": self.samples,
             "dtype": self.dtype,
             "hdr": self.hdr,
+            "srgb": self.srgb,
             "background": [float(c) for c in self.background],
             "camera": _camera_to_dict(self.camera),
-            "meshes": [m.to_dict(full=full, arrays=arrays) for m in self.meshes],
+            "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]")
+                       for i, m in enumerate(self.meshes)],
         }
 
     @classmethod
@@ -643,11 +733,12 @@ class Scene:
             if d["dtype"] not in _DTYPES:
                 raise _err("dtype", f"expected one of {', '.join(map(repr, _DTYPES))}, got {d['dtype']!r}")
             kw["dtype"] = d["dtype"]
-        if "hdr" in d:
-            try:
-                kw["hdr"] = flag("hdr", d["hdr"])
-            except InvalidArgumentError as exc:
-                raise _reprefix("hdr", exc) from None
+        for k in ("hdr", "srgb"):
+            if k in d:
+                try:
+                    kw[k] = flag(k, d[k])
+                except InvalidArgumentError as exc:
+                    raise _reprefix(k, exc) from None
         if "background" in d:
             try:
                 kw["background"] = tuple(Color.from_any(d["background"], argname="background"))
@@ -658,7 +749,7 @@ class Scene:
         meshes = d.get("meshes", [])
         if not isinstance(meshes, (list, tuple)):
             raise _err("meshes", f"expected a list of tables ([[meshes]]), got {type(meshes).__name__}")
-        kw["meshes"] = [SceneMesh.from_dict(m, f"meshes[{i}]") for i, m in enumerate(meshes)]
+        kw["meshes"] = [SceneMesh.from_dict(m, f"meshes[{i}]", base_dir) for i, m in enumerate(meshes)]
         return cls(base_dir=None if base_dir is None else os.fspath(base_dir), **kw)
 
     @classmethod
@@ -744,10 +835,10 @@ class Scene:
 
         draws = self.draws()
         if renderer is None:
-            with Renderer(self.size, samples=self.samples, dtype=self.dtype, hdr=self.hdr,
+            with Renderer(self.size, samples=self.samples, dtype=self.dtype, hdr=self.hdr, srgb=self.srgb,
                           reversed_z=self.camera.reversed_z) as r:
                 return r.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth)
-        renderer.resize(self.size, self.samples, self.dtype)
+        renderer.resize(self.size, self.samples, self.dtype, self.srgb)
         old_hdr = renderer.hdr
         renderer.hdr = self.hdr
         try:

@@ -92,12 +92,13 @@ class Texture:
     :meth:`with_sampler` for the same pixels sampled differently.
     """
 
-    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_premultiplied", "_name", "__weakref__")
+    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_premultiplied", "_name", "_path", "__weakref__")
 
     def __init__(self, source: Any, *, filter: str = "linear", mipmaps: bool = False,
                  wrap: str | tuple[str, str] = "repeat", srgb: bool = False, premultiplied: bool = False,
                  name: str | None = None) -> None:
         arr = _image_array(source)
+        self._path = os.fspath(source) if isinstance(source, (str, os.PathLike)) else None
         if arr.ndim != 3 or arr.shape[2] not in (3, 4) or arr.shape[0] < 1 or arr.shape[1] < 1:
             raise InvalidArgumentError(f"source: expected an (H, W, 3) or (H, W, 4) image, got shape {arr.shape}")
         if arr.dtype == np.uint8:
@@ -187,6 +188,11 @@ class Texture:
         return self._srgb
 
     @property
+    def path(self) -> str | None:
+        """The image file the texels were read from (as given), or None (an array or a Pillow image)."""
+        return self._path
+
+    @property
     def premultiplied(self) -> bool:
         """Whether the texels hold premultiplied alpha (un-premultiplied after filtering)."""
         return self._premultiplied
@@ -196,9 +202,16 @@ class Texture:
         """The same pixels (shared, not copied) with other sampler settings."""
         t = Texture.__new__(Texture)
         t._data, t._srgb, t._premultiplied, t._name = self._data, self._srgb, self._premultiplied, self._name
+        t._path = self._path
         t._set_sampler(self._filter if filter is None else filter, self._mipmaps if mipmaps is None else mipmaps,
                        self._wrap if wrap is None else wrap)
         return t
+
+    def __copy__(self) -> "Texture":
+        return self  # immutable: a copy may share it (and its GL upload)
+
+    def __deepcopy__(self, memo: dict) -> "Texture":
+        return self
 
     def upload_rows(self) -> NDArray[Any]:
         """The texels in GL's row order (row 0 = bottom = v 0), C-contiguous."""

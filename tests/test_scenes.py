@@ -204,6 +204,19 @@ BAD = [
     ("background", [1, 2], "background: "),
     ("version", 2, "version: expected 1, got 2"),
     ("meshes", {"primitive": "cube"}, "meshes: expected a list of tables"),
+    ("meshes[0].effect.blend", "add", "meshes[0].effect.blend: expected one of 'opaque', 'alpha', 'premultiplied'"),
+    ("meshes[0].effect.cull", "both", "meshes[0].effect.cull: expected one of 'none', 'back', 'front'"),
+    ("meshes[0].effect.depth_sort", "pixels", "meshes[0].effect.depth_sort: expected one of 'object', 'triangles'"),
+    ("meshes[0].effect.two_sided", "yes", "meshes[0].effect.two_sided: expected True or False"),
+    ("meshes[0].effect.back_material", {"difuse_color": [1, 0, 0]},
+     "meshes[0].effect.back_material.difuse_color: unknown key; did you mean 'diffuse_color'?"),
+    ("meshes[0].effect.back_material", {"alpha": 2}, "meshes[0].effect.back_material.alpha: expected"),
+    ("meshes[0].effect.texture_enabled", True, "meshes[0].effect.texture_enabled: true but the effect has no texture"),
+    ("meshes[0].effect.texture", {"filter": "linear"}, "meshes[0].effect.texture.file: expected the path of an image file"),
+    ("meshes[0].effect.texture", {"file": "nowhere.png"}, "meshes[0].effect.texture.file: no such file"),
+    ("meshes[0].effect.texture", {"file": "x.png", "filtr": "nearest"},
+     "meshes[0].effect.texture.filtr: unknown key; did you mean 'filter'?"),
+    ("srgb", 1, "srgb: expected True or False, got 1"),
 ]
 
 
@@ -309,3 +322,87 @@ def test_overrides_index_into_tuples_inside_lists_without_touching_the_input():
     assert d == {"grid": [(0, 1), (2, 3)], "camera": {"eye": (0.0, 0.0, 4.0)}}  # a deep copy was changed
     with pytest.raises(sl.InvalidArgumentError, match=r"grid\[1\]\[0\]\[0\] indexes something that is not a list"):
         apply_overrides(d, {"grid[1][0][0]": 1})
+
+
+# ----------------------------------------------------------------------------- BasicEffect parity keys
+
+def _textured_scene_file(tmp_path) -> Path:
+    rng = np.random.default_rng(4)
+    Image.fromarray(rng.integers(0, 256, (8, 8, 4), dtype=np.uint8)).save(tmp_path / "tex.png")
+    (tmp_path / "parity.toml").write_text("""
+size = [48, 40]
+srgb = true
+background = [0.2, 0.2, 0.3, 1.0]
+[camera]
+eye = [0.4, 0.8, 3.0]
+[[meshes]]
+primitive = "plane"
+transform = { rotate = [-60, 0, 0] }
+[meshes.effect]
+texture_enabled = true
+texture = { file = "tex.png", filter = "nearest", wrap = ["clamp", "mirror"], mipmaps = true }
+two_sided = true
+lighting_enabled = true
+default_lighting = true
+back_material = { diffuse_color = [1.0, 0.3, 0.2] }
+[[meshes]]
+primitive = "uv_sphere"
+params = { radius = 0.5 }
+[meshes.effect]
+alpha = 0.5
+blend = "premultiplied"
+depth_sort = "triangles"
+cull = "none"
+""")
+    return tmp_path / "parity.toml"
+
+
+def test_textures_faces_blending_and_srgb_in_a_scene_file(tmp_path, gl_context):
+    s = sl.Scene.load(_textured_scene_file(tmp_path))
+    e0, e1 = s.meshes[0].effect, s.meshes[1].effect
+    assert s.srgb and e0.texture.path == str(tmp_path / "tex.png") and e0.texture.filter == "nearest"
+    assert e0.texture.wrap == ("clamp", "mirror") and e0.texture.mipmaps and e0.two_sided
+    assert e0.back_material.diffuse_color == (1.0, 0.3, 0.2)
+    assert (e1.blend, e1.depth_sort, e1.cull) == ("premultiplied", "triangles", "none")
+    # the same scene through the API
+    tex = sl.Texture(tmp_path / "tex.png", filter="nearest", wrap=("clamp", "mirror"), mipmaps=True)
+    a = sl.BasicEffect(texture_enabled=True, texture=tex, two_sided=True, lighting_enabled=True,
+                       back_material=sl.Material(diffuse_color=(1.0, 0.3, 0.2)))
+    a.enable_default_lighting()
+    a.world = sl.rotation_x(-60)
+    b = sl.BasicEffect(alpha=0.5, blend="premultiplied", depth_sort="triangles")
+    with sl.Renderer((48, 40), context=gl_context, srgb=True) as r:
+        want = r.render([(sl.plane(), a), (sl.uv_sphere(radius=0.5), b)], camera=sl.Camera(eye=(0.4, 0.8, 3.0)),
+                        clear_color=(0.2, 0.2, 0.3, 1.0)).rgba
+    with sl.Renderer((8, 8), context=gl_context) as r:
+        got = s.render(r).rgba
+        assert r.target.srgb                                     # resized into an sRGB target
+    assert np.array_equal(got, want)
+    # round trip: the texture file is written relative to the scene
+    d = s.to_dict()
+    assert d["srgb"] is True and d["meshes"][0]["effect"]["texture"] == {
+        "file": "tex.png", "filter": "nearest", "mipmaps": True, "wrap": ["clamp", "mirror"]}
+    again = sl.Scene.load(s.save(tmp_path / "again.toml"))
+    assert again.to_dict() == d
+    assert again.meshes[0].effect.texture is e0.texture           # one Texture per file and sampler
+
+
+def test_an_in_memory_texture_overrides_but_has_no_file_form(gl_context):
+    tex = sl.Texture(np.full((2, 2, 4), 200, np.uint8))
+    s = sl.Scene(meshes=[SceneMesh(primitive="plane", effect=sl.BasicEffect(texture_enabled=True, texture=tex))],
+                 camera=sl.Camera(eye=(0, 0, 3)), size=(16, 16))
+    t = s.with_overrides({"camera.eye": [0, 0, 2.5]})
+    assert t.meshes[0].effect.texture is tex and t.camera.eye == (0.0, 0.0, 2.5)
+    with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.effect\.texture: a texture made from an array"):
+        s.to_dict()
+
+
+def test_render_many_renders_a_textured_scene_file_in_its_workers(tmp_path, gl_context):
+    path = _textured_scene_file(tmp_path)
+    s = sl.Scene.load(path)
+    with sl.Renderer((8, 8), context=gl_context) as r:
+        want = s.render(r).rgba
+    results = list(sl.render_many([s, (s, {"background": [0.2, 0.2, 0.3, 1.0]})], workers=1))
+    assert all(res.error is None for res in results), [res.error for res in results]
+    assert all(np.array_equal(res.frame.rgba, want) for res in results)
+    assert not np.array_equal(want[0, 0], want[20, 24])            # not a blank frame
