@@ -37,7 +37,7 @@ def _scene_dict(**top):
 
 # ----------------------------------------------------------------------------- golden images
 
-@pytest.mark.parametrize("name", ["torus", "lights"])
+@pytest.mark.parametrize("name", ["torus", "lights", "glass"])
 def test_example_scenes_match_their_golden_images(name, gl_context, image_regression):
     scene = sl.Scene.load(EXAMPLES / f"{name}.toml")
     with sl.Renderer(scene.size, context=gl_context) as r:
@@ -52,8 +52,8 @@ def test_every_example_file_loads_and_round_trips():
     for f in files:
         s = sl.Scene.load(f)
         d = s.to_dict()
-        assert sl.Scene.loads(s.dumps("toml"), "toml").to_dict() == d, f
-        assert sl.Scene.loads(s.dumps("json"), "json").to_dict() == d, f
+        assert sl.Scene.loads(s.dumps("toml"), "toml", base_dir=f.parent).to_dict() == d, f
+        assert sl.Scene.loads(s.dumps("json"), "json", base_dir=f.parent).to_dict() == d, f
 
 
 # ----------------------------------------------------------------------------- round trips
@@ -406,3 +406,22 @@ def test_render_many_renders_a_textured_scene_file_in_its_workers(tmp_path, gl_c
     assert all(res.error is None for res in results), [res.error for res in results]
     assert all(np.array_equal(res.frame.rgba, want) for res in results)
     assert not np.array_equal(want[0, 0], want[20, 24])            # not a blank frame
+
+
+def test_the_glass_example_matches_the_reference(gl_context):
+    # mipmapped texture, two-sided lighting, a depth-sorted blended sphere: the float64 reference
+    from shadelab.compare import neighborhood_compare
+    from shadelab.reference import interior_mask, render_reference, to_uint8
+
+    scene = sl.Scene.load(EXAMPLES / "glass.toml")
+    with sl.Renderer(scene.size, context=gl_context) as r:
+        got = scene.render(r).rgba
+    ref = render_reference(scene.draws(), size=scene.size, camera=scene.camera, clear_color=scene.background,
+                           dtype=scene.dtype)
+    want = to_uint8(ref.rgba)
+    ids = ref.triangle_id if ref.layers is None else np.unique(ref.layers.reshape(-1, ref.layers.shape[2]), axis=0,
+                                                                return_inverse=True)[1].reshape(ref.triangle_id.shape)
+    inner = interior_mask(ids) & ref.coverage
+    assert inner.sum() > 0.5 * ref.coverage.sum()
+    assert np.abs(got.astype(int) - want.astype(int))[inner].max() <= 1
+    assert neighborhood_compare(got, want, threshold=2 / 255).passed
