@@ -32,7 +32,9 @@ of the same bytes), the cold ``shadelab render colorcube`` process, and
   readback = reused - draw only (finish per frame);
 * features, same 20k sphere, per frame: textured (64x64 checker
   ``shadelab.Texture``) vs untextured, two-sided vs one-sided, blended
-  (``blend="alpha"``, alpha 0.5) vs opaque, an sRGB target vs a linear one.
+  (``blend="alpha"``, alpha 0.5) vs opaque, an sRGB target vs a linear one,
+  the mipmapped texture vs the bilinear one, a blended draw with
+  ``depth_sort="triangles"`` (a per-frame argsort and index upload) vs by object.
 
 Prints markdown; writes JSON to bench/results/core-<timestamp>.json.
 """
@@ -357,6 +359,8 @@ def feature_costs(r, size, frames, warmup, rows, results):
     textured = effect(texture=tex, texture_enabled=True)
     two = effect(two_sided=True)
     blended = effect(blend="alpha", alpha=0.5)
+    mipmapped = effect(texture=tex.with_sampler(mipmaps=True), texture_enabled=True)
+    sorted_ = effect(blend="alpha", alpha=0.5, depth_sort="triangles")
     tag = f"{size[0]}x{size[1]}"
     srgb_t = RenderTarget(r.context, size, srgb=True)
     try:
@@ -368,7 +372,11 @@ def feature_costs(r, size, frames, warmup, rows, results):
                 ("blended", ("blend='alpha', alpha 0.5", lambda: r.render(mesh, blended, clear_color=CLEAR)),
                  ("opaque", lambda: r.render(mesh, base, clear_color=CLEAR))),
                 ("srgb target", ("sRGB target", lambda: r.render(mesh, base, clear_color=CLEAR, target=srgb_t)),
-                 ("linear target", lambda: r.render(mesh, base, clear_color=CLEAR)))):
+                 ("linear target", lambda: r.render(mesh, base, clear_color=CLEAR))),
+                ("mipmapped", ("textured, mipmapped (trilinear)", lambda: r.render(mesh, mipmapped, clear_color=CLEAR)),
+                 ("textured, bilinear", lambda: r.render(mesh, textured, clear_color=CLEAR))),
+                ("depth-sorted", ("blended, depth_sort='triangles'", lambda: r.render(mesh, sorted_, clear_color=CLEAR)),
+                 ("blended, depth_sort='object'", lambda: r.render(mesh, blended, clear_color=CLEAR)))):
             compare(f"feature {name} {tag}", dict((a, b)), frames, warmup, rows, results)
     finally:
         srgb_t.release()

@@ -765,11 +765,10 @@ def triangle_order(mesh: Mesh, effect: BasicEffect) -> NDArray[np.int64]:
     """The order a ``depth_sort="triangles"`` blended draw draws its triangles in: farthest
     first by the view depth ``-z`` of the centroid ``(p0 + p1 + p2) / 3`` transformed by
     ``world @ view`` (float64), ties in index order."""
-    pos = mesh.positions.astype(np.float64)
-    centroid = pos[mesh.indices.astype(np.int64)].sum(axis=1) / 3.0
     wv = np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64)
-    z = centroid @ wv[:3, 2] + wv[3, 2]
-    return np.argsort(z, kind="stable")        # most negative z (farthest) first
+    zv = mesh.positions.astype(np.float64) @ wv[:3, 2] + wv[3, 2]
+    z3 = zv[mesh.indices.astype(np.int64)].sum(axis=1)      # 3 z of the centroid (z is affine)
+    return np.argsort(z3, kind="stable")                     # most negative z (farthest) first
 
 
 def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:

@@ -636,10 +636,10 @@ def _draw_order(prepared: list[tuple[Mesh, PreparedDraw]]) -> list[tuple[Mesh, P
 def _triangle_order(mesh: Mesh, world_view: Any) -> np.ndarray:
     """A mesh's triangles back to front: by the view depth of their centroids, farthest first
     (float64; ties in index order).  The flat copy keeps the triangle order, so one order fits both."""
-    c = mesh.positions.astype(np.float64)[mesh.indices].sum(axis=1) / 3.0
     wv = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
-    depth = -(c @ wv[:3, 2] + wv[3, 2])
-    return np.argsort(-depth, kind="stable")
+    z = mesh.positions.astype(np.float64) @ wv[:3, 2] + wv[3, 2]   # each vertex's view z
+    zc = z[mesh.indices].sum(axis=1)                                # 3 x the centroid's view z
+    return np.argsort(zc, kind="stable")                            # most negative (farthest) first
 
 
 _IDENTITY4 = np.eye(4)
