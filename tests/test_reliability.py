@@ -59,6 +59,23 @@ def scenes():
     e = lit(shading="gouraud", diffuse_color=(0.7, 0.5, 0.3), specular_color=(1, 1, 1), world=scaling((1, 0.6, 0.8)))
     e.point_lights = [sl.PointLight(position=(2, 1.5, 3))]
     out["ellipsoid"] = (sl.icosphere(3), e, sl.Camera(eye=(0.5, 0.7, 4), fov_y=40))
+    # the parity features: premultiplied texels (the division by alpha, 0 where alpha is 0),
+    # two-sided lighting, blending with per-triangle sorting (one draw each: scenes are single draws)
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0.0, 1.0, (4, 4, 1))
+    a[0, 0] = 0.0
+    texels = np.concatenate([rng.uniform(0.0, 1.0, (4, 4, 3)) * a, a], axis=2).astype(np.float32)
+    e = sl.BasicEffect(texture_enabled=True, texture=sl.Texture(texels, filter="nearest", premultiplied=True),
+                       blend="premultiplied", alpha=0.8)
+    out["premultiplied_texels"] = (sl.plane(2.4), e, cam)
+    e = lit(shading="phong", two_sided=True, back_material=sl.Material(diffuse_color=(1.0, 0.4, 0.2)))
+    e.directional_light0.enabled = True
+    e.directional_light0.direction = (0.2, -0.3, -1.0)
+    e.world = sl.rotation_y(110.0)
+    out["two_sided_back"] = (sl.plane(2.0, 2), e, cam)
+    e = lit(shading="gouraud", diffuse_color=(0.3, 0.6, 1.0), alpha=0.4, blend="alpha", depth_sort="triangles")
+    e.directional_light0.enabled = True
+    out["depth_sorted_glass"] = (sphere, e, cam)
     return out
 
 def render_all(size=(32, 32)):
