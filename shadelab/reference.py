@@ -1804,8 +1804,17 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
         if defs["LIGHTING_ENABLED"]:
             N = safe_normalize(n_obj[win] @ nmat)
             m = effect_material(e)
-            rgb = shade(Pw, N, m, lighting_state(e, target))
+            state = lighting_state(e, target)
+            rgb = shade(Pw, N, m, state)
             c = np.concatenate([rgb, np.full((len(Pw), 1), m.alpha)], axis=1)
+            if defs["TWO_SIDED"]:
+                # a back face (its normal along the ray) is lit with -N and the back material
+                back = np.einsum("nc,nc->n", N, d_v[win]) > 0.0
+                if back.any():
+                    mb = effect_material(e, back=True)
+                    N[back] = -N[back]
+                    c[back] = np.concatenate([shade(Pw[back], N[back], mb, state),
+                                              np.full((int(back.sum()), 1), mb.alpha)], axis=1)
         else:
             N = safe_normalize(n_obj[win] @ nmat)
             mat = e.material
@@ -1834,7 +1843,10 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
     an s x s grid of rays per pixel for ``rgba`` (after the target's clamp,
     like an MSAA resolve) and fills ``coverage_fraction``; depth, normals and
     coverage stay those of the centre ray.  Analytic surfaces have no vertex
-    colours (the material is used as is).
+    colours (the material is used as is).  ``two_sided``: a hit whose exact
+    normal points along the ray (a back face) is lit with the flipped normal
+    and the back material, as the GPU does; culling, textures and blending are
+    not modelled here (:func:`render_reference` has them, on meshes).
     """
     W, H = _check_common(size, dtype)
     if isinstance(surface, AnalyticSurface):

@@ -910,3 +910,21 @@ def test_to_half_rounds_toward_zero_like_a_float16_target():
     out = blend_over(dst, src, "alpha", "f2")
     assert out[0, 0] == 1.0 and out[0, 1] == float(np.float16(0.65)) and out[0, 3] == 1.0
     assert blend_over(dst, src, "alpha", "f4")[0, 0] == 1 + 3 * 2.0 ** -12
+
+
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_analytic_plane_seen_from_behind_is_lit_as_the_gpu_lights_its_back(make_renderer, two_sided):
+    # the plane mesh is the exact plane: GPU (per pixel) and ray caster must agree on both sides
+    e = s.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=(0.4, 0.7, 0.9), two_sided=two_sided,
+                      back_material=s.Material(diffuse_color=(0.9, 0.4, 0.2), specular_power=5.0))
+    e.directional_light0.direction = (0.3, -0.4, 1.0)          # lights the back (+Z -> -Z side)
+    e.point_lights = [s.PointLight(position=(0.2, 0.3, -1.5), diffuse_color=(0.5, 0.5, 0.5))]
+    cam = s.Camera(eye=(0.4, 0.3, -3.0))                       # behind the plane (its normal is +Z)
+    r = make_renderer((48, 48), dtype="f4")
+    gpu = r.render(s.plane(2.0, 4), e, camera=cam, with_depth=True)
+    exact = render_analytic(analytic_plane((0, 0, 0), (0, 0, 1), (1.0, 1.0)), e, (48, 48), camera=cam)
+    inner = interior_mask(exact.coverage.astype(np.int64)) & (np.asarray(gpu.depth) < 1.0)
+    assert inner.sum() > 500
+    np.testing.assert_allclose(gpu.rgba[inner], exact.rgba[inner], rtol=2e-5, atol=2e-6)
+    lit_back = exact.rgba[inner][:, :3].max()
+    assert (lit_back > 0.3) == two_sided                      # one-sided: the back sees only unlit terms
