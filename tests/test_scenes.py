@@ -425,3 +425,12 @@ def test_the_glass_example_matches_the_reference(gl_context):
     assert inner.sum() > 0.5 * ref.coverage.sum()
     assert np.abs(got.astype(int) - want.astype(int))[inner].max() <= 1
     assert neighborhood_compare(got, want, threshold=2 / 255).passed
+
+
+def test_cli_renders_an_srgb_textured_scene_file_like_the_api(tmp_path, capsys, gl_context):
+    path = _textured_scene_file(tmp_path)
+    out = tmp_path / "p.png"
+    assert main(["render", str(path), "-o", str(out)]) == 0
+    with sl.Renderer((8, 8), context=gl_context) as r:
+        want = sl.Scene.load(path).render(r).rgba
+    assert np.array_equal(np.asarray(Image.open(out)), want)
