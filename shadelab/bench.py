@@ -1113,7 +1113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                             progress=not args.no_progress, backend=args.backend,
                             flip=False if args.no_flip else None)
     except ShadelabError as exc:
-        print(f"shadelab: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        print(f"shadelab: error: {(str(exc).splitlines() or [type(exc).__name__])[0]}", file=sys.stderr)
         return 2
     results["argv"] = list(sys.argv[1:] if argv is None else argv)
     if args.advise:

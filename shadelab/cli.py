@@ -49,6 +49,11 @@ def _sweep(text: str) -> tuple[str, list[float]]:
     return param.strip(), [float(v) for v in np.linspace(a, b, k)]
 
 
+def _first_line(exc: BaseException) -> str:
+    """An error's first line, or its type's name when it has no message (e.g. MemoryError())."""
+    return (str(exc).splitlines() or [type(exc).__name__])[0]
+
+
 def _save(path: Path, save) -> None:
     """Run ``save(path)``; a format Pillow cannot write (no suffix, .jpg for RGBA ...) is bad input."""
     import shadelab as sl
@@ -56,8 +61,7 @@ def _save(path: Path, save) -> None:
     try:
         save(path)
     except (ValueError, OSError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise sl.InvalidArgumentError(f"-o: cannot write {str(path)!r} (use .png or .npy): {msg}") from None
+        raise sl.InvalidArgumentError(f"-o: cannot write {str(path)!r} (use .png or .npy): {_first_line(exc)}") from None
 
 
 def _is_scene_file(name: str) -> bool:
@@ -126,7 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     except ShadelabError as exc:
-        print(f"shadelab: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        print(f"shadelab: error: {_first_line(exc)}", file=sys.stderr)
         return 2
 
 
@@ -277,7 +281,7 @@ def _render_many(args: argparse.Namespace) -> int:
         it, bar = _progress(results, len(jobs), not args.no_progress)
         for r in it:
             entry = {"index": r.index, **meta[r.index], "path": None if r.path is None else r.path.name,
-                     "error": None if r.error is None else str(r.error).splitlines()[0]}
+                     "error": None if r.error is None else _first_line(r.error)}
             manifest.append(entry)
             if r.error is not None:
                 failed += 1
@@ -328,7 +332,7 @@ def _turntable(args: argparse.Namespace) -> int:
         for r in it:
             if r.error is not None:
                 # the arguments were fine and rendering began: a failed frame is exit 1, as in render-many
-                print(f"shadelab: frame {r.index} failed: {str(r.error).splitlines()[0]}", file=sys.stderr)
+                print(f"shadelab: frame {r.index} failed: {_first_line(r.error)}", file=sys.stderr)
                 return 1
             frames.append(sl.to_uint8(r.frame.rgba)[..., :3])
     finally:
@@ -344,7 +348,7 @@ def _turntable(args: argparse.Namespace) -> int:
             iio.imwrite(out, stack, fps=args.fps)
     except Exception as exc:  # a missing video plugin, an unknown extension
         hint = " (video formats need ffmpeg: pip install 'shadelab[video]')" if out.suffix.lower() != ".gif" else ""
-        raise sl.ShadelabError(f"-o: could not write {str(out)!r}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}{hint}") from None
+        raise sl.ShadelabError(f"-o: could not write {str(out)!r}: {_first_line(exc)}{hint}") from None
     print(out)
     return 0
 

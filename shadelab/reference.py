@@ -606,9 +606,9 @@ def mip_chain(texture: Texture) -> list[Texture]:
     float32), sRGB texels decoded, filtered and encoded again (exact curve; llvmpipe's
     approximate one differs by up to a code).  Cached per texture.
     """
-    chain = _MIP_CHAINS.get(texture)
-    if chain is not None:
-        return chain
+    levels = _MIP_CHAINS.get(texture)         # levels 1.. only: the key must not be kept alive
+    if levels is not None:
+        return [texture, *levels]
     from .colorspace import linear_to_srgb
 
     chain = [texture]
@@ -628,7 +628,7 @@ def mip_chain(texture: Texture) -> list[Texture]:
             data = sample_texture(src, uv, None).astype(np.float32)
         cur = Texture(data.reshape(h, w, 4), filter=texture.filter, wrap=texture.wrap, srgb=texture.srgb)
         chain.append(cur)
-    _MIP_CHAINS[texture] = chain
+    _MIP_CHAINS[texture] = chain[1:]
     return chain
 
 

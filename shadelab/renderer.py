@@ -372,8 +372,9 @@ class Renderer:
 
     def _gpu_texture(self, texture: Texture) -> moderngl.Texture:
         def upload(t: Texture) -> moderngl.Texture:
+            gl = _upload_texture(self.ctx, t)
             self.texture_uploads += 1
-            return _upload_texture(self.ctx, t)
+            return gl
 
         return self._textures.get(texture, upload)
 

@@ -247,9 +247,36 @@ def _material_from_dict(d: Any, path: str) -> Material:
 _TEXTURE_CACHE: "OrderedDict[Any, Texture]" = OrderedDict()
 
 
+def _texture_table(t: Texture) -> dict[str, Any]:
+    """A texture in the table form overrides can index (``texture.filter`` ...), holding the object."""
+    return {"source": t, "filter": t.filter, "mipmaps": t.mipmaps, "wrap": list(t.wrap), "srgb": t.srgb,
+            "premultiplied": t.premultiplied}
+
+
+def _texture_from_source(src: Texture, d: Mapping[str, Any], path: str) -> Texture:
+    """``d`` (from :func:`_texture_table`, perhaps overridden) applied to the texture it holds."""
+    t = _check_keys(path, {k: v for k, v in d.items() if k != "source"}, _TEXTURE_KEYS[1:])
+    kw: dict[str, Any] = {k: (tuple(v) if k == "wrap" and isinstance(v, list) else v) for k, v in t.items()}
+    try:
+        if kw.get("srgb", src.srgb) == src.srgb and kw.get("premultiplied", src.premultiplied) == src.premultiplied:
+            wrap = kw.get("wrap", src.wrap)
+            pair = (wrap, wrap) if isinstance(wrap, str) else tuple(wrap) if isinstance(wrap, (tuple, list)) else None
+            same = (kw.get("filter", src.filter) == src.filter and kw.get("mipmaps", src.mipmaps) == src.mipmaps
+                    and pair == src.wrap)
+            return src if same else src.with_sampler(filter=kw.get("filter"), mipmaps=kw.get("mipmaps"),
+                                                     wrap=kw.get("wrap"))
+        return Texture(src.data, **{"filter": src.filter, "mipmaps": src.mipmaps, "wrap": src.wrap,
+                                    "srgb": src.srgb, "premultiplied": src.premultiplied, **kw})
+    except InvalidArgumentError as exc:
+        name = str(exc).split(":", 1)[0]
+        raise _reprefix(_join(path, name if name in _TEXTURE_KEYS else "source"), exc) from None
+
+
 def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) -> Texture:
     if isinstance(d, Texture):  # a scene's own in-memory form (Scene.with_overrides)
         return d
+    if isinstance(d, Mapping) and isinstance(d.get("source"), Texture):
+        return _texture_from_source(d["source"], d, path)
     t = _check_keys(path, d, _TEXTURE_KEYS)
     f = t.get("file")
     if not isinstance(f, str) or not f:
@@ -262,11 +289,15 @@ def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) ->
     try:
         st = p.stat()
         key = (str(p.resolve()), st.st_mtime_ns, st.st_size, _frozen(kw))
+        if not p.is_file():
+            raise _err(_join(path, "file"), f"not a file: {str(p)!r}")
         tex = _TEXTURE_CACHE.get(key)
-        if tex is None:  # one Texture per file and sampler: a batch uploads it once per worker
+        if tex is None:  # one Texture per file and sampler (a renderer uploads it once)
             tex = _TEXTURE_CACHE[key] = Texture(str(p), **kw)
             while len(_TEXTURE_CACHE) > _MESH_CACHE_SIZE:
                 _TEXTURE_CACHE.popitem(last=False)
+        else:
+            _TEXTURE_CACHE.move_to_end(key)
         return tex
     except (FileNotFoundError, NotADirectoryError):
         raise _err(_join(path, "file"), f"no such file: {str(p)!r}") from None
@@ -275,16 +306,19 @@ def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) ->
         raise _reprefix(_join(path, name if name in _TEXTURE_KEYS else "file"), exc) from None
 
 
+def _relative(f: str, folder: str) -> str:
+    """``f`` relative to ``folder`` (absolute where that is impossible, e.g. another drive)."""
+    try:
+        return os.path.relpath(os.path.abspath(f), os.path.abspath(folder))
+    except ValueError:
+        return os.path.abspath(f)
+
+
 def _texture_to_dict(t: Texture, base_dir: str | None, path: str) -> dict[str, Any]:
     if t.path is None:
         raise _err(path, "a texture made from an array or a Pillow image has no file form; "
                          "save the image and use shadelab.Texture(path)")
-    f = t.path
-    if base_dir is not None:
-        try:
-            f = os.path.relpath(os.path.abspath(f), os.path.abspath(base_dir))
-        except ValueError:  # another drive (Windows)
-            pass
+    f = t.path if base_dir is None else _relative(t.path, base_dir)
     out: dict[str, Any] = {"file": f}
     ref = Texture(np.zeros((1, 1, 4), np.uint8))
     for k in ("filter", "mipmaps", "srgb", "premultiplied"):
@@ -515,7 +549,9 @@ class SceneMesh:
         return mesh.compute_vertex_normals(w) if w else mesh
 
     def to_dict(self, full: bool = False, arrays: str = "list", base_dir: str | None = None,
-                path: str = "mesh") -> dict[str, Any]:
+                path: str = "mesh", rel_to: str | None = None) -> dict[str, Any]:
+        """The file form.  ``base_dir``: where a relative ``file`` is read from; ``rel_to``: the
+        folder file paths are written relative to (default: as given / ``base_dir``)."""
         out: dict[str, Any] = {}
         if self.name is not None:
             out["name"] = self.name
@@ -525,6 +561,8 @@ class SceneMesh:
                 out["params"] = _plain(self.params)
         elif self.file is not None:
             out["file"] = self.file
+            if rel_to is not None and not os.path.isabs(self.file):
+                out["file"] = _relative(os.path.join(base_dir or os.getcwd(), self.file), rel_to)
         else:
             m = cast(Mesh, self.mesh)  # the one source left
             for k, attr in (("positions", m.positions), ("indices", m.indices), ("normals", m.normals),
@@ -534,8 +572,8 @@ class SceneMesh:
         if self.compute_normals is not None:
             out["compute_normals"] = self.compute_normals
         out["transform"] = self.transform.to_dict()
-        out["effect"] = effect_to_dict(self.effect, full=full, base_dir=base_dir, path=_join(path, "effect"),
-                                       texture_objects=arrays == "numpy")
+        out["effect"] = effect_to_dict(self.effect, full=full, base_dir=base_dir if rel_to is None else rel_to,
+                                       path=_join(path, "effect"), texture_objects=arrays == "numpy")
         return out
 
     @classmethod
@@ -700,7 +738,7 @@ class Scene:
         """
         return self._to_dict(full=full)
 
-    def _to_dict(self, full: bool = False, arrays: str = "list") -> dict[str, Any]:
+    def _to_dict(self, full: bool = False, arrays: str = "list", rel_to: str | None = None) -> dict[str, Any]:
         return {
             "version": SCENE_FORMAT_VERSION,
             "size": list(self.size),
@@ -710,8 +748,8 @@ class Scene:
             "srgb": self.srgb,
             "background": [float(c) for c in self.background],
             "camera": _camera_to_dict(self.camera),
-            "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]")
-                       for i, m in enumerate(self.meshes)],
+            "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]",
+                                 rel_to=rel_to) for i, m in enumerate(self.meshes)],
         }
 
     @classmethod
@@ -785,18 +823,15 @@ class Scene:
         return cls.from_dict(d, base_dir=base_dir)
 
     def dumps(self, fmt: str = "toml") -> str:
-        """The scene as TOML or JSON text (what :meth:`save` writes)."""
-        d = self.to_dict()
-        if fmt == "json":
-            return json.dumps(d, indent=2) + "\n"
-        if fmt == "toml":
-            return dumps_toml(d)
-        raise InvalidArgumentError(f"fmt: expected 'toml' or 'json', got {fmt!r}")
+        """The scene as TOML or JSON text (file paths relative to its ``base_dir``)."""
+        return _dumps(self.to_dict(), fmt)
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the scene as ``.toml`` or ``.json`` (by suffix)."""
+        """Write the scene as ``.toml`` or ``.json`` (by suffix); mesh and texture files are
+        written relative to the folder it is saved in, so the saved file loads from there."""
         p = Path(path)
-        p.write_text(self.dumps(_format(p)), encoding="utf-8")
+        text = _dumps(self._to_dict(rel_to=str(p.parent.resolve())), _format(p))
+        p.write_text(text, encoding="utf-8")
         return p
 
     def copy(self) -> "Scene":
@@ -852,6 +887,14 @@ class Scene:
         return f"Scene({w}x{h}, dtype={self.dtype!r}, samples={self.samples}, meshes={names})"
 
 
+def _dumps(d: dict[str, Any], fmt: str) -> str:
+    if fmt == "json":
+        return json.dumps(d, indent=2) + "\n"
+    if fmt == "toml":
+        return dumps_toml(d)
+    raise InvalidArgumentError(f"fmt: expected 'toml' or 'json', got {fmt!r}")
+
+
 def _format(p: Path) -> str:
     s = p.suffix.lower()
     if s == ".toml":
@@ -905,6 +948,8 @@ def _set_path(d: Any, keys: list[str | int], value: Any, full: str) -> None:
                     cur[k] = {}
                 elif isinstance(cur[k], tuple):
                     cur[k] = list(cur[k])
+                elif isinstance(cur[k], Texture):
+                    cur[k] = _texture_table(cur[k])  # texture.filter, texture.mipmaps ... overridable
                 cur = cur[k]
 
 

@@ -20,6 +20,8 @@ filtering (an ``GL_SRGB8_ALPHA8`` texture), which is the correct order.
 from __future__ import annotations
 
 import os
+import uuid
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -92,13 +94,15 @@ class Texture:
     :meth:`with_sampler` for the same pixels sampled differently.
     """
 
-    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_premultiplied", "_name", "_path", "__weakref__")
+    __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_premultiplied", "_name", "_path", "_token",
+                 "__weakref__")
 
     def __init__(self, source: Any, *, filter: str = "linear", mipmaps: bool = False,
                  wrap: str | tuple[str, str] = "repeat", srgb: bool = False, premultiplied: bool = False,
                  name: str | None = None) -> None:
         arr = _image_array(source)
         self._path = os.fspath(source) if isinstance(source, (str, os.PathLike)) else None
+        self._token: str | None = None
         if arr.ndim != 3 or arr.shape[2] not in (3, 4) or arr.shape[0] < 1 or arr.shape[1] < 1:
             raise InvalidArgumentError(f"source: expected an (H, W, 3) or (H, W, 4) image, got shape {arr.shape}")
         if arr.dtype == np.uint8:
@@ -203,9 +207,22 @@ class Texture:
         t = Texture.__new__(Texture)
         t._data, t._srgb, t._premultiplied, t._name = self._data, self._srgb, self._premultiplied, self._name
         t._path = self._path
+        t._token = None
         t._set_sampler(self._filter if filter is None else filter, self._mipmaps if mipmaps is None else mipmaps,
                        self._wrap if wrap is None else wrap)
         return t
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickle with an identity: every copy of one Texture unpickled in a process is one object.
+
+        A batch sends its jobs to worker processes one by one; without this each job would
+        arrive with a new Texture and the worker's renderer would upload (and build the
+        mipmaps of) the same pixels again for every frame.
+        """
+        if self._token is None:
+            self._token = uuid.uuid4().hex
+        return (_unpickle, (self._token, self._data, self._filter, self._mipmaps, self._wrap, self._srgb,
+                            self._premultiplied, self._name, self._path))
 
     def __copy__(self) -> "Texture":
         return self  # immutable: a copy may share it (and its GL upload)
@@ -222,3 +239,25 @@ class Texture:
         return (f"Texture({label}{self.width}x{self.height} {self.dtype}, filter={self._filter!r}, "
                 f"mipmaps={self._mipmaps}, wrap={self._wrap!r}{', srgb=True' if self._srgb else ''}"
                 f"{', premultiplied=True' if self._premultiplied else ''})")
+
+
+#: Textures unpickled in this process, by token: the most recent ones held (a worker's jobs
+#: arrive one at a time, and the renderer's GL copy lives only as long as the Texture does).
+_UNPICKLED: "OrderedDict[str, Texture]" = OrderedDict()
+_UNPICKLED_KEEP = 16
+
+
+def _unpickle(token: str, data: NDArray[Any], filter: str, mipmaps: bool, wrap: tuple[str, str], srgb: bool,
+              premultiplied: bool, name: str | None, path: str | None) -> Texture:
+    t = _UNPICKLED.get(token)
+    if t is not None:
+        _UNPICKLED.move_to_end(token)
+        return t
+    t = Texture.__new__(Texture)
+    data.flags.writeable = False          # a fresh array from the pickle: immutable like the original
+    t._data, t._filter, t._mipmaps, t._wrap = data, filter, mipmaps, (str(wrap[0]), str(wrap[1]))
+    t._srgb, t._premultiplied, t._name, t._path, t._token = srgb, premultiplied, name, path, token
+    _UNPICKLED[token] = t
+    while len(_UNPICKLED) > _UNPICKLED_KEEP:
+        _UNPICKLED.popitem(last=False)
+    return t

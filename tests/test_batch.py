@@ -233,3 +233,21 @@ def test_turntable_writes_an_mp4_whose_frames_are_the_renders(tmp_path, gl_conte
     errs = np.array([[np.abs(v.astype(float) - q.astype(float)).mean() for q in renders] for v in video])
     assert np.all(np.diag(errs) < 6.0), np.diag(errs)
     assert np.all(np.argmin(errs, axis=1) == np.arange(8)), errs.round(1)
+
+
+def test_a_worker_uploads_a_scene_texture_once_across_its_jobs(gl_context):
+    # what a process worker sees: each job pickled on its own; the texture must not be re-uploaded
+    import pickle
+
+    import shadelab.batch as B
+
+    sc = sl.Scene.load(Path(__file__).resolve().parent.parent / "examples" / "glass.toml")
+    sc.size = (32, 24)
+    before = None
+    for i, job in enumerate(turntable_jobs(sc, 4)):
+        d, base = B._wire(job)
+        r = B._run_job(i, pickle.loads(pickle.dumps(d)), base, None, None, "egl")
+        assert r.error is None, r.error
+        uploads = B._renderer(False, "egl")[0].texture_uploads
+        before = uploads if before is None else before
+        assert uploads == before, f"job {i} uploaded the texture again"

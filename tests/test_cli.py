@@ -134,3 +134,19 @@ def test_turntable_closes_its_batch_when_a_frame_fails(tmp_path, capsys, monkeyp
     assert code == 1 and "frame 0 failed" in err and "no such file" in err
     assert not (tmp_path / "s.gif").exists()
     assert closed, "the pool of a failed turntable was left running"
+
+
+def test_a_failed_frame_whose_error_has_no_message_still_exits_1(tmp_path, capsys, monkeypatch):
+    import shadelab as sl
+    from shadelab.batch import Result
+
+    class Fake:
+        def __iter__(self):
+            yield Result(0, error=MemoryError())
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(sl, "render_many", lambda *a, **kw: Fake())
+    code = main(["turntable", str(TORUS), "-o", str(tmp_path / "s.gif"), "--frames", "2", "--no-progress"])
+    assert code == 1 and "frame 0 failed: MemoryError" in capsys.readouterr().err

@@ -434,3 +434,41 @@ def test_cli_renders_an_srgb_textured_scene_file_like_the_api(tmp_path, capsys, 
     with sl.Renderer((8, 8), context=gl_context) as r:
         want = sl.Scene.load(path).render(r).rgba
     assert np.array_equal(np.asarray(Image.open(out)), want)
+
+
+def test_texture_sampler_keys_can_be_overridden_and_keep_the_pixels(tmp_path):
+    s = sl.Scene.load(_textured_scene_file(tmp_path))
+    tex = s.meshes[0].effect.texture
+    t = s.with_overrides({"meshes[0].effect.texture.filter": "linear", "meshes[0].effect.texture.mipmaps": False})
+    got = t.meshes[0].effect.texture
+    assert (got.filter, got.mipmaps, got.wrap) == ("linear", False, ("clamp", "mirror"))
+    assert got.data is tex.data and got.path == tex.path              # the same pixels, resampled
+    assert s.with_overrides({"camera.eye[0]": 0.5}).meshes[0].effect.texture is tex   # untouched: the same object
+    p = s.with_overrides({"meshes[0].effect.texture.premultiplied": True}).meshes[0].effect.texture
+    assert p.premultiplied and np.array_equal(p.data, tex.data)
+    with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.effect\.texture\.filter: expected one of"):
+        s.with_overrides({"meshes[0].effect.texture.filter": "cubic"})
+
+
+def test_saving_elsewhere_rewrites_texture_and_mesh_paths_relative_to_the_new_file(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    s0 = sl.Scene.load(_textured_scene_file(src))
+    s0.meshes.append(SceneMesh(file="box.obj"))                   # relative to the scene's folder (src)
+    d = s0.to_dict()
+    assert d["meshes"][2]["file"] == "box.obj" and d["meshes"][0]["effect"]["texture"]["file"] == "tex.png"
+    out = tmp_path / "elsewhere" / "deep"
+    out.mkdir(parents=True)
+    saved = sl.Scene.load(s0.save(out / "copy.toml"))
+    assert saved.meshes[0].effect.texture.path == str((src / "tex.png").resolve())
+    e = saved.to_dict()
+    assert e["meshes"][0]["effect"]["texture"] == {**d["meshes"][0]["effect"]["texture"], "file": "../../src/tex.png"}
+    assert e["meshes"][2]["file"] == "../../src/box.obj"
+    assert (out / "../../src/box.obj").resolve() == (src / "box.obj").resolve()
+
+
+def test_a_texture_file_that_is_a_folder_is_named_as_such(tmp_path):
+    (tmp_path / "tex.png").mkdir()
+    d = _set(_scene_dict(), "meshes[0].effect.texture", {"file": "tex.png"})
+    with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.effect\.texture\.file: not a file: "):
+        sl.Scene.from_dict(d, base_dir=tmp_path)

@@ -354,3 +354,29 @@ def test_premultiplied_is_kept_by_with_sampler_and_shown_in_repr():
     e.texture = sl.Texture(texels())
     assert e.defines()["TEXTURE_PREMULTIPLIED"] == 0
     assert sl.BasicEffect(texture=t).defines()["TEXTURE_PREMULTIPLIED"] == 0   # texture_enabled is off
+
+
+def test_a_texture_pickled_twice_unpickles_as_one_object():
+    import pickle
+
+    t = sl.Texture(texels(), filter="nearest", premultiplied=True)
+    a, b = pickle.loads(pickle.dumps(t)), pickle.loads(pickle.dumps(t))
+    assert a is b and a is not t                         # one per process: uploaded once by a worker
+    assert np.array_equal(a.data, t.data) and not a.data.flags.writeable
+    assert (a.filter, a.premultiplied, a.wrap) == ("nearest", True, t.wrap)
+    other = pickle.loads(pickle.dumps(t.with_sampler(filter="linear")))
+    assert other is not a and other.filter == "linear"   # another sampler is another texture
+
+
+def test_the_reference_mip_chain_cache_does_not_keep_its_texture_alive():
+    import weakref
+
+    from shadelab.reference import mip_chain
+
+    t = sl.Texture(texels(8, 8), mipmaps=True)
+    assert [c.size for c in mip_chain(t)] == [(8, 8), (4, 4), (2, 2), (1, 1)]
+    assert mip_chain(t)[0] is t
+    ref = weakref.ref(t)
+    del t
+    gc.collect()
+    assert ref() is None
