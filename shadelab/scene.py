@@ -27,6 +27,7 @@ import json
 import math
 import os
 import re
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -254,19 +255,12 @@ def _texture_table(t: Texture) -> dict[str, Any]:
 
 
 def _texture_from_source(src: Texture, d: Mapping[str, Any], path: str) -> Texture:
-    """``d`` (from :func:`_texture_table`, perhaps overridden) applied to the texture it holds."""
+    """``d`` (from :func:`_texture_table`, perhaps overridden) applied to the texture it holds:
+    the same pixels, path and name (one derived texture per settings, see Texture.derived)."""
     t = _check_keys(path, {k: v for k, v in d.items() if k != "source"}, _TEXTURE_KEYS[1:])
     kw: dict[str, Any] = {k: (tuple(v) if k == "wrap" and isinstance(v, list) else v) for k, v in t.items()}
     try:
-        if kw.get("srgb", src.srgb) == src.srgb and kw.get("premultiplied", src.premultiplied) == src.premultiplied:
-            wrap = kw.get("wrap", src.wrap)
-            pair = (wrap, wrap) if isinstance(wrap, str) else tuple(wrap) if isinstance(wrap, (tuple, list)) else None
-            same = (kw.get("filter", src.filter) == src.filter and kw.get("mipmaps", src.mipmaps) == src.mipmaps
-                    and pair == src.wrap)
-            return src if same else src.with_sampler(filter=kw.get("filter"), mipmaps=kw.get("mipmaps"),
-                                                     wrap=kw.get("wrap"))
-        return Texture(src.data, **{"filter": src.filter, "mipmaps": src.mipmaps, "wrap": src.wrap,
-                                    "srgb": src.srgb, "premultiplied": src.premultiplied, **kw})
+        return src.derived(**kw)
     except InvalidArgumentError as exc:
         name = str(exc).split(":", 1)[0]
         raise _reprefix(_join(path, name if name in _TEXTURE_KEYS else "source"), exc) from None
@@ -276,7 +270,9 @@ def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) ->
     if isinstance(d, Texture):  # a scene's own in-memory form (Scene.with_overrides)
         return d
     if isinstance(d, Mapping) and isinstance(d.get("source"), Texture):
-        return _texture_from_source(d["source"], d, path)
+        if "file" not in d:
+            return _texture_from_source(d["source"], d, path)
+        d = {k: v for k, v in d.items() if k != "source"}   # an overridden file: read it
     t = _check_keys(path, d, _TEXTURE_KEYS)
     f = t.get("file")
     if not isinstance(f, str) or not f:
@@ -291,13 +287,17 @@ def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) ->
         key = (str(p.resolve()), st.st_mtime_ns, st.st_size, _frozen(kw))
         if not p.is_file():
             raise _err(_join(path, "file"), f"not a file: {str(p)!r}")
-        tex = _TEXTURE_CACHE.get(key)
-        if tex is None:  # one Texture per file and sampler (a renderer uploads it once)
-            tex = _TEXTURE_CACHE[key] = Texture(str(p), **kw)
+        with _CACHE_LOCK:
+            tex = _TEXTURE_CACHE.get(key)
+            if tex is not None:
+                _TEXTURE_CACHE.move_to_end(key)
+                return tex
+        tex = Texture(str(p), **kw)    # one Texture per file and sampler (a renderer uploads it once)
+        with _CACHE_LOCK:
+            tex = _TEXTURE_CACHE.setdefault(key, tex)
+            _TEXTURE_CACHE.move_to_end(key)
             while len(_TEXTURE_CACHE) > _MESH_CACHE_SIZE:
                 _TEXTURE_CACHE.popitem(last=False)
-        else:
-            _TEXTURE_CACHE.move_to_end(key)
         return tex
     except (FileNotFoundError, NotADirectoryError):
         raise _err(_join(path, "file"), f"no such file: {str(p)!r}") from None
@@ -430,15 +430,21 @@ _MESH_CACHE: "OrderedDict[Any, Mesh]" = OrderedDict()
 _MESH_CACHE_SIZE = 32
 
 
+_CACHE_LOCK = threading.RLock()   # scenes may be built on several threads (a thread-pool batch)
+
+
 def _cached(key: Any, build: Callable[[], Mesh]) -> Mesh:
-    m = _MESH_CACHE.get(key)
-    if m is None:
-        m = build()
-        _MESH_CACHE[key] = m
+    with _CACHE_LOCK:
+        m = _MESH_CACHE.get(key)
+        if m is not None:
+            _MESH_CACHE.move_to_end(key)
+            return m
+    m = build()                   # outside the lock: loading a large file must not block others
+    with _CACHE_LOCK:
+        m = _MESH_CACHE.setdefault(key, m)
+        _MESH_CACHE.move_to_end(key)
         while len(_MESH_CACHE) > _MESH_CACHE_SIZE:
             _MESH_CACHE.popitem(last=False)
-    else:
-        _MESH_CACHE.move_to_end(key)
     return m
 
 

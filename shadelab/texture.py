@@ -20,7 +20,9 @@ filtering (an ``GL_SRGB8_ALPHA8`` texture), which is the correct order.
 from __future__ import annotations
 
 import os
+import threading
 import uuid
+import weakref
 from collections import OrderedDict
 from typing import Any
 
@@ -57,6 +59,19 @@ def _image_array(source: Any) -> NDArray[Any]:
         return np.asarray(source)
     except (TypeError, ValueError) as exc:
         raise InvalidArgumentError(f"source: could not convert to an array ({exc})") from None
+
+
+def _check_flags(data: NDArray[Any], srgb: Any, premultiplied: Any) -> None:
+    if not isinstance(srgb, (bool, np.bool_)):
+        raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
+    if srgb and data.dtype != np.uint8:
+        raise InvalidArgumentError("srgb: sRGB decoding applies to uint8 texels; give float texels in linear space")
+    if not isinstance(premultiplied, (bool, np.bool_)):
+        raise InvalidArgumentError(f"premultiplied: expected True or False, got {premultiplied!r}")
+    if premultiplied and srgb:
+        raise InvalidArgumentError(
+            "premultiplied: a premultiplied texture cannot also be srgb=True (GL decodes each byte, and the "
+            "decode of a*c is not a times the decode of c); premultiply in linear space and give srgb=False")
 
 
 class Texture:
@@ -119,16 +134,7 @@ class Texture:
             data = np.concatenate([data, one], axis=2)
         data = np.array(data, order="C", copy=True)
         data.flags.writeable = False
-        if not isinstance(srgb, (bool, np.bool_)):
-            raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
-        if srgb and data.dtype != np.uint8:
-            raise InvalidArgumentError("srgb: sRGB decoding applies to uint8 texels; give float texels in linear space")
-        if not isinstance(premultiplied, (bool, np.bool_)):
-            raise InvalidArgumentError(f"premultiplied: expected True or False, got {premultiplied!r}")
-        if premultiplied and srgb:
-            raise InvalidArgumentError(
-                "premultiplied: a premultiplied texture cannot also be srgb=True (GL decodes each byte, and the "
-                "decode of a*c is not a times the decode of c); premultiply in linear space and give srgb=False")
+        _check_flags(data, srgb, premultiplied)
         if name is not None and not isinstance(name, str):
             raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
         self._data = data
@@ -203,14 +209,33 @@ class Texture:
 
     def with_sampler(self, *, filter: str | None = None, mipmaps: bool | None = None,
                      wrap: str | tuple[str, str] | None = None) -> "Texture":
-        """The same pixels (shared, not copied) with other sampler settings."""
+        """The same pixels (shared, not copied) with other sampler settings.
+
+        One texture per source and settings: asking twice gives the same object (so a
+        renderer uploads it once), and asking for the texture's own settings gives itself.
+        A derived texture is kept as long as its source is (its GL copy too).
+        """
+        return self.derived(filter=filter, mipmaps=mipmaps, wrap=wrap)
+
+    def derived(self, *, filter: str | None = None, mipmaps: bool | None = None,
+                wrap: str | tuple[str, str] | None = None, srgb: bool | None = None,
+                premultiplied: bool | None = None) -> "Texture":
+        """:meth:`with_sampler` that may also change how the bytes are read (``srgb``,
+        ``premultiplied``); the pixels, ``path`` and ``name`` are kept."""
         t = Texture.__new__(Texture)
-        t._data, t._srgb, t._premultiplied, t._name = self._data, self._srgb, self._premultiplied, self._name
-        t._path = self._path
-        t._token = None
+        t._data, t._name, t._path, t._token = self._data, self._name, self._path, None
+        t._srgb = self._srgb if srgb is None else srgb
+        t._premultiplied = self._premultiplied if premultiplied is None else premultiplied
+        _check_flags(t._data, t._srgb, t._premultiplied)
+        t._srgb, t._premultiplied = bool(t._srgb), bool(t._premultiplied)
         t._set_sampler(self._filter if filter is None else filter, self._mipmaps if mipmaps is None else mipmaps,
                        self._wrap if wrap is None else wrap)
-        return t
+        key = (t._filter, t._mipmaps, t._wrap, t._srgb, t._premultiplied)
+        if key == (self._filter, self._mipmaps, self._wrap, self._srgb, self._premultiplied):
+            return self
+        with _LOCK:
+            memo = _DERIVED.setdefault(self, {})
+            return memo.setdefault(key, t)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle with an identity: every copy of one Texture unpickled in a process is one object.
@@ -241,6 +266,9 @@ class Texture:
                 f"{', premultiplied=True' if self._premultiplied else ''})")
 
 
+_LOCK = threading.Lock()
+#: Textures derived from a texture (with_sampler / derived), per source and settings.
+_DERIVED: "weakref.WeakKeyDictionary[Texture, dict[tuple[Any, ...], Texture]]" = weakref.WeakKeyDictionary()
 #: Textures unpickled in this process, by token: the most recent ones held (a worker's jobs
 #: arrive one at a time, and the renderer's GL copy lives only as long as the Texture does).
 _UNPICKLED: "OrderedDict[str, Texture]" = OrderedDict()
@@ -249,10 +277,16 @@ _UNPICKLED_KEEP = 16
 
 def _unpickle(token: str, data: NDArray[Any], filter: str, mipmaps: bool, wrap: tuple[str, str], srgb: bool,
               premultiplied: bool, name: str | None, path: str | None) -> Texture:
-    t = _UNPICKLED.get(token)
-    if t is not None:
-        _UNPICKLED.move_to_end(token)
-        return t
+    with _LOCK:
+        t = _UNPICKLED.get(token)
+        if t is not None:
+            _UNPICKLED.move_to_end(token)
+            return t
+        return _unpickle_new(token, data, filter, mipmaps, wrap, srgb, premultiplied, name, path)
+
+
+def _unpickle_new(token: str, data: NDArray[Any], filter: str, mipmaps: bool, wrap: tuple[str, str], srgb: bool,
+                  premultiplied: bool, name: str | None, path: str | None) -> Texture:
     t = Texture.__new__(Texture)
     data.flags.writeable = False          # a fresh array from the pickle: immutable like the original
     t._data, t._filter, t._mipmaps, t._wrap = data, filter, mipmaps, (str(wrap[0]), str(wrap[1]))

@@ -244,8 +244,9 @@ def test_a_worker_uploads_a_scene_texture_once_across_its_jobs(gl_context):
     sc = sl.Scene.load(Path(__file__).resolve().parent.parent / "examples" / "glass.toml")
     sc.size = (32, 24)
     before = None
-    for i, job in enumerate(turntable_jobs(sc, 4)):
-        d, base = B._wire(job)
+    for i, (scene, ov) in enumerate(turntable_jobs(sc, 4)):
+        # with a sampler override too: the derived texture is one object per source and settings
+        d, base = B._wire((scene, {**ov, "meshes[0].effect.texture.filter": "nearest"}))
         r = B._run_job(i, pickle.loads(pickle.dumps(d)), base, None, None, "egl")
         assert r.error is None, r.error
         uploads = B._renderer(False, "egl")[0].texture_uploads

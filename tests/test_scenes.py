@@ -445,7 +445,10 @@ def test_texture_sampler_keys_can_be_overridden_and_keep_the_pixels(tmp_path):
     assert got.data is tex.data and got.path == tex.path              # the same pixels, resampled
     assert s.with_overrides({"camera.eye[0]": 0.5}).meshes[0].effect.texture is tex   # untouched: the same object
     p = s.with_overrides({"meshes[0].effect.texture.premultiplied": True}).meshes[0].effect.texture
-    assert p.premultiplied and np.array_equal(p.data, tex.data)
+    assert p.premultiplied and p.data is tex.data and p.path == tex.path   # still saveable: it has its file
+    assert s.with_overrides({"meshes[0].effect.texture.premultiplied": True}).meshes[0].effect.texture is p
+    f = s.with_overrides({"meshes[0].effect.texture.file": "tex.png"}).meshes[0].effect.texture
+    assert f.path == tex.path and f.filter == tex.filter                    # a file override reads that file
     with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.effect\.texture\.filter: expected one of"):
         s.with_overrides({"meshes[0].effect.texture.filter": "cubic"})
 

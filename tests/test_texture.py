@@ -217,11 +217,16 @@ def test_texture_uploads_once_per_context_and_is_freed_with_the_texture(renderer
     assert renderer.texture_uploads == 2
     del e2
     gc.collect()
-    assert renderer.n_cached_textures == 1
+    assert renderer.n_cached_textures == 2                    # a derived texture lives as long as its source
+    renderer.render(quad(), unlit(tex.with_sampler(filter="nearest")))
+    assert renderer.texture_uploads == 2                      # ... so asking again is not another upload
     renderer.forget(tex)
-    assert renderer.n_cached_textures == 0
+    assert renderer.n_cached_textures == 1
     renderer.render(quad(), e)
     assert renderer.texture_uploads == 3
+    del e, tex
+    gc.collect()
+    assert renderer.n_cached_textures == 0                    # the source gone, both GL textures are freed
 
 
 # --------------------------------------------------------------------------
@@ -380,3 +385,42 @@ def test_the_reference_mip_chain_cache_does_not_keep_its_texture_alive():
     del t
     gc.collect()
     assert ref() is None
+
+
+def test_derived_textures_are_one_object_per_source_and_settings():
+    t = sl.Texture(texels(), filter="nearest")
+    assert t.with_sampler(filter="nearest") is t                    # its own settings: itself
+    a = t.with_sampler(filter="linear", wrap="clamp")
+    assert t.with_sampler(wrap="clamp", filter="linear") is a and a.data is t.data
+    p = t.derived(premultiplied=True)
+    assert p.premultiplied and p is t.derived(premultiplied=True) and p.filter == "nearest"
+    with pytest.raises(InvalidArgumentError, match=r"^srgb: sRGB decoding applies to uint8 texels"):
+        sl.Texture(texels(dtype=np.float32)).derived(srgb=True)
+
+
+def test_unpickling_textures_on_many_threads_is_safe():
+    import pickle
+    import sys
+    import threading
+
+    blobs = [pickle.dumps(sl.Texture(np.full((1, 1, 4), i, np.uint8))) for i in range(40)]
+    errors = []
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        def work(seed):
+            rng = np.random.default_rng(seed)
+            try:
+                for _ in range(3000):
+                    pickle.loads(blobs[rng.integers(40)])
+            except Exception as exc:  # the LRU of unpickled textures raced
+                errors.append(repr(exc))
+
+        threads = [threading.Thread(target=work, args=(k,)) for k in range(6)]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert not errors, errors[:3]
