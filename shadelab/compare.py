@@ -174,6 +174,8 @@ def _as_raw(x: object, argname: str = "image") -> _Loaded:
         )
     if arr.shape[0] == 0 or arr.shape[1] == 0:
         raise InvalidArgumentError(f"{argname}: empty image of shape {arr.shape}")
+    if not arr.dtype.isnative:  # e.g. a big-endian uint16 or float .npy: the same values, native order
+        arr = arr.astype(arr.dtype.newbyteorder("="))
     kind = arr.dtype.kind
     if arr.dtype == np.uint8:
         return _Loaded((arr, 255.0))
@@ -461,7 +463,15 @@ def _as_label_image(x: object, argname: str) -> NDArray:
         arr = arr[:, :, None]
     if arr.ndim != 3 or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise InvalidArgumentError(f"{argname}: expected a non-empty (H, W) or (H, W, C) array; got shape {arr.shape}")
+    _no_nan(arr, argname)
     return arr
+
+
+def _no_nan(arr: NDArray, argname: str) -> None:
+    """A label or coverage image with NaN has no answer (NaN differs from itself): refuse it."""
+    if arr.dtype.kind in "fc" and np.isnan(arr).any():
+        raise InvalidArgumentError(
+            f"{argname}: expected labels or coverage without NaN; got {int(np.isnan(arr).sum())} NaN value(s)")
 
 
 def edge_mask(coverage_or_id_image: object) -> NDArray[np.bool_]:
@@ -492,6 +502,7 @@ def interior_mask(coverage: object) -> NDArray[np.bool_]:
         arr = arr[:, :, 0]
     if arr.ndim != 2 or arr.size == 0:
         raise InvalidArgumentError(f"coverage: expected a non-empty (H, W) array; got shape {arr.shape}")
+    _no_nan(arr, "coverage")
     covered = arr != 0
     return covered & ~edge_mask(covered)
 

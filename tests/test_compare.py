@@ -557,3 +557,24 @@ def test_cli_subprocess(pngs, tmp_path):
     bad = subprocess.run([sys.executable, "-m", "shadelab.compare", pngs["a"], str(tmp_path / "x.png")],
                          capture_output=True, text=True, env=env, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("dtype", [">u2", ">f4", ">f8"])
+def test_big_endian_arrays_compare_as_their_values(tmp_path, dtype):
+    rng = np.random.default_rng(3)
+    vals = rng.integers(0, 65535, (8, 8, 4)) if dtype == ">u2" else rng.random((8, 8, 4))
+    be, le = vals.astype(dtype), vals.astype(dtype.replace(">", "<"))
+    np.save(tmp_path / "be.npy", be)
+    np.save(tmp_path / "le.npy", le)
+    assert cmp.max_abs(tmp_path / "be.npy", tmp_path / "le.npy") == 0.0
+    assert cmp.max_abs(be, le) == 0.0
+    assert np.array_equal(cmp.load_image(be), cmp.load_image(le))
+
+
+def test_masks_refuse_nan_labels():
+    lab = np.zeros((4, 4), np.float32)
+    lab[1, 2] = np.nan
+    with pytest.raises(InvalidArgumentError, match=r"^coverage_or_id_image: expected labels or coverage without NaN; got 1 NaN"):
+        cmp.edge_mask(lab)
+    with pytest.raises(InvalidArgumentError, match=r"^coverage: expected labels or coverage without NaN; got 1 NaN"):
+        cmp.interior_mask(lab)
