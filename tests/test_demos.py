@@ -2,8 +2,9 @@
 
 Baselines live in ``tests/baseline_images/test_demos/`` with a sidecar naming
 the renderer that made them; on that renderer (llvmpipe) the compare is
-exact.  Each was looked at by a person when added, and the colour cube is also
-held to the independent float64 reference in ``tests/test_reference.py``.
+exact.  Each was looked at by a person when added, and every frame of every
+demo is also held to the independent float64 reference here (interior pixels
+within 1 LSB, edges through the 3x3 neighbourhood compare at 2/255).
 """
 
 import pytest
@@ -26,6 +27,48 @@ def test_demo_matches_its_golden_image(name, demo_renderer, image_regression, gl
     img = render_demo(name, demo_renderer)
     assert img.shape[0] in (SIZE[1], SIZE[1] + 8)  # one frame, or a montage of panels
     image_regression.check(img, f"demo_{name}", renderer=gl_context.info)
+
+
+class _Recorder:
+    """A Renderer stand-in that renders and records every call (draws, camera, clear colour, frame)."""
+
+    def __init__(self, renderer):
+        self.renderer, self.calls = renderer, []
+
+    def __getattr__(self, name):
+        return getattr(self.renderer, name)
+
+    def render(self, mesh, effect=None, **kw):
+        frame = self.renderer.render(mesh, effect, **kw)
+        self.calls.append((mesh if effect is None else [(mesh, effect)], kw, frame))
+        return frame
+
+
+@pytest.mark.parametrize("name", sorted(list_demos()))
+def test_every_frame_of_every_demo_matches_the_float64_reference(name, demo_renderer):
+    # the golden images are also checked by the independent reference: every frame a demo
+    # renders, re-rendered by shadelab.reference from the same draws, camera and clear colour
+    import numpy as np
+
+    from shadelab.compare import neighborhood_compare
+    from shadelab.reference import interior_mask, render_reference, to_uint8
+
+    rec = _Recorder(demo_renderer)
+    render_demo(name, rec)
+    assert rec.calls
+    for i, (pairs, kw, frame) in enumerate(rec.calls):
+        ref = render_reference(pairs, size=SIZE, camera=kw.get("camera"), clear_color=kw.get("clear_color", (0, 0, 0, 0)),
+                               dtype=demo_renderer.target.dtype)
+        want = to_uint8(ref.rgba)
+        if ref.layers is None:
+            ids = ref.triangle_id
+        else:  # blended: pixels that saw the same sequence of triangles
+            ids = np.unique(ref.layers.reshape(-1, ref.layers.shape[2]), axis=0,
+                            return_inverse=True)[1].reshape(ref.triangle_id.shape)
+        inner = interior_mask(ids) & ref.coverage         # (few on dense meshes at this size)
+        assert np.abs(frame.rgba.astype(int) - want.astype(int))[inner].max(initial=0) <= 1, f"{name} frame {i}"
+        assert neighborhood_compare(frame.rgba, want, threshold=2 / 255).passed, f"{name} frame {i}"
+        assert ref.coverage.any() and not np.array_equal(want, np.broadcast_to(want[0, 0], want.shape))
 
 
 def test_colour_cube_golden(demo_renderer, image_regression, gl_context):
