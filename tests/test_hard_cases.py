@@ -566,3 +566,27 @@ def test_default_mode_warns_past_depth_ratio():
         sl.Camera(near=0.1, far=1e5, reversed_z=True).projection_for(1.0)
     with pytest.warns(RuntimeWarning, match="reversed_z"):
         sl.Camera(near=0.1, far=0.1 * DEPTH_RATIO_WARN * 1.5).projection_for(1.0)
+
+
+@pytest.mark.parametrize("filter", ["nearest", "linear"])
+@pytest.mark.parametrize("blend", ["opaque", "alpha", "premultiplied"])
+def test_premultiplied_texels_with_alpha_zero_give_no_colour_and_no_nan(f4, filter, blend):
+    # alpha 0 texels -- a valid one (colour 0) and an invalid one (colour > 0, "additive") -- must not divide by 0
+    tex = np.zeros((2, 2, 4), np.float32)
+    tex[0, 0] = (0.5, 0.25, 0.1, 0.5)         # premultiplied (1, 0.5, 0.2) at alpha 0.5
+    tex[0, 1] = (0.0, 0.0, 0.0, 0.0)
+    tex[1, 0] = (0.7, 0.2, 0.1, 0.0)          # colour without coverage: dropped
+    tex[1, 1] = (0.3, 0.3, 0.3, 0.3)
+    e = sl.BasicEffect(texture_enabled=True, blend=blend,
+                       texture=sl.Texture(tex, filter=filter, premultiplied=True, wrap="clamp"))
+    f = render(f4, sl.plane(2.5), e, ortho(1.25), clear_color=(0.0, 0.0, 0.0, 0.0))
+    assert n_nonfinite(f) == 0
+    px = f.rgba
+    h, w = px.shape[:2]
+    if filter == "nearest":
+        if blend == "opaque":                      # the straight colour: rgb / a, and 0 where a = 0
+            np.testing.assert_allclose(px[h // 4, w // 4], (1.0, 0.5, 0.2, 0.5), atol=1e-6)
+            np.testing.assert_allclose(px[3 * h // 4, w // 4], (0.0, 0.0, 0.0, 0.0), atol=0)
+        else:                                      # over a transparent black clear: the texel as stored
+            np.testing.assert_allclose(px[h // 4, w // 4], (0.5, 0.25, 0.1, 0.5), atol=1e-6)
+            np.testing.assert_allclose(px[3 * h // 4, w // 4], (0.0, 0.0, 0.0, 0.0), atol=0)
