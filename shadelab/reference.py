@@ -129,6 +129,7 @@ __all__ = [
     "TEXTURE_FILTER_BITS",
     "texture_texels",
     "sample_texture",
+    "MSAA4_POSITIONS",
     "triangle_order",
     "sample_texture_mipmapped",
     "mip_chain",
@@ -1063,11 +1064,14 @@ def _edge_owner(dx: _F, dy: _F) -> NDArray[np.bool_]:
     return (dy < 0.0) | ((dy == 0.0) & (dx > 0.0))
 
 
-def _fragments(tris: _Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixels: int = 1 << 21):
+def _fragments(tris: _Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixels: int = 1 << 21,
+               offset: tuple[float, float] = (0.5, 0.5)):
     """Every covered (triangle, pixel) of ``tris``, in chunks of (t, pix, z) arrays in triangle order.
 
-    ``pix`` is the flat framebuffer index (row * W + column), ``z`` the window depth.
+    ``pix`` is the flat framebuffer index (row * W + column), ``z`` the window depth; a pixel is
+    covered where its sample point ``(column, row) + offset`` is (the centre by default).
     """
+    ox, oy = offset
     T = len(tris.src)
     if T == 0:
         return
@@ -1085,10 +1089,10 @@ def _fragments(tris: _Tris, W: int, H: int, subpixel_bits: int | None, chunk_pix
     # bounding box in pixel indices whose centres may be inside
     lo = X.min(axis=1) / unit
     hi = X.max(axis=1) / unit
-    ix0 = np.clip(np.ceil(lo[:, 0] - 0.5), 0, W).astype(np.int64)
-    ix1 = np.clip(np.floor(hi[:, 0] - 0.5), -1, W - 1).astype(np.int64)
-    iy0 = np.clip(np.ceil(lo[:, 1] - 0.5), 0, H).astype(np.int64)
-    iy1 = np.clip(np.floor(hi[:, 1] - 0.5), -1, H - 1).astype(np.int64)
+    ix0 = np.clip(np.ceil(lo[:, 0] - ox), 0, W).astype(np.int64)
+    ix1 = np.clip(np.floor(hi[:, 0] - ox), -1, W - 1).astype(np.int64)
+    iy0 = np.clip(np.ceil(lo[:, 1] - oy), 0, H).astype(np.int64)
+    iy1 = np.clip(np.floor(hi[:, 1] - oy), -1, H - 1).astype(np.int64)
     nx = np.maximum(ix1 - ix0 + 1, 0)
     ny = np.maximum(iy1 - iy0 + 1, 0)
     count = np.where(area != 0.0, nx * ny, 0)
@@ -1127,26 +1131,27 @@ def _fragments(tris: _Tris, W: int, H: int, subpixel_bits: int | None, chunk_pix
         local = np.arange(len(t)) - offs
         px = ix0[t] + local % nx[t]
         py = rec_y0[r_i] + local // nx[t]
-        cx = (px + 0.5) * unit
-        cy = (py + 0.5) * unit
+        cx = (px + ox) * unit
+        cy = (py + oy) * unit
         ok = np.ones(len(t), dtype=bool)
         for k in range(3):
             e = sgn[t] * (ex[k][t] * (cy - vy[k][t]) - ey[k][t] * (cx - vx[k][t]))
             ok &= (e > 0.0) | ((e == 0.0) & owner[k][t])
         t, px, py = t[ok], px[ok], py[ok]
         if len(t):
-            z = _screen_interp(xs[t], zs[t], a_u[t], px + 0.5, py + 0.5, X[t] / unit, area[t] / unit ** 2)
+            z = _screen_interp(xs[t], zs[t], a_u[t], px + ox, py + oy, X[t] / unit, area[t] / unit ** 2)
             yield t, py * W + px, z
         start = stop
 
 
 def _rasterize(tris: _Tris, W: int, H: int, subpixel_bits: int | None,
-               chunk_pixels: int = 1 << 21) -> tuple[NDArray[np.int64], _F]:
-    """Depth-tested coverage: per pixel (flat framebuffer index) the winning triangle (-1) and its depth."""
+               chunk_pixels: int = 1 << 21, offset: tuple[float, float] = (0.5, 0.5)) -> tuple[NDArray[np.int64], _F]:
+    """Depth-tested coverage: per pixel (flat framebuffer index) the winning triangle (-1) and its depth,
+    at the sample point ``offset`` within each pixel (the centre by default)."""
     npx = W * H
     best_t = np.full(npx, -1, dtype=np.int64)
     best_z = np.full(npx, np.inf)
-    for t, pix, z in _fragments(tris, W, H, subpixel_bits, chunk_pixels):
+    for t, pix, z in _fragments(tris, W, H, subpixel_bits, chunk_pixels, offset):
         # nearest per pixel, ties to the earliest triangle (depth test LESS in draw order)
         srt = np.lexsort((t, z, pix))
         pix_s = pix[srt]
@@ -1312,11 +1317,16 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
     return d
 
 
+#: llvmpipe's 4x MSAA sample points within a pixel, (column, row) from its top-left corner
+#: (measured: the standard 4x pattern).
+MSAA4_POSITIONS = ((0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875))
+
+
 def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: BasicEffect | None = None,
                      size: tuple[int, int] | None = None, *, camera: Camera | None = None,
                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), dtype: str = "f4", hdr: bool = False,
                      subpixel_bits: int | None = SUBPIXEL_BITS, srgb: bool = False,
-                     texture_filter_bits: int | None = TEXTURE_FILTER_BITS) -> ReferenceFrame:
+                     texture_filter_bits: int | None = TEXTURE_FILTER_BITS, samples: int = 0) -> ReferenceFrame:
     """Render like :meth:`Renderer.render`, in float64 NumPy (no GL).
 
     Parameters
@@ -1346,6 +1356,15 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     texture_filter_bits : int or None
         Bilinear filtering of unorm8 textures in b-bit fixed point, as llvmpipe
         (8, :data:`TEXTURE_FILTER_BITS`); None for float64 weights.
+    samples : 0 or 4
+        4: multisampling as llvmpipe's 4x MSAA target and its resolve -- coverage and the
+        depth test at each of :data:`MSAA4_POSITIONS`, the fragment shaded once per
+        pixel and triangle at the pixel centre (attributes extended past the edge when the
+        centre is outside, as GL's non-centroid inputs are), each sample stored in the
+        target's format (bytes for ``"u1"``) and the four averaged (bytes: rounded).
+        ``rgba`` is the resolve and ``coverage_fraction`` the covered share; depth,
+        coverage, ids and the other per-pixel fields are those of the pixel centre.
+        Blended draws are not modelled with samples (an error).
 
     Returns
     -------
@@ -1354,7 +1373,11 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     W, H = _check_common(size, dtype)
     if not isinstance(srgb, (bool, np.bool_)):
         raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
+    if isinstance(samples, bool) or samples not in (0, 4):
+        raise InvalidArgumentError(f"samples: expected 0 or 4 (llvmpipe's 4x pattern is modelled), got {samples!r}")
     pairs = _draw_pairs(mesh, effect)
+    if samples and any(e.blend != "opaque" for _, e in pairs):
+        raise InvalidArgumentError("samples: multisampled blending is not modelled; render blended draws with samples=0")
     _apply_camera(camera, [e for _, e in pairs], W, H)
     clear = _clear_rgba(clear_color)
     if srgb:
@@ -1453,6 +1476,24 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     if len(pix):
         depth[pix] = best_z[pix]
         record(pix, *fragment_colours(tris, front, best_t[pix], pix))
+    fraction = None
+    if samples:
+        # each sample: its own coverage and depth test, the winner's colour shaded at the pixel
+        # centre, stored as the target stores it; then the resolve averages them
+        acc = np.zeros((npx, 4))
+        hits = np.zeros(npx)
+        for offset in MSAA4_POSITIONS:
+            st, _ = _rasterize(tris, W, H, subpixel_bits, offset=offset)
+            col = np.broadcast_to(clear, (npx, 4)).copy()
+            sp = np.flatnonzero(st >= 0)
+            if len(sp):
+                col[sp] = fragment_colours(tris, front, st[sp], sp)[0]
+            acc += to_uint8(col).astype(np.float64) if dtype == "u1" else to_half(col) if dtype == "f2" else col
+            hits += st >= 0
+        rgba = np.floor(acc / 4.0 + 0.5) / 255.0 if dtype == "u1" else acc / 4.0
+        if dtype == "f2":
+            rgba = to_half(rgba)
+        fraction = hits / 4.0
 
     # 2. blended draws, back to front; every fragment that passes the depth test against the
     #    opaque depth (no depth writes) blends, in triangle order, onto what the target holds
@@ -1508,7 +1549,8 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
 
     return ReferenceFrame(img(rgba, 4), img(depth), img(tri_id >= 0), img(tri_id), img(draw_id),
                           img(normals, 3), img(position, 3), img(lin), dtype, img(bary_out, 3),
-                          None, None if layers is None else img(layers, layers.shape[1]))
+                          None if fraction is None else img(fraction),
+                          None if layers is None else img(layers, layers.shape[1]))
 
 
 def _interp(vals: _F, idx: NDArray[np.int64], B: _F) -> _F:

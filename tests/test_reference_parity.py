@@ -592,3 +592,42 @@ def test_depth_sorted_transparent_sphere(make_renderer, shading, dtype):
 def test_depth_sort_is_validated():
     with pytest.raises(s.InvalidArgumentError, match=r"depth_sort: expected one of 'object', 'triangles', got 'pixels'"):
         s.BasicEffect(depth_sort="pixels")
+
+
+# ============================================================================= MSAA
+
+@pytest.mark.parametrize("dtype", ["f4", "f2", "u1"])
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_msaa_4x_resolve_matches_the_reference_on_every_pixel(make_renderer, shading, dtype):
+    # edges included: coverage and depth per sample at llvmpipe's 4x points, one shade per pixel
+    # at its centre, each sample stored in the target's format, the four averaged
+    r = make_renderer(SIZE, samples=4, dtype=dtype)
+    sphere_fx = lit_textured(shading, random_texture(6, 8, kind="f4", seed=3, filter="linear"))
+    box = s.BasicEffect(lighting_enabled=True, shading=shading, diffuse_color=(0.9, 0.4, 0.2))
+    box.enable_default_lighting()
+    box.world = s.rotation_y(30.0) @ s.translation((0.6, 0.3, 0.5))
+    pairs = [(SPHERE, sphere_fx), (s.cube(0.8), box)]
+    clear = (0.1, 0.2, 0.3, 1.0)
+    f = r.render(pairs, camera=SPHERE_CAM, clear_color=clear)
+    ref = render_reference(pairs, size=SIZE, camera=SPHERE_CAM, clear_color=clear, dtype=dtype, samples=4)
+    partly = (ref.coverage_fraction > 0) & (ref.coverage_fraction < 1)
+    assert partly.sum() > 60                                   # many edge pixels really are mixed
+    no_msaa = render_reference(pairs, size=SIZE, camera=SPHERE_CAM, clear_color=clear, dtype=dtype)
+    assert np.abs(no_msaa.rgba - ref.rgba)[partly].max() > 0.1  # ... and differ from the centre sample
+    if dtype == "u1":
+        diff = np.abs(f.rgba.astype(np.int64) - to_uint8(ref.rgba).astype(np.int64))
+        assert diff.max() <= U1_LSB, diff.max()
+    else:
+        tol = max(F4_RTOL, F4_RTOL_PER_POWER * 16.0) * np.abs(ref.rgba) + F4_ATOL + FLOAT_BILINEAR_ATOL
+        if dtype == "f2":
+            tol = tol + F2_RTOL * np.abs(ref.rgba)
+        excess = np.abs(f.rgba.astype(np.float64) - ref.rgba) / tol
+        assert excess.max() <= 1.0, excess.max()
+
+
+def test_msaa_reference_refuses_what_it_does_not_model():
+    e = s.BasicEffect(blend="alpha", alpha=0.5)
+    with pytest.raises(s.InvalidArgumentError, match=r"^samples: multisampled blending is not modelled"):
+        render_reference(SPHERE, e, SIZE, camera=SPHERE_CAM, samples=4)
+    with pytest.raises(s.InvalidArgumentError, match=r"^samples: expected 0 or 4 .* got 2"):
+        render_reference(SPHERE, s.BasicEffect(), SIZE, camera=SPHERE_CAM, samples=2)
