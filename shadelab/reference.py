@@ -58,7 +58,10 @@ Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)
                 rgb = encode(clamp(rgb)), alpha clamped; premultiplied: rgb *= alpha
     output      straight / premultiplied "over" on the target: u1 clamps to [0, 1] and
                 (with blended draws) quantises floor(255 x + 1/2) after every blend, as
-                the GPU stores each result in RGBA8; f2 +-65504; f4 as is
+                the GPU stores each result in RGBA8; f2 +-65504, stored rounded toward zero;
+                f4 as is
+    msaa        samples=4: coverage, depth test and blending per sample at llvmpipe's 4x
+                points, shading once per pixel at its centre, the samples averaged
 
 Examples
 --------
@@ -1364,7 +1367,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         target's format (bytes for ``"u1"``) and the four averaged (bytes: rounded).
         ``rgba`` is the resolve and ``coverage_fraction`` the covered share; depth,
         coverage, ids and the other per-pixel fields are those of the pixel centre.
-        Blended draws are not modelled with samples (an error).
+        Blended draws blend per sample, onto each sample's stored value.
 
     Returns
     -------
@@ -1376,8 +1379,6 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     if isinstance(samples, bool) or samples not in (0, 4):
         raise InvalidArgumentError(f"samples: expected 0 or 4 (llvmpipe's 4x pattern is modelled), got {samples!r}")
     pairs = _draw_pairs(mesh, effect)
-    if samples and any(e.blend != "opaque" for _, e in pairs):
-        raise InvalidArgumentError("samples: multisampled blending is not modelled; render blended draws with samples=0")
     _apply_camera(camera, [e for _, e in pairs], W, H)
     clear = _clear_rgba(clear_color)
     if srgb:
@@ -1470,49 +1471,31 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         draw_id[p] = d_of
 
     # 1. opaque draws, in the order given, depth test LESS with depth writes
-    tris, front = triangles(opaque)
-    best_t, best_z = _rasterize(tris, W, H, subpixel_bits)
+    otris, ofront = triangles(opaque)
+    best_t, best_z = _rasterize(otris, W, H, subpixel_bits)
     pix = np.flatnonzero(best_t >= 0)
     if len(pix):
         depth[pix] = best_z[pix]
-        record(pix, *fragment_colours(tris, front, best_t[pix], pix))
-    fraction = None
-    if samples:
-        # each sample: its own coverage and depth test, the winner's colour shaded at the pixel
-        # centre, stored as the target stores it; then the resolve averages them
-        acc = np.zeros((npx, 4))
-        hits = np.zeros(npx)
-        for offset in MSAA4_POSITIONS:
-            st, _ = _rasterize(tris, W, H, subpixel_bits, offset=offset)
-            col = np.broadcast_to(clear, (npx, 4)).copy()
-            sp = np.flatnonzero(st >= 0)
-            if len(sp):
-                col[sp] = fragment_colours(tris, front, st[sp], sp)[0]
-            acc += to_uint8(col).astype(np.float64) if dtype == "u1" else to_half(col) if dtype == "f2" else col
-            hits += st >= 0
-        rgba = np.floor(acc / 4.0 + 0.5) / 255.0 if dtype == "u1" else acc / 4.0
-        if dtype == "f2":
-            rgba = to_half(rgba)
-        fraction = hits / 4.0
+        record(pix, *fragment_colours(otris, ofront, best_t[pix], pix))
 
-    # 2. blended draws, back to front; every fragment that passes the depth test against the
-    #    opaque depth (no depth writes) blends, in triangle order, onto what the target holds
-    layers = None
-    if blended:
+    def stored(buf: _F) -> _F:
+        """What the target holds after a write: 8-bit codes (u1), float16 (f2), float32-as-is (f4)."""
         if dtype == "u1":
-            rgba = to_uint8(rgba).astype(np.float64) / 255.0      # the target holds 8-bit codes
-        elif dtype == "f2":
-            rgba = to_half(rgba)                                   # the target holds float16 values
-        lay = [np.where(best_t >= 0, tri_id, -1)[:, None]]
+            return to_uint8(buf).astype(np.float64) / 255.0
+        return to_half(buf) if dtype == "f2" else buf
+
+    def blend_pass(buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> None:
+        """Blend every blended draw onto ``buf`` at the sample point ``offset`` (fragments shaded at
+        the pixel centre), depth-tested against ``dbuf`` without writes; ``lay``: record layers."""
         for i in blended:
             tris, front = triangles([i])
-            frags = [(t, p, z) for t, p, z in _fragments(tris, W, H, subpixel_bits)]
+            frags = [(t, p, z) for t, p, z in _fragments(tris, W, H, subpixel_bits, offset=offset)]
             if not frags:
                 continue
             t = np.concatenate([f[0] for f in frags])
             p = np.concatenate([f[1] for f in frags])
             z = np.concatenate([f[2] for f in frags])
-            ok = z < depth[p]
+            ok = z < dbuf[p]
             t, p = t[ok], p[ok]
             if not len(t):
                 continue
@@ -1533,15 +1516,48 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             for r_ in range(int(rank.max()) + 1):
                 s_ = rank == r_
                 ps = p[s_]
-                rgba[ps] = blend_over(rgba[ps], c[s_], mode, dtype)
-                record(ps, rgba[ps], nn[s_], P[s_], B[s_], g[s_], d_of[s_])
-                col = np.full((npx, 1), -1, dtype=np.int64)
-                col[ps, 0] = g[s_]
-                lay.append(col)
+                buf[ps] = blend_over(buf[ps], c[s_], mode, dtype)
+                if lay is not None:
+                    record(ps, buf[ps], nn[s_], P[s_], B[s_], g[s_], d_of[s_])
+                    col = np.full((npx, 1), -1, dtype=np.int64)
+                    col[ps, 0] = g[s_]
+                    lay.append(col)
+
+    # 2. blended draws, back to front; every fragment that passes the depth test against the
+    #    opaque depth (no depth writes) blends, in triangle order, onto what the target holds
+    layers = None
+    if blended:
+        rgba = stored(rgba)
+        lay = [np.where(best_t >= 0, tri_id, -1)[:, None]]
+        blend_pass(rgba, depth, (0.5, 0.5), lay)
         layers = np.concatenate(lay, axis=1)
         keep = np.any(layers >= 0, axis=0)
         keep[0] = True
         layers = layers[:, keep]
+
+    # 3. multisampling: each sample its own coverage, depth test and blending, the fragments
+    #    shaded at the pixel centre, stored as the target stores them; the resolve averages them
+    fraction = None
+    if samples:
+        acc = np.zeros((npx, 4))
+        hits = np.zeros(npx)
+        for offset in MSAA4_POSITIONS:
+            st, sz = _rasterize(otris, W, H, subpixel_bits, offset=offset)
+            col = np.broadcast_to(clear, (npx, 4)).copy()
+            sd = np.ones(npx)
+            sp = np.flatnonzero(st >= 0)
+            if len(sp):
+                col[sp] = fragment_colours(otris, ofront, st[sp], sp)[0]
+                sd[sp] = sz[sp]
+            col = stored(col)
+            if blended:
+                blend_pass(col, sd, offset, None)
+            acc += np.rint(col * 255.0) if dtype == "u1" else col     # bytes: exact integer codes
+            hits += st >= 0
+        rgba = np.floor(acc / 4.0 + 0.5) / 255.0 if dtype == "u1" else acc / 4.0
+        if dtype == "f2":
+            rgba = to_half(rgba)
+        fraction = hits / 4.0
 
     def img(a: NDArray, ch: int | None = None) -> NDArray:
         a = a.reshape(H, W) if ch is None else a.reshape(H, W, ch)

@@ -625,9 +625,26 @@ def test_msaa_4x_resolve_matches_the_reference_on_every_pixel(make_renderer, sha
         assert excess.max() <= 1.0, excess.max()
 
 
+@pytest.mark.parametrize("dtype", ["f4", "u1"])
+@pytest.mark.parametrize("mode", ["alpha", "premultiplied"])
+def test_msaa_4x_with_blending_matches_the_reference_on_every_pixel(make_renderer, mode, dtype):
+    # each sample blends the fragments that cover it onto its own stored value; then the resolve
+    r = make_renderer(SIZE, samples=4, dtype=dtype)
+    pairs, _ = blend_scene(mode)
+    clear = (0.1, 0.2, 0.3, 0.4)
+    f = r.render(pairs, camera=BLEND_CAM, clear_color=clear)
+    ref = render_reference(pairs, size=SIZE, camera=BLEND_CAM, clear_color=clear, dtype=dtype, samples=4)
+    if dtype == "u1":
+        # the reference's 8-bit blend is within a code of llvmpipe's per blend (COLOR.md): through up
+        # to four layers per sample, a few pixels of the resolve come out 2 codes apart
+        diff = np.abs(f.rgba.astype(np.int64) - to_uint8(ref.rgba).astype(np.int64)).max(axis=-1)
+        assert diff.max() <= U1_LSB + 1 and np.mean(diff > U1_LSB) < 0.005, np.bincount(diff.ravel())
+    else:
+        tol = max(F4_RTOL, F4_RTOL_PER_POWER * 16.0) * np.abs(ref.rgba) + F4_ATOL + FLOAT_BILINEAR_ATOL
+        excess = np.abs(f.rgba.astype(np.float64) - ref.rgba) / tol
+        assert excess.max() <= 1.0, excess.max()
+
+
 def test_msaa_reference_refuses_what_it_does_not_model():
-    e = s.BasicEffect(blend="alpha", alpha=0.5)
-    with pytest.raises(s.InvalidArgumentError, match=r"^samples: multisampled blending is not modelled"):
-        render_reference(SPHERE, e, SIZE, camera=SPHERE_CAM, samples=4)
     with pytest.raises(s.InvalidArgumentError, match=r"^samples: expected 0 or 4 .* got 2"):
         render_reference(SPHERE, s.BasicEffect(), SIZE, camera=SPHERE_CAM, samples=2)
