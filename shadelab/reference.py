@@ -1484,9 +1484,11 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             return to_uint8(buf).astype(np.float64) / 255.0
         return to_half(buf) if dtype == "f2" else buf
 
-    def blend_pass(buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> None:
+    def blend_pass(buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> NDArray[np.bool_]:
         """Blend every blended draw onto ``buf`` at the sample point ``offset`` (fragments shaded at
-        the pixel centre), depth-tested against ``dbuf`` without writes; ``lay``: record layers."""
+        the pixel centre), depth-tested against ``dbuf`` without writes; ``lay``: record layers.
+        Returns the pixels some fragment blended onto."""
+        touched = np.zeros(npx, dtype=bool)
         for i in blended:
             tris, front = triangles([i])
             frags = [(t, p, z) for t, p, z in _fragments(tris, W, H, subpixel_bits, offset=offset)]
@@ -1499,6 +1501,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             t, p = t[ok], p[ok]
             if not len(t):
                 continue
+            touched[p] = True
             if getattr(pairs[i][1], "depth_sort", "object") == "triangles":
                 # the draw's triangles back to front: each fragment ranked by its triangle's place
                 rank = np.empty(len(draws[i].tri), dtype=np.int64)
@@ -1522,6 +1525,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
                     col = np.full((npx, 1), -1, dtype=np.int64)
                     col[ps, 0] = g[s_]
                     lay.append(col)
+        return touched
 
     # 2. blended draws, back to front; every fragment that passes the depth test against the
     #    opaque depth (no depth writes) blends, in triangle order, onto what the target holds
@@ -1550,10 +1554,11 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
                 col[sp] = fragment_colours(otris, ofront, st[sp], sp)[0]
                 sd[sp] = sz[sp]
             col = stored(col)
+            covered = st >= 0
             if blended:
-                blend_pass(col, sd, offset, None)
+                covered |= blend_pass(col, sd, offset, None)
             acc += np.rint(col * 255.0) if dtype == "u1" else col     # bytes: exact integer codes
-            hits += st >= 0
+            hits += covered
         rgba = np.floor(acc / 4.0 + 0.5) / 255.0 if dtype == "u1" else acc / 4.0
         if dtype == "f2":
             rgba = to_half(rgba)

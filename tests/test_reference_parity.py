@@ -634,6 +634,9 @@ def test_msaa_4x_with_blending_matches_the_reference_on_every_pixel(make_rendere
     clear = (0.1, 0.2, 0.3, 0.4)
     f = r.render(pairs, camera=BLEND_CAM, clear_color=clear)
     ref = render_reference(pairs, size=SIZE, camera=BLEND_CAM, clear_color=clear, dtype=dtype, samples=4)
+    glassy = render_reference([p for p in pairs if p[1].blend != "opaque"], size=SIZE, camera=BLEND_CAM,
+                              dtype=dtype, samples=4)
+    assert ((glassy.coverage_fraction > 0) & (glassy.coverage_fraction < 1)).any()   # blended samples count
     if dtype == "u1":
         # the reference's 8-bit blend is within a code of llvmpipe's per blend (COLOR.md): through up
         # to four layers per sample, a few pixels of the resolve come out 2 codes apart
