@@ -107,6 +107,14 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
+    v = sub.add_parser("verify", help="render a scene file and hold it to the float64 reference")
+    v.add_argument("scene", help="scene file (.toml/.json)")
+    v.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT (default: the scene's)")
+    v.add_argument("--threshold", type=_threshold, default=2 / 255,
+                   help="largest channel difference allowed (default 2/255): interior pixels directly, "
+                        "edge pixels through the 3x3 neighbourhood compare")
+    v.add_argument("--out", default=None, metavar="DIR", help="write gpu, reference and diff images here")
+    v.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     c = sub.add_parser("compare", help="compare two images (PNG or .npy); see `shadelab compare --help`", add_help=False)
     c.add_argument("args", nargs=argparse.REMAINDER)
     b = sub.add_parser("bench", help="speed against error report; see `shadelab bench --help`", add_help=False)
@@ -159,6 +167,8 @@ def _run(args: argparse.Namespace) -> int:
         return _render_many(args)
     if args.command == "turntable":
         return _turntable(args)
+    if args.command == "verify":
+        return _verify(args)
     if args.command == "render":
         if args.samples is None:
             args.samples = 0
@@ -298,6 +308,77 @@ def _render_many(args: argparse.Namespace) -> int:
     print(f"rendered {done} of {len(jobs)} frames into {out} in {dt:.2f} s ({done / dt if dt > 0 else 0:.1f} frames/s)"
           + (f"; {failed} failed" if failed else ""))
     return 1 if failed else 0
+
+
+def _threshold(text: str) -> float:
+    try:
+        num, _, den = text.partition("/")
+        t = float(num) / (float(den) if den else 1.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number such as 0.01 or 2/255, got {text!r}") from None
+    if not (math.isfinite(t) and t >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return t
+
+
+def _verify(args: argparse.Namespace) -> int:
+    """The scene on the GPU against shadelab.reference: exit 0 within ``--threshold``, 1 over it."""
+    import numpy as np
+
+    import shadelab as sl
+    from .compare import diff_image, neighborhood_compare
+    from .reference import interior_mask, render_reference
+
+    if not _is_scene_file(args.scene):
+        raise sl.InvalidArgumentError(f"scene: expected a .toml or .json file, got {args.scene!r}")
+    scene = sl.Scene.load(args.scene)
+    if args.size is not None:
+        scene.size = args.size
+    if scene.samples not in (0, 4):
+        raise sl.InvalidArgumentError(f"samples: the reference models 0 or 4 samples, the scene has {scene.samples}")
+    out = None if args.out is None else Path(args.out)
+    if out is not None and not out.is_dir():
+        raise sl.InvalidArgumentError(f"--out: expected an existing folder, got {args.out!r}")
+    with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
+                     srgb=scene.srgb, reversed_z=scene.camera.reversed_z) as r:
+        gpu = scene.render(r).rgba
+        renderer = r.info.renderer
+    draws = scene.draws()
+    ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
+                           dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples)
+    want = ref.rgba if scene.dtype != "u1" else np.floor(np.clip(ref.rgba, 0, 1) * 255 + 0.5).astype(np.uint8)
+    if ref.layers is None:
+        # interior: the 3x3 neighbourhood is one draw (its shading is continuous across its
+        # triangles), or one triangle of a flat-shaded draw
+        flat = np.array([e.shading == "flat" for _, e in draws] + [False])
+        ids = np.where(flat[ref.draw_id], ref.triangle_id + 1, 0) * (len(draws) + 1) + ref.draw_id + 1
+    else:  # blended: pixels that saw the same sequence of triangles
+        ids = np.unique(ref.layers.reshape(-1, ref.layers.shape[2]), axis=0,
+                        return_inverse=True)[1].reshape(ref.triangle_id.shape)
+    inner = interior_mask(ids) & ref.coverage
+    if scene.samples:
+        inner &= ref.coverage_fraction == 1.0
+    scale = 255.0 if scene.dtype == "u1" else 1.0
+    d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
+    inner_bad = inner & (d > args.threshold + 1e-12)
+    nb = neighborhood_compare(gpu, want, threshold=args.threshold, mask=~inner)
+    w, h = scene.size
+    print(f"renderer:  {renderer}")
+    print(f"reference: shadelab.reference (float64), {w}x{h}, dtype {scene.dtype}, samples {scene.samples}")
+    print(f"interior:  {int(inner.sum())} pixels, largest difference {d[inner].max(initial=0.0) * scale:.6g}"
+          f"{'/255' if scale == 255.0 else ''}, {int(inner_bad.sum())} over {args.threshold:.6g}")
+    print(f"edges:     {int((~inner).sum())} pixels, {nb.n_failed} fail the 3x3 neighbourhood compare")
+    if out is not None:
+        sl.to_pil(gpu).save(out / "gpu.png")
+        sl.to_pil(want).save(out / "reference.png")
+        sl.to_pil(diff_image(gpu, want)).save(out / "diff.png")
+        if scene.dtype != "u1":
+            np.save(out / "gpu.npy", gpu)
+            np.save(out / "reference.npy", ref.rgba)
+        print(f"images:    {out}/gpu.png, reference.png, diff.png")
+    ok = not inner_bad.any() and nb.passed
+    print("PASS" if ok else "FAIL")
+    return 0 if ok else 1
 
 
 def _turntable(args: argparse.Namespace) -> int:

@@ -150,3 +150,44 @@ def test_a_failed_frame_whose_error_has_no_message_still_exits_1(tmp_path, capsy
     monkeypatch.setattr(sl, "render_many", lambda *a, **kw: Fake())
     code = main(["turntable", str(TORUS), "-o", str(tmp_path / "s.gif"), "--frames", "2", "--no-progress"])
     assert code == 1 and "frame 0 failed: MemoryError" in capsys.readouterr().err
+
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_verify_holds_a_scene_file_to_the_reference(tmp_path, capsys):
+    assert main(["verify", str(EXAMPLES / "glass.toml"), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.strip().endswith("PASS") and "0 fail the 3x3 neighbourhood compare" in out
+    assert {p.name for p in tmp_path.iterdir()} == {"gpu.png", "reference.png", "diff.png"}
+    assert main(["verify", str(EXAMPLES / "lights.toml"), "--size", "48x36", "--threshold", "1/255"]) == 0
+
+
+def test_verify_fails_when_the_images_differ(capsys, monkeypatch):
+    import shadelab.reference as R
+
+    real = R.render_reference
+
+    def brighter(*a, **kw):
+        ref = real(*a, **kw)
+        ref.rgba = ref.rgba.copy()
+        ref.rgba[10:14, 20:24, :3] += 0.05            # a 4x4 patch 13 codes brighter
+        return ref
+
+    monkeypatch.setattr(R, "render_reference", brighter)
+    assert main(["verify", str(EXAMPLES / "torus.toml"), "--size", "64x64"]) == 1
+    out = capsys.readouterr().out
+    assert out.strip().endswith("FAIL")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["verify", "scene.yaml"], "scene: expected a .toml or .json file"),
+    (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "lots"], "--threshold: expected a number"),
+    (["verify", str(EXAMPLES / "torus.toml"), "--out", "/nonexistent/dir"], "--out: expected an existing folder"),
+])
+def test_verify_bad_arguments_exit_2_with_one_line(args, needle, capsys):
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(args))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1, err
