@@ -353,8 +353,7 @@ def _verify(args: argparse.Namespace) -> int:
         flat = np.array([e.shading == "flat" for _, e in draws] + [False])
         ids = np.where(flat[ref.draw_id], ref.triangle_id + 1, 0) * (len(draws) + 1) + ref.draw_id + 1
     else:  # blended: pixels that saw the same sequence of triangles
-        ids = np.unique(ref.layers.reshape(-1, ref.layers.shape[2]), axis=0,
-                        return_inverse=True)[1].reshape(ref.triangle_id.shape)
+        ids = ref.fragment_ids()
     inner = interior_mask(ids) & ref.coverage
     if scene.samples:
         inner &= ref.coverage_fraction == 1.0

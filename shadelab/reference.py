@@ -884,6 +884,18 @@ class ReferenceFrame:
         """The RGBA8 image the GPU would store (``floor(x * 255 + 0.5)``)."""
         return to_uint8(self.rgba)
 
+    def fragment_ids(self) -> NDArray[np.int64]:
+        """(H, W) ids equal exactly where pixels saw the same fragments: ``triangle_id`` without
+        blending, else one id per distinct sequence of blended triangles (``layers``); -1: none.
+        :func:`interior_mask` of it selects pixels whose whole neighbourhood did."""
+        if self.layers is None:
+            return self.triangle_id
+        h, w, k = self.layers.shape
+        flat = self.layers.reshape(-1, k)
+        _, inv = np.unique(flat, axis=0, return_inverse=True)
+        ids = inv.reshape(h, w).astype(np.int64)
+        return np.where(np.all(flat < 0, axis=1).reshape(h, w), -1, ids)
+
 
 def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None,
                   depth_jump: float | None = None) -> NDArray[np.bool_]:

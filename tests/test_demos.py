@@ -60,12 +60,7 @@ def test_every_frame_of_every_demo_matches_the_float64_reference(name, demo_rend
         ref = render_reference(pairs, size=SIZE, camera=kw.get("camera"), clear_color=kw.get("clear_color", (0, 0, 0, 0)),
                                dtype=demo_renderer.target.dtype)
         want = to_uint8(ref.rgba)
-        if ref.layers is None:
-            ids = ref.triangle_id
-        else:  # blended: pixels that saw the same sequence of triangles
-            ids = np.unique(ref.layers.reshape(-1, ref.layers.shape[2]), axis=0,
-                            return_inverse=True)[1].reshape(ref.triangle_id.shape)
-        inner = interior_mask(ids) & ref.coverage         # (few on dense meshes at this size)
+        inner = interior_mask(ref.fragment_ids()) & ref.coverage         # (few on dense meshes at this size)
         assert np.abs(frame.rgba.astype(int) - want.astype(int))[inner].max(initial=0) <= 1, f"{name} frame {i}"
         assert neighborhood_compare(frame.rgba, want, threshold=2 / 255).passed, f"{name} frame {i}"
         assert ref.coverage.any() and not np.array_equal(want, np.broadcast_to(want[0, 0], want.shape))

@@ -57,13 +57,7 @@ SIZE = (64, 64)
 
 def signature_ids(ref) -> np.ndarray:
     """(H, W) ids equal exactly where the pixels saw the same sequence of triangles (-1: none)."""
-    if ref.layers is None:
-        return ref.triangle_id
-    h, w, k = ref.layers.shape
-    flat = ref.layers.reshape(-1, k)
-    _, inv = np.unique(flat, axis=0, return_inverse=True)
-    ids = inv.reshape(h, w).astype(np.int64)
-    return np.where(np.all(flat < 0, axis=1).reshape(h, w), -1, ids)
+    return ref.fragment_ids()
 
 
 def neighborhood_pass(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:

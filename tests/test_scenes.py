@@ -419,9 +419,7 @@ def test_the_glass_example_matches_the_reference(gl_context):
     ref = render_reference(scene.draws(), size=scene.size, camera=scene.camera, clear_color=scene.background,
                            dtype=scene.dtype)
     want = to_uint8(ref.rgba)
-    ids = ref.triangle_id if ref.layers is None else np.unique(ref.layers.reshape(-1, ref.layers.shape[2]), axis=0,
-                                                                return_inverse=True)[1].reshape(ref.triangle_id.shape)
-    inner = interior_mask(ids) & ref.coverage
+    inner = interior_mask(ref.fragment_ids()) & ref.coverage
     assert inner.sum() > 0.5 * ref.coverage.sum()
     assert np.abs(got.astype(int) - want.astype(int))[inner].max() <= 1
     assert neighborhood_compare(got, want, threshold=2 / 255).passed
