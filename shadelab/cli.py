@@ -314,7 +314,7 @@ def _threshold(text: str) -> float:
     try:
         num, _, den = text.partition("/")
         t = float(num) / (float(den) if den else 1.0)
-    except ValueError:
+    except (ValueError, ZeroDivisionError):
         raise argparse.ArgumentTypeError(f"expected a number such as 0.01 or 2/255, got {text!r}") from None
     if not (math.isfinite(t) and t >= 0):
         raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
@@ -345,7 +345,8 @@ def _verify(args: argparse.Namespace) -> int:
         renderer = r.info.renderer
     draws = scene.draws()
     ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
-                           dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples)
+                           dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples,
+                           reversed_z=scene.camera.reversed_z)
     want = ref.rgba if scene.dtype != "u1" else np.floor(np.clip(ref.rgba, 0, 1) * 255 + 0.5).astype(np.uint8)
     if ref.layers is None:
         # interior: the 3x3 neighbourhood is one draw (its shading is continuous across its

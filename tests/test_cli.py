@@ -183,6 +183,7 @@ def test_verify_fails_when_the_images_differ(capsys, monkeypatch):
 @pytest.mark.parametrize("args, needle", [
     (["verify", "scene.yaml"], "scene: expected a .toml or .json file"),
     (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "lots"], "--threshold: expected a number"),
+    (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "1/0"], "--threshold: expected a number"),
     (["verify", str(EXAMPLES / "torus.toml"), "--out", "/nonexistent/dir"], "--out: expected an existing folder"),
 ])
 def test_verify_bad_arguments_exit_2_with_one_line(args, needle, capsys):
@@ -191,3 +192,13 @@ def test_verify_bad_arguments_exit_2_with_one_line(args, needle, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1, err
+
+
+def test_verify_a_reversed_z_msaa_scene(tmp_path, capsys):
+    text = (EXAMPLES / "torus.toml").read_text().replace("fov_y = 45.0", "fov_y = 45.0\nnear = 0.001\nfar = 1000.0\nreversed_z = true")
+    text = text.replace("samples = 0", "samples = 4")
+    assert "reversed_z = true" in text and "samples = 4" in text
+    p = tmp_path / "rz.toml"
+    p.write_text(text)
+    assert main(["verify", str(p), "--size", "64x64"]) == 0, capsys.readouterr().out
+    assert "samples 4" in capsys.readouterr().out

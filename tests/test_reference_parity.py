@@ -645,3 +645,40 @@ def test_msaa_4x_with_blending_matches_the_reference_on_every_pixel(make_rendere
 def test_msaa_reference_refuses_what_it_does_not_model():
     with pytest.raises(s.InvalidArgumentError, match=r"^samples: expected 0 or 4 .* got 2"):
         render_reference(SPHERE, s.BasicEffect(), SIZE, camera=SPHERE_CAM, samples=2)
+
+
+# ============================================================================= reversed-Z, odd sizes
+
+@pytest.mark.parametrize("samples", [0, 4])
+def test_reversed_z_matches_the_reference_depth_and_colour(make_renderer, samples):
+    # near/far 1e6 with two planes 0.1% apart (the hard case reversed-Z exists for), plus a lit sphere
+    cam = s.Camera(eye=(0.0, 0.0, 5.0), near=1e-3, far=1e3, reversed_z=True)
+    back = s.BasicEffect(diffuse_color=(0.0, 1.0, 0.0), emissive_color=(0.0, 0.4, 0.0))
+    front = s.BasicEffect(diffuse_color=(1.0, 0.0, 0.0), emissive_color=(0.4, 0.0, 0.0))
+    back.world, front.world = s.translation((0.0, 0.0, -1.0)), s.translation((0.0, 0.0, -0.995))
+    ball = s.BasicEffect(lighting_enabled=True, shading="phong")
+    ball.enable_default_lighting()
+    ball.world = s.scaling(0.5) @ s.translation((0.6, 0.4, 0.5))
+    pairs = [(s.plane(3.0), front), (s.plane(3.0), back), (SPHERE, ball)]   # far one drawn last
+    r = make_renderer((61, 47), samples=samples, reversed_z=True)
+    f = r.render(pairs, camera=cam, clear_color=(0, 0, 0, 1), with_depth=True)
+    ref = render_reference(pairs, size=(61, 47), camera=cam, clear_color=(0, 0, 0, 1), dtype="u1", samples=samples)
+    assert np.abs(f.rgba.astype(int) - to_uint8(ref.rgba).astype(int)).max() <= U1_LSB
+    assert (ref.draw_id == 0).sum() > 500 and not (ref.draw_id == 1).any()   # the near plane wins everywhere
+    assert not ((f.rgba[..., 1] > 200) & (f.rgba[..., 0] < 50)).any()           # no green z-fighting through
+    inner = interior_mask(ref.triangle_id) & ref.coverage
+    if not samples:                                                      # (MSAA: depth resolves one sample)
+        np.testing.assert_allclose(np.asarray(f.depth)[inner], ref.depth[inner], rtol=1e-5, atol=1e-7)
+        assert ref.depth[0, 0] == 0.0 or not ref.coverage[0, 0]
+
+
+@pytest.mark.parametrize("mode", ["alpha", "premultiplied"])
+def test_msaa_blending_at_an_odd_size_with_triangles_off_screen(make_renderer, mode):
+    # triangles clipped at the viewport (llvmpipe has no guard band) and an odd size
+    r = make_renderer((97, 61), samples=4)
+    pairs, _ = blend_scene(mode)
+    f = r.render(pairs, camera=BLEND_CAM, clear_color=(0.1, 0.2, 0.3, 0.4))
+    ref = render_reference(pairs, size=(97, 61), camera=BLEND_CAM, clear_color=(0.1, 0.2, 0.3, 0.4), dtype="u1",
+                           samples=4)
+    diff = np.abs(f.rgba.astype(np.int64) - to_uint8(ref.rgba).astype(np.int64)).max(axis=-1)
+    assert diff.max() <= U1_LSB + 1 and np.mean(diff > U1_LSB) < 0.005, np.bincount(diff.ravel())
