@@ -327,7 +327,7 @@ def _verify(args: argparse.Namespace) -> int:
 
     import shadelab as sl
     from .compare import diff_image, neighborhood_compare
-    from .reference import interior_mask, render_reference
+    from .reference import interior_mask, render_reference, texel_knife_edges
 
     if not _is_scene_file(args.scene):
         raise sl.InvalidArgumentError(f"scene: expected a .toml or .json file, got {args.scene!r}")
@@ -358,16 +358,28 @@ def _verify(args: argparse.Namespace) -> int:
     inner = interior_mask(ids) & ref.coverage
     if scene.samples:
         inner &= ref.coverage_fraction == 1.0
+    # texel knife edges: float32 texcoords may pick the other texel there (or, under a threshold of
+    # 2/255, the other 8-bit bilinear weight: a one-code flip)
+    bilinear = args.threshold < 2 / 255 - 1e-12
+    knife = texel_knife_edges(ref, draws, bilinear)
+    opaque = [(m, e) for m, e in draws if e.blend == "opaque"]
+    if len(opaque) < len(draws):  # what blended draws cover: the opaque surface beneath is sampled too
+        under = render_reference(opaque, size=scene.size, camera=scene.camera, dtype=scene.dtype,
+                                 hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z)
+        knife |= texel_knife_edges(under, opaque, bilinear)
+    inner &= ~knife
     scale = 255.0 if scene.dtype == "u1" else 1.0
     d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
     inner_bad = inner & (d > args.threshold + 1e-12)
-    nb = neighborhood_compare(gpu, want, threshold=args.threshold, mask=~inner)
+    nb = neighborhood_compare(gpu, want, threshold=args.threshold, mask=~inner & ~knife)
     w, h = scene.size
     print(f"renderer:  {renderer}")
     print(f"reference: shadelab.reference (float64), {w}x{h}, dtype {scene.dtype}, samples {scene.samples}")
     print(f"interior:  {int(inner.sum())} pixels, largest difference {d[inner].max(initial=0.0) * scale:.6g}"
           f"{'/255' if scale == 255.0 else ''}, {int(inner_bad.sum())} over {args.threshold:.6g}")
-    print(f"edges:     {int((~inner).sum())} pixels, {nb.n_failed} fail the 3x3 neighbourhood compare")
+    print(f"edges:     {int((~inner & ~knife).sum())} pixels, {nb.n_failed} fail the 3x3 neighbourhood compare")
+    if knife.any():
+        print(f"left out:  {int(knife.sum())} texel knife-edge pixels (either texel or weight is right)")
     if out is not None:
         sl.to_pil(gpu).save(out / "gpu.png")
         sl.to_pil(want).save(out / "reference.png")

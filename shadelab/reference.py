@@ -132,6 +132,7 @@ __all__ = [
     "TEXTURE_FILTER_BITS",
     "texture_texels",
     "sample_texture",
+    "texel_knife_edges",
     "MSAA4_POSITIONS",
     "triangle_order",
     "sample_texture_mipmapped",
@@ -896,6 +897,52 @@ class ReferenceFrame:
         _, inv = np.unique(flat, axis=0, return_inverse=True)
         ids = inv.reshape(h, w).astype(np.int64)
         return np.where(np.all(flat < 0, axis=1).reshape(h, w), -1, ids)
+
+
+#: Knife-edge margins of :func:`texel_knife_edges`: nearest sampling within this many texels of a
+#: texel boundary, unorm8 bilinear within this many 1/256 texel of a weight's rounding boundary.
+NEAREST_KNIFE_TEXELS = 1e-3
+FIXED_KNIFE_STEPS = 0.05
+
+
+def texel_knife_edges(frame: "ReferenceFrame", pairs: Sequence[tuple[Mesh, BasicEffect]],
+                      bilinear: bool = True) -> NDArray[np.bool_]:
+    """(H, W) pixels whose visible textured surface samples at a knife edge, where float32 texture
+    coordinates on the GPU may legitimately pick the other texel (nearest: within
+    :data:`NEAREST_KNIFE_TEXELS` of a texel boundary) or the other 8-bit weight (unorm8 bilinear:
+    within :data:`FIXED_KNIFE_STEPS` of a rounding boundary of ``s * 256``; with mipmaps at every
+    level, the margin halving per level; ``bilinear=False`` leaves these out: such a flip moves the
+    result by at most one code).  ``pairs``: the draws as given to :func:`render_reference`.
+    Only the visible (last written) fragment is looked at."""
+    out = np.zeros(frame.triangle_id.shape, dtype=bool)
+    if frame.barycentrics is None:  # an analytic frame: no textures
+        return out
+    bary = frame.barycentrics
+    offs = np.cumsum([0] + [m.n_triangles for m, _ in pairs])
+    for d, (mesh, e) in enumerate(pairs):
+        tex = getattr(e, "texture", None)
+        if tex is None or not getattr(e, "texture_enabled", False) or mesh.texcoords is None:
+            continue
+        sel = frame.draw_id == d
+        if not sel.any():
+            continue
+        local = frame.triangle_id[sel] - offs[d]
+        idx = mesh.indices.astype(np.int64)[local]
+        uv = np.einsum("nk,nkc->nc", bary[sel], mesh.texcoords.astype(np.float64)[idx])
+        size = np.array(tex.size, dtype=np.float64)
+        levels = int(np.log2(max(tex.size))) + 1 if tex.mipmaps else 1
+        knife = np.zeros(len(uv), dtype=bool)
+        for level in range(levels):
+            x = uv * np.maximum(size // 2 ** level, 1.0)
+            if tex.filter == "nearest":
+                f = x - np.floor(x)
+                knife |= np.any(np.minimum(f, 1.0 - f) < NEAREST_KNIFE_TEXELS / 2 ** level, axis=1)
+            elif bilinear and tex.dtype == "u1" and not tex.srgb:
+                y = (x - 0.5) * 256.0
+                f = y - np.floor(y)
+                knife |= np.any(np.abs(f - 0.5) < FIXED_KNIFE_STEPS / 2 ** level, axis=1)
+        out[sel] = knife
+    return out
 
 
 def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None,

@@ -202,3 +202,35 @@ def test_verify_a_reversed_z_msaa_scene(tmp_path, capsys):
     p.write_text(text)
     assert main(["verify", str(p), "--size", "64x64"]) == 0, capsys.readouterr().out
     assert "samples 4" in capsys.readouterr().out
+
+
+def test_verify_leaves_out_texel_knife_edges_and_says_how_many(tmp_path, capsys):
+    # a nearest-filtered checker whose texel boundary falls exactly on pixel centres (97 px wide)
+    text = (EXAMPLES / "glass.toml").read_text().replace(
+        'texture = { file = "checker.png", mipmaps = true }',
+        f'texture = {{ file = "{(EXAMPLES / "checker.png").as_posix()}", mipmaps = true, filter = "nearest" }}')
+    assert 'filter = "nearest"' in text
+    p = tmp_path / "nearest.toml"
+    p.write_text(text)
+    assert main(["verify", str(p), "--size", "97x61"]) == 0
+    out = capsys.readouterr().out
+    assert "texel knife-edge pixels" in out and out.strip().endswith("PASS")
+
+
+def test_texel_knife_edges_marks_pixels_on_a_texel_boundary():
+    import numpy as np
+
+    import shadelab as sl
+    from shadelab.reference import render_reference, texel_knife_edges
+
+    # a quad whose 4 texels span 8 pixels: boundaries at u = 1/4, 1/2, 3/4 fall between pixel centres,
+    # except when the quad is 7 pixels wide and the middle one lands on a centre
+    quad = sl.Mesh([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]],
+                   texcoords=[[0, 0], [1, 0], [1, 1], [0, 1]])
+    tex = sl.Texture(np.random.default_rng(0).integers(0, 255, (2, 2, 4), dtype=np.uint8), filter="nearest")
+    e = sl.BasicEffect(texture_enabled=True, texture=tex, view=sl.look_at((0, 0, 5), (0, 0, 0)),
+                       projection=sl.orthographic(-1, 1, -1, 1, 0.1, 10))
+    for w, want_cols in ((8, set()), (7, {3})):
+        ref = render_reference(quad, e, (w, 6))
+        cols = set(np.nonzero(texel_knife_edges(ref, [(quad, e)]).any(axis=0))[0].tolist())
+        assert cols == want_cols, (w, cols)
