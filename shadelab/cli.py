@@ -327,7 +327,7 @@ def _verify(args: argparse.Namespace) -> int:
 
     import shadelab as sl
     from .compare import diff_image, neighborhood_compare
-    from .reference import interior_mask, render_reference, texel_knife_edges
+    from .reference import interior_mask, render_reference, texel_knife_edges, to_uint8
 
     if not _is_scene_file(args.scene):
         raise sl.InvalidArgumentError(f"scene: expected a .toml or .json file, got {args.scene!r}")
@@ -347,7 +347,7 @@ def _verify(args: argparse.Namespace) -> int:
     ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
                            dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples,
                            reversed_z=scene.camera.reversed_z)
-    want = ref.rgba if scene.dtype != "u1" else np.floor(np.clip(ref.rgba, 0, 1) * 255 + 0.5).astype(np.uint8)
+    want = ref.rgba if scene.dtype != "u1" else to_uint8(ref.rgba)
     if ref.layers is None:
         # interior: the 3x3 neighbourhood is one draw (its shading is continuous across its
         # triangles), or one triangle of a flat-shaded draw

@@ -622,7 +622,7 @@ def mip_chain(texture: Texture) -> list[Texture]:
         w, h = max(cur.width // 2, 1), max(cur.height // 2, 1)
         U, V = np.meshgrid((np.arange(w) + 0.5) / w, 1.0 - (np.arange(h) + 0.5) / h)
         uv = np.c_[U.ravel(), V.ravel()]
-        src = Texture(cur.data, filter="linear", wrap="clamp", srgb=cur.srgb)
+        src = cur.with_sampler(filter="linear", wrap="clamp", mipmaps=False)   # the blit's sampler
         if cur.dtype == "u1" and not cur.srgb:
             data = np.rint(sample_texture(src, uv, 8) * 255.0).astype(np.uint8)
         elif cur.srgb:
@@ -675,30 +675,26 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
     if not mini.any():
         return out
     bytes8 = filter_bits is not None and texture.dtype == "u1" and not texture.srgb and "mirror" not in texture.wrap
-    if texture.filter == "nearest":
-        e = np.frexp(rho2[mini])[1] - 1                       # floor(log2 rho^2)
-        level = np.minimum((e + 1) // 2, last)
-        res = np.zeros((int(mini.sum()), 4))
+    um = uv[mini]
+
+    def at_levels(level: NDArray[np.int64]) -> _F:
+        """Each point sampled at its own level (bilinear or nearest within the level)."""
+        res = np.zeros((len(um), 4))
         for L in np.unique(level):
             sel = level == L
-            res[sel] = sample_texture(chain[int(L)], uv[mini][sel], filter_bits)
-        out[mini] = res
+            res[sel] = sample_texture(chain[int(L)], um[sel], filter_bits)
+        return res
+
+    if texture.filter == "nearest":
+        e = np.frexp(rho2[mini])[1] - 1                       # floor(log2 rho^2)
+        out[mini] = at_levels(np.minimum((e + 1) // 2, last))
         return out
     lod = 0.5 * fast_log2(rho2[mini])
     l0 = np.floor(lod).astype(np.int64)
     frac = lod - l0
     l1 = np.minimum(l0 + 1, last)
     frac = np.where(l0 >= last, 0.0, frac)
-    l0 = np.minimum(l0, last)
-    um = uv[mini]
-    a = np.zeros((len(um), 4))
-    b = np.zeros((len(um), 4))
-    for L in np.unique(l0):
-        sel = l0 == L
-        a[sel] = sample_texture(chain[int(L)], um[sel], filter_bits)
-    for L in np.unique(l1):
-        sel = l1 == L
-        b[sel] = sample_texture(chain[int(L)], um[sel], filter_bits)
+    a, b = at_levels(np.minimum(l0, last)), at_levels(l1)
     if bytes8:
         A = np.rint(a * 255.0).astype(np.int64)
         Bc = np.rint(b * 255.0).astype(np.int64)
@@ -1022,7 +1018,7 @@ def _clear_rgba(clear_color: Any) -> _F:
         raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
 
 
-def _clip_planes(w: int, h: int, reversed_z: bool = False) -> _F:
+def _clip_planes(reversed_z: bool = False) -> _F:
     """Rows a with a . (x, y, z, w) >= 0 inside: near, far and the viewport's x/y edges.
 
     llvmpipe clips x and y at the viewport itself (no guard band) and snaps the
@@ -1032,15 +1028,14 @@ def _clip_planes(w: int, h: int, reversed_z: bool = False) -> _F:
     0 differing pixels with and without 4x MSAA; with a wide guard band 8 and
     48).  (A w >= eps plane is added by :func:`_plane_values` / :func:`_clip_polygon`.)
     """
-    g = 1.0
     near_far = ([[0.0, 0.0, -1.0, 1.0], [0.0, 0.0, 1.0, 0.0]] if reversed_z    # 0 <= z <= w (clip control 0..1)
                 else [[0.0, 0.0, 1.0, 1.0], [0.0, 0.0, -1.0, 1.0]])          # -w <= z <= w
     return np.array([
         *near_far,
-        [-1.0, 0.0, 0.0, g],      # x <= g w
-        [1.0, 0.0, 0.0, g],       # x >= -g w
-        [0.0, -1.0, 0.0, g],      # y <= g w
-        [0.0, 1.0, 0.0, g],       # y >= -g w
+        [-1.0, 0.0, 0.0, 1.0],    # x <= w
+        [1.0, 0.0, 0.0, 1.0],     # x >= -w
+        [0.0, -1.0, 0.0, 1.0],    # y <= w
+        [0.0, 1.0, 0.0, 1.0],     # y >= -w
     ])
 
 
@@ -1094,7 +1089,7 @@ def _setup_triangles(clip: _F, tri: NDArray[np.int64], src: NDArray[np.int64], W
                      reversed_z: bool = False) -> _Tris:
     """Clip in homogeneous space and map to the viewport.  ``z`` is the depth the test compares,
     smaller nearer: z_ndc / 2 + 1/2, or with reversed-Z (window depth = z_ndc, test GREATER) 1 - z_ndc."""
-    planes = _clip_planes(W, H, reversed_z)
+    planes = _clip_planes(reversed_z)
     vals = _plane_values(planes, clip)                      # (V, P+1)
     tv = vals[tri]                                          # (T, 3, P+1)
     inside = np.all(tv >= 0.0, axis=(1, 2))
@@ -1272,7 +1267,6 @@ class _DrawData:
     P: _F                 # (V, 3) view-space positions
     clip: _F              # (V, 4)
     mirrored: bool = False          # det(world @ view)[:3, :3] < 0: GL's front face flipped to "ccw"
-    mipmapped: bool = False         # samples a mipmapped texture: needs the quad's derivatives
     normal_view: _F | None = None   # (V, 3) unnormalised view normals (GLSL world_view_normal * in_normal)
     face_normal_view: _F | None = None  # (T, 3) flat: safe_normalize(nmat-applied face normal)
     colors: _F | None = None        # (V, 4)
@@ -1287,6 +1281,11 @@ class _DrawData:
     flat_spec: _F | None = None     # (T, 3)
     flat_rgba_back: _F | None = None
     flat_spec_back: _F | None = None
+
+    @property
+    def mipmapped(self) -> bool:
+        """Samples a mipmapped texture: its fragments need their quad's texcoord differences."""
+        return bool(self.defines["TEXTURE_ENABLED"] and self.effect.texture.mipmaps)
 
 
 def _separate_specular(defs: dict) -> bool:
@@ -1340,7 +1339,6 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
     d.colors = vc
     if defs["TEXTURE_ENABLED"]:
         d.texcoords = cast("NDArray[np.float32]", mesh.texcoords).astype(np.float64)
-        d.mipmapped = bool(effect.texture.mipmaps)
     mat = effect.material
     if not lit:
         # XNA: unlit colour = (diffuse + emissive) * vertex colour

@@ -116,7 +116,8 @@ class _GpuMesh:
         self._mesh = weakref.ref(mesh)
         self.buffers: dict[str, moderngl.Buffer] = {}
         self.ibo = ctx.buffer(mesh.indices.tobytes()) if mesh.n_triangles else None
-        self.sorted_ibo: moderngl.Buffer | None = None  # depth_sort="triangles": rewritten every frame
+        self.sorted_ibo: moderngl.Buffer | None = None  # depth_sort="triangles": rewritten when the view moves
+        self._sorted_for: bytes | None = None           # the world_view the sorted buffer holds the order of
         self.vaos: dict[tuple[int, tuple[str, ...], bool], moderngl.VertexArray] = {}
         self.released = False
 
@@ -147,13 +148,19 @@ class _GpuMesh:
             self.buffers[attr] = buf
         return buf
 
-    def write_sorted(self, order: np.ndarray) -> None:
-        """Fill the sorted index buffer with the triangles in ``order``."""
+    def write_sorted(self, order_mesh: Mesh, world_view: Any) -> None:
+        """Fill the sorted index buffer with the triangles back to front for ``world_view``
+        (:func:`_triangle_order` of ``order_mesh``); nothing to do when that view is the one it holds."""
         mesh = self._mesh()
         assert mesh is not None and self.ibo is not None, "mesh buffers outlived their mesh"
+        key = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64).tobytes()
+        if key == self._sorted_for:
+            return
         if self.sorted_ibo is None:
             self.sorted_ibo = self.ctx.buffer(reserve=self.ibo.size, dynamic=True)
+        order = _triangle_order(order_mesh, world_view)
         self.sorted_ibo.write(np.ascontiguousarray(mesh.indices[order]).tobytes())
+        self._sorted_for = key
 
     def vao(self, entry: _Program, attrs: tuple[str, ...], sorted_: bool = False) -> moderngl.VertexArray:
         k = (id(entry), attrs, sorted_)
@@ -498,7 +505,7 @@ class Renderer:
                 by_triangle = (getattr(p, "blend", "opaque") != "opaque"
                                and getattr(p, "depth_sort", "object") == "triangles" and m.n_triangles > 1)
                 if by_triangle:
-                    gm.write_sorted(_triangle_order(m, p.world_view))
+                    gm.write_sorted(m, p.world_view)
                 gm.vao(entry, p.attributes, by_triangle).render()
         finally:
             if raster is not None and raster != ("none", False, "opaque"):
@@ -582,9 +589,8 @@ class Renderer:
             )
 
     def _release_later(self, payload: Any) -> None:
-        """Free one cache entry's GL objects (a dead mesh or texture, forget(), or release())."""
-        if getattr(self, "_released", False) and self.context.released:
-            return  # the context went first and took its objects with it
+        """Free one cache entry's GL objects (a dead mesh or texture, forget(), or release());
+        nothing to do once the context is gone: it took its objects with it."""
         if not self.context.released:
             self.context.ensure_current()
             payload.release()

@@ -31,7 +31,7 @@ import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Literal, Mapping, Sequence, cast
+from typing import Any, Callable, Literal, Mapping, Sequence, TypeVar, cast
 
 import numpy as np
 
@@ -235,14 +235,20 @@ def _light_to_dict(light: Any, default: Any, full: bool) -> dict[str, Any]:
     return out
 
 
-def _material_from_dict(d: Any, path: str) -> Material:
-    m = Material()
-    for k, v in _check_keys(path, d, _MATERIAL_KEYS).items():
+def _set_material(m: Material, table: Mapping[str, Any], path: str) -> Material:
+    """Set the (already key-checked) material ``table`` on ``m``; errors name ``path.key``."""
+    for k, v in table.items():
         try:
             setattr(m, k, v)
         except (InvalidArgumentError, TypeError, ValueError) as exc:
             raise _reprefix(_join(path, k), exc) from None
     return m
+
+
+def _texture_kw(t: Mapping[str, Any]) -> dict[str, Any]:
+    """Texture keyword arguments from a texture table (a wrap pair may come as a list)."""
+    return {k: (tuple(v) if k == "wrap" and isinstance(v, list) else v)
+            for k, v in t.items() if k not in ("file", "source")}
 
 
 _TEXTURE_CACHE: "OrderedDict[Any, Texture]" = OrderedDict()
@@ -258,9 +264,8 @@ def _texture_from_source(src: Texture, d: Mapping[str, Any], path: str) -> Textu
     """``d`` (from :func:`_texture_table`, perhaps overridden) applied to the texture it holds:
     the same pixels, path and name (one derived texture per settings, see Texture.derived)."""
     t = _check_keys(path, {k: v for k, v in d.items() if k != "source"}, _TEXTURE_KEYS[1:])
-    kw: dict[str, Any] = {k: (tuple(v) if k == "wrap" and isinstance(v, list) else v) for k, v in t.items()}
     try:
-        return src.derived(**kw)
+        return src.derived(**_texture_kw(t))
     except InvalidArgumentError as exc:
         name = str(exc).split(":", 1)[0]
         raise _reprefix(_join(path, name if name in _TEXTURE_KEYS else "source"), exc) from None
@@ -280,25 +285,14 @@ def _texture_from_dict(d: Any, path: str, base_dir: str | os.PathLike | None) ->
     p = Path(f)
     if not p.is_absolute() and base_dir is not None:
         p = Path(base_dir) / p
-    kw: dict[str, Any] = {k: (tuple(v) if k == "wrap" and isinstance(v, list) else v)
-                          for k, v in t.items() if k != "file"}
+    kw = _texture_kw(t)
     try:
         st = p.stat()
         key = (str(p.resolve()), st.st_mtime_ns, st.st_size, _frozen(kw))
         if not p.is_file():
             raise _err(_join(path, "file"), f"not a file: {str(p)!r}")
-        with _CACHE_LOCK:
-            tex = _TEXTURE_CACHE.get(key)
-            if tex is not None:
-                _TEXTURE_CACHE.move_to_end(key)
-                return tex
-        tex = Texture(str(p), **kw)    # one Texture per file and sampler (a renderer uploads it once)
-        with _CACHE_LOCK:
-            tex = _TEXTURE_CACHE.setdefault(key, tex)
-            _TEXTURE_CACHE.move_to_end(key)
-            while len(_TEXTURE_CACHE) > _MESH_CACHE_SIZE:
-                _TEXTURE_CACHE.popitem(last=False)
-        return tex
+        # one Texture per file and sampler (a renderer uploads it once)
+        return _cached(_TEXTURE_CACHE, key, lambda: Texture(str(p), **kw))
     except (FileNotFoundError, NotADirectoryError):
         raise _err(_join(path, "file"), f"no such file: {str(p)!r}") from None
     except InvalidArgumentError as exc:
@@ -349,11 +343,7 @@ def effect_from_dict(d: Any, path: str = "effect", base_dir: str | os.PathLike |
         for k in mat:
             if k in d:
                 raise _err(_join(mpath, k), f"also given as {_join(path, k)}; give it once")
-        for k, v in mat.items():
-            try:
-                setattr(e.material, k, v)
-            except (InvalidArgumentError, TypeError, ValueError) as exc:
-                raise _reprefix(_join(mpath, k), exc) from None
+        _set_material(e.material, mat, mpath)
     for k in EFFECT_PROPERTIES:
         if k in d:
             try:
@@ -361,7 +351,8 @@ def effect_from_dict(d: Any, path: str = "effect", base_dir: str | os.PathLike |
             except (InvalidArgumentError, TypeError, ValueError) as exc:
                 raise _reprefix(_join(path, k), exc) from None
     if "back_material" in d:
-        e.back_material = _material_from_dict(d["back_material"], _join(path, "back_material"))
+        bpath = _join(path, "back_material")
+        e.back_material = _set_material(Material(), _check_keys(bpath, d["back_material"], _MATERIAL_KEYS), bpath)
     if "texture" in d:
         e.texture = _texture_from_dict(d["texture"], _join(path, "texture"), base_dir)
     if e.texture_enabled and e.texture is None:
@@ -433,19 +424,23 @@ _MESH_CACHE_SIZE = 32
 _CACHE_LOCK = threading.RLock()   # scenes may be built on several threads (a thread-pool batch)
 
 
-def _cached(key: Any, build: Callable[[], Mesh]) -> Mesh:
+T = TypeVar("T")
+
+
+def _cached(cache: "OrderedDict[Any, T]", key: Any, build: Callable[[], T]) -> T:
+    """``cache[key]``, built on a miss; least recently used entries beyond _MESH_CACHE_SIZE go."""
     with _CACHE_LOCK:
-        m = _MESH_CACHE.get(key)
-        if m is not None:
-            _MESH_CACHE.move_to_end(key)
-            return m
-    m = build()                   # outside the lock: loading a large file must not block others
+        hit = cache.get(key)
+        if hit is not None:
+            cache.move_to_end(key)
+            return hit
+    made = build()                # outside the lock: loading a large file must not block others
     with _CACHE_LOCK:
-        m = _MESH_CACHE.setdefault(key, m)
-        _MESH_CACHE.move_to_end(key)
-        while len(_MESH_CACHE) > _MESH_CACHE_SIZE:
-            _MESH_CACHE.popitem(last=False)
-    return m
+        made = cache.setdefault(key, made)
+        cache.move_to_end(key)
+        while len(cache) > _MESH_CACHE_SIZE:
+            cache.popitem(last=False)
+    return made
 
 
 def _frozen(v: Any) -> Any:
@@ -527,7 +522,7 @@ class SceneMesh:
     def resolve(self, base_dir: str | os.PathLike | None = None, path: str = "mesh") -> Mesh:
         """The :class:`Mesh` to draw (primitives and files are cached by their spec)."""
         if self.primitive is not None:
-            mesh = _cached(("primitive", self.primitive, _frozen(self.params)),
+            mesh = _cached(_MESH_CACHE, ("primitive", self.primitive, _frozen(self.params)),
                            lambda: _build_primitive(cast(str, self.primitive), self.params, path))
             w = self._weighting(True)
             return mesh.compute_vertex_normals(w) if w else mesh
@@ -549,7 +544,8 @@ class SceneMesh:
                 w = self._weighting(m.has_normals)
                 return m.compute_vertex_normals(w) if w else m
 
-            return _cached(("file", str(p.resolve()), st.st_mtime_ns, st.st_size, self.compute_normals), load)
+            return _cached(_MESH_CACHE, ("file", str(p.resolve()), st.st_mtime_ns, st.st_size, self.compute_normals),
+                           load)
         mesh = cast(Mesh, self.mesh)  # neither primitive nor file: __post_init__ made sure of a mesh
         w = self._weighting(mesh.has_normals)
         return mesh.compute_vertex_normals(w) if w else mesh
@@ -611,7 +607,7 @@ class SceneMesh:
             params = d.get("params", {})
             names = list(inspect.signature(PRIMITIVES[name]).parameters)
             params = _check_keys(_join(path, "params"), params, names, what=f"a table of {name} arguments")
-            _cached(("primitive", name, _frozen(params)), lambda: _build_primitive(name, params, path))
+            _cached(_MESH_CACHE, ("primitive", name, _frozen(params)), lambda: _build_primitive(name, params, path))
             kw.update(primitive=name, params=params)
         else:
             if "params" in d:

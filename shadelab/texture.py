@@ -279,19 +279,14 @@ def _unpickle(token: str, data: NDArray[Any], filter: str, mipmaps: bool, wrap: 
               premultiplied: bool, name: str | None, path: str | None) -> Texture:
     with _LOCK:
         t = _UNPICKLED.get(token)
-        if t is not None:
+        if t is None:
+            t = Texture.__new__(Texture)
+            data.flags.writeable = False      # a fresh array from the pickle: immutable like the original
+            t._data, t._filter, t._mipmaps, t._wrap = data, filter, mipmaps, (str(wrap[0]), str(wrap[1]))
+            t._srgb, t._premultiplied, t._name, t._path, t._token = srgb, premultiplied, name, path, token
+            _UNPICKLED[token] = t
+            while len(_UNPICKLED) > _UNPICKLED_KEEP:
+                _UNPICKLED.popitem(last=False)
+        else:
             _UNPICKLED.move_to_end(token)
-            return t
-        return _unpickle_new(token, data, filter, mipmaps, wrap, srgb, premultiplied, name, path)
-
-
-def _unpickle_new(token: str, data: NDArray[Any], filter: str, mipmaps: bool, wrap: tuple[str, str], srgb: bool,
-                  premultiplied: bool, name: str | None, path: str | None) -> Texture:
-    t = Texture.__new__(Texture)
-    data.flags.writeable = False          # a fresh array from the pickle: immutable like the original
-    t._data, t._filter, t._mipmaps, t._wrap = data, filter, mipmaps, (str(wrap[0]), str(wrap[1]))
-    t._srgb, t._premultiplied, t._name, t._path, t._token = srgb, premultiplied, name, path, token
-    _UNPICKLED[token] = t
-    while len(_UNPICKLED) > _UNPICKLED_KEEP:
-        _UNPICKLED.popitem(last=False)
-    return t
+        return t

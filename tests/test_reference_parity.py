@@ -552,10 +552,25 @@ def test_depth_sort_triangles_blends_a_self_overlapping_mesh_far_to_near(make_re
     sorted_ = r.render(two_panes(), e, camera=cam, clear_color=(0, 0, 0, 0)).rgba[16, 16]
     np.testing.assert_allclose(sorted_, [0.5, 0.0, 0.25, 0.75], atol=1e-6)
     np.testing.assert_allclose(as_given, [0.25, 0.0, 0.5, 0.75], atol=1e-6)
-    # from behind the order flips with the camera (re-sorted every frame): near is now blue
+    # from behind the order flips with the camera (re-sorted when the view moves): near is now blue
     back = s.Camera(eye=(0.0, 0.0, -4.0))
-    np.testing.assert_allclose(r.render(two_panes(), e, camera=back, clear_color=(0, 0, 0, 0)).rgba[16, 16],
+    panes = two_panes()
+    np.testing.assert_allclose(r.render(panes, e, camera=back, clear_color=(0, 0, 0, 0)).rgba[16, 16],
                                [0.25, 0.0, 0.5, 0.75], atol=1e-6)
+    # the same view again: the order held is reused, not sorted and uploaded again
+    import shadelab.renderer as R
+
+    calls = []
+    real = R._triangle_order
+    R._triangle_order = lambda *a: (calls.append(1), real(*a))[1]
+    try:
+        again = r.render(panes, e, camera=back, clear_color=(0, 0, 0, 0)).rgba[16, 16]
+        assert calls == []
+        r.render(panes, e, camera=cam, clear_color=(0, 0, 0, 0))
+        assert calls == [1]
+    finally:
+        R._triangle_order = real
+    np.testing.assert_allclose(again, [0.25, 0.0, 0.5, 0.75], atol=1e-6)
 
 
 @pytest.mark.parametrize("dtype", ["f4", "u1"])
