@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 PYTEST_ARGS ?=
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench bench-minimal clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,11 @@ test: $(BIN)/python
 bench: $(BIN)/python
 	$(BIN)/python -m pip install -q -e .
 	$(BIN)/python bench/bench_core.py
+
+# shadelab against the moderngl program a user writes for the same scene (issue 14); QUICK=1 for a smoke test
+bench-minimal: $(BIN)/python
+	$(BIN)/python -m pip install -q -e .
+	$(BIN)/python bench/bench_minimal.py $(if $(QUICK),--quick,)
 
 clean:
 	rm -rf $(VENV) renders result_images build *.egg-info
