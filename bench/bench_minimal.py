@@ -255,6 +255,9 @@ class HandWritten:
         return np.frombuffer(self.resolve.read(components=4), dtype=np.uint8).reshape(h, w, 4)[::-1]
 
     def release(self) -> None:
+        if self._objects and self.ctx.fbo in (self.fbo, self.resolve):
+            # moderngl rebinds ctx.fbo after every read: leave it on framebuffer 0, not a deleted one
+            self.ctx.detect_framebuffer(0).use()
         for o in self._objects:
             o.release()
         self._objects.clear()
