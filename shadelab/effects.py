@@ -36,7 +36,8 @@ from ._validate import as_f4, choice, color3, finite_float, flag
 from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
 from .glsl import ProgramKey
-from .lights import DirectionalLight, Material, PointLight, SpotLight
+from .lights import (DirectionalLight, LightingState, Material, PointLight, SpotLight, ViewDirectionalLight,
+                     ViewPointLight, ViewSpotLight)
 from .texture import Texture
 
 __all__ = [
@@ -108,6 +109,17 @@ class PreparedDraw:
     depth_sort: str = "object"  # one of DEPTH_SORTS (blended draws only)
     mirrored: bool = False  # det(world @ view) < 0: the front faces wind clockwise on screen
     world_view: Any = None  # float64 4x4 (row-vector), for sorting blended draws by depth
+    defines: dict | None = None  # the variant's switches (BasicEffect), for the reference
+    lighting: Any = None  # LightingState: the float64 view-space lights of a lit BasicEffect draw
+    normal_matrix: Any = None  # float64 inv(world_view[:3, :3]).T of a lit BasicEffect draw (unscaled)
+
+
+def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
+    """A frame's view or projection for :meth:`Effect.prepare`: a float64 (4, 4) array as is
+    (the camera's), anything else through :func:`~shadelab.camera.as_matrix`."""
+    if type(m) is np.ndarray and m.dtype == np.float64 and m.shape == (4, 4):
+        return m
+    return as_matrix(name, m)
 
 
 class Effect:
@@ -116,12 +128,16 @@ class Effect:
     #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
     shader_name: str = ""
 
-    #: 4x4 view and projection matrices (row-vector); every effect has them
-    #: (``Renderer.render(camera=...)`` sets them).  Declared here for typing only.
+    #: 4x4 view and projection matrices (row-vector); every effect has them.  A frame's
+    #: camera (``Renderer.render(camera=...)``) overrides them for that frame only
+    #: (:meth:`prepare`'s ``view`` / ``projection``).  Declared here for typing only.
     view: Any
     projection: Any
 
-    def prepare(self, target: TargetFormat, glsl_version: int = 330) -> PreparedDraw:
+    def prepare(self, target: TargetFormat, glsl_version: int = 330, *, view: Any = None,
+                projection: Any = None) -> PreparedDraw:
+        """Everything one draw needs, without GL; ``view`` / ``projection`` (float64 4x4), when
+        given, replace the effect's own for this draw and leave its properties untouched."""
         raise NotImplementedError
 
 
@@ -433,14 +449,33 @@ class BasicEffect(Effect):
             )
 
     # -- uniforms ----------------------------------------------------------------
+    def _frame_matrices(self, view: Any, projection: Any) -> None:
+        """Use ``view`` / ``projection`` for this draw (None: the effect's own), leaving the
+        effect's properties untouched; a change from the matrices last used raises the bits
+        (and bumps the upload state) as setting the property would."""
+        c = self._cache
+        v = self._view if view is None else frame_matrix("view", view)
+        p = self._projection if projection is None else frame_matrix("projection", projection)
+        vb = v.tobytes()
+        if vb != c.get("view_bytes"):
+            c["view"], c["view_bytes"] = v, vb
+            self._dirty |= EffectDirtyFlags.WORLD_VIEW | EffectDirtyFlags.LIGHTS
+            self._version += 1
+        pb = p.tobytes()
+        if pb != c.get("projection_in"):
+            c["projection_matrix"], c["projection_in"] = p, pb
+            self._dirty |= EffectDirtyFlags.PROJECTION
+            self._version += 1
+
     def _derived(self) -> dict[str, Any]:
         c = self._cache
         dirty = self._dirty
         if dirty & EffectDirtyFlags.WORLD_VIEW or "world_view" not in c:
-            wv = self._world @ self._view
+            wv = self._world @ c["view"]
             c["world_view"] = wv
             c["world_view_bytes"] = as_f4(wv)
             c["normal_error"] = None
+            c["normal_matrix"] = None
             a = wv[:3, :3]
             det = float(np.linalg.det(a))
             c["mirrored"] = bool(det < 0.0)
@@ -453,15 +488,105 @@ class BasicEffect(Effect):
                 )
             else:
                 nm = np.linalg.inv(a).T
+                c["normal_matrix"] = nm
                 # scale to a largest entry of 1: directions are unchanged and the
                 # shader's normalize never sees tiny or huge vectors
                 c["normal_bytes"] = as_f4(nm / np.max(np.abs(nm)))
         if dirty & EffectDirtyFlags.PROJECTION or "projection" not in c:
-            c["projection"] = as_f4(self._projection)
+            c["projection"] = as_f4(c["projection_matrix"])
         return c
 
-    def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330) -> PreparedDraw:
-        """Validate the state, pick the variant and compute uniforms (no GL calls)."""
+    def view_lighting(self, target: TargetFormat = TargetFormat(), view: Any = None) -> LightingState:
+        """The float64 view-space lights and specular switches this effect draws with.
+
+        ``view`` (None: the effect's own) places the lights: directions
+        ``normalize(d @ view[:3, :3])``, positions ``[p, 1] @ view``
+        (:func:`~shadelab.lights.view_direction`, :func:`~shadelab.lights.view_position`).
+        The switches come from :meth:`defines` (SPECULAR_ENABLED, SPECULAR_BLINN,
+        LOCAL_VIEWER), so specular that cannot show is skipped as the variant skips it.
+        """
+        return self._lighting(self.defines(target), self._view if view is None else as_matrix("view", view))
+
+    def _lighting(self, defines: dict[str, int], view: Any) -> LightingState:
+        d, p, s = self.active_lights()
+        return LightingState(
+            np.asarray(self._ambient_light_color, dtype=np.float64),
+            tuple(ViewDirectionalLight.of(l, view) for l in d),
+            tuple(ViewPointLight.of(l, view) for l in p),
+            tuple(ViewSpotLight.of(l, view) for l in s),
+            bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]), bool(defines["LOCAL_VIEWER"]))
+
+    def _material_uniforms(self, u: dict[str, bytes], lit: bool, two_sided: bool) -> None:
+        m = self.material
+        if lit:
+            u["material.diffuse"] = as_f4(m.diffuse_color)
+            u["material.ambient"] = as_f4(m.effective_ambient)
+            u["material.emissive"] = as_f4(m.emissive_color)
+            u["material.specular"] = as_f4(m.specular_color)
+            u["material.specular_power"] = as_f4([m.specular_power])
+            u["ambient_light_color"] = as_f4(self._ambient_light_color)
+        else:
+            # XNA: with lighting off the emissive colour is added to the diffuse.
+            u["material.diffuse"] = as_f4(np.add(m.diffuse_color, m.emissive_color))
+        u["material.alpha"] = as_f4([m.alpha])
+        if two_sided:
+            back = self._back_material
+            b = m if back is None else back
+            u["back_material.diffuse"] = as_f4(b.diffuse_color)
+            u["back_material.ambient"] = as_f4(b.effective_ambient)
+            u["back_material.emissive"] = as_f4(b.emissive_color)
+            u["back_material.specular"] = as_f4(b.specular_color)
+            u["back_material.specular_power"] = as_f4([b.specular_power])
+            u["back_material.alpha"] = as_f4([b.alpha])
+
+    @staticmethod
+    def _light_uniforms(u: dict[str, bytes], state: LightingState) -> None:
+        for i, l in enumerate(state.dir_lights):
+            pre = f"dir_lights[{i}]."
+            u[pre + "direction"] = as_f4(l.direction)
+            u[pre + "ambient_color"] = as_f4(l.ambient_color)
+            u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
+            u[pre + "specular_color"] = as_f4(l.specular_color)
+        for prefix, lst in (("point_lights", state.point_lights), ("spot_lights", state.spot_lights)):
+            for i, pl in enumerate(lst):
+                pre = f"{prefix}[{i}]."
+                u[pre + "position"] = as_f4(pl.position)
+                u[pre + "ambient_color"] = as_f4(pl.ambient_color)
+                u[pre + "diffuse_color"] = as_f4(pl.diffuse_color)
+                u[pre + "specular_color"] = as_f4(pl.specular_color)
+                u[pre + "attenuation"] = as_f4(pl.attenuation)
+                if isinstance(pl, ViewSpotLight):
+                    u[pre + "direction"] = as_f4(pl.direction)
+                    u[pre + "cos_cutoff"] = as_f4([pl.cos_cutoff])
+                    u[pre + "cos_inner"] = as_f4([pl.cos_inner])
+                    u[pre + "exponent"] = as_f4([pl.exponent])
+
+    def _fog_uniforms(self, u: dict[str, bytes]) -> None:
+        u["fog_color"] = as_f4(self._fog_color)
+        u["fog_start"] = as_f4([self._fog_start])
+        u["fog_end"] = as_f4([self._fog_end])
+        u["fog_density"] = as_f4([self._fog_density])
+
+    @staticmethod
+    def _attributes(defines: dict[str, int]) -> tuple[str, ...]:
+        attrs = ["position"]
+        if defines["LIGHTING_ENABLED"]:
+            attrs.append("normal")
+        if defines["VERTEX_COLOR_ENABLED"]:
+            attrs.append("color")
+        if defines["TEXTURE_ENABLED"]:
+            attrs.append("texcoord")
+        return tuple(attrs)
+
+    def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330, *,
+                view: Any = None, projection: Any = None) -> PreparedDraw:
+        """Validate the state, pick the variant and compute uniforms (no GL calls).
+
+        ``view`` / ``projection`` (float64 4x4, row-vector), when given, are used
+        for this draw instead of the effect's own (a frame's camera:
+        :func:`shadelab.plan.plan_frame`); the effect's properties are not changed.
+        """
+        self._frame_matrices(view, projection)
         defines = self.defines(target)
         d, p, s = self.active_lights()
         lit = bool(defines["LIGHTING_ENABLED"])
@@ -477,85 +602,31 @@ class BasicEffect(Effect):
         c = self._derived()
         if lit and c["normal_bytes"] is None:
             raise InvalidArgumentError(c["normal_error"])
-        m = self.material
         u: dict[str, bytes] = {"world_view": c["world_view_bytes"], "projection": c["projection"]}
         if lit:
             u["world_view_normal"] = c["normal_bytes"]
-            u["material.diffuse"] = as_f4(m.diffuse_color)
-            u["material.ambient"] = as_f4(m.effective_ambient)
-            u["material.emissive"] = as_f4(m.emissive_color)
-            u["material.specular"] = as_f4(m.specular_color)
-            u["material.specular_power"] = as_f4([m.specular_power])
-            u["ambient_light_color"] = as_f4(self._ambient_light_color)
-        else:
-            # XNA: with lighting off the emissive colour is added to the diffuse.
-            u["material.diffuse"] = as_f4(np.add(m.diffuse_color, m.emissive_color))
-        u["material.alpha"] = as_f4([m.alpha])
-        if defines["TWO_SIDED"]:
-            b = m if back is None else back
-            u["back_material.diffuse"] = as_f4(b.diffuse_color)
-            u["back_material.ambient"] = as_f4(b.effective_ambient)
-            u["back_material.emissive"] = as_f4(b.emissive_color)
-            u["back_material.specular"] = as_f4(b.specular_color)
-            u["back_material.specular_power"] = as_f4([b.specular_power])
-            u["back_material.alpha"] = as_f4([b.alpha])
+        self._material_uniforms(u, lit, bool(defines["TWO_SIDED"]))
         textures: tuple = ()
         if defines["TEXTURE_ENABLED"]:
             u["texture_sampler"] = np.int32(0).tobytes()
             textures = ((0, self._texture),)
+        lighting = None
         if lit:
-            view = self._view
-            v3 = view[:3, :3]
-
-            def to_view_dir(vec):
-                v = np.asarray(vec, dtype=np.float64) @ v3
-                n = np.linalg.norm(v)
-                return v / n if n > 0 else v
-
-            def to_view_pos(pos):
-                return np.append(np.asarray(pos, dtype=np.float64), 1.0) @ view
-
-            for i, l in enumerate(d):
-                pre = f"dir_lights[{i}]."
-                u[pre + "direction"] = as_f4(to_view_dir(l.direction))
-                u[pre + "ambient_color"] = as_f4(l.ambient_color)
-                u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
-                u[pre + "specular_color"] = as_f4(l.specular_color)
-            for prefix, lst in (("point_lights", p), ("spot_lights", s)):
-                for i, pl in enumerate(lst):
-                    pre = f"{prefix}[{i}]."
-                    u[pre + "position"] = as_f4(to_view_pos(pl.position)[:3])
-                    u[pre + "ambient_color"] = as_f4(pl.ambient_color)
-                    u[pre + "diffuse_color"] = as_f4(pl.diffuse_color)
-                    u[pre + "specular_color"] = as_f4(pl.specular_color)
-                    u[pre + "attenuation"] = as_f4(pl.attenuation)
-                    if isinstance(pl, SpotLight):
-                        u[pre + "direction"] = as_f4(to_view_dir(pl.direction))
-                        u[pre + "cos_cutoff"] = as_f4([pl.cos_cutoff])
-                        u[pre + "cos_inner"] = as_f4([pl.cos_inner])
-                        u[pre + "exponent"] = as_f4([pl.exponent])
+            lighting = self._lighting(defines, c["view"])
+            self._light_uniforms(u, lighting)
         if defines["FOG_MODE"]:
-            u["fog_color"] = as_f4(self._fog_color)
-            u["fog_start"] = as_f4([self._fog_start])
-            u["fog_end"] = as_f4([self._fog_end])
-            u["fog_density"] = as_f4([self._fog_density])
-
-        attrs = ["position"]
-        if lit:
-            attrs.append("normal")
-        if defines["VERTEX_COLOR_ENABLED"]:
-            attrs.append("color")
-        if defines["TEXTURE_ENABLED"]:
-            attrs.append("texcoord")
+            self._fog_uniforms(u)
+        attrs = self._attributes(defines)
         key = self._cache.get("key")
         if key is None or self._cache.get("defines") != defines or key.glsl_version != glsl_version:
             key = ProgramKey.make(self.shader_name, defines, glsl_version)
         flat = bool(lit and defines["FLAT_SHADING"])
-        prepared = PreparedDraw(key, tuple(attrs), u, flat, state, textures=textures, cull=self._cull,
+        prepared = PreparedDraw(key, attrs, u, flat, state, textures=textures, cull=self._cull,
                                 blend=self._blend, depth_sort=self._depth_sort,
                                 mirrored=bool(c.get("mirrored", False)),
-                                world_view=c["world_view"])
-        self._cache.update(key=key, attributes=tuple(attrs), uniforms=u, flat=flat, defines=defines,
+                                world_view=c["world_view"], defines=defines, lighting=lighting,
+                                normal_matrix=c["normal_matrix"] if lit else None)
+        self._cache.update(key=key, attributes=attrs, uniforms=u, flat=flat, defines=defines,
                            prepared=prepared)
         self._dirty = EffectDirtyFlags.NONE
         self._last_state = state

@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from ._validate import as_f4, color3, finite_float, vec3
 from .camera import as_matrix
-from .effects import Effect, PreparedDraw, TargetFormat
+from .effects import Effect, PreparedDraw, TargetFormat, frame_matrix
 from .errors import InvalidArgumentError
 from .glsl import ProgramKey
 
@@ -145,6 +145,7 @@ class AmbientEffect(Effect):
         self._ambient_intensity = 0.1
         self._init_extra()
         self._uniforms: dict[str, bytes] = {}
+        self._frame: list[Any] = [None, None, None, None]  # view, its bytes, projection, its bytes last used
         self._prepared: tuple[dict[str, int], PreparedDraw] | None = None
         cls = type(self)
         for k, v in kwargs.items():
@@ -204,19 +205,38 @@ class AmbientEffect(Effect):
         return ProgramKey.make(self.shader_name, self.defines())
 
     # -- uniforms --------------------------------------------------------------
+    def _frame_matrices(self, view: Any, projection: Any) -> None:
+        """The view / projection this draw uses (None: the effect's own; the properties are not
+        changed); a change from those last used raises the bits as setting the property would."""
+        v = self._view if view is None else frame_matrix("view", view)
+        p = self._projection if projection is None else frame_matrix("projection", projection)
+        vb, pb = v.tobytes(), p.tobytes()
+        if vb != self._frame[1]:
+            self._frame[0:2] = [v, vb]
+            self._dirty |= HlslDirtyFlags.VIEW
+            self._version += 1
+        if pb != self._frame[3]:
+            self._frame[2:4] = [p, pb]
+            self._dirty |= HlslDirtyFlags.PROJECTION
+            self._version += 1
+
     def _update_uniforms(self, dirty: HlslDirtyFlags, u: dict[str, bytes]) -> None:
         if dirty & HlslDirtyFlags.WORLD:
             u["world"] = as_f4(self._world)
         if dirty & HlslDirtyFlags.VIEW:
-            u["view"] = as_f4(self._view)
+            u["view"] = as_f4(self._frame[0])
         if dirty & HlslDirtyFlags.PROJECTION:
-            u["projection"] = as_f4(self._projection)
+            u["projection"] = as_f4(self._frame[2])
         if dirty & HlslDirtyFlags.MATERIAL:
             u["ambient_color"] = as_f4(self._ambient_color)
             u["ambient_intensity"] = as_f4([self._ambient_intensity])
 
-    def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330) -> PreparedDraw:
+    def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330, *,
+                view: Any = None, projection: Any = None) -> PreparedDraw:
         """Validate the state, pick the variant and compute the uniforms (no GL calls).
+
+        ``view`` / ``projection``, when given, are used for this draw instead of the
+        effect's own (a frame's camera); the effect's properties are not changed.
 
         Raises
         ------
@@ -224,6 +244,7 @@ class AmbientEffect(Effect):
             A singular ``world`` (for effects that transform normals) or ``view``
             (when ``eye_position`` is derived from it).
         """
+        self._frame_matrices(view, projection)
         defines = self.defines(target)
         cached = self._prepared
         if self._dirty == HlslDirtyFlags.NONE and cached is not None and cached[0] == defines \
@@ -379,8 +400,8 @@ class SpecularEffect(DiffuseEffect):
     def eye_position(self, v: Any) -> None:
         self._set("_eye_override", None if v is None else vec3("eye_position", v), HlslDirtyFlags.EYE)
 
-    def _derived_eye(self) -> NDArray[np.float64]:
-        v = self._view
+    def _derived_eye(self, view: Any = None) -> NDArray[np.float64]:
+        v = self._view if view is None else view
         det = float(np.linalg.det(v))
         scale = float(np.max(np.abs(v))) ** 4
         inv = np.linalg.inv(v) if math.isfinite(det) and scale > 0.0 and abs(det) > 1e-12 * scale else None
@@ -397,7 +418,7 @@ class SpecularEffect(DiffuseEffect):
             u["specular_intensity"] = as_f4([self._specular_intensity])
             u["specular_power"] = as_f4([self._specular_power])
         if dirty & (HlslDirtyFlags.VIEW | HlslDirtyFlags.EYE):
-            eye = self._eye_override if self._eye_override is not None else self._derived_eye()
+            eye = self._eye_override if self._eye_override is not None else self._derived_eye(self._frame[0])
             u["eye_position"] = as_f4(eye)
 
     def _repr_fields(self) -> str:

@@ -8,12 +8,17 @@ change; effects compare versions to know what to re-upload.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from ._validate import color3, finite_float, flag, vec3
 from .errors import InvalidArgumentError
 
-__all__ = ["DirectionalLight", "PointLight", "SpotLight", "Material"]
+__all__ = ["DirectionalLight", "PointLight", "SpotLight", "Material", "ViewDirectionalLight", "ViewPointLight",
+           "ViewSpotLight", "LightingState", "view_direction", "view_position"]
 
 
 class _Versioned:
@@ -225,3 +230,81 @@ class Material(_Versioned):
     def effective_ambient(self) -> tuple[float, float, float]:
         """M_a: the ambient colour, or the diffuse colour when none is set."""
         return self.diffuse_color if self.ambient_color is None else self.ambient_color
+
+
+# =============================================================================
+# Lights in view space, float64: what BasicEffect uploads and the reference shades with
+# =============================================================================
+
+_F = NDArray[np.float64]
+
+
+def view_direction(direction: Any, view: _F) -> _F:
+    """A world direction in view space, unit length: ``normalize(d @ view[:3, :3])`` (float64)."""
+    v = np.asarray(direction, dtype=np.float64) @ view[:3, :3]
+    n = np.linalg.norm(v)
+    return v / n if n > 0 else v
+
+
+def view_position(position: Any, view: _F) -> _F:
+    """A world point in view space: ``([p, 1] @ view)[:3]`` (float64)."""
+    return (np.append(np.asarray(position, dtype=np.float64), 1.0) @ view)[:3]
+
+
+def _a3(v: Any) -> _F:
+    return np.asarray(v, dtype=np.float64).reshape(3)
+
+
+@dataclass(frozen=True)
+class ViewDirectionalLight:
+    direction: _F          # unit, view space, the way the light travels
+    ambient_color: _F
+    diffuse_color: _F
+    specular_color: _F
+
+    @classmethod
+    def of(cls, light: DirectionalLight, view: _F) -> "ViewDirectionalLight":
+        return cls(view_direction(light.direction, view), _a3(light.ambient_color), _a3(light.diffuse_color),
+                   _a3(light.specular_color))
+
+
+@dataclass(frozen=True)
+class ViewPointLight:
+    position: _F           # view space
+    ambient_color: _F
+    diffuse_color: _F
+    specular_color: _F
+    attenuation: _F        # (k0, k1, k2)
+
+    @classmethod
+    def of(cls, light: PointLight, view: _F) -> "ViewPointLight":
+        return cls(view_position(light.position, view), _a3(light.ambient_color), _a3(light.diffuse_color),
+                   _a3(light.specular_color), _a3(light.attenuation))
+
+
+@dataclass(frozen=True)
+class ViewSpotLight(ViewPointLight):
+    direction: _F = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
+    cos_cutoff: float = -1.0
+    cos_inner: float = -2.0
+    exponent: float = 0.0
+
+    @classmethod
+    def of(cls, light: PointLight, view: _F) -> "ViewSpotLight":
+        assert isinstance(light, SpotLight)
+        return cls(view_position(light.position, view), _a3(light.ambient_color), _a3(light.diffuse_color),
+                   _a3(light.specular_color), _a3(light.attenuation), view_direction(light.direction, view),
+                   float(light.cos_cutoff), float(light.cos_inner), float(light.exponent))
+
+
+@dataclass(frozen=True)
+class LightingState:
+    """Everything ``shade`` needs besides the material: view-space lights and switches."""
+
+    ambient_light_color: _F
+    dir_lights: tuple[ViewDirectionalLight, ...] = ()
+    point_lights: tuple[ViewPointLight, ...] = ()
+    spot_lights: tuple[ViewSpotLight, ...] = ()
+    specular_enabled: bool = True
+    specular_blinn: bool = True
+    local_viewer: bool = True

@@ -86,10 +86,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from .camera import Camera
 from .effects import BasicEffect, TargetFormat
-from ._validate import draw_pairs
 from .errors import InvalidArgumentError
-from .lights import SpotLight
+from .lights import LightingState, ViewDirectionalLight, ViewPointLight, ViewSpotLight
 from .mesh import Mesh
+from .plan import REFERENCE, PlannedDraw, blend_depth, camera_matrices, encode_clear, pair_draws, plan_frame
+from .plan import draw_order as _plan_order
+from .plan import triangle_order as _triangle_order
 from .target import DTYPES, check_size
 from .texture import Texture
 
@@ -398,79 +400,20 @@ class ShadeMaterial:
     alpha: Any
 
 
-@dataclass(frozen=True)
-class ViewDirectionalLight:
-    direction: _F          # unit, view space, the way the light travels
-    ambient_color: _F
-    diffuse_color: _F
-    specular_color: _F
-
-
-@dataclass(frozen=True)
-class ViewPointLight:
-    position: _F           # view space
-    ambient_color: _F
-    diffuse_color: _F
-    specular_color: _F
-    attenuation: _F        # (k0, k1, k2)
-
-
-@dataclass(frozen=True)
-class ViewSpotLight(ViewPointLight):
-    direction: _F = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
-    cos_cutoff: float = -1.0
-    cos_inner: float = -2.0
-    exponent: float = 0.0
-
-
-@dataclass(frozen=True)
-class LightingState:
-    """Everything ``shade`` needs besides the material: view-space lights and switches."""
-
-    ambient_light_color: _F
-    dir_lights: tuple[ViewDirectionalLight, ...] = ()
-    point_lights: tuple[ViewPointLight, ...] = ()
-    spot_lights: tuple[ViewSpotLight, ...] = ()
-    specular_enabled: bool = True
-    specular_blinn: bool = True
-    local_viewer: bool = True
-
-
 def _a3(v: Any) -> _F:
     return np.asarray(v, dtype=np.float64).reshape(3)
 
 
 def lighting_state(effect: BasicEffect, target: TargetFormat = TargetFormat()) -> LightingState:
-    """The view-space lights and specular switches of ``effect`` (as effects.py uploads them, in float64).
+    """The view-space lights and specular switches of ``effect`` with its own ``view`` (float64, as
+    effects.py uploads them: :meth:`BasicEffect.view_lighting`).
 
     Directions: ``normalize(d @ view[:3, :3])``; positions: ``[p, 1] @ view``.
     The switches come from :meth:`BasicEffect.defines` (SPECULAR_ENABLED,
     SPECULAR_BLINN, LOCAL_VIEWER), so specular that cannot show is skipped
     exactly as the GPU variant skips it.
     """
-    defs = effect.defines(target)
-    d, p, s = effect.active_lights()
-    view = np.asarray(effect.view, dtype=np.float64)
-    v3 = view[:3, :3]
-
-    def to_dir(vec: Any) -> _F:
-        v = _a3(vec) @ v3
-        n = np.linalg.norm(v)
-        return v / n if n > 0 else v
-
-    def to_pos(pos: Any) -> _F:
-        return (np.append(_a3(pos), 1.0) @ view)[:3]
-
-    dirs = tuple(ViewDirectionalLight(to_dir(l.direction), _a3(l.ambient_color), _a3(l.diffuse_color),
-                                      _a3(l.specular_color)) for l in d)
-    points = tuple(ViewPointLight(to_pos(l.position), _a3(l.ambient_color), _a3(l.diffuse_color),
-                                  _a3(l.specular_color), _a3(l.attenuation)) for l in p)
-    spots = tuple(ViewSpotLight(to_pos(l.position), _a3(l.ambient_color), _a3(l.diffuse_color),
-                                _a3(l.specular_color), _a3(l.attenuation), to_dir(l.direction),
-                                float(l.cos_cutoff), float(l.cos_inner), float(l.exponent))
-                  for l in s if isinstance(l, SpotLight))
-    return LightingState(_a3(effect.ambient_light_color), dirs, points, spots,
-                         bool(defs["SPECULAR_ENABLED"]), bool(defs["SPECULAR_BLINN"]), bool(defs["LOCAL_VIEWER"]))
+    return effect.view_lighting(target)
 
 
 def effect_material(effect: BasicEffect, back: bool = False) -> ShadeMaterial:
@@ -706,7 +649,7 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
 
 
 # =============================================================================
-# Blending and draw order (renderer.py's _draw_order and _set_raster_state)
+# Blending and draw order (shadelab.plan orders, renderer.py's _set_raster_state blends)
 # =============================================================================
 
 def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> _F:
@@ -765,35 +708,24 @@ def to_half(x: ArrayLike) -> _F:
 def triangle_order(mesh: Mesh, effect: BasicEffect) -> NDArray[np.int64]:
     """The order a ``depth_sort="triangles"`` blended draw draws its triangles in: farthest
     first by the view depth ``-z`` of the centroid ``(p0 + p1 + p2) / 3`` transformed by
-    ``world @ view`` (float64), ties in index order."""
-    wv = np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64)
-    zv = mesh.positions.astype(np.float64) @ wv[:3, 2] + wv[3, 2]
-    z3 = zv[mesh.indices.astype(np.int64)].sum(axis=1)      # 3 z of the centroid (z is affine)
-    return np.argsort(z3, kind="stable")                     # most negative z (farthest) first
+    ``world @ view`` (float64), ties in index order (:func:`shadelab.plan.triangle_order`
+    with the effect's own view)."""
+    return _triangle_order(mesh, np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64))
 
 
 def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
-    """Indices of ``pairs`` in the order the renderer draws them.
+    """Indices of ``pairs`` in the order the renderer draws them (the effects' own views).
 
     Opaque draws in the order given, then the blended ones sorted back to
     front (farthest first) by the view depth ``-z`` of their mesh's
     bounding-box centre ``(min + max) / 2`` transformed by ``world @ view``
-    (float64), ties in the order given (renderer.py's ``_draw_order``).
+    (float64), ties in the order given (:mod:`shadelab.plan`, which orders every frame).
     """
-    opaque = [i for i, (_, e) in enumerate(pairs) if e.blend == "opaque"]
-    blended = [i for i, (_, e) in enumerate(pairs) if e.blend != "opaque"]
-
     def depth(i: int) -> float:
         m, e = pairs[i]
-        if m.n_vertices == 0:
-            return 0.0
-        lo, hi = m.bounds
-        wv = np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)
-        return float(-(np.append((lo + hi) * 0.5, 1.0) @ wv)[2])
+        return blend_depth(m, np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64))
 
-    if len(blended) > 1:
-        blended = sorted(blended, key=depth, reverse=True)
-    return opaque + blended
+    return _plan_order([e.blend for _, e in pairs], depth)
 
 
 # =============================================================================
@@ -979,15 +911,6 @@ def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None
 # Mesh rendering
 # =============================================================================
 
-def _draw_pairs(mesh: Any, effect: Any) -> list[tuple[Any, BasicEffect]]:
-    pairs = draw_pairs(mesh, effect, single=object, effect_hint="a BasicEffect")
-    for i, (_, e) in enumerate(pairs):
-        if not isinstance(e, BasicEffect):
-            raise InvalidArgumentError(
-                f"draws[{i}] effect: the reference implements BasicEffect, got {type(e).__name__}")
-    return pairs
-
-
 def _check_common(size: Any, dtype: str) -> tuple[int, int]:
     if size is None:
         raise InvalidArgumentError("size: expected (width, height), got None")
@@ -995,27 +918,6 @@ def _check_common(size: Any, dtype: str) -> tuple[int, int]:
     if dtype not in DTYPES:
         raise InvalidArgumentError(f"dtype: expected one of {', '.join(map(repr, DTYPES))}, got {dtype!r}")
     return w, h
-
-
-def _apply_camera(camera: Camera | None, effects: Sequence[BasicEffect], w: int, h: int) -> None:
-    if camera is None:
-        return
-    if not isinstance(camera, Camera):
-        raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
-    view = camera.view
-    proj = camera.projection_for(w / h)
-    for e in effects:
-        e.view = view
-        e.projection = proj
-
-
-def _clear_rgba(clear_color: Any) -> _F:
-    from .color import Color
-
-    try:
-        return np.asarray(tuple(Color.from_any(clear_color, argname="clear_color")), dtype=np.float64)
-    except TypeError:
-        raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
 
 
 def _clip_planes(reversed_z: bool = False) -> _F:
@@ -1267,6 +1169,7 @@ class _DrawData:
     P: _F                 # (V, 3) view-space positions
     clip: _F              # (V, 4)
     mirrored: bool = False          # det(world @ view)[:3, :3] < 0: GL's front face flipped to "ccw"
+    lighting: LightingState | None = None  # the plan's float64 view-space lights (lit draws)
     normal_view: _F | None = None   # (V, 3) unnormalised view normals (GLSL world_view_normal * in_normal)
     face_normal_view: _F | None = None  # (T, 3) flat: safe_normalize(nmat-applied face normal)
     colors: _F | None = None        # (V, 4)
@@ -1308,32 +1211,20 @@ def _lit_vertex(P: _F, N: _F, m: ShadeMaterial, state: LightingState, sep: bool,
     return np.concatenate([c, alpha], axis=1), sp
 
 
-def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: int) -> _DrawData:
-    if not isinstance(mesh, Mesh):
-        raise InvalidArgumentError(f"draws[{index}] mesh: expected a shadelab.Mesh, got {type(mesh).__name__}")
-    defs = effect.defines(target)
+def _prepare_draw(pd: PlannedDraw) -> _DrawData:
+    """One planned draw's vertex stage in float64 (the plan checked the mesh against the variant)."""
+    mesh, effect, p = pd.mesh, cast(BasicEffect, pd.effect), pd.prepared
+    defs = cast(dict, p.defines)
     lit = bool(defs["LIGHTING_ENABLED"])
     flat = bool(defs["FLAT_SHADING"])
     vc_mode = int(defs["VERTEX_COLOR_ENABLED"])
-    if vc_mode and not mesh.has_colors:
-        raise InvalidArgumentError(
-            f"draws[{index}] mesh: vertex_color_enabled needs vertex colours and {mesh!r} has none")
-    if lit and not flat and not mesh.has_normals:
-        raise InvalidArgumentError(
-            f"draws[{index}] mesh: lighting needs vertex normals and {mesh!r} has none; "
-            "use mesh.compute_vertex_normals() or shading='flat'")
-    if defs["TEXTURE_ENABLED"]:
-        if not mesh.has_texcoords:
-            raise InvalidArgumentError(
-                f"draws[{index}] mesh: texture_enabled needs texture coordinates and {mesh!r} has none; "
-                "use mesh.with_texcoords(uv) (the primitives generate them)")
-    wv = np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64)
-    proj = np.asarray(effect.projection, dtype=np.float64)
+    wv = cast(_F, p.world_view)
+    proj = np.asarray(pd.projection, dtype=np.float64)
     pos = mesh.positions.astype(np.float64)
     P4 = np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ wv
     clip = P4 @ proj
-    d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip,
-                  mirrored=bool(np.linalg.det(wv[:3, :3]) < 0.0))
+    d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip, mirrored=p.mirrored,
+                  lighting=p.lighting)
     # mesh.has_colors / has_texcoords say these are not None
     vc = cast("NDArray[np.float32]", mesh.colors).astype(np.float64) if (vc_mode and mesh.has_colors) else None
     d.colors = vc
@@ -1350,8 +1241,8 @@ def _prepare_draw(mesh: Mesh, effect: BasicEffect, target: TargetFormat, index: 
         if flat:
             d.flat_rgba = vr[d.tri[:, 0]] if len(d.tri) else np.zeros((0, 4))
         return d
-    nmat = _normal_matrix(wv)
-    state = lighting_state(effect, target)
+    nmat = cast(_F, p.normal_matrix)   # lit: prepare checked that world_view inverts
+    state = cast(LightingState, p.lighting)
     m = effect_material(effect)
     mb = effect_material(effect, back=True)
     two = bool(defs["TWO_SIDED"])
@@ -1444,20 +1335,15 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
     if isinstance(samples, bool) or samples not in (0, 4):
         raise InvalidArgumentError(f"samples: expected 0 or 4 (llvmpipe's 4x pattern is modelled), got {samples!r}")
-    pairs = _draw_pairs(mesh, effect)
-    _apply_camera(camera, [e for _, e in pairs], W, H)
-    rz = bool(camera.reversed_z if reversed_z is None and camera is not None else reversed_z)
-    clear = _clear_rgba(clear_color)
-    if srgb:
-        from .colorspace import linear_to_srgb
-
-        clear = np.append(linear_to_srgb(np.clip(clear[:3], 0.0, 1.0)), np.clip(clear[3], 0.0, 1.0))
-    clear = output_clamp(clear, dtype)
     target = TargetFormat(dtype, bool(hdr), bool(srgb))
-    draws = [_prepare_draw(m, e, target, i) for i, (m, e) in enumerate(pairs)]
-    order = draw_order(pairs)
-    opaque = [i for i in order if pairs[i][1].blend == "opaque"]
-    blended = [i for i in order if pairs[i][1].blend != "opaque"]
+    plan = plan_frame(pair_draws(mesh, effect, REFERENCE), camera, target, size=(W, H), clear_color=clear_color,
+                      reversed_z=reversed_z, executor=REFERENCE)
+    rz = plan.reversed_z
+    clear = output_clamp(np.asarray(plan.clear_color, dtype=np.float64), dtype)
+    planned = plan.given
+    draws = [_prepare_draw(pd) for pd in planned]
+    opaque = [pd.index for pd in plan.opaque]
+    blended = [pd.index for pd in plan.blended]
 
     # global triangle ids over all draws in the order given
     offs = np.cumsum([0] + [len(d.tri) for d in draws])
@@ -1569,10 +1455,10 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             if not len(t):
                 continue
             touched[p] = True
-            if getattr(pairs[i][1], "depth_sort", "object") == "triangles":
+            if getattr(planned[i].prepared, "depth_sort", "object") == "triangles":
                 # the draw's triangles back to front: each fragment ranked by its triangle's place
                 rank = np.empty(len(draws[i].tri), dtype=np.int64)
-                rank[triangle_order(*pairs[i])] = np.arange(len(draws[i].tri))
+                rank[planned[i].triangle_order()] = np.arange(len(draws[i].tri))
                 srt = np.lexsort((t, rank[tris.src[t] - offs[i]], p))
             else:
                 srt = np.lexsort((t, p))                            # per pixel, in triangle order
@@ -1582,7 +1468,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             start[1:] = p[1:] != p[:-1]
             first = np.flatnonzero(start)
             rank = np.arange(len(p)) - np.repeat(first, np.diff(np.append(first, len(p))))
-            mode = pairs[i][1].blend
+            mode = planned[i].blend
             for r_ in range(int(rank.max()) + 1):
                 s_ = rank == r_
                 ps = p[s_]
@@ -1684,7 +1570,7 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
     elif defs["LIGHTING_ENABLED"] and defs["PER_PIXEL_LIGHTING"]:
         vc = _interp(d.colors, idx, B) if d.colors is not None else None
         mode = int(defs["VERTEX_COLOR_ENABLED"])
-        state = lighting_state(e, target)
+        state = cast(LightingState, d.lighting)
         sep = _separate_specular(defs)
 
         def lit(N_: _F, m: ShadeMaterial) -> tuple[_F, _F | None]:
@@ -1906,15 +1792,19 @@ def _pixel_rays(proj: _F, W: int, H: int, sx: _F, sy: _F) -> tuple[_F, _F]:
 
 
 def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: _F, sy: _F,
-          target: TargetFormat, clear: _F, dtype: str) -> dict[str, _F]:
+          target: TargetFormat, clear: _F, dtype: str, view: _F | None = None,
+          projection: _F | None = None) -> dict[str, _F]:
+    """Ray-cast the surfaces at window points (sx, sy); ``view`` / ``projection``: the frame's
+    camera (None: each effect's own)."""
     n = len(sx)
     best_z = np.full(n, np.inf)
     out = {"rgba": np.broadcast_to(clear, (n, 4)).copy(), "depth": np.ones(n), "id": np.full(n, -1, np.int64),
            "normal": np.zeros((n, 3)), "P": np.full((n, 3), np.nan)}
     for k, (surf, e) in enumerate(pairs):
         defs = e.defines(target)
-        wv = np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)
-        proj = np.asarray(e.projection, dtype=np.float64)
+        e_view = np.asarray(e.view if view is None else view, dtype=np.float64)
+        wv = np.asarray(e.world, dtype=np.float64) @ e_view
+        proj = np.asarray(e.projection if projection is None else projection, dtype=np.float64)
         nmat = _normal_matrix(wv)       # also: a singular world cannot place an analytic surface
         o_v, d_v = _pixel_rays(proj, W, H, sx, sy)
         inv_wv = np.linalg.inv(wv)
@@ -1934,7 +1824,7 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
         if defs["LIGHTING_ENABLED"]:
             N = safe_normalize(n_obj[win] @ nmat)
             m = effect_material(e)
-            state = lighting_state(e, target)
+            state = e.view_lighting(target, e_view)
             rgb = shade(Pw, N, m, state)
             c = np.concatenate([rgb, np.full((len(Pw), 1), m.alpha)], axis=1)
             if defs["TWO_SIDED"]:
@@ -1993,11 +1883,11 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
     ss = int(supersample)
     if ss < 1:
         raise InvalidArgumentError(f"supersample: expected an integer >= 1, got {supersample!r}")
-    _apply_camera(camera, [e for _, e in pairs], W, H)
-    clear = output_clamp(_clear_rgba(clear_color), dtype)
+    view, proj, _ = camera_matrices(camera, (W, H), None, REFERENCE)
+    clear = output_clamp(np.asarray(encode_clear(clear_color), dtype=np.float64), dtype)
     target = TargetFormat(dtype, bool(hdr))
     jy, jx = np.divmod(np.arange(W * H), W)
-    c = _cast(pairs, W, H, jx + 0.5, jy + 0.5, target, clear, dtype)
+    c = _cast(pairs, W, H, jx + 0.5, jy + 0.5, target, clear, dtype, view, proj)
     frac = None
     rgba = c["rgba"]
     if ss > 1:
@@ -2005,7 +1895,7 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
         hits = np.zeros(W * H)
         for a in range(ss):
             for b in range(ss):
-                s_ = _cast(pairs, W, H, jx + (b + 0.5) / ss, jy + (a + 0.5) / ss, target, clear, dtype)
+                s_ = _cast(pairs, W, H, jx + (b + 0.5) / ss, jy + (a + 0.5) / ss, target, clear, dtype, view, proj)
                 acc += s_["rgba"]
                 hits += s_["id"] >= 0
         rgba = acc / (ss * ss)

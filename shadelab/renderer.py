@@ -7,10 +7,10 @@ differ from what that program last received; the target and its readback
 buffer are reused while size, samples and dtype stay the same; a texture is
 uploaded once per context (held weakly, like a mesh) and only bound per draw.
 
-Draw order (docs/COLOR.md): the opaque draws of a frame (``blend="opaque"``)
-in the order given, then the blended ones (``"alpha"``, ``"premultiplied"``)
-sorted back to front by the view-space depth of their mesh's bounding-box
-centre (ties keep the given order), depth-tested but with depth writes off.
+A frame is planned first (:mod:`shadelab.plan`: validation, the camera, the
+prepared effects, the draw order, the encoded clear colour) and the plan is
+then executed here on GL; the float64 reference executes the same plan.
+Blended draws are depth-tested with depth writes off (docs/COLOR.md).
 """
 
 from __future__ import annotations
@@ -27,11 +27,12 @@ from .camera import Camera
 from ._gl import gl_functions
 from .context import Context, create_context
 from .effects import Effect, PreparedDraw, TargetFormat
-from ._validate import draw_pairs
 from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
 from .frame import Frame
 from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error
 from .mesh import Mesh
+from .plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
+from .plan import triangle_order as _triangle_order
 from .target import RenderTarget, check_size
 from .texture import Texture
 
@@ -394,24 +395,17 @@ class Renderer:
         (self._textures if isinstance(mesh, Texture) else self._meshes).drop(id(mesh))
 
     # -- drawing -------------------------------------------------------------------
-    def _check_draws(self, mesh: Any, effect: Any) -> list[tuple[Mesh, Effect]]:
-        pairs = draw_pairs(mesh, effect, single=Mesh, effect_hint="an Effect (e.g. shadelab.BasicEffect())")
-        for i, (m, e) in enumerate(pairs):
-            if not isinstance(m, Mesh):
-                raise InvalidArgumentError(f"draws[{i}] mesh: expected a shadelab.Mesh, got {type(m).__name__}")
-            if not isinstance(e, Effect):
-                raise InvalidArgumentError(f"draws[{i}] effect: expected a shadelab Effect, got {type(e).__name__}")
-        return pairs
-
     def render(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
                camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                target: RenderTarget | None = None, with_depth: bool = False, read: bool = True,
                out: np.ndarray | None = None) -> Frame:
         """Draw ``mesh`` with ``effect`` (or a list of (mesh, effect) pairs, depth-tested) and read back.
 
-        ``camera``, when given, sets each effect's ``view`` and ``projection``
-        (for the target's aspect).  All arguments are validated and every
-        effect prepared before the first GL call.  Returns a :class:`Frame`
+        ``camera``, when given, is the view and projection (for the target's
+        aspect) of every draw of this frame; the effects are not changed (without
+        a camera each effect's own ``view`` / ``projection`` are used).  All
+        arguments are validated and every effect prepared before the first GL
+        call (:func:`shadelab.plan.plan_frame`).  Returns a :class:`Frame`
         (``read=False`` skips the readback and returns a frame with empty rgba).
 
         Opaque draws go first, in the order given; blended draws
@@ -423,96 +417,74 @@ class Renderer:
         """
         self._alive()
         tgt = target if target is not None else self.target
-        pairs = self._check_draws(mesh, effect)
-        cc = self._clear_rgba(clear_color)
+        plan = self.plan(mesh, effect, camera=camera, clear_color=clear_color, target=tgt)
         if out is not None:
             tgt.check_out(out)
-        if camera is not None:
-            if not isinstance(camera, Camera):
-                raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
-            if camera.reversed_z != self.reversed_z:
-                raise InvalidArgumentError(
-                    f"camera: expected Camera(reversed_z={self.reversed_z}) to match Renderer(reversed_z={self.reversed_z}), "
-                    f"got reversed_z={camera.reversed_z}")
-            view = camera.view
-            proj = camera.projection_for(tgt.width / tgt.height)
-            for _, e in pairs:
-                e.view = view
-                e.projection = proj
-        srgb = bool(getattr(tgt, "srgb", False))
-        if srgb:
-            from .colorspace import linear_to_srgb
+        self._execute(plan, tgt)
+        return self._frame(plan, tgt, with_depth, read, out)
 
-            rgb = linear_to_srgb(np.clip(np.asarray(cc[:3], dtype=np.float64), 0.0, 1.0))
-            cc = (float(rgb[0]), float(rgb[1]), float(rgb[2]), float(min(max(cc[3], 0.0), 1.0)))
-        fmt = TargetFormat(tgt.dtype, self.hdr, srgb)
-        glsl = 330
-        prepared: list[tuple[Mesh, PreparedDraw]] = []
-        for i, (m, e) in enumerate(pairs):
-            p = e.prepare(fmt, glsl)
-            for a in p.attributes:
-                if a == "normal" and p.flat:
-                    continue
-                if a == "normal" and not m.has_normals:
-                    raise InvalidArgumentError(
-                        f"draws[{i}] mesh: lighting needs vertex normals and {m!r} has none; "
-                        "use mesh.compute_vertex_normals() or shading='flat'")
-                if a == "color" and not m.has_colors:
-                    raise InvalidArgumentError(
-                        f"draws[{i}] mesh: vertex_color_enabled needs vertex colours and {m!r} has none")
-                if a == "texcoord" and not m.has_texcoords:
-                    raise InvalidArgumentError(
-                        f"draws[{i}] mesh: texture_enabled needs texture coordinates and {m!r} has none; "
-                        "use mesh.with_texcoords(uv) (the primitives generate them)")
-            if srgb and ("SRGB_OUTPUT", "1") not in p.key.defines:
-                raise InvalidArgumentError(
-                    f"draws[{i}] effect: {type(e).__name__} cannot encode sRGB output; draw it into a "
-                    "linear target (srgb=False) and convert with shadelab.colorspace")
-            if hasattr(e, "check_uniform_limits"):
-                info = self.context.info
-                e.check_uniform_limits(info.max_vertex_uniform_components, info.max_fragment_uniform_components)
-            prepared.append((m, p))
-        prepared = _draw_order(prepared)
+    def plan(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
+             camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
+             target: RenderTarget | None = None) -> FramePlan:
+        """The :class:`~shadelab.plan.FramePlan` :meth:`render` would draw (no GL call)."""
+        tgt = target if target is not None else self.target
+        info = self.context.info
+        fmt = TargetFormat(tgt.dtype, self.hdr, bool(getattr(tgt, "srgb", False)))
+        return plan_frame(pair_draws(mesh, effect, GL), camera, fmt, size=tgt.size, clear_color=clear_color,
+                          reversed_z=self.reversed_z, glsl_version=330,
+                          uniform_limits=(info.max_vertex_uniform_components, info.max_fragment_uniform_components))
 
-        ctx = self.ctx
+    def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
+        """Draw a plan into ``tgt``: programs first (a compile error leaves the target untouched),
+        then the clear and the draws in the plan's order."""
         self.context.ensure_current()
         self.context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
-        # compile (or fetch) every program first: a compile error leaves the target untouched
-        entries = [self.programs.get(p.key) for _, p in prepared]
-        tgt.use()
-        ctx.viewport = (0, 0, *tgt.size)
-        ctx.enable_only(moderngl.DEPTH_TEST)
-        tgt.clear(cc, depth=0.0 if self.reversed_z else 1.0)
-        variants = []
+        entries = [self.programs.get(d.prepared.key) for d in plan.draws]
+        self._begin(tgt, plan.clear_color)
         raster = None  # (cull, mirrored, blend) last set
         if self.reversed_z:
             clip_before = self._gl.clip_control()
-            ctx.depth_func = ">"
+            self.ctx.depth_func = ">"
             self._gl.set_clip_control(0x8CA1, 0x935F)  # GL_LOWER_LEFT, GL_ZERO_TO_ONE
         try:
-            for (m, p), entry in zip(prepared, entries):
-                self._upload(entry, p)
-                variants.append(p.key)
-                if m.n_triangles == 0:
-                    continue
-                want = (getattr(p, "cull", "none"), bool(getattr(p, "mirrored", False)), getattr(p, "blend", "opaque"))
-                if want != raster:
-                    self._set_raster_state(tgt, *want)
-                    raster = want
-                for unit, tex in getattr(p, "textures", ()):
-                    self._gpu_texture(tex).use(location=unit)
-                gm = self._gpu_mesh(m, p.flat)
-                by_triangle = (getattr(p, "blend", "opaque") != "opaque"
-                               and getattr(p, "depth_sort", "object") == "triangles" and m.n_triangles > 1)
-                if by_triangle:
-                    gm.write_sorted(m, p.world_view)
-                gm.vao(entry, p.attributes, by_triangle).render()
+            for d, entry in zip(plan.draws, entries):
+                raster = self._draw(tgt, d, entry, raster)
         finally:
             if raster is not None and raster != ("none", False, "opaque"):
                 self._set_raster_state(tgt, "none", False, "opaque")
             if self.reversed_z:
                 self._gl.set_clip_control(*clip_before)
-                ctx.depth_func = "<"
+                self.ctx.depth_func = "<"
+
+    def _begin(self, tgt: RenderTarget, clear_color: tuple[float, float, float, float]) -> None:
+        ctx = self.ctx
+        tgt.use()
+        ctx.viewport = (0, 0, *tgt.size)
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        tgt.clear(clear_color, depth=0.0 if self.reversed_z else 1.0)
+
+    def _draw(self, tgt: RenderTarget, d: PlannedDraw, entry: _Program, raster: tuple | None) -> tuple | None:
+        """One planned draw: its uniforms, raster state, textures and buffers; returns the raster state set."""
+        p, m = d.prepared, d.mesh
+        self._upload(entry, p)
+        if m.n_triangles == 0:
+            return raster
+        want = (getattr(p, "cull", "none"), bool(getattr(p, "mirrored", False)), d.blend)
+        if want != raster:
+            self._set_raster_state(tgt, *want)
+            raster = want
+        for unit, tex in getattr(p, "textures", ()):
+            self._gpu_texture(tex).use(location=unit)
+        gm = self._gpu_mesh(m, p.flat)
+        by_triangle = d.by_triangle
+        if by_triangle:
+            gm.write_sorted(m, d.world_view)
+        gm.vao(entry, p.attributes, by_triangle).render()
+        return raster
+
+    def _frame(self, plan: FramePlan, tgt: RenderTarget, with_depth: bool, read: bool,
+               out: np.ndarray | None) -> Frame:
+        """Read the target back into a :class:`Frame`."""
         w, h = tgt.size
         if not read:
             rgba = np.empty((0, 0, 4), dtype=tgt.out_dtype)
@@ -523,25 +495,10 @@ class Renderer:
         depth = lin = None
         if with_depth:
             depth = tgt.read_depth()
-            lin = _linear_depth(depth, pairs[0][1] if pairs else None, self.reversed_z)
+            lin = _linear_depth(depth, plan.given[0].projection if plan.given else None, self.reversed_z)
         info = self.context.info
         return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
-                     tuple(variants), info.mesa_version, depth, lin)
-
-    def _clear_rgba(self, clear_color: Any) -> tuple[float, float, float, float]:
-        """The clear colour as 4 floats; the last conversion is remembered (it is per-frame work)."""
-        last = self.__dict__.get("_last_clear")
-        if last is not None and type(clear_color) is tuple and last[0] == clear_color:
-            return last[1]
-        from .color import Color
-
-        try:
-            cc = tuple(Color.from_any(clear_color, argname="clear_color"))
-        except TypeError:
-            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
-        if type(clear_color) is tuple:
-            self._last_clear = (clear_color, cc)
-        return cc  # type: ignore[return-value]
+                     tuple(d.prepared.key for d in plan.draws), info.mesa_version, depth, lin)
 
     def _set_raster_state(self, tgt: RenderTarget, cull: str, mirrored: bool, blend: str) -> None:
         ctx = self.ctx
@@ -623,41 +580,15 @@ class Renderer:
         return f"Renderer({w}x{h}, {self.context!r})"
 
 
-def _draw_order(prepared: list[tuple[Mesh, PreparedDraw]]) -> list[tuple[Mesh, PreparedDraw]]:
-    """Opaque draws in the given order, then blended ones back to front (stable)."""
-    opaque = [d for d in prepared if getattr(d[1], "blend", "opaque") == "opaque"]
-    blended = [d for d in prepared if getattr(d[1], "blend", "opaque") != "opaque"]
-    if len(blended) > 1:
-        def depth(d: tuple[Mesh, PreparedDraw]) -> float:
-            m, p = d
-            if p.world_view is None or m.n_vertices == 0:
-                return 0.0
-            lo, hi = m.bounds
-            centre = np.append((lo + hi) * 0.5, 1.0) @ np.asarray(p.world_view, dtype=np.float64)
-            return float(-centre[2])  # view-space distance along -Z
-
-        blended = sorted(blended, key=depth, reverse=True)  # farthest first; sorted() is stable
-    return opaque + blended
-
-
-def _triangle_order(mesh: Mesh, world_view: Any) -> np.ndarray:
-    """A mesh's triangles back to front: by the view depth of their centroids, farthest first
-    (float64; ties in index order).  The flat copy keeps the triangle order, so one order fits both."""
-    wv = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
-    z = mesh.positions.astype(np.float64) @ wv[:3, 2] + wv[3, 2]   # each vertex's view z
-    zc = z[mesh.indices].sum(axis=1)                                # 3 x the centroid's view z
-    return np.argsort(zc, kind="stable")                            # most negative (farthest) first
-
-
 _IDENTITY4 = np.eye(4)
 
 
-def _linear_depth(depth: np.ndarray, effect: Any, reversed_z: bool = False) -> np.ndarray:
-    """View-space distance from window depth, using the (first) effect's projection."""
+def _linear_depth(depth: np.ndarray, projection: Any, reversed_z: bool = False) -> np.ndarray:
+    """View-space distance from window depth, using the (first) draw's projection."""
     out = np.full(depth.shape, np.inf, dtype=np.float32)
-    if effect is None or not hasattr(effect, "projection"):
+    if projection is None:
         return out
-    P = np.asarray(effect.projection, dtype=np.float64)
+    P = np.asarray(projection, dtype=np.float64)
     hit = depth > 0.0 if reversed_z else depth < 1.0
     z_ndc = depth.astype(np.float64) if reversed_z else depth.astype(np.float64) * 2.0 - 1.0
     # Row-vector P: z_clip = z*P[2,2] + P[3,2], w_clip = z*P[2,3] + P[3,3]; solve z_ndc = z_clip / w_clip.

@@ -733,7 +733,7 @@ def test_gpu_near_plane_clipping(make_renderer):
     f = r.render(floor, e, camera=cam, with_depth=True)
     ref = render_reference(floor, e, SIZE, camera=cam)
     # the floor really crosses the near plane
-    wv = e.world @ e.view
+    wv = e.world @ cam.view          # the camera is the frame's view (the effect keeps its own)
     z = (np.c_[floor.positions, np.ones(floor.n_vertices)] @ wv)[:, 2]
     assert z.max() > -0.5 > z.min()
     compare_to_reference(f, gpu_depth(f), ref, "f4", "near-clip floor")

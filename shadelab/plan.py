@@ -1,0 +1,301 @@
+"""The frame plan: everything about one frame, decided once and without GL.
+
+:func:`plan_frame` turns the draws of a frame, its camera and its target into a
+:class:`FramePlan`: every argument checked (each message written here once),
+every effect prepared for the target with the frame's view and projection,
+the draws in the order they are drawn, the clear colour encoded for the
+target.  Two executors run a plan: :meth:`shadelab.Renderer.render` on GL and
+:func:`shadelab.reference.render_reference` in float64 NumPy, so what a frame
+is can differ between them only in how each one draws it.
+
+Camera: ``camera`` gives every draw of the frame its view and, for the
+target's aspect, its projection; the effects themselves are not changed (an
+effect keeps its own ``view`` / ``projection`` for frames without a camera).
+
+Draw order (docs/COLOR.md): the opaque draws (``blend="opaque"``) in the
+order given, then the blended ones back to front by the view depth ``-z`` of
+their mesh's bounding-box centre ``(min + max) / 2`` transformed by
+``world @ view`` (float64; ties keep the given order).  A blended draw with
+``depth_sort="triangles"`` draws its triangles back to front too, by the view
+depth of their centroids (:func:`triangle_order`).
+
+This module imports no GL (a test imports it with moderngl blocked).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validate import draw_pairs
+from .camera import Camera
+from .effects import BasicEffect, Effect, PreparedDraw, TargetFormat
+from .errors import InvalidArgumentError
+from .mesh import Mesh
+
+__all__ = ["Executor", "GL", "REFERENCE", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
+           "camera_matrices", "encode_clear", "draw_order", "triangle_order", "blend_depth"]
+
+_F = NDArray[np.float64]
+_IDENTITY4 = np.eye(4)
+
+
+@dataclass(frozen=True)
+class Executor:
+    """What an executor of plans accepts (its name and effect types appear in the messages)."""
+
+    name: str                  # "Renderer" or "render_reference"
+    effect_types: type         # the effects it can draw
+    effect_expected: str       # "draws[i] effect: <this>, got <type>"
+    effect_hint: str           # for a missing effect: "effect: expected <this>, got None"
+    single: type               # what a lone first argument must be (a mesh, or anything: checked per draw)
+
+
+#: The GL renderer draws every :class:`~shadelab.effects.Effect`.
+GL = Executor("Renderer", Effect, "expected a shadelab Effect", "an Effect (e.g. shadelab.BasicEffect())", Mesh)
+#: The float64 reference implements :class:`~shadelab.BasicEffect`.
+REFERENCE = Executor("render_reference", BasicEffect, "the reference implements BasicEffect", "a BasicEffect",
+                     object)
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedDraw:
+    """One draw of a plan: the mesh and effect as given, and the effect prepared for this frame."""
+
+    index: int                 # its place in the draws as given
+    mesh: Mesh
+    effect: Effect
+    prepared: PreparedDraw     # uniforms, variant, attributes, float64 world_view / lights (BasicEffect)
+    view: _F | None            # float64 4x4 (row-vector): the camera's, or the effect's own
+    projection: _F | None
+
+    @property
+    def blend(self) -> str:
+        return getattr(self.prepared, "blend", "opaque")
+
+    @property
+    def world_view(self) -> _F | None:
+        """float64 ``world @ view`` (None for effects that do not report it)."""
+        return self.prepared.world_view
+
+    @property
+    def by_triangle(self) -> bool:
+        """A blended ``depth_sort="triangles"`` draw of more than one triangle: its triangles
+        are drawn in :func:`triangle_order`."""
+        return (self.blend != "opaque" and getattr(self.prepared, "depth_sort", "object") == "triangles"
+                and self.mesh.n_triangles > 1)
+
+    def triangle_order(self) -> NDArray[np.int64]:
+        """The order this draw's triangles are drawn in, back to front (:func:`triangle_order`)."""
+        return triangle_order(self.mesh, self.world_view)
+
+
+@dataclass(frozen=True, eq=False)
+class FramePlan:
+    """A frame, ready to be drawn by an executor (no GL objects in it)."""
+
+    draws: tuple[PlannedDraw, ...]      # in drawing order: opaque as given, then blended back to front
+    given: tuple[PlannedDraw, ...]      # the same draws in the order given (draw ids, triangle ids)
+    clear_color: tuple[float, float, float, float]  # encoded for the target (sRGB on an sRGB target)
+    target: TargetFormat
+    size: tuple[int, int]
+    reversed_z: bool
+
+    @property
+    def opaque(self) -> tuple[PlannedDraw, ...]:
+        return tuple(d for d in self.draws if d.blend == "opaque")
+
+    @property
+    def blended(self) -> tuple[PlannedDraw, ...]:
+        return tuple(d for d in self.draws if d.blend != "opaque")
+
+
+# -----------------------------------------------------------------------------
+# validation
+# -----------------------------------------------------------------------------
+
+def pair_draws(mesh: Any, effect: Any, executor: Executor = GL) -> list[tuple[Any, Any]]:
+    """``(mesh, effect)`` or a list of (mesh, effect) pairs, as a list of pairs (pairing errors only)."""
+    return draw_pairs(mesh, effect, single=executor.single, effect_hint=executor.effect_hint)
+
+
+def _check_pairs(pairs: Sequence[tuple[Any, Any]], executor: Executor) -> None:
+    for i, (m, e) in enumerate(pairs):
+        if not isinstance(m, Mesh):
+            raise InvalidArgumentError(f"draws[{i}] mesh: expected a shadelab.Mesh, got {type(m).__name__}")
+        if not isinstance(e, executor.effect_types):
+            raise InvalidArgumentError(f"draws[{i}] effect: {executor.effect_expected}, got {type(e).__name__}")
+
+
+def _check_attributes(i: int, mesh: Mesh, p: PreparedDraw) -> None:
+    """The mesh has every attribute the variant reads (flat shading makes its own normals)."""
+    for a in p.attributes:
+        if a == "normal" and p.flat:
+            continue
+        if a == "normal" and not mesh.has_normals:
+            raise InvalidArgumentError(
+                f"draws[{i}] mesh: lighting needs vertex normals and {mesh!r} has none; "
+                "use mesh.compute_vertex_normals() or shading='flat'")
+        if a == "color" and not mesh.has_colors:
+            raise InvalidArgumentError(
+                f"draws[{i}] mesh: vertex_color_enabled needs vertex colours and {mesh!r} has none")
+        if a == "texcoord" and not mesh.has_texcoords:
+            raise InvalidArgumentError(
+                f"draws[{i}] mesh: texture_enabled needs texture coordinates and {mesh!r} has none; "
+                "use mesh.with_texcoords(uv) (the primitives generate them)")
+
+
+def _check_target(i: int, effect: Effect, p: PreparedDraw, target: TargetFormat,
+                  uniform_limits: tuple[int, int] | None) -> None:
+    if target.srgb and ("SRGB_OUTPUT", "1") not in p.key.defines:
+        raise InvalidArgumentError(
+            f"draws[{i}] effect: {type(effect).__name__} cannot encode sRGB output; draw it into a "
+            "linear target (srgb=False) and convert with shadelab.colorspace")
+    if uniform_limits is not None and hasattr(effect, "check_uniform_limits"):
+        effect.check_uniform_limits(*uniform_limits)
+
+
+# -----------------------------------------------------------------------------
+# camera, clear colour, order
+# -----------------------------------------------------------------------------
+
+def camera_matrices(camera: Camera | None, size: tuple[int, int], reversed_z: bool | None = None,
+                    executor: Executor = GL) -> tuple[_F | None, _F | None, bool]:
+    """The frame's ``(view, projection, reversed_z)``: the camera's (projection for the aspect
+    ``width / height``), or ``(None, None, reversed_z)`` without a camera.  ``reversed_z``
+    None follows the camera; a bool must match it."""
+    if camera is None:
+        return None, None, bool(reversed_z)
+    if not isinstance(camera, Camera):
+        raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
+    if reversed_z is None:
+        reversed_z = camera.reversed_z
+    elif camera.reversed_z != reversed_z:
+        raise InvalidArgumentError(
+            f"camera: expected Camera(reversed_z={reversed_z}) to match {executor.name}(reversed_z={reversed_z}), "
+            f"got reversed_z={camera.reversed_z}")
+    w, h = size
+    return camera.view, camera.projection_for(w / h), bool(reversed_z)
+
+
+_last_clear: tuple[Any, tuple[float, float, float, float]] | None = None
+
+
+def encode_clear(clear_color: Any, srgb: bool = False) -> tuple[float, float, float, float]:
+    """The clear colour (any colour form, linear) as 4 floats encoded for the target: on an
+    sRGB target rgb is clamped to [0, 1] and sRGB-encoded, alpha clamped (docs/COLOR.md).
+    The last conversion of a tuple is remembered (it is per-frame work)."""
+    global _last_clear
+    last = _last_clear
+    key = (clear_color, bool(srgb)) if type(clear_color) is tuple else None
+    if last is not None and key is not None and last[0] == key:
+        return last[1]
+    from .color import Color
+
+    try:
+        cc = tuple(float(c) for c in Color.from_any(clear_color, argname="clear_color"))
+    except TypeError:
+        raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+    if srgb:
+        from .colorspace import linear_to_srgb
+
+        rgb = linear_to_srgb(np.clip(np.asarray(cc[:3], dtype=np.float64), 0.0, 1.0))
+        cc = (float(rgb[0]), float(rgb[1]), float(rgb[2]), float(min(max(cc[3], 0.0), 1.0)))
+    out = (cc[0], cc[1], cc[2], cc[3])
+    if key is not None:
+        _last_clear = (key, out)
+    return out
+
+
+def blend_depth(mesh: Mesh, world_view: Any) -> float:
+    """The view depth ``-z`` a blended draw is sorted by: its bounding-box centre through ``world_view``."""
+    if world_view is None or mesh.n_vertices == 0:
+        return 0.0
+    lo, hi = mesh.bounds
+    centre = np.append((lo + hi) * 0.5, 1.0) @ np.asarray(world_view, dtype=np.float64)
+    return float(-centre[2])
+
+
+def draw_order(blends: Sequence[str], depths: Any) -> list[int]:
+    """Indices in drawing order: the opaque ones (``blends[i] == "opaque"``) as given, then the
+    blended ones farthest first by ``depths(i)`` (a callable, asked only when two or more
+    blended draws need sorting), ties as given."""
+    opaque = [i for i, b in enumerate(blends) if b == "opaque"]
+    blended = [i for i, b in enumerate(blends) if b != "opaque"]
+    if len(blended) > 1:
+        blended = sorted(blended, key=depths, reverse=True)  # farthest first; sorted() is stable
+    return opaque + blended
+
+
+def triangle_order(mesh: Mesh, world_view: Any) -> NDArray[np.int64]:
+    """A mesh's triangles back to front: by the view depth of their centroids, farthest first
+    (float64; ties in index order).  The flat copy keeps the triangle order, so one order fits both."""
+    wv = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
+    z = mesh.positions.astype(np.float64) @ wv[:3, 2] + wv[3, 2]   # each vertex's view z
+    zc = z[mesh.indices].sum(axis=1)                                # 3 x the centroid's view z
+    return np.argsort(zc, kind="stable")                            # most negative (farthest) first
+
+
+# -----------------------------------------------------------------------------
+# the plan
+# -----------------------------------------------------------------------------
+
+def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
+               glsl_version: int, uniform_limits: tuple[int, int] | None) -> PlannedDraw:
+    p = effect.prepare(target, glsl_version, view=view, projection=projection)
+    _check_attributes(i, mesh, p)
+    _check_target(i, effect, p, target, uniform_limits)
+    return PlannedDraw(i, mesh, effect, p, getattr(effect, "view", None) if view is None else view,
+                       getattr(effect, "projection", None) if projection is None else projection)
+
+
+def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, target_format: TargetFormat, *,
+               size: tuple[int, int], clear_color: Any = (0.0, 0.0, 0.0, 0.0), reversed_z: bool | None = None,
+               glsl_version: int = 330, uniform_limits: tuple[int, int] | None = None,
+               executor: Executor = GL) -> FramePlan:
+    """Check and prepare one frame; no GL call, and nothing outside the plan is changed.
+
+    Parameters
+    ----------
+    draws : list of (Mesh, Effect)
+        The frame's draws (:func:`pair_draws` makes the list from a render call's arguments).
+    camera : Camera or None
+        The frame's view and projection for every draw (the effects are not changed);
+        None: each effect's own ``view`` / ``projection``.
+    target_format : TargetFormat
+        What the draws are encoded for (dtype, hdr, srgb).
+    size : (width, height)
+        The target's size (the camera's aspect).
+    clear_color : colour
+        Linear; encoded for the target in the plan.
+    reversed_z : bool or None
+        The executor's depth mode; None follows the camera.  A camera must match it.
+    uniform_limits : (vertex, fragment) components, optional
+        The context's uniform limits (effects with many lights are checked against them).
+    executor : Executor
+        Who will run the plan (:data:`GL` or :data:`REFERENCE`): the effects it accepts.
+
+    Returns
+    -------
+    FramePlan
+
+    Raises
+    ------
+    InvalidArgumentError
+        A draw that is not a (mesh, effect) of the kinds the executor draws, a mesh
+        without an attribute the variant reads, an effect that cannot encode the
+        target, a bad camera or clear colour, an effect's own invalid state.
+    LimitExceededError
+        More lights than the uniform limits allow.
+    """
+    _check_pairs(draws, executor)
+    view, projection, rz = camera_matrices(camera, size, reversed_z, executor)
+    clear = encode_clear(clear_color, bool(getattr(target_format, "srgb", False)))
+    given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits)
+                  for i, (m, e) in enumerate(draws))
+    order = draw_order([d.blend for d in given], lambda i: blend_depth(given[i].mesh, given[i].world_view))
+    return FramePlan(tuple(given[i] for i in order), given, clear, target_format,
+                     (int(size[0]), int(size[1])), rz)
