@@ -78,7 +78,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence, TypeAlias, cast
 
 import numpy as np
@@ -89,7 +89,7 @@ from .effects import BasicEffect, TargetFormat
 from .errors import InvalidArgumentError
 from .lights import LightingState, ViewDirectionalLight, ViewPointLight, ViewSpotLight
 from .mesh import Mesh
-from .plan import REFERENCE, PlannedDraw, blend_depth, camera_matrices, encode_clear, pair_draws, plan_frame
+from .plan import REFERENCE, FramePlan, PlannedDraw, blend_depth, camera_matrices, encode_clear, pair_draws, plan_frame
 from .plan import draw_order as _plan_order
 from .plan import triangle_order as _triangle_order
 from .target import DTYPES, check_size
@@ -1297,8 +1297,9 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     size : (width, height)
         Required.
     camera : Camera, optional
-        Sets each effect's ``view`` and ``projection`` (for the aspect
-        ``width / height``), as the renderer does.
+        The frame's view and projection (for the aspect ``width / height``) for
+        every draw, as the renderer uses it (:func:`shadelab.plan.plan_frame`); the
+        effects are not changed.
     clear_color : colour
         Where nothing is drawn (encoded on an sRGB target, then clamped per
         ``dtype`` like everything else).
@@ -1338,18 +1339,43 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     target = TargetFormat(dtype, bool(hdr), bool(srgb))
     plan = plan_frame(pair_draws(mesh, effect, REFERENCE), camera, target, size=(W, H), clear_color=clear_color,
                       reversed_z=reversed_z, executor=REFERENCE)
-    rz = plan.reversed_z
-    clear = output_clamp(np.asarray(plan.clear_color, dtype=np.float64), dtype)
-    planned = plan.given
-    draws = [_prepare_draw(pd) for pd in planned]
-    opaque = [pd.index for pd in plan.opaque]
-    blended = [pd.index for pd in plan.blended]
+    run = _ReferenceRun(plan, subpixel_bits, texture_filter_bits)
+    run.opaque_pass()
+    layers = run.blended_pass() if run.blended else None
+    fraction = run.multisample() if samples else None
+    return run.frame(layers, fraction)
 
-    # global triangle ids over all draws in the order given
-    offs = np.cumsum([0] + [len(d.tri) for d in draws])
 
-    def triangles(ids: Sequence[int]) -> tuple[_Tris, NDArray[np.bool_]]:
+class _ReferenceRun:
+    """One plan executed in float64: the framebuffer arrays and the passes that fill them."""
+
+    def __init__(self, plan: FramePlan, subpixel_bits: int | None, texture_filter_bits: int | None) -> None:
+        self.plan = plan
+        self.W, self.H = plan.size
+        self.dtype = plan.target.dtype
+        self.subpixel_bits = subpixel_bits
+        self.texture_filter_bits = texture_filter_bits
+        self.clear = output_clamp(np.asarray(plan.clear_color, dtype=np.float64), self.dtype)
+        self.planned = plan.given
+        self.draws = [_prepare_draw(pd) for pd in self.planned]
+        self.opaque = [pd.index for pd in plan.opaque]
+        self.blended = [pd.index for pd in plan.blended]
+        # global triangle ids over all draws in the order given
+        self.offs = np.cumsum([0] + [len(d.tri) for d in self.draws])
+        npx = self.npx = self.W * self.H
+        self.rgba = np.broadcast_to(self.clear, (npx, 4)).copy()
+        self.depth = np.ones(npx)
+        self.tri_id = np.full(npx, -1, dtype=np.int64)
+        self.draw_id = np.full(npx, -1, dtype=np.int64)
+        self.normals = np.zeros((npx, 3))
+        self.position = np.full((npx, 3), np.nan)
+        self.lin = np.full(npx, np.inf)
+        self.bary = np.zeros((npx, 3))
+        self.unit = 1.0 if subpixel_bits is None else float(1 << subpixel_bits)
+
+    def triangles(self, ids: Sequence[int]) -> tuple[_Tris, NDArray[np.bool_]]:
         """Clipped, culled window triangles of these draws (in this order), with their facing."""
+        draws, offs = self.draws, self.offs
         vb = np.cumsum([0] + [len(draws[i].P) for i in ids])
         if ids and vb[-1] and sum(len(draws[i].tri) for i in ids):
             clip = np.concatenate([draws[i].clip for i in ids])
@@ -1357,35 +1383,26 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             src = np.concatenate([offs[i] + np.arange(len(draws[i].tri), dtype=np.int64) for i in ids])
         else:
             clip, tri, src = np.zeros((0, 4)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
-        tris = _setup_triangles(clip, tri, src, W, H, rz)
+        tris = _setup_triangles(clip, tri, src, self.W, self.H, self.plan.reversed_z)
         d_of = np.searchsorted(offs, tris.src, side="right") - 1
         mirrored = np.array([d.mirrored for d in draws] + [False], dtype=bool)[d_of]
-        front = (_window_area(tris, subpixel_bits) < 0.0) != mirrored
+        front = (_window_area(tris, self.subpixel_bits) < 0.0) != mirrored
         cull = np.array([d.effect.cull for d in draws] + ["none"])[d_of]
         keep = (cull == "none") | ((cull == "back") & front) | ((cull == "front") & ~front)
         return _subset(tris, keep), front[keep]
 
-    npx = W * H
-    rgba = np.broadcast_to(clear, (npx, 4)).copy()
-    depth = np.ones(npx)
-    tri_id = np.full(npx, -1, dtype=np.int64)
-    draw_id = np.full(npx, -1, dtype=np.int64)
-    normals = np.zeros((npx, 3))
-    position = np.full((npx, 3), np.nan)
-    lin = np.full(npx, np.inf)
-    bary_out = np.zeros((npx, 3))
-    unit = 1.0 if subpixel_bits is None else float(1 << subpixel_bits)
-
-    def fragment_colours(tris: _Tris, front: NDArray[np.bool_], t: NDArray[np.int64], pix: NDArray[np.int64]):
+    def fragment_colours(self, tris: _Tris, front: NDArray[np.bool_], t: NDArray[np.int64], pix: NDArray[np.int64]):
         """Shade fragments (raster triangle t at framebuffer pixel pix): rgba, normal, P, barycentrics, ids."""
+        W, unit, draws, offs = self.W, self.unit, self.draws, self.offs
         px = (pix % W) + 0.5
         py = (pix // W) + 0.5
-        Xs = tris.xy[t] if subpixel_bits is None else np.round(tris.xy[t] * unit) / unit
+        Xs = tris.xy[t] if self.subpixel_bits is None else np.round(tris.xy[t] * unit) / unit
         a_s = ((Xs[:, 1, 0] - Xs[:, 0, 0]) * (Xs[:, 2, 1] - Xs[:, 0, 1])
                - (Xs[:, 2, 0] - Xs[:, 0, 0]) * (Xs[:, 1, 1] - Xs[:, 0, 1]))
         xs = tris.xy[t]
         a_u = ((xs[:, 1, 0] - xs[:, 0, 0]) * (xs[:, 2, 1] - xs[:, 0, 1])
                - (xs[:, 2, 0] - xs[:, 0, 0]) * (xs[:, 1, 1] - xs[:, 0, 1]))
+
         def bary(x: NDArray[np.floating[Any]], y: NDArray[np.floating[Any]]) -> _F:
             lam = _screen_bary(xs, a_u, x, y, Xs, a_s)
             q = lam / tris.w[t]
@@ -1409,42 +1426,43 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             sel = d_of == di
             d = draws[di]
             lt = g[sel] - offs[di]
-            c[sel], nn[sel], P[sel] = _shade_pixels(d, lt, d.tri[lt], B[sel], target, front[t[sel]],
-                                                    texture_filter_bits,
+            c[sel], nn[sel], P[sel] = _shade_pixels(d, lt, d.tri[lt], B[sel], self.plan.target, front[t[sel]],
+                                                    self.texture_filter_bits,
                                                     None if quad_B is None else quad_B[sel])
-        return output_clamp(c, dtype), nn, P, B, g, d_of
+        return output_clamp(c, self.dtype), nn, P, B, g, d_of
 
-    def record(p, c, nn, P, B, g, d_of):
-        rgba[p] = c
-        normals[p] = nn
-        position[p] = P
-        lin[p] = -P[:, 2]
-        bary_out[p] = B
-        tri_id[p] = g
-        draw_id[p] = d_of
+    def record(self, p, c, nn, P, B, g, d_of) -> None:
+        self.rgba[p] = c
+        self.normals[p] = nn
+        self.position[p] = P
+        self.lin[p] = -P[:, 2]
+        self.bary[p] = B
+        self.tri_id[p] = g
+        self.draw_id[p] = d_of
 
-    # 1. opaque draws, in the order given, depth test LESS with depth writes
-    otris, ofront = triangles(opaque)
-    best_t, best_z = _rasterize(otris, W, H, subpixel_bits)
-    pix = np.flatnonzero(best_t >= 0)
-    if len(pix):
-        depth[pix] = best_z[pix]
-        record(pix, *fragment_colours(otris, ofront, best_t[pix], pix))
+    def opaque_pass(self) -> None:
+        """1. The opaque draws, in the order given, depth test LESS with depth writes."""
+        self.otris, self.ofront = self.triangles(self.opaque)
+        self.best_t, best_z = _rasterize(self.otris, self.W, self.H, self.subpixel_bits)
+        pix = np.flatnonzero(self.best_t >= 0)
+        if len(pix):
+            self.depth[pix] = best_z[pix]
+            self.record(pix, *self.fragment_colours(self.otris, self.ofront, self.best_t[pix], pix))
 
-    def stored(buf: _F) -> _F:
+    def stored(self, buf: _F) -> _F:
         """What the target holds after a write: 8-bit codes (u1), float16 (f2), float32-as-is (f4)."""
-        if dtype == "u1":
+        if self.dtype == "u1":
             return to_uint8(buf).astype(np.float64) / 255.0
-        return to_half(buf) if dtype == "f2" else buf
+        return to_half(buf) if self.dtype == "f2" else buf
 
-    def blend_pass(buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> NDArray[np.bool_]:
+    def blend_pass(self, buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> NDArray[np.bool_]:
         """Blend every blended draw onto ``buf`` at the sample point ``offset`` (fragments shaded at
         the pixel centre), depth-tested against ``dbuf`` without writes; ``lay``: record layers.
         Returns the pixels some fragment blended onto."""
-        touched = np.zeros(npx, dtype=bool)
-        for i in blended:
-            tris, front = triangles([i])
-            frags = [(t, p, z) for t, p, z in _fragments(tris, W, H, subpixel_bits, offset=offset)]
+        touched = np.zeros(self.npx, dtype=bool)
+        for i in self.blended:
+            tris, front = self.triangles([i])
+            frags = [(t, p, z) for t, p, z in _fragments(tris, self.W, self.H, self.subpixel_bits, offset=offset)]
             if not frags:
                 continue
             t = np.concatenate([f[0] for f in frags])
@@ -1455,76 +1473,90 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
             if not len(t):
                 continue
             touched[p] = True
-            if getattr(planned[i].prepared, "depth_sort", "object") == "triangles":
-                # the draw's triangles back to front: each fragment ranked by its triangle's place
-                rank = np.empty(len(draws[i].tri), dtype=np.int64)
-                rank[planned[i].triangle_order()] = np.arange(len(draws[i].tri))
-                srt = np.lexsort((t, rank[tris.src[t] - offs[i]], p))
-            else:
-                srt = np.lexsort((t, p))                            # per pixel, in triangle order
-            t, p = t[srt], p[srt]
-            c, nn, P, B, g, d_of = fragment_colours(tris, front, t, p)
-            start = np.ones(len(p), dtype=bool)
-            start[1:] = p[1:] != p[:-1]
-            first = np.flatnonzero(start)
-            rank = np.arange(len(p)) - np.repeat(first, np.diff(np.append(first, len(p))))
-            mode = planned[i].blend
-            for r_ in range(int(rank.max()) + 1):
-                s_ = rank == r_
-                ps = p[s_]
-                buf[ps] = blend_over(buf[ps], c[s_], mode, dtype)
-                if lay is not None:
-                    record(ps, buf[ps], nn[s_], P[s_], B[s_], g[s_], d_of[s_])
-                    col = np.full((npx, 1), -1, dtype=np.int64)
-                    col[ps, 0] = g[s_]
-                    lay.append(col)
+            t, p = self._fragment_order(i, tris, t, p)
+            self._blend_fragments(buf, i, tris, front, t, p, lay)
         return touched
 
-    # 2. blended draws, back to front; every fragment that passes the depth test against the
-    #    opaque depth (no depth writes) blends, in triangle order, onto what the target holds
-    layers = None
-    if blended:
-        rgba = stored(rgba)
-        lay = [np.where(best_t >= 0, tri_id, -1)[:, None]]
-        blend_pass(rgba, depth, (0.5, 0.5), lay)
+    def _fragment_order(self, i: int, tris: _Tris, t: NDArray[np.int64], p: NDArray[np.int64]):
+        """A blended draw's fragments per pixel, in the order its triangles are drawn."""
+        pd = self.planned[i]
+        if getattr(pd.prepared, "depth_sort", "object") == "triangles":
+            # the draw's triangles back to front: each fragment ranked by its triangle's place
+            n = len(self.draws[i].tri)
+            rank = np.empty(n, dtype=np.int64)
+            rank[pd.triangle_order()] = np.arange(n)
+            srt = np.lexsort((t, rank[tris.src[t] - self.offs[i]], p))
+        else:
+            srt = np.lexsort((t, p))                            # per pixel, in triangle order
+        return t[srt], p[srt]
+
+    def _blend_fragments(self, buf: _F, i: int, tris: _Tris, front: NDArray[np.bool_], t: NDArray[np.int64],
+                         p: NDArray[np.int64], lay: list | None) -> None:
+        c, nn, P, B, g, d_of = self.fragment_colours(tris, front, t, p)
+        start = np.ones(len(p), dtype=bool)
+        start[1:] = p[1:] != p[:-1]
+        first = np.flatnonzero(start)
+        rank = np.arange(len(p)) - np.repeat(first, np.diff(np.append(first, len(p))))
+        mode = self.planned[i].blend
+        for r_ in range(int(rank.max()) + 1):
+            s_ = rank == r_
+            ps = p[s_]
+            buf[ps] = blend_over(buf[ps], c[s_], mode, self.dtype)
+            if lay is not None:
+                self.record(ps, buf[ps], nn[s_], P[s_], B[s_], g[s_], d_of[s_])
+                col = np.full((self.npx, 1), -1, dtype=np.int64)
+                col[ps, 0] = g[s_]
+                lay.append(col)
+
+    def blended_pass(self) -> NDArray[np.int64]:
+        """2. The blended draws, back to front; every fragment that passes the depth test against the
+        opaque depth (no depth writes) blends, in triangle order, onto what the target holds.
+        Returns the fragment layers."""
+        self.rgba = self.stored(self.rgba)
+        lay = [np.where(self.best_t >= 0, self.tri_id, -1)[:, None]]
+        self.blend_pass(self.rgba, self.depth, (0.5, 0.5), lay)
         layers = np.concatenate(lay, axis=1)
         keep = np.any(layers >= 0, axis=0)
         keep[0] = True
-        layers = layers[:, keep]
+        return layers[:, keep]
 
-    # 3. multisampling: each sample its own coverage, depth test and blending, the fragments
-    #    shaded at the pixel centre, stored as the target stores them; the resolve averages them
-    fraction = None
-    if samples:
+    def multisample(self) -> _F:
+        """3. Multisampling: each sample its own coverage, depth test and blending, the fragments
+        shaded at the pixel centre, stored as the target stores them; the resolve averages them
+        (into ``rgba``).  Returns the covered fraction per pixel."""
+        dtype, npx = self.dtype, self.npx
         acc = np.zeros((npx, 4))
         hits = np.zeros(npx)
         for offset in MSAA4_POSITIONS:
-            st, sz = _rasterize(otris, W, H, subpixel_bits, offset=offset)
-            col = np.broadcast_to(clear, (npx, 4)).copy()
+            st, sz = _rasterize(self.otris, self.W, self.H, self.subpixel_bits, offset=offset)
+            col = np.broadcast_to(self.clear, (npx, 4)).copy()
             sd = np.ones(npx)
             sp = np.flatnonzero(st >= 0)
             if len(sp):
-                col[sp] = fragment_colours(otris, ofront, st[sp], sp)[0]
+                col[sp] = self.fragment_colours(self.otris, self.ofront, st[sp], sp)[0]
                 sd[sp] = sz[sp]
-            col = stored(col)
+            col = self.stored(col)
             covered = st >= 0
-            if blended:
-                covered |= blend_pass(col, sd, offset, None)
+            if self.blended:
+                covered |= self.blend_pass(col, sd, offset, None)
             acc += np.rint(col * 255.0) if dtype == "u1" else col     # bytes: exact integer codes
             hits += covered
         rgba = np.floor(acc / 4.0 + 0.5) / 255.0 if dtype == "u1" else acc / 4.0
-        if dtype == "f2":
-            rgba = to_half(rgba)
-        fraction = hits / 4.0
+        self.rgba = to_half(rgba) if dtype == "f2" else rgba
+        return hits / 4.0
 
-    def img(a: NDArray, ch: int | None = None) -> NDArray:
-        a = a.reshape(H, W) if ch is None else a.reshape(H, W, ch)
-        return np.ascontiguousarray(a)   # framebuffer rows are already top-left origin
+    def frame(self, layers: NDArray[np.int64] | None, fraction: _F | None) -> ReferenceFrame:
+        W, H = self.W, self.H
 
-    return ReferenceFrame(img(rgba, 4), img(1.0 - depth if rz else depth), img(tri_id >= 0), img(tri_id), img(draw_id),
-                          img(normals, 3), img(position, 3), img(lin), dtype, img(bary_out, 3),
-                          None if fraction is None else img(fraction),
-                          None if layers is None else img(layers, layers.shape[1]))
+        def img(a: NDArray, ch: int | None = None) -> NDArray:
+            a = a.reshape(H, W) if ch is None else a.reshape(H, W, ch)
+            return np.ascontiguousarray(a)   # framebuffer rows are already top-left origin
+
+        depth = 1.0 - self.depth if self.plan.reversed_z else self.depth
+        return ReferenceFrame(img(self.rgba, 4), img(depth), img(self.tri_id >= 0), img(self.tri_id),
+                              img(self.draw_id), img(self.normals, 3), img(self.position, 3), img(self.lin),
+                              self.dtype, img(self.bary, 3), None if fraction is None else img(fraction),
+                              None if layers is None else img(layers, layers.shape[1]))
 
 
 def _interp(vals: _F, idx: NDArray[np.int64], B: _F) -> _F:
