@@ -24,9 +24,9 @@ import copy
 import difflib
 import inspect
 import json
-import math
 import os
 import re
+import sys
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any, Callable, Literal, Mapping, Sequence, TypeVar, cast
 
 import numpy as np
+import tomli_w
 
 from . import primitives as _primitives
 from ._validate import finite_float, flag, vec3
@@ -46,6 +47,11 @@ from .mesh import WEIGHTINGS, Mesh
 from .target import check_size
 from .texture import Texture
 from .transforms import rotation_x, rotation_y, rotation_z, scaling, translation
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10 reads TOML with tomli (a dependency there)
+    import tomli as tomllib
 
 __all__ = ["Scene", "SceneMesh", "Transform", "apply_overrides", "SCENE_FORMAT_VERSION", "PRIMITIVES",
            "dumps_toml"]
@@ -809,8 +815,6 @@ class Scene:
               source: str = "<string>") -> "Scene":
         """Parse scene text in ``fmt`` ("toml" or "json")."""
         if fmt == "toml":
-            import tomllib
-
             try:
                 d = tomllib.loads(text)
             except tomllib.TOMLDecodeError as exc:
@@ -997,80 +1001,29 @@ def apply_overrides(d: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[
 
 # ----------------------------------------------------------------------------- TOML writer
 
-_BARE = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-_ESC = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
-
-
-def _toml_str(v: str) -> str:
-    out = []
-    for ch in v:
-        if ch in _ESC:
-            out.append(_ESC[ch])
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
-def _toml_key(k: str) -> str:
-    return k if _BARE.match(k) else _toml_str(k)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, (bool, np.bool_)):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        f = float(v)
-        if not math.isfinite(f):
-            return "nan" if math.isnan(f) else ("inf" if f > 0 else "-inf")
-        r = repr(f)
-        return r if any(c in r for c in ".en") else r + ".0"
-    if isinstance(v, str):
-        return _toml_str(v)
+def _plain(v: Any) -> Any:
+    """``v`` with NumPy scalars/arrays and tuples made the plain values tomli-w writes; a ``None``
+    in a table leaves its key out (TOML has no null)."""
+    if isinstance(v, Mapping):
+        return {k: _plain(x) for k, x in v.items() if x is not None}
     if isinstance(v, np.ndarray):
         v = v.tolist()
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, Mapping):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    if v is None:
-        raise InvalidArgumentError("TOML has no null; leave the key out")
-    raise InvalidArgumentError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _is_table_list(v: Any) -> bool:
-    return isinstance(v, (list, tuple)) and len(v) > 0 and all(isinstance(x, Mapping) for x in v)
+        if any(x is None for x in v):
+            raise InvalidArgumentError("TOML has no null; leave the key out")
+        return [_plain(x) for x in v]
+    if isinstance(v, np.bool_):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.floating):
+        return float(v)
+    return v
 
 
 def dumps_toml(d: Mapping[str, Any]) -> str:
-    """Write a dict of plain values as TOML (enough for scene files; no dependency)."""
-    lines: list[str] = []
-
-    def table(t: Mapping[str, Any], prefix: str) -> None:
-        subs = []
-        for k, v in t.items():
-            if v is None:
-                continue
-            if isinstance(v, Mapping) or _is_table_list(v):
-                subs.append((k, v))
-            else:
-                lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
-        for k, v in subs:
-            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
-            if isinstance(v, Mapping):
-                lines.append("")
-                lines.append(f"[{name}]")
-                table(v, name)
-            else:
-                for item in v:
-                    lines.append("")
-                    lines.append(f"[[{name}]]")
-                    table(item, name)
-
-    table(d, "")
-    return "\n".join(lines).lstrip("\n") + "\n"
+    """Write a dict of plain values (NumPy scalars and arrays allowed) as TOML, with tomli-w."""
+    try:
+        return tomli_w.dumps(_plain(d))
+    except TypeError as exc:
+        raise InvalidArgumentError(f"cannot write to TOML: {exc}") from None

@@ -111,6 +111,25 @@ def test_the_toml_writer_round_trips_values_exactly(x, text, ints):
     assert tomllib.loads(dumps_toml(d)) == d
 
 
+def test_toml_is_written_by_tomli_w_and_read_by_tomllib_or_tomli_on_310():
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    assert any(d.replace(" ", "").startswith("tomli-w") for d in deps), deps
+    assert any(d.replace(" ", "").startswith("tomli>") and "python_version<'3.11'" in d.replace(" ", "")
+               for d in deps), deps                      # requires-python >= 3.10 has no tomllib there
+    import shadelab.scene as S
+    assert not hasattr(S, "_toml_value")                 # no hand-written writer left
+
+
+def test_the_toml_writer_takes_numpy_values_and_leaves_none_keys_out():
+    d = {"v": np.array([1.5, -2.0]), "n": np.int64(3), "f": np.float32(0.25), "b": np.bool_(True),
+         "skip": None, "t": {"u": (1, 2), "gone": None}}
+    assert tomllib.loads(dumps_toml(d)) == {"v": [1.5, -2.0], "n": 3, "f": 0.25, "b": True, "t": {"u": [1, 2]}}
+    with pytest.raises(sl.InvalidArgumentError, match="TOML has no null"):
+        dumps_toml({"a": [1, None]})
+    with pytest.raises(sl.InvalidArgumentError, match="cannot write to TOML"):
+        dumps_toml({"a": object()})
+
+
 def test_transform_order_is_scale_rotate_xyz_translate():
     t = Transform(translate=(1, 2, 3), rotate=(10, 20, 30), scale=(2, 3, 4))
     expect = sl.scaling((2, 3, 4)) @ sl.rotation_x(10) @ sl.rotation_y(20) @ sl.rotation_z(30) @ sl.translation((1, 2, 3))
