@@ -86,11 +86,6 @@ class Result:
     def ok(self) -> bool:
         return self.error is None
 
-    def raise_error(self) -> None:
-        """Raise this job's error, if it has one."""
-        if self.error is not None:
-            raise self.error
-
 
 # ----------------------------------------------------------------------------- worker side
 

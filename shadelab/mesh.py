@@ -762,12 +762,6 @@ class Mesh:
         """Return a copy with these (N, 2) texture coordinates."""
         return self._replace(texcoords=_validate_vectors("texcoords", texcoords, self.n_vertices, 2))
 
-    def with_name(self, name: str | None) -> "Mesh":
-        """Return a copy with another label."""
-        if name is not None and not isinstance(name, str):
-            raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
-        return self._replace(name=name)
-
     def without(self, *attrs: str) -> "Mesh":
         """Return a copy without the named attributes.
 

@@ -1,6 +1,6 @@
 """A float64 NumPy reference of BasicEffect's pipeline, independent of GL.
 
-This module answers "is the GPU image right?" (DESIGN.md section 4): it
+This module answers "is the GPU image right?" (docs/LIGHTING.md section 4): it
 implements the SAME algorithm as ``shaders/basic_effect.*`` and
 ``shaders/chunks/*.glsl`` -- same mesh, same shading mode, same lighting
 equation, pixel centres, perspective-correct interpolation, depth test -- in

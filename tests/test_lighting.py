@@ -2,8 +2,8 @@
 
 Expected values never come from shadelab: cameras are built here by hand
 (row-vector matrices, docs/CONVENTIONS.md), pixel centres are unprojected
-analytically onto the plane z = 0, and the lighting equation of DESIGN.md
-section 2 is evaluated in float64 at that surface point.
+analytically onto the plane z = 0, and the lighting equation of docs/LIGHTING.md
+section 1 is evaluated in float64 at that surface point.
 
 Geometry used throughout: the plane z = 0 facing +Z (``shadelab.plane``), seen
 by a perspective camera at ``EYE`` looking down -Z with no rotation, so a
@@ -78,7 +78,7 @@ def unit(v) -> np.ndarray:
 
 
 def shade64(P, N, eye, material: dict, ambient_light, lights: list[dict], model: str) -> np.ndarray:
-    """DESIGN.md section 2 in float64 (local viewer), written from the text, not from the shader."""
+    """docs/LIGHTING.md section 1 in float64 (local viewer), written from the text, not from the shader."""
     P, N = np.asarray(P, float), unit(N)
     V = unit(np.asarray(eye, float) - P)
     Ma, Md, Ms = (np.asarray(material[k], float) for k in ("ambient", "diffuse", "specular"))

@@ -1,7 +1,7 @@
 """The float64 reference (shadelab/reference.py): against closed forms, against the GPU, and
 as the exact surface that tessellation and shading modes converge to.
 
-Three kinds of test (DESIGN.md section 4):
+Three kinds of test (docs/LIGHTING.md section 4):
 
 * closed form -- the reference against values written out by hand from the
   lighting contract (docs/LIGHTING.md); no GL;
