@@ -42,6 +42,7 @@ from .camera import Camera, as_matrix
 from .color import Color
 from .effects import BasicEffect
 from .errors import InvalidArgumentError, ShadelabError
+from .formats import DTYPES
 from .lights import DirectionalLight, Material, PointLight, SpotLight, _Versioned
 from .mesh import WEIGHTINGS, Mesh
 from .target import check_size
@@ -69,7 +70,7 @@ PRIMITIVES: dict[str, Callable[..., Mesh]] = {
     "color_cube": _primitives.color_cube,
 }
 
-_DTYPES = ("u1", "f2", "f4")
+_DTYPES = DTYPES
 _SCENE_KEYS = ("version", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "meshes")
 _CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far", "aspect", "ortho_height", "reversed_z")
 _MESH_KEYS = ("name", "primitive", "params", "file", "positions", "indices", "normals", "colors", "texcoords",
@@ -1001,29 +1002,20 @@ def apply_overrides(d: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[
 
 # ----------------------------------------------------------------------------- TOML writer
 
-def _plain(v: Any) -> Any:
-    """``v`` with NumPy scalars/arrays and tuples made the plain values tomli-w writes; a ``None``
-    in a table leaves its key out (TOML has no null)."""
+def _without_none(v: Any) -> Any:
+    """``v`` (plain values, see :func:`_plain`) with every ``None`` table entry left out (TOML has no null)."""
     if isinstance(v, Mapping):
-        return {k: _plain(x) for k, x in v.items() if x is not None}
-    if isinstance(v, np.ndarray):
-        v = v.tolist()
-    if isinstance(v, (list, tuple)):
+        return {k: _without_none(x) for k, x in v.items() if x is not None}
+    if isinstance(v, list):
         if any(x is None for x in v):
             raise InvalidArgumentError("TOML has no null; leave the key out")
-        return [_plain(x) for x in v]
-    if isinstance(v, np.bool_):
-        return bool(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
+        return [_without_none(x) for x in v]
     return v
 
 
 def dumps_toml(d: Mapping[str, Any]) -> str:
     """Write a dict of plain values (NumPy scalars and arrays allowed) as TOML, with tomli-w."""
     try:
-        return tomli_w.dumps(_plain(d))
+        return tomli_w.dumps(_without_none(_plain(d)))
     except TypeError as exc:
         raise InvalidArgumentError(f"cannot write to TOML: {exc}") from None
