@@ -46,6 +46,8 @@ from typing import Any, Callable, Iterable, Sequence, cast
 
 import numpy as np
 
+from .formats import U1, pixel_format
+
 __all__ = [
     "main",
     "advise",
@@ -261,7 +263,8 @@ class RawScene:
         self.size = tuple(size)
         self.clear_color = tuple(clear_color)
         w, h = self.size
-        gl_dtype = "f1" if dtype == "u1" else "f4"
+        fmt = pixel_format(dtype)
+        gl_dtype = fmt.readback_gl_dtype
         self._read_dtype = gl_dtype
         self._objects: list[Any] = []
         if samples:
@@ -278,7 +281,7 @@ class RawScene:
             self.fbo = self.resolve_fbo = ctx.framebuffer([c], d)
             self._objects += [self.fbo, c, d]
         self.samples = samples
-        npd = np.uint8 if dtype == "u1" else np.float32
+        npd = fmt.readback
         self.scratch = np.empty((h, w, 4), dtype=npd)
         self.out = np.empty((h, w, 4), dtype=npd)
 
@@ -646,7 +649,7 @@ def advise(results: Any, max_error: float, metric: str = "rmse") -> list[dict[st
         if ok:
             best = min(ok, key=lambda r: (r["ms"]["median"], _err(r, metric)))
             ans["config"] = best
-            naive = [r for r in ok if r["shading"] == "phong" and r["samples"] == 0 and r["dtype"] == "u1"]
+            naive = [r for r in ok if r["shading"] == "phong" and r["samples"] == 0 and pixel_format(r["dtype"]) is U1]
             if naive:
                 base = min(naive, key=lambda r: (r["triangles"], r["ms"]["median"]))
                 ans["baseline"] = base

@@ -327,6 +327,7 @@ def _verify(args: argparse.Namespace) -> int:
 
     import shadelab as sl
     from .compare import diff_image, neighborhood_compare
+    from .formats import pixel_format
     from .reference import interior_mask, render_reference, texel_knife_edges, to_uint8
 
     if not _is_scene_file(args.scene):
@@ -347,7 +348,8 @@ def _verify(args: argparse.Namespace) -> int:
     ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
                            dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples,
                            reversed_z=scene.camera.reversed_z)
-    want = ref.rgba if scene.dtype != "u1" else to_uint8(ref.rgba)
+    fmt = pixel_format(scene.dtype)
+    want = to_uint8(ref.rgba) if fmt.unorm8 else ref.rgba
     if ref.layers is None:
         # interior: the 3x3 neighbourhood is one draw (its shading is continuous across its
         # triangles), or one triangle of a flat-shaded draw
@@ -368,7 +370,7 @@ def _verify(args: argparse.Namespace) -> int:
                                  hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z)
         knife |= texel_knife_edges(under, opaque, bilinear)
     inner &= ~knife
-    scale = 255.0 if scene.dtype == "u1" else 1.0
+    scale = 255.0 if fmt.unorm8 else 1.0
     d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
     inner_bad = inner & (d > args.threshold + 1e-12)
     nb = neighborhood_compare(gpu, want, threshold=args.threshold, mask=~inner & ~knife)
@@ -384,7 +386,7 @@ def _verify(args: argparse.Namespace) -> int:
         sl.to_pil(gpu).save(out / "gpu.png")
         sl.to_pil(want).save(out / "reference.png")
         sl.to_pil(diff_image(gpu, want)).save(out / "diff.png")
-        if scene.dtype != "u1":
+        if fmt.is_float:
             np.save(out / "gpu.npy", gpu)
             np.save(out / "reference.npy", ref.rgba)
         print(f"images:    {out}/gpu.png, reference.png, diff.png")

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from ._validate import as_f4, choice, color3, finite_float, flag
 from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
+from .formats import U1, PixelFormat, pixel_format
 from .glsl import ProgramKey
 from .lights import (DirectionalLight, LightingState, Material, PointLight, SpotLight, ViewDirectionalLight,
                      ViewPointLight, ViewSpotLight)
@@ -89,9 +90,14 @@ class EffectDirtyFlags(enum.Flag):
 class TargetFormat:
     """What the effect needs to know of the target it draws into."""
 
-    dtype: str = "u1"
+    dtype: str = U1.name
     hdr: bool = False
     srgb: bool = False  # encode the output with the sRGB curve (SRGB_OUTPUT)
+
+    @property
+    def format(self) -> PixelFormat:
+        """The :class:`~shadelab.formats.PixelFormat` of ``dtype``."""
+        return pixel_format(self.dtype)
 
 
 @dataclass
@@ -406,7 +412,7 @@ class BasicEffect(Effect):
         vc = 0
         if self._vertex_color_enabled:
             vc = 2 if (lit and m.ambient_color is not None) else 1
-        float_target = target.dtype in ("f2", "f4")
+        fmt = pixel_format(target.dtype)
         tex = self._texture_enabled
         if tex and self._texture is None:
             raise InvalidArgumentError(
@@ -423,8 +429,8 @@ class BasicEffect(Effect):
             "LOCAL_VIEWER": int(spec and self._local_viewer),
             "VERTEX_COLOR_ENABLED": vc,
             "FOG_MODE": (FOG_MODES.index(self._fog_mode) + 1) if self._fog_enabled else 0,
-            "CLAMP_VERTEX_COLOR": int(lit and shading != "phong" and not (float_target and target.hdr)),
-            "HALF_FLOAT_OUTPUT": int(target.dtype == "f2"),
+            "CLAMP_VERTEX_COLOR": int(lit and shading != "phong" and not fmt.keeps_hdr(target.hdr)),
+            **fmt.shader_defines(),
             "TEXTURE_ENABLED": int(tex),
             "TEXTURE_PREMULTIPLIED": int(bool(tex and self._texture is not None and self._texture.premultiplied)),
             "TWO_SIDED": int(lit and self._two_sided),

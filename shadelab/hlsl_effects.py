@@ -51,6 +51,7 @@ from ._validate import as_f4, color3, finite_float, vec3
 from .camera import as_matrix
 from .effects import Effect, PreparedDraw, TargetFormat, frame_matrix
 from .errors import InvalidArgumentError
+from .formats import pixel_format
 from .glsl import ProgramKey
 
 __all__ = ["AmbientEffect", "DiffuseEffect", "SpecularEffect", "HlslDirtyFlags"]
@@ -193,10 +194,10 @@ class AmbientEffect(Effect):
     # -- variant ---------------------------------------------------------------
     def defines(self, target: TargetFormat = TargetFormat()) -> dict[str, int]:
         """The ``#define`` switches for ``target`` (the lighting itself has no switches)."""
-        float_target = target.dtype in ("f2", "f4")
+        fmt = pixel_format(target.dtype)
         return {
-            "CLAMP_VERTEX_COLOR": int(not (float_target and target.hdr)),
-            "HALF_FLOAT_OUTPUT": int(target.dtype == "f2"),
+            "CLAMP_VERTEX_COLOR": int(not fmt.keeps_hdr(target.hdr)),
+            **fmt.shader_defines(),
         }
 
     @property

@@ -92,7 +92,8 @@ from .mesh import Mesh
 from .plan import REFERENCE, FramePlan, PlannedDraw, blend_depth, camera_matrices, encode_clear, pair_draws, plan_frame
 from .plan import draw_order as _plan_order
 from .plan import triangle_order as _triangle_order
-from .target import DTYPES, check_size
+from .formats import HALF_MAX, pixel_format, quantize_u8, to_half
+from .target import check_size
 from .texture import Texture
 
 __all__ = [
@@ -153,8 +154,6 @@ __all__ = [
 
 #: Same constant as ``ATTENUATION_MIN_DENOM`` in ``shaders/chunks/lighting.glsl``.
 ATTENUATION_MIN_DENOM = 1e-6
-#: Largest finite float16; a half-float target saturates there (HALF_FLOAT_OUTPUT).
-HALF_MAX = 65504.0
 #: Sub-pixel precision of llvmpipe's rasteriser (FIXED_ORDER): vertices snap to 1/256 pixel.
 SUBPIXEL_BITS = 8
 #: Bilinear filtering of unorm8 (non-sRGB) textures in llvmpipe's fixed point: texel-space
@@ -512,7 +511,8 @@ def sample_texture(texture: Texture, uv: ArrayLike, filter_bits: int | None = TE
         return f[j, i]
     s_ = u * W - 0.5
     t_ = v * H - 0.5
-    if filter_bits is not None and texture.dtype == "u1" and not texture.srgb and "mirror" not in (wu, wv):
+    if filter_bits is not None and pixel_format(texture.dtype).unorm8 and not texture.srgb \
+            and "mirror" not in (wu, wv):
         b = int(filter_bits)
         one = 1 << b
         S = np.round(s_ * one).astype(np.int64)
@@ -566,7 +566,7 @@ def mip_chain(texture: Texture) -> list[Texture]:
         U, V = np.meshgrid((np.arange(w) + 0.5) / w, 1.0 - (np.arange(h) + 0.5) / h)
         uv = np.c_[U.ravel(), V.ravel()]
         src = cur.with_sampler(filter="linear", wrap="clamp", mipmaps=False)   # the blit's sampler
-        if cur.dtype == "u1" and not cur.srgb:
+        if pixel_format(cur.dtype).unorm8 and not cur.srgb:
             data = np.rint(sample_texture(src, uv, 8) * 255.0).astype(np.uint8)
         elif cur.srgb:
             lin = sample_texture(src, uv, None)
@@ -617,7 +617,8 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
     mini = ~mag
     if not mini.any():
         return out
-    bytes8 = filter_bits is not None and texture.dtype == "u1" and not texture.srgb and "mirror" not in texture.wrap
+    bytes8 = filter_bits is not None and pixel_format(texture.dtype).unorm8 and not texture.srgb \
+        and "mirror" not in texture.wrap
     um = uv[mini]
 
     def at_levels(level: NDArray[np.int64]) -> _F:
@@ -666,11 +667,12 @@ def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> 
     f2 saturates at +-65504 and stores the result as float16 rounded toward zero
     (:func:`to_half`; the destination should hold such values); f4 is as is.
     """
+    fmt = pixel_format(dtype)
     dst = np.asarray(dst, dtype=np.float64)
-    src = output_clamp(np.asarray(src, dtype=np.float64), dtype)
+    src = fmt.clamp_output(np.asarray(src, dtype=np.float64))
     if mode not in ("alpha", "premultiplied"):
         raise InvalidArgumentError(f"mode: expected 'alpha' or 'premultiplied', got {mode!r}")
-    if dtype == "u1":
+    if fmt.unorm8:
         # in the target's format, as llvmpipe blends unorm8: source and destination as 8-bit
         # codes, every product x y / 255 rounded, a saturating sum (measured: alpha bit-exact,
         # rgb within 1 code)
@@ -690,19 +692,7 @@ def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> 
         rgb = a * src[..., :3] + (1.0 - a) * dst[..., :3]
     else:
         rgb = src[..., :3] + (1.0 - a) * dst[..., :3]
-    out = output_clamp(np.concatenate([rgb, a + (1.0 - a) * dst[..., 3:4]], axis=-1), dtype)
-    return to_half(out) if dtype == "f2" else out
-
-
-def to_half(x: ArrayLike) -> _F:
-    """Values as a float16 target stores them: rounded toward zero to float16 (as llvmpipe
-    converts float32 to half; test_reference.py measures it), returned as float64.
-    Finite values only (callers clamp to +-65504 first)."""
-    a = np.asarray(x, dtype=np.float64)
-    h = a.astype(np.float16)                       # round to nearest even ...
-    over = np.abs(h.astype(np.float64)) > np.abs(a)
-    h = np.where(over, np.nextafter(h, np.float16(0)), h)   # ... then one step back toward zero
-    return h.astype(np.float64)
+    return fmt.store(fmt.clamp_output(np.concatenate([rgb, a + (1.0 - a) * dst[..., 3:4]], axis=-1)))
 
 
 def triangle_order(mesh: Mesh, effect: BasicEffect) -> NDArray[np.int64]:
@@ -733,13 +723,9 @@ def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
 # =============================================================================
 
 def output_clamp(rgba: ArrayLike, dtype: str) -> _F:
-    """What the target stores (before quantisation): [0, 1] for u1, +-65504 for f2, as is for f4."""
-    a = np.asarray(rgba, dtype=np.float64)
-    if dtype == "u1":
-        return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
-    if dtype == "f2":
-        return np.clip(a, -HALF_MAX, HALF_MAX)
-    return a
+    """What the target stores (before quantisation): [0, 1] for u1, +-65504 for f2, as is for f4
+    (:meth:`shadelab.formats.PixelFormat.clamp_output`)."""
+    return pixel_format(dtype).clamp_output(rgba)
 
 
 def to_uint8(rgba: Any) -> NDArray[np.uint8]:
@@ -749,8 +735,7 @@ def to_uint8(rgba: Any) -> NDArray[np.uint8]:
     a = np.asarray(rgba)
     if a.dtype == np.uint8:
         return a
-    a = np.nan_to_num(a.astype(np.float64), nan=0.0)
-    return np.floor(np.clip(a, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return quantize_u8(a)
 
 
 @dataclass
@@ -865,7 +850,7 @@ def texel_knife_edges(frame: "ReferenceFrame", pairs: Sequence[tuple[Mesh, Basic
             if tex.filter == "nearest":
                 f = x - np.floor(x)
                 knife |= np.any(np.minimum(f, 1.0 - f) < NEAREST_KNIFE_TEXELS / 2 ** level, axis=1)
-            elif bilinear and tex.dtype == "u1" and not tex.srgb:
+            elif bilinear and pixel_format(tex.dtype).unorm8 and not tex.srgb:
                 y = (x - 0.5) * 256.0
                 f = y - np.floor(y)
                 knife |= np.any(np.abs(f - 0.5) < FIXED_KNIFE_STEPS / 2 ** level, axis=1)
@@ -915,8 +900,7 @@ def _check_common(size: Any, dtype: str) -> tuple[int, int]:
     if size is None:
         raise InvalidArgumentError("size: expected (width, height), got None")
     w, h = check_size(size)
-    if dtype not in DTYPES:
-        raise InvalidArgumentError(f"dtype: expected one of {', '.join(map(repr, DTYPES))}, got {dtype!r}")
+    pixel_format(dtype)
     return w, h
 
 
@@ -1451,9 +1435,7 @@ class _ReferenceRun:
 
     def stored(self, buf: _F) -> _F:
         """What the target holds after a write: 8-bit codes (u1), float16 (f2), float32-as-is (f4)."""
-        if self.dtype == "u1":
-            return to_uint8(buf).astype(np.float64) / 255.0
-        return to_half(buf) if self.dtype == "f2" else buf
+        return pixel_format(self.dtype).store(buf)
 
     def blend_pass(self, buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> NDArray[np.bool_]:
         """Blend every blended draw onto ``buf`` at the sample point ``offset`` (fragments shaded at
@@ -1524,7 +1506,7 @@ class _ReferenceRun:
         """3. Multisampling: each sample its own coverage, depth test and blending, the fragments
         shaded at the pixel centre, stored as the target stores them; the resolve averages them
         (into ``rgba``).  Returns the covered fraction per pixel."""
-        dtype, npx = self.dtype, self.npx
+        fmt, npx = pixel_format(self.dtype), self.npx
         acc = np.zeros((npx, 4))
         hits = np.zeros(npx)
         for offset in MSAA4_POSITIONS:
@@ -1539,10 +1521,9 @@ class _ReferenceRun:
             covered = st >= 0
             if self.blended:
                 covered |= self.blend_pass(col, sd, offset, None)
-            acc += np.rint(col * 255.0) if dtype == "u1" else col     # bytes: exact integer codes
+            acc += fmt.sample_value(col)     # bytes: exact integer codes
             hits += covered
-        rgba = np.floor(acc / 4.0 + 0.5) / 255.0 if dtype == "u1" else acc / 4.0
-        self.rgba = to_half(rgba) if dtype == "f2" else rgba
+        self.rgba = fmt.resolve(acc / 4.0)
         return hits / 4.0
 
     def frame(self, layers: NDArray[np.int64] | None, fraction: _F | None) -> ReferenceFrame:

@@ -28,6 +28,7 @@ from ._gl import gl_functions
 from .context import Context, create_context
 from .effects import Effect, PreparedDraw, TargetFormat
 from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
+from .formats import pixel_format
 from .frame import Frame
 from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error
 from .mesh import Mesh
@@ -205,7 +206,7 @@ _BLEND_FUNCS = {
 def _upload_texture(ctx: moderngl.Context, texture: Texture) -> moderngl.Texture:
     data = texture.upload_rows()
     kw = {"internal_format": _GL_SRGB8_ALPHA8} if texture.srgb else {}
-    t = ctx.texture(texture.size, 4, data.tobytes(), dtype="f1" if texture.dtype == "u1" else "f4", **kw)
+    t = ctx.texture(texture.size, 4, data.tobytes(), dtype=pixel_format(texture.dtype).gl_dtype, **kw)
     try:
         near = texture.filter == "nearest"
         mag = moderngl.NEAREST if near else moderngl.LINEAR

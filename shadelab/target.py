@@ -17,12 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import InvalidArgumentError, LimitExceededError, ShadelabError
+from .formats import DTYPES, pixel_format
 
 __all__ = ["RenderTarget", "DTYPES", "DEPTH_DTYPES", "check_size"]
 
-DTYPES = ("u1", "f2", "f4")
 DEPTH_DTYPES = ("u3", "f4")
-_GL_DTYPE = {"u1": "f1", "f2": "f2", "f4": "f4"}
 
 
 def check_size(size: Any, limits: dict[str, Any] | None = None, name: str = "size") -> tuple[int, int]:
@@ -98,8 +97,7 @@ class RenderTarget:
             raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
         self.srgb = bool(srgb)
         self.size = check_size(size, limits)
-        if dtype not in DTYPES:
-            raise InvalidArgumentError(f"dtype: expected one of {', '.join(map(repr, DTYPES))}, got {dtype!r}")
+        fmt = pixel_format(dtype)
         if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
             raise InvalidArgumentError(f"samples: expected an integer >= 0, got {samples!r}")
         max_samples = limits.get("max_samples")
@@ -110,14 +108,15 @@ class RenderTarget:
         if depth_dtype not in DEPTH_DTYPES:
             raise InvalidArgumentError(f"depth_dtype: expected one of {', '.join(map(repr, DEPTH_DTYPES))}, got {depth_dtype!r}")
         self.samples = int(samples)
-        self.dtype = dtype
+        self.dtype = fmt.name
+        self.format = fmt
         self.depth_dtype = depth_dtype
         self.has_depth = bool(depth)
         self._context = context
         if hasattr(context, "ensure_current"):
             context.ensure_current()
         ctx = context.ctx
-        gl_dtype = _GL_DTYPE[dtype]
+        gl_dtype = fmt.gl_dtype
         self._objects: list[Any] = []
         gl = None
         if depth and depth_dtype == "f4":
@@ -158,8 +157,7 @@ class RenderTarget:
         # framebuffers first, then their attachments
         self._objects.sort(key=lambda o: not isinstance(o, moderngl.Framebuffer))
         self.color_texture = self.resolve_fbo.color_attachments[0]
-        out_dtype = np.uint8 if dtype == "u1" else np.float32
-        self._out_dtype = np.dtype(out_dtype)
+        self._out_dtype = fmt.readback
         self._released = False
 
     @property
@@ -211,7 +209,7 @@ class RenderTarget:
         """
         self.check_out(out)
         self.resolve()
-        gl_dtype = "f1" if self.dtype == "u1" else "f4"
+        gl_dtype = self.format.readback_gl_dtype
         # framebuffer row 0 is the image's top row (chunks/framebuffer.glsl): one straight copy
         self.resolve_fbo.read_into(out, components=4, dtype=gl_dtype)
         return out
