@@ -347,7 +347,11 @@ def _verify(args: argparse.Namespace) -> int:
     draws = scene.draws()
     ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
                            dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples,
-                           reversed_z=scene.camera.reversed_z)
+                           reversed_z=scene.camera.reversed_z, driver=renderer)
+    drv = ref.driver
+    assert drv is not None
+    # a driver the reference has not measured is held with its model's tolerance (docs/HARD_CASES.md)
+    threshold = args.threshold if drv.exact else max(args.threshold, drv.tolerance)
     fmt = pixel_format(scene.dtype)
     want = to_uint8(ref.rgba) if fmt.unorm8 else ref.rgba
     if ref.layers is None:
@@ -362,23 +366,24 @@ def _verify(args: argparse.Namespace) -> int:
         inner &= ref.coverage_fraction == 1.0
     # texel knife edges: float32 texcoords may pick the other texel there (or, under a threshold of
     # 2/255, the other 8-bit bilinear weight: a one-code flip)
-    bilinear = args.threshold < 2 / 255 - 1e-12
+    bilinear = threshold < 2 / 255 - 1e-12
     knife = texel_knife_edges(ref, draws, bilinear)
     opaque = [(m, e) for m, e in draws if e.blend == "opaque"]
     if len(opaque) < len(draws):  # what blended draws cover: the opaque surface beneath is sampled too
         under = render_reference(opaque, size=scene.size, camera=scene.camera, dtype=scene.dtype,
-                                 hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z)
+                                 hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z, driver=drv)
         knife |= texel_knife_edges(under, opaque, bilinear)
     inner &= ~knife
     scale = 255.0 if fmt.unorm8 else 1.0
     d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
-    inner_bad = inner & (d > args.threshold + 1e-12)
-    nb = neighborhood_compare(gpu, want, threshold=args.threshold, mask=~inner & ~knife)
+    inner_bad = inner & (d > threshold + 1e-12)
+    nb = neighborhood_compare(gpu, want, threshold=threshold, mask=~inner & ~knife)
     w, h = scene.size
     print(f"renderer:  {renderer}")
-    print(f"reference: shadelab.reference (float64), {w}x{h}, dtype {scene.dtype}, samples {scene.samples}")
+    print(f"reference: shadelab.reference (float64), {w}x{h}, dtype {scene.dtype}, samples {scene.samples}, "
+          f"driver model {drv.name}" + ("" if drv.exact else f" (not measured: threshold {threshold:.6g})"))
     print(f"interior:  {int(inner.sum())} pixels, largest difference {d[inner].max(initial=0.0) * scale:.6g}"
-          f"{'/255' if scale == 255.0 else ''}, {int(inner_bad.sum())} over {args.threshold:.6g}")
+          f"{'/255' if scale == 255.0 else ''}, {int(inner_bad.sum())} over {threshold:.6g}")
     print(f"edges:     {int((~inner & ~knife).sum())} pixels, {nb.n_failed} fail the 3x3 neighbourhood compare")
     if knife.any():
         print(f"left out:  {int(knife.sum())} texel knife-edge pixels (either texel or weight is right)")

@@ -42,6 +42,7 @@ from typing import Any
 import moderngl
 
 from shadelab import _osmesa
+from shadelab.drivers import note_renderer
 from shadelab.errors import ContextUnavailable, InvalidArgumentError, ShadelabError
 
 __all__ = ["create_context", "Context", "ContextInfo"]
@@ -152,6 +153,7 @@ class ContextInfo:
         """
         info = ctx.info
         renderer = str(info["GL_RENDERER"])
+        note_renderer(renderer)   # the reference's default driver model (shadelab.drivers)
         version = str(info["GL_VERSION"])
         return cls(
             backend=backend,

@@ -14,12 +14,14 @@ The lighting contract and the one-to-one table of GLSL functions and the
 Python functions below is in ``docs/LIGHTING.md``; the conventions in
 ``docs/CONVENTIONS.md``.
 
-Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them)::
+Pipeline of :func:`render_reference` (GL semantics, as llvmpipe implements them; what GL leaves
+to the implementation is the ``driver`` model, :mod:`shadelab.drivers`)::
 
     vertex      P_view = [p, 1] @ (world @ view)      (world @ view folded in float64)
                 p_clip = [P_view, 1] @ projection       N_view = n @ inv(WV3).T
     clip        Sutherland-Hodgman in homogeneous space against z >= -w (near),
-                z <= w (far), w >= eps and a wide x/y guard band; attributes are
+                z <= w (far), w >= eps and x/y at the viewport (llvmpipe: no guard
+                band; ``DriverModel.clip_xy_at_viewport``); attributes are
                 linear in clip space; the polygon is fanned into triangles
     viewport    x_win = (x_ndc + 1) W / 2, y_win = (1 - y_ndc) H / 2: the shaders
                 negate clip y so that framebuffer row 0 is the image's TOP row;
@@ -78,7 +80,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Sequence, TypeAlias, cast
 
 import numpy as np
@@ -92,6 +94,7 @@ from .mesh import Mesh
 from .plan import REFERENCE, FramePlan, PlannedDraw, blend_depth, camera_matrices, encode_clear, pair_draws, plan_frame
 from .plan import draw_order as _plan_order
 from .plan import triangle_order as _triangle_order
+from .drivers import LLVMPIPE, DriverModel, as_driver
 from .formats import HALF_MAX, pixel_format, quantize_u8, to_half
 from .target import check_size
 from .texture import Texture
@@ -154,12 +157,13 @@ __all__ = [
 
 #: Same constant as ``ATTENUATION_MIN_DENOM`` in ``shaders/chunks/lighting.glsl``.
 ATTENUATION_MIN_DENOM = 1e-6
-#: Sub-pixel precision of llvmpipe's rasteriser (FIXED_ORDER): vertices snap to 1/256 pixel.
-SUBPIXEL_BITS = 8
+#: Sub-pixel precision of llvmpipe's rasteriser (FIXED_ORDER): vertices snap to 1/256 pixel
+#: (``LLVMPIPE.subpixel_bits``; the driver model is :mod:`shadelab.drivers`).
+SUBPIXEL_BITS = LLVMPIPE.subpixel_bits
 #: Bilinear filtering of unorm8 (non-sRGB) textures in llvmpipe's fixed point: texel-space
 #: coordinates rounded to 1/2**8 texel, each lerp ``x + (((y - x) w + 128) >> 8)`` on 8-bit
 #: codes, the result an 8-bit code (measured bit-exact on llvmpipe; None: float64 weights).
-TEXTURE_FILTER_BITS = 8
+TEXTURE_FILTER_BITS = LLVMPIPE.texture_filter_bits
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -588,7 +592,8 @@ def fast_log2(x: ArrayLike) -> _F:
 
 
 def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike,
-                             filter_bits: int | None = TEXTURE_FILTER_BITS) -> _F:
+                             filter_bits: int | None = TEXTURE_FILTER_BITS, *, fast_lod_log2: bool = True,
+                             level_mix_bits: int | None = 8) -> _F:
     """``texture(texture_sampler, uv)`` through the mipmaps, given the texcoord differences to the
     right and lower neighbours of the pixel's 2x2 quad (one level of detail per quad).
 
@@ -600,6 +605,8 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
     for unorm8 in 8 bits, ``x + (((y - x) w + 128) >> 8)`` with ``w = floor(256 frac)``, as
     llvmpipe does; both levels clamp to the last one.  Measured bit-exact against llvmpipe
     for float texels and within one code for bytes (float32 derivatives at knife edges).
+    ``fast_lod_log2=False`` takes the exact log2; ``level_mix_bits`` = b mixes bytes in b bits
+    (None: float64) -- a :class:`~shadelab.drivers.DriverModel`'s choices, llvmpipe's by default.
     """
     uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
     size = np.array(texture.size, dtype=np.float64)
@@ -617,8 +624,8 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
     mini = ~mag
     if not mini.any():
         return out
-    bytes8 = filter_bits is not None and pixel_format(texture.dtype).unorm8 and not texture.srgb \
-        and "mirror" not in texture.wrap
+    bytes8 = filter_bits is not None and level_mix_bits is not None and pixel_format(texture.dtype).unorm8 \
+        and not texture.srgb and "mirror" not in texture.wrap
     um = uv[mini]
 
     def at_levels(level: NDArray[np.int64]) -> _F:
@@ -633,7 +640,7 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
         e = np.frexp(rho2[mini])[1] - 1                       # floor(log2 rho^2)
         out[mini] = at_levels(np.minimum((e + 1) // 2, last))
         return out
-    lod = 0.5 * fast_log2(rho2[mini])
+    lod = 0.5 * (fast_log2(rho2[mini]) if fast_lod_log2 else np.log2(rho2[mini]))
     l0 = np.floor(lod).astype(np.int64)
     frac = lod - l0
     l1 = np.minimum(l0 + 1, last)
@@ -642,8 +649,9 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
     if bytes8:
         A = np.rint(a * 255.0).astype(np.int64)
         Bc = np.rint(b * 255.0).astype(np.int64)
-        w8 = np.floor(frac * 256.0).astype(np.int64)[:, None]
-        out[mini] = (A + (((Bc - A) * w8 + 128) >> 8)).astype(np.float64) / 255.0
+        mb = int(cast(int, level_mix_bits))
+        w8 = np.floor(frac * float(1 << mb)).astype(np.int64)[:, None]
+        out[mini] = (A + (((Bc - A) * w8 + ((1 << mb) >> 1)) >> mb)).astype(np.float64) / 255.0
     else:
         out[mini] = a + (b - a) * frac[:, None]
     return out
@@ -775,6 +783,8 @@ class ReferenceFrame:
         blending, ``coverage`` / ``triangle_id`` / ``draw_id`` / ``normals`` /
         ``position`` describe the LAST fragment written, while ``depth`` is the
         depth buffer (blended draws do not write it: 1.0 where only they drew).
+    driver : DriverModel or None
+        The driver model :func:`render_reference` used (None: :func:`render_analytic`).
     """
 
     rgba: _F
@@ -789,6 +799,7 @@ class ReferenceFrame:
     barycentrics: _F | None = None
     coverage_fraction: _F | None = None
     layers: NDArray[np.int64] | None = None
+    driver: DriverModel | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -904,7 +915,7 @@ def _check_common(size: Any, dtype: str) -> tuple[int, int]:
     return w, h
 
 
-def _clip_planes(reversed_z: bool = False) -> _F:
+def _clip_planes(reversed_z: bool = False, clip_xy: bool = True) -> _F:
     """Rows a with a . (x, y, z, w) >= 0 inside: near, far and the viewport's x/y edges.
 
     llvmpipe clips x and y at the viewport itself (no guard band) and snaps the
@@ -913,9 +924,12 @@ def _clip_planes(reversed_z: bool = False) -> _F:
     coverage agree at every sample (measured: 300 random off-screen triangles,
     0 differing pixels with and without 4x MSAA; with a wide guard band 8 and
     48).  (A w >= eps plane is added by :func:`_plane_values` / :func:`_clip_polygon`.)
+    ``clip_xy=False`` (a driver with a guard band): near and far only.
     """
     near_far = ([[0.0, 0.0, -1.0, 1.0], [0.0, 0.0, 1.0, 0.0]] if reversed_z    # 0 <= z <= w (clip control 0..1)
                 else [[0.0, 0.0, 1.0, 1.0], [0.0, 0.0, -1.0, 1.0]])          # -w <= z <= w
+    if not clip_xy:
+        return np.array(near_far)
     return np.array([
         *near_far,
         [-1.0, 0.0, 0.0, 1.0],    # x <= w
@@ -972,10 +986,10 @@ class _Tris:
 
 
 def _setup_triangles(clip: _F, tri: NDArray[np.int64], src: NDArray[np.int64], W: int, H: int,
-                     reversed_z: bool = False) -> _Tris:
+                     reversed_z: bool = False, clip_xy: bool = True) -> _Tris:
     """Clip in homogeneous space and map to the viewport.  ``z`` is the depth the test compares,
     smaller nearer: z_ndc / 2 + 1/2, or with reversed-Z (window depth = z_ndc, test GREATER) 1 - z_ndc."""
-    planes = _clip_planes(reversed_z)
+    planes = _clip_planes(reversed_z, clip_xy)
     vals = _plane_values(planes, clip)                      # (V, P+1)
     tv = vals[tri]                                          # (T, 3, P+1)
     inside = np.all(tv >= 0.0, axis=(1, 2))
@@ -1257,17 +1271,20 @@ def _prepare_draw(pd: PlannedDraw) -> _DrawData:
     return d
 
 
+#: ``subpixel_bits`` / ``texture_filter_bits`` not given: the driver model's.
+_FROM_DRIVER: Any = object()
+
 #: llvmpipe's 4x MSAA sample points within a pixel, (column, row) from its top-left corner
 #: (measured: the standard 4x pattern).
-MSAA4_POSITIONS = ((0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875))
+MSAA4_POSITIONS = LLVMPIPE.msaa4_positions
 
 
 def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: BasicEffect | None = None,
                      size: tuple[int, int] | None = None, *, camera: Camera | None = None,
                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), dtype: str = "f4", hdr: bool = False,
-                     subpixel_bits: int | None = SUBPIXEL_BITS, srgb: bool = False,
-                     texture_filter_bits: int | None = TEXTURE_FILTER_BITS, samples: int = 0,
-                     reversed_z: bool | None = None) -> ReferenceFrame:
+                     subpixel_bits: Any = _FROM_DRIVER, srgb: bool = False,
+                     texture_filter_bits: Any = _FROM_DRIVER, samples: int = 0,
+                     reversed_z: bool | None = None, driver: Any = None) -> ReferenceFrame:
     """Render like :meth:`Renderer.render`, in float64 NumPy (no GL).
 
     Parameters
@@ -1293,11 +1310,13 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         above 1 (CLAMP_VERTEX_COLOR 0); ``srgb`` is an sRGB output target
         (SRGB_OUTPUT: the shader encodes its final colour, docs/COLOR.md).
     subpixel_bits : int or None
-        Vertex snapping for coverage and facing (8: llvmpipe's 1/256 pixel);
+        Vertex snapping for coverage and facing (the driver's: 8 for llvmpipe, 1/256 pixel);
         None for exact float64 edges.  Interpolation always uses the unsnapped vertices.
+        Given, it overrides the driver model's.
     texture_filter_bits : int or None
-        Bilinear filtering of unorm8 textures in b-bit fixed point, as llvmpipe
-        (8, :data:`TEXTURE_FILTER_BITS`); None for float64 weights.
+        Bilinear filtering of unorm8 textures in b-bit fixed point (the driver's: 8 for
+        llvmpipe, :data:`TEXTURE_FILTER_BITS`); None for float64 weights.  Given, it overrides
+        the driver model's.
     samples : 0 or 4
         4: multisampling as llvmpipe's 4x MSAA target and its resolve -- coverage and the
         depth test at each of :data:`MSAA4_POSITIONS`, the fragment shaded once per
@@ -1310,12 +1329,25 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     reversed_z : bool, optional
         The renderer's reversed-Z mode (clip control 0..1, depth cleared to 0, test
         GREATER; ``depth`` is then z_ndc).  Default: the camera's ``reversed_z``.
+    driver : DriverModel, GL_RENDERER string or object with ``.renderer``, optional
+        The GL implementation modelled (:mod:`shadelab.drivers`): subpixel snapping, the
+        unorm8 texture filter, the MSAA sample points, the level-of-detail log2 and level mix,
+        x/y clipping.  A string or ``renderer.info`` is matched by
+        :func:`~shadelab.drivers.detect_driver` (llvmpipe, else the generic model, which
+        comparisons hold with tolerances: docs/HARD_CASES.md).  Default: the renderer of the
+        last GL context created in this process, or llvmpipe.
 
     Returns
     -------
     ReferenceFrame
+        ``driver`` is the model used.
     """
     W, H = _check_common(size, dtype)
+    drv = as_driver(driver)
+    if subpixel_bits is not _FROM_DRIVER or texture_filter_bits is not _FROM_DRIVER:
+        drv = replace(drv, subpixel_bits=drv.subpixel_bits if subpixel_bits is _FROM_DRIVER else subpixel_bits,
+                      texture_filter_bits=(drv.texture_filter_bits if texture_filter_bits is _FROM_DRIVER
+                                           else texture_filter_bits))
     if not isinstance(srgb, (bool, np.bool_)):
         raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
     if isinstance(samples, bool) or samples not in (0, 4):
@@ -1323,7 +1355,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     target = TargetFormat(dtype, bool(hdr), bool(srgb))
     plan = plan_frame(pair_draws(mesh, effect, REFERENCE), camera, target, size=(W, H), clear_color=clear_color,
                       reversed_z=reversed_z, executor=REFERENCE)
-    run = _ReferenceRun(plan, subpixel_bits, texture_filter_bits)
+    run = _ReferenceRun(plan, drv)
     run.opaque_pass()
     layers = run.blended_pass() if run.blended else None
     fraction = run.multisample() if samples else None
@@ -1333,12 +1365,13 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
 class _ReferenceRun:
     """One plan executed in float64: the framebuffer arrays and the passes that fill them."""
 
-    def __init__(self, plan: FramePlan, subpixel_bits: int | None, texture_filter_bits: int | None) -> None:
+    def __init__(self, plan: FramePlan, driver: DriverModel) -> None:
         self.plan = plan
         self.W, self.H = plan.size
         self.dtype = plan.target.dtype
-        self.subpixel_bits = subpixel_bits
-        self.texture_filter_bits = texture_filter_bits
+        self.driver = driver            # what GL leaves to the implementation (shadelab.drivers)
+        subpixel_bits = self.subpixel_bits = driver.subpixel_bits
+        self.texture_filter_bits = driver.texture_filter_bits
         self.clear = output_clamp(np.asarray(plan.clear_color, dtype=np.float64), self.dtype)
         self.planned = plan.given
         self.draws = [_prepare_draw(pd) for pd in self.planned]
@@ -1367,7 +1400,7 @@ class _ReferenceRun:
             src = np.concatenate([offs[i] + np.arange(len(draws[i].tri), dtype=np.int64) for i in ids])
         else:
             clip, tri, src = np.zeros((0, 4)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
-        tris = _setup_triangles(clip, tri, src, self.W, self.H, self.plan.reversed_z)
+        tris = _setup_triangles(clip, tri, src, self.W, self.H, self.plan.reversed_z, self.driver.clip_xy_at_viewport)
         d_of = np.searchsorted(offs, tris.src, side="right") - 1
         mirrored = np.array([d.mirrored for d in draws] + [False], dtype=bool)[d_of]
         front = (_window_area(tris, self.subpixel_bits) < 0.0) != mirrored
@@ -1412,7 +1445,7 @@ class _ReferenceRun:
             lt = g[sel] - offs[di]
             c[sel], nn[sel], P[sel] = _shade_pixels(d, lt, d.tri[lt], B[sel], self.plan.target, front[t[sel]],
                                                     self.texture_filter_bits,
-                                                    None if quad_B is None else quad_B[sel])
+                                                    None if quad_B is None else quad_B[sel], self.driver)
         return output_clamp(c, self.dtype), nn, P, B, g, d_of
 
     def record(self, p, c, nn, P, B, g, d_of) -> None:
@@ -1509,7 +1542,7 @@ class _ReferenceRun:
         fmt, npx = pixel_format(self.dtype), self.npx
         acc = np.zeros((npx, 4))
         hits = np.zeros(npx)
-        for offset in MSAA4_POSITIONS:
+        for offset in self.driver.msaa4_positions:
             st, sz = _rasterize(self.otris, self.W, self.H, self.subpixel_bits, offset=offset)
             col = np.broadcast_to(self.clear, (npx, 4)).copy()
             sd = np.ones(npx)
@@ -1537,7 +1570,7 @@ class _ReferenceRun:
         return ReferenceFrame(img(self.rgba, 4), img(depth), img(self.tri_id >= 0), img(self.tri_id),
                               img(self.draw_id), img(self.normals, 3), img(self.position, 3), img(self.lin),
                               self.dtype, img(self.bary, 3), None if fraction is None else img(fraction),
-                              None if layers is None else img(layers, layers.shape[1]))
+                              None if layers is None else img(layers, layers.shape[1]), driver=self.driver)
 
 
 def _interp(vals: _F, idx: NDArray[np.int64], B: _F) -> _F:
@@ -1554,7 +1587,7 @@ def _pick(front: NDArray[np.bool_], a: _F, b: _F | None) -> _F:
 def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B: _F,
                   target: TargetFormat, front: NDArray[np.bool_] | None = None,
                   texture_filter_bits: int | None = TEXTURE_FILTER_BITS,
-                  quad_B: _F | None = None) -> tuple[_F, _F, _F]:
+                  quad_B: _F | None = None, driver: DriverModel = LLVMPIPE) -> tuple[_F, _F, _F]:
     """Fragment stage for one draw's pixels: (rgba (n, 4), normal (n, 3), view position (n, 3)).
 
     ``front``: gl_FrontFacing per pixel (None: all front).  ``quad_B`` (n, 3, 3): the
@@ -1615,7 +1648,8 @@ def _shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B
             assert quad_B is not None, "fragment_colours passes quad barycentrics for mipmapped draws"
             q = [_interp(tc, idx, quad_B[:, k]) for k in range(3)]
             texel = sample_texture_mipmapped(e.texture, _interp(tc, idx, B), q[1] - q[0], q[2] - q[0],
-                                             texture_filter_bits)
+                                             texture_filter_bits, fast_lod_log2=driver.fast_lod_log2,
+                                             level_mix_bits=driver.level_mix_bits)
         else:
             texel = sample_texture(e.texture, _interp(tc, idx, B), texture_filter_bits)
         if defs.get("TEXTURE_PREMULTIPLIED"):
