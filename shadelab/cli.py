@@ -1,7 +1,8 @@
 """``shadelab`` command line: a thin layer over the public API.
 
-Exit codes: 0 success, 1 a comparison over tolerance, 2 bad arguments or no
-context (one line on stderr saying what is wrong).
+Exit codes: 0 success, 1 a comparison over tolerance (or, for render-many and
+turntable, some jobs failed), 2 bad arguments or no context (one line on stderr
+saying what is wrong).
 """
 
 from __future__ import annotations
@@ -49,6 +50,16 @@ def _sweep(text: str) -> tuple[str, list[float]]:
     return param.strip(), [float(v) for v in np.linspace(a, b, k)]
 
 
+def _seconds(text: str) -> float:
+    try:
+        t = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds such as 30, got {text!r}") from None
+    if not (math.isfinite(t) and t > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text!r}")
+    return t
+
+
 def _first_line(exc: BaseException) -> str:
     """An error's first line, or its type's name when it has no message (e.g. MemoryError())."""
     return (str(exc).splitlines() or [type(exc).__name__])[0]
@@ -82,7 +93,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="WIDTHxHEIGHT of each panel (default 256x256; a scene file's own size)")
     r.add_argument("--samples", type=int, default=None, help="MSAA samples (0 = none; default: 0, or the scene's)")
     r.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
-    m = sub.add_parser("render-many", help="render many scene files or a parameter sweep into a folder")
+    m = sub.add_parser("render-many", help="render many scene files or a parameter sweep into a folder",
+                       description="Render every scene once per point of the sweep grid into a folder, with "
+                                   "DIR/manifest.json (rewritten atomically after every frame).",
+                       epilog="exit codes: 0 every frame is on disk, 1 some jobs failed (one line each on "
+                              "stderr: index and reason; --resume renders them), 2 bad arguments",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     m.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (.toml/.json)")
     m.add_argument("-o", "--output", required=True, help="output folder")
     m.add_argument("--sweep", action="append", default=[], type=_sweep, metavar="PARAM=START:STOP:N",
@@ -94,6 +110,12 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--format", default="png", choices=("png", "npy"), help="file format of each frame")
     m.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT (default: each scene's)")
     m.add_argument("--as-completed", action="store_true", help="write the manifest in completion order")
+    m.add_argument("--timeout", type=_seconds, default=None, metavar="SECONDS",
+                   help="stop a job (and its worker process) that runs longer than this; it is reported "
+                        "as failed (local workers only)")
+    m.add_argument("--resume", action="store_true",
+                   help="render only the jobs DIR/manifest.json does not list as done with their file "
+                        "whole on disk (size and SHA-256 checked)")
     m.add_argument("--no-progress", action="store_true", help="no progress bar")
     m.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     t = sub.add_parser("turntable", help="orbit the camera around a scene into a GIF or MP4 (needs the 'anim' extra)")
@@ -255,59 +277,131 @@ def _progress(results, total: int, enabled: bool):
     return gen(), bar
 
 
+def _file_sha256(path: Path) -> str | None:
+    import hashlib
+
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def _done_before(manifest: Path, meta: list[dict]) -> dict[int, dict]:
+    """--resume: the manifest's entries whose job is the same and whose file is whole on disk."""
+    import shadelab as sl
+
+    if not manifest.exists():
+        return {}
+    try:
+        old = json.loads(manifest.read_text())
+        if not isinstance(old, list):
+            raise ValueError("expected a list of entries")
+    except (OSError, ValueError) as exc:
+        raise sl.InvalidArgumentError(f"--resume: cannot read {manifest}: {_first_line(exc)}") from None
+    kept = {}
+    for e in old:
+        if not isinstance(e, dict) or not isinstance(e.get("index"), int) or not 0 <= e["index"] < len(meta):
+            continue
+        m = meta[e["index"]]
+        if e.get("error") is not None or not isinstance(e.get("path"), str) or \
+                any(e.get(k) != m[k] for k in ("scene", "scene_sha256", "overrides", "format")):
+            continue  # failed, or another job under this index now: render it
+        f = manifest.parent / e["path"]
+        if f.name != e["path"] or not f.is_file() or f.stat().st_size != e.get("bytes") or \
+                _file_sha256(f) != e.get("sha256"):
+            continue  # missing, truncated or changed: render it again
+        kept[e["index"]] = e
+    return kept
+
+
 def _render_many(args: argparse.Namespace) -> int:
     import itertools
     import time
 
     import shadelab as sl
+    from .batch import atomic_write
     from .scene import _parse_path
 
     scenes = []
     for name in args.scenes:
         if not _is_scene_file(name):
             raise sl.InvalidArgumentError(f"SCENE: expected a .toml or .json file, got {name!r}")
-        scenes.append((name, sl.Scene.load(name)))
+        scenes.append((name, sl.Scene.load(name), _file_sha256(Path(name))))
     for param, _ in args.sweep:
         _parse_path(param)
+    if args.timeout is not None and args.scheduler is not None:
+        raise sl.InvalidArgumentError("--timeout: only with local workers (a Dask job cannot be stopped)")
     grids = [[(p, v) for v in values] for p, values in args.sweep]
     jobs, meta = [], []
-    for name, scene in scenes:
+    for name, scene, digest in scenes:
         for combo in itertools.product(*grids):
             ov = dict(combo)
             if args.size is not None:
                 ov["size"] = list(args.size)
             jobs.append((scene, ov))
-            meta.append({"scene": name, "overrides": ov})
+            meta.append({"scene": name, "scene_sha256": digest, "overrides": ov, "format": args.format})
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise sl.InvalidArgumentError(f"-o: cannot create the folder {str(out)!r}: {exc.strerror or exc}") from None
+    manifest = out / "manifest.json"
+    kept = _done_before(manifest, meta) if args.resume else {}
+    # one JSON text per entry, serialised once; the manifest is rewritten whole, atomically, after each frame
+    entries: dict[int, str] = {i: json.dumps(e) for i, e in sorted(kept.items())}
+    manifest_error: list[str] = []
+
+    def write_manifest() -> None:
+        order = sorted(entries) if not args.as_completed else list(entries)
+        text = "[\n" + ",\n".join(entries[i] for i in order) + ("\n]\n" if entries else "]\n")
+        try:
+            atomic_write(manifest, lambda p: p.write_text(text))
+        except OSError as exc:
+            if not manifest_error:  # say it once; the last manifest written stays whole
+                print(f"shadelab: cannot write {manifest}: {exc.strerror or exc}", file=sys.stderr)
+            manifest_error.append(str(exc))
+        else:
+            manifest_error.clear()
+
     executor, client = _executor(args)
+    write_manifest()  # a fresh run starts from an empty manifest; a resumed one from what it keeps
     t0 = time.perf_counter()
     failed = 0
-    manifest = []
     results = None
+    todo = len(jobs) - len(kept)
     try:
         results = sl.render_many(jobs, executor, workers=args.workers, ordered=not args.as_completed,
-                                 output_dir=out, fmt=args.format, backend=args.backend)
-        it, bar = _progress(results, len(jobs), not args.no_progress)
+                                 output_dir=out, fmt=args.format, backend=args.backend, timeout=args.timeout,
+                                 skip=set(kept))
+        it, bar = _progress(results, todo, not args.no_progress)
         for r in it:
             entry = {"index": r.index, **meta[r.index], "path": None if r.path is None else r.path.name,
+                     "bytes": r.nbytes, "sha256": r.sha256,
                      "error": None if r.error is None else _first_line(r.error)}
-            manifest.append(entry)
+            entries.pop(r.index, None)
+            entries[r.index] = json.dumps(entry)
             if r.error is not None:
                 failed += 1
                 msg = f"shadelab: job {r.index} ({meta[r.index]['scene']} {meta[r.index]['overrides']}): {entry['error']}"
                 (bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr))
+            write_manifest()
     finally:
         if results is not None:
             results.close()
         if client is not None:
             client.close()
+        write_manifest()
     dt = time.perf_counter() - t0
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-    done = len(jobs) - failed
-    print(f"rendered {done} of {len(jobs)} frames into {out} in {dt:.2f} s ({done / dt if dt > 0 else 0:.1f} frames/s)"
-          + (f"; {failed} failed" if failed else ""))
-    return 1 if failed else 0
+    done = todo - failed
+    print(f"rendered {done} of {todo} frames into {out} in {dt:.2f} s ({done / dt if dt > 0 else 0:.1f} frames/s)"
+          + (f"; {len(kept)} of {len(jobs)} were already done" if args.resume else "")
+          + (f"; {failed} failed" if failed else "")
+          + ("; the manifest could not be written" if manifest_error else ""))
+    return 1 if failed or manifest_error else 0
 
 
 def _threshold(text: str) -> float:
