@@ -290,6 +290,12 @@ def _file_sha256(path: Path) -> str | None:
     return h.hexdigest()
 
 
+#: render-many rewrites its manifest after a frame once this many times the last rewrite's own
+#: duration has passed since it (so at most ~1/20 of the run), and always at the end: a rewrite costs
+#: 1.4-4 ms at 1,000 entries, 22-23 ms at 10,000 (bench/bench_manifest.py); 0: after every frame
+_MANIFEST_SPACING = 20.0
+
+
 def _done_before(manifest: Path, meta: list[dict]) -> dict[int, dict]:
     """--resume: the manifest's entries whose job is the same and whose file is whole on disk."""
     import shadelab as sl
@@ -354,8 +360,12 @@ def _render_many(args: argparse.Namespace) -> int:
     # one JSON text per entry, serialised once; the manifest is rewritten whole, atomically, after each frame
     entries: dict[int, str] = {i: json.dumps(e) for i, e in sorted(kept.items())}
     manifest_error: list[str] = []
+    last = [-math.inf, 0.0]  # when the manifest was last rewritten, and how long that took
 
-    def write_manifest() -> None:
+    def write_manifest(force: bool = True) -> None:
+        t = time.perf_counter()
+        if not force and t - last[0] < _MANIFEST_SPACING * last[1]:
+            return
         order = sorted(entries) if not args.as_completed else list(entries)
         text = "[\n" + ",\n".join(entries[i] for i in order) + ("\n]\n" if entries else "]\n")
         try:
@@ -366,6 +376,8 @@ def _render_many(args: argparse.Namespace) -> int:
             manifest_error.append(str(exc))
         else:
             manifest_error.clear()
+        last[0] = time.perf_counter()
+        last[1] = last[0] - t
 
     executor, client = _executor(args)
     write_manifest()  # a fresh run starts from an empty manifest; a resumed one from what it keeps
@@ -388,7 +400,7 @@ def _render_many(args: argparse.Namespace) -> int:
                 failed += 1
                 msg = f"shadelab: job {r.index} ({meta[r.index]['scene']} {meta[r.index]['overrides']}): {entry['error']}"
                 (bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr))
-            write_manifest()
+            write_manifest(force=False)
     finally:
         if results is not None:
             results.close()

@@ -231,8 +231,13 @@ def test_bad_timeouts_are_refused_before_any_worker_starts(scene, kw, msg):
 # ----------------------------------------------------------------------------- the CLI
 
 
-def _cli(monkeypatch, faults, argv):
-    """Run ``shadelab ARGV`` in this process with ``faults`` as the workers' job function."""
+def _cli(monkeypatch, faults, argv, every_frame=False):
+    """Run ``shadelab ARGV`` in this process with ``faults`` as the workers' job function
+    (``every_frame``: the manifest rewritten after every frame, not spaced out)."""
+    import shadelab.cli
+
+    if every_frame:
+        monkeypatch.setattr(shadelab.cli, "_MANIFEST_SPACING", 0.0)
     real = sl.render_many
     pools = []
 
@@ -323,7 +328,7 @@ def test_cli_output_folder_swapped_for_a_file_mid_run_then_resume(scene, tmp_pat
     n = 6
     argv = ["render-many", str(TORUS), *_sweep(n), "--size", "32x32", "--workers", "1", "--no-progress",
             "-o", str(out)]
-    code = _cli(monkeypatch, Faults(tmp_path / "run1.log", swap_dir_at=3, out=out.resolve()), argv)
+    code = _cli(monkeypatch, Faults(tmp_path / "run1.log", swap_dir_at=3, out=out.resolve()), argv, every_frame=True)
     cap = capsys.readouterr()
     assert code == 1
     assert out.is_file() and saved.is_dir()
@@ -364,7 +369,7 @@ def test_cli_manifest_is_replaced_whole_when_a_write_fails_half_way(tmp_path, mo
         return real_write_text(self, text, *a, **kw)
 
     monkeypatch.setattr(Path, "write_text", full_disk)
-    code = _cli(monkeypatch, Faults(tmp_path / "run1.log"), argv)
+    code = _cli(monkeypatch, Faults(tmp_path / "run1.log"), argv, every_frame=True)
     err = capsys.readouterr().err
     monkeypatch.setattr(Path, "write_text", real_write_text)
     assert code == 1 and refused
