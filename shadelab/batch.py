@@ -244,8 +244,21 @@ def _run_job(index: int, scene_dict: dict, base_dir: str | None, out_path: str |
                       time.perf_counter() - t0, _max_rss(), _lp_env())
 
 
+#: how often a local worker checks that its parent is still there (seconds)
+_ORPHAN_CHECK_S = 1.0
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    """Worker watchdog thread: the parent died (``kill -9``): leave, even from inside a hung job."""
+    while os.getppid() == parent:
+        time.sleep(_ORPHAN_CHECK_S)
+    os._exit(3)
+
+
 def _worker_main(conn: Any, lp_threads: int | None, backend: str, job: Callable[..., Result]) -> None:
     """A local pool worker: set up once, then run the jobs the parent sends until it sends None."""
+    threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), daemon=True,
+                     name="shadelab-orphan-watch").start()
     try:
         _worker_init(lp_threads, backend)
     except Exception:  # no context here: every job reports the error itself

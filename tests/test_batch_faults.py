@@ -214,6 +214,41 @@ def test_closing_a_batch_early_kills_a_running_job_and_reaps_every_worker(scene,
     _assert_no_workers_left(res._pool.pids)
 
 
+def _gone(pid):
+    """No such process, or a zombie (an orphan's new parent may be slow to reap it)."""
+    try:
+        return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split()[0] in ("Z", "X")
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+
+
+def test_workers_do_not_outlive_a_parent_killed_by_sigkill(tmp_path):
+    import subprocess
+    import sys
+
+    log = tmp_path / "ran.log"
+    script = (
+        "import sys, shadelab as sl, shadelab.cli as cli, test_batch_faults as T\n"
+        "real = sl.render_many\n"
+        f"sl.render_many = lambda *a, **kw: real(*a, _job=T.Faults({str(log)!r}, hang={{1}}), **kw)\n"
+        "sys.exit(cli.main(sys.argv[1:]))\n")
+    parent = subprocess.Popen(
+        [sys.executable, "-c", script, "render-many", str(TORUS), "--sweep", "camera.eye[0]=-1:1:4", "--size",
+         "16x16", "--workers", "2", "--no-progress", "-o", str(tmp_path / "out")],
+        env={**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), *sys.path])})
+    t_end = time.monotonic() + 120
+    while 1 not in [i for i, _ in _ran(log)] and time.monotonic() < t_end and parent.poll() is None:
+        time.sleep(0.05)
+    pids = {pid for _, pid in _ran(log)}
+    assert 1 in [i for i, _ in _ran(log)], "job 1 never started"
+    parent.kill()  # the parent dies with job 1 hung in its worker
+    parent.wait()
+    t_end = time.monotonic() + 60  # not a speed bound: the watchdog looks once a second
+    while not all(_gone(p) for p in pids) and time.monotonic() < t_end:
+        time.sleep(0.1)
+    assert all(_gone(p) for p in pids), f"workers left running after their parent died: {pids}"
+
+
 @pytest.mark.parametrize("kw, msg", [
     ({"timeout": 0}, "timeout: expected a number of seconds > 0 or None, got 0"),
     ({"timeout": float("nan")}, "timeout: expected a number of seconds > 0 or None, got nan"),
