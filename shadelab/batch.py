@@ -321,7 +321,7 @@ class _ProcessPool:
     def __init__(self, n: int, mp_context: str, lp_threads: int | None, backend: str,
                  job: Callable[..., Result], timeout: float | None) -> None:
         self.n = n
-        self._ctx = multiprocessing.get_context(mp_context)
+        self._ctx: Any = multiprocessing.get_context(mp_context)  # Spawn/ForkServer context
         self._args = (lp_threads, backend, job)
         self.timeout = timeout
         self._workers: list[_Worker] = []
@@ -420,6 +420,11 @@ class _ProcessPool:
     def poll(self) -> list[Result]:
         """Wait until a job finishes, fails or times out (or a worker becomes ready); the results so far."""
         self._dispatch()
+        if not self._workers and self._queue:  # none left and none may be started: say so, do not spin
+            why = ShadelabError(f"worker processes die at start-up ({self._startup_deaths} in a row); "
+                                "their stderr says why")
+            while self._queue:
+                self._done.append(Result(self._queue.popleft()[0], error=why, worker="parent"))
         if not self._done and self._workers:
             objs: dict[Any, _Worker] = {}
             for w in self._workers:
