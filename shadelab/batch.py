@@ -510,7 +510,9 @@ class BatchResults(Iterator[Result]):
     any time, so ``jobs`` may be a long (lazy) iterable.  ``total`` is
     ``len(jobs)`` when it has one.  Closing it (or leaving a ``with`` block,
     or exhausting it) cancels what has not started and shuts down the pool
-    it created; an executor that was passed in is left running.
+    it created (a job still running there is killed, not waited for, and
+    every worker process is joined); an executor that was passed in is left
+    running.
     """
 
     def __init__(self, jobs: Iterable[Any], executor: cf.Executor | None, *, workers: int | None,
@@ -669,7 +671,7 @@ class BatchResults(Iterator[Result]):
             self._wait(self._next if self.ordered else None)
 
     def close(self) -> None:
-        """Cancel jobs not yet started and shut down the pool this batch created."""
+        """Cancel jobs not yet started and shut down the pool this batch created (killing running jobs)."""
         if self._closed:
             return
         self._closed = True

@@ -95,7 +95,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     m = sub.add_parser("render-many", help="render many scene files or a parameter sweep into a folder",
                        description="Render every scene once per point of the sweep grid into a folder, with "
-                                   "DIR/manifest.json (rewritten atomically after every frame).",
+                                   "DIR/manifest.json (rewritten atomically as frames finish).",
                        epilog="exit codes: 0 every frame is on disk, 1 some jobs failed (one line each on "
                               "stderr: index and reason; --resume renders them), 2 bad arguments",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -357,7 +357,7 @@ def _render_many(args: argparse.Namespace) -> int:
         raise sl.InvalidArgumentError(f"-o: cannot create the folder {str(out)!r}: {exc.strerror or exc}") from None
     manifest = out / "manifest.json"
     kept = _done_before(manifest, meta) if args.resume else {}
-    # one JSON text per entry, serialised once; the manifest is rewritten whole, atomically, after each frame
+    # one JSON text per entry, serialised once; the manifest is rewritten whole, atomically, as frames finish
     entries: dict[int, str] = {i: json.dumps(e) for i, e in sorted(kept.items())}
     manifest_error: list[str] = []
     last = [-math.inf, 0.0]  # when the manifest was last rewritten, and how long that took
