@@ -8,8 +8,10 @@ saying what is wrong).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import NoReturn, Sequence
@@ -296,6 +298,26 @@ def _file_sha256(path: Path) -> str | None:
 _MANIFEST_SPACING = 20.0
 
 
+def _remove_stale_temporaries(out: Path) -> None:
+    """Temporary files of writers that are gone (``.NAME.PID.tmp.SUFFIX``, see batch.atomic_write): a
+    process killed mid-write, or a folder moved away under a write, can leave one behind."""
+    import re
+
+    for p in out.glob(".*.tmp.*"):
+        m = re.fullmatch(r"\.(.+)\.(\d+)\.tmp\.(png|npy|json)", p.name)
+        if m is None:
+            continue
+        try:
+            os.kill(int(m[2]), 0)
+            continue  # its writer is still running
+        except ProcessLookupError:
+            pass
+        except (PermissionError, OverflowError):
+            continue
+        with contextlib.suppress(OSError):
+            p.unlink()
+
+
 def _done_before(manifest: Path, meta: list[dict]) -> dict[int, dict]:
     """--resume: the manifest's entries whose job is the same and whose file is whole on disk."""
     import shadelab as sl
@@ -355,6 +377,7 @@ def _render_many(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise sl.InvalidArgumentError(f"-o: cannot create the folder {str(out)!r}: {exc.strerror or exc}") from None
+    _remove_stale_temporaries(out)
     manifest = out / "manifest.json"
     kept = _done_before(manifest, meta) if args.resume else {}
     # one JSON text per entry, serialised once; the manifest is rewritten whole, atomically, as frames finish

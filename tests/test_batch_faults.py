@@ -374,7 +374,11 @@ def test_cli_output_folder_swapped_for_a_file_mid_run_then_resume(scene, tmp_pat
     _assert_entries_whole(saved, m1)
     ok1 = {e["index"] for e in m1 if e["error"] is None}
     assert ok1 <= {0, 1, 2} and {0, 1} <= ok1  # entry 2 is there if it was written before the swap
-    assert not [p.name for p in saved.iterdir() if p.name.startswith(".")]  # no temporary files
+    # no temporary frame; a manifest being written at the very moment the folder moved leaves its temporary
+    # file in the moved folder (it can no longer be removed by name): the next run removes it
+    temps = [p.name for p in saved.iterdir() if p.name.startswith(".")]
+    assert all(t.startswith(".manifest.") and t.endswith(".tmp.json") for t in temps), temps
+    (saved / f".manifest.{2**22 + 1}.tmp.json").write_text("[{")  # as if: a writer (gone) left half a file
 
     out.unlink()  # the disk is back
     saved.rename(out)
@@ -384,6 +388,7 @@ def test_cli_output_folder_swapped_for_a_file_mid_run_then_resume(scene, tmp_pat
     m2 = _manifest(out)
     assert [e["index"] for e in m2] == list(range(n)) and all(e["error"] is None for e in m2)
     _assert_entries_whole(out, m2)
+    assert sorted(p.name for p in out.iterdir()) == [f"{i:05d}.png" for i in range(n)] + ["manifest.json"]
     for i in range(n):
         assert np.array_equal(_png(out / f"{i:05d}.png"), _render_here(gl_context, scene, {"camera.eye[0]": _eye(i)[0]})), i
 
