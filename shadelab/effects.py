@@ -408,7 +408,11 @@ class BasicEffect(Effect):
         lit = self._lighting_enabled
         shading = self.shading
         m = self.material
-        spec = lit and any(m.specular_color) and any(any(l.specular_color) for l in (*d, *p, *s))
+        # the materials this draw lights: the back one too when two-sided
+        mats = (m,) if not (lit and self._two_sided) else (m, m if self._back_material is None else self._back_material)
+        m_spec = any(any(x.specular_color) for x in mats)
+        m_amb = any(any(x.effective_ambient) for x in mats)
+        spec = lit and m_spec and any(any(l.specular_color) for l in (*d, *p, *s))
         vc = 0
         if self._vertex_color_enabled:
             vc = 2 if (lit and m.ambient_color is not None) else 1
@@ -436,6 +440,7 @@ class BasicEffect(Effect):
             "TWO_SIDED": int(lit and self._two_sided),
             "SRGB_OUTPUT": int(bool(getattr(target, "srgb", False))),
             "PREMULTIPLY_ALPHA": int(self._blend == "premultiplied"),
+            **_term_defines(lit, mats, m_amb, spec, self._ambient_light_color, d, p, s),
         }
 
     @property
@@ -642,6 +647,40 @@ class BasicEffect(Effect):
         return f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r}, variant={self.variant})"
 
 
+def _mask(lights: Sequence[Any], test: Any) -> int:
+    """Bit i set where ``test(lights[i])``: one light slot of a type."""
+    return sum(1 << i for i, light in enumerate(lights) if test(light))
+
+
+#: The term switches :func:`_term_defines` emits (all 0 where lighting is off).
+TERM_SWITCHES = ("EMISSIVE", "GLOBAL_AMBIENT", "DIR_AMBIENT_MASK", "POINT_AMBIENT_MASK", "SPOT_AMBIENT_MASK",
+                 "DIR_SPECULAR_MASK", "POINT_SPECULAR_MASK", "SPOT_SPECULAR_MASK", "POINT_ATTENUATION_MASK",
+                 "SPOT_ATTENUATION_MASK", "SPOT_CONE_MASK")
+
+
+def _term_defines(lit: bool, mats: Sequence[Material], m_amb: bool, spec: bool, ambient_light: Any,
+                  d: Sequence[Any], p: Sequence[Any], s: Sequence[Any]) -> dict[str, int]:
+    """Which terms of the equation the variant computes: each one whose inputs are not all zero.
+
+    A term left out is exactly zero in this state (a black colour times anything finite,
+    attenuation (1, 0, 0) is 1, a 180-degree cutoff is no cone), so the image is the same
+    up to FMA contraction (1 LSB); the float64 reference keeps computing every term.
+    """
+    if not lit:
+        return dict.fromkeys(TERM_SWITCHES, 0)
+    amb = (lambda l: m_amb and any(l.ambient_color))
+    spc = (lambda l: spec and any(l.specular_color))
+    att = (lambda l: tuple(l.attenuation) != (1.0, 0.0, 0.0))
+    return {
+        "EMISSIVE": int(any(any(x.emissive_color) for x in mats)),
+        "GLOBAL_AMBIENT": int(m_amb and any(ambient_light)),
+        "DIR_AMBIENT_MASK": _mask(d, amb), "POINT_AMBIENT_MASK": _mask(p, amb), "SPOT_AMBIENT_MASK": _mask(s, amb),
+        "DIR_SPECULAR_MASK": _mask(d, spc), "POINT_SPECULAR_MASK": _mask(p, spc), "SPOT_SPECULAR_MASK": _mask(s, spc),
+        "POINT_ATTENUATION_MASK": _mask(p, att), "SPOT_ATTENUATION_MASK": _mask(s, att),
+        "SPOT_CONE_MASK": _mask(s, lambda l: l.cos_cutoff > -1.0),
+    }
+
+
 def _texture_arg(v: Any) -> Texture | None:
     if v is None or isinstance(v, Texture):
         return v
@@ -661,6 +700,29 @@ def _material_arg(name: str, v: Any) -> Material | None:
 _EXTRA_SWITCHES = ("TEXTURE_ENABLED", "TWO_SIDED", "SRGB_OUTPUT", "PREMULTIPLY_ALPHA")
 
 
+def _term_pattern(t: int, lit: int, spec: int, nd: int, np_: int, ns: int) -> dict[str, int]:
+    """The term switches of covering-list entry pattern ``t`` (0..12, a period of 13, prime and so
+    coprime with every loop length and with the 17 of the extra switches): each switch off, on for
+    every light, and on for every other light, as :func:`_term_defines` can emit them."""
+    if not lit:
+        return dict.fromkeys(TERM_SWITCHES, 0)
+
+    def mask(n: int, kind: int) -> int:   # 0: none, 1: every light, 2: every other light
+        full = (1 << n) - 1
+        return (0, full, full & 0x55)[kind]
+
+    return {
+        "EMISSIVE": t & 1, "GLOBAL_AMBIENT": (t >> 1) & 1,
+        "DIR_AMBIENT_MASK": mask(nd, t % 3), "POINT_AMBIENT_MASK": mask(np_, (t + 1) % 3),
+        "SPOT_AMBIENT_MASK": mask(ns, (t + 2) % 3),
+        "DIR_SPECULAR_MASK": mask(nd, (t + 1) % 3) if spec else 0,
+        "POINT_SPECULAR_MASK": mask(np_, t % 3) if spec else 0,
+        "SPOT_SPECULAR_MASK": mask(ns, (t + 1) % 3) if spec else 0,
+        "POINT_ATTENUATION_MASK": mask(np_, (t >> 2) % 3), "SPOT_ATTENUATION_MASK": mask(ns, (t + 2) % 3),
+        "SPOT_CONE_MASK": mask(ns, (t >> 1) % 3),
+    }
+
+
 def all_variant_defines() -> list[dict[str, int]]:
     """A covering set of BasicEffect define combinations (for the compile-everything test).
 
@@ -672,7 +734,8 @@ def all_variant_defines() -> list[dict[str, int]]:
     value of every older switch (and each other) many times.  TWO_SIDED is
     cleared where lighting is off, as :meth:`BasicEffect.defines` does.
     TEXTURE_PREMULTIPLIED (meaningful only with a texture) is set on the
-    textured patterns of every other period of 17.
+    textured patterns of every other period of 17.  The term switches
+    (:data:`TERM_SWITCHES`) cycle with a period of 13 (:func:`_term_pattern`).
     """
     out: list[dict[str, int]] = []
     for lit in (0, 1):
@@ -701,5 +764,6 @@ def all_variant_defines() -> list[dict[str, int]]:
                                     "VERTEX_COLOR_ENABLED": vc, "FOG_MODE": fog,
                                     "CLAMP_VERTEX_COLOR": clamp, "HALF_FLOAT_OUTPUT": half,
                                     **bits,
+                                    **_term_pattern(len(out) % 13, lit, spec, nd, np_, ns),
                                 })
     return out

@@ -21,8 +21,14 @@ uniform Material material;
 #if TWO_SIDED
 uniform Material back_material;
 #endif
+#if POSITION_VARYING
 in vec3 v_position;
+#else
+const vec3 v_position = vec3(0.0);   // read by nothing: no local viewer, no positional light
+#endif
 in vec3 v_normal;
+#elif !LIGHTING_ENABLED && !COLOR_VARYING
+uniform Material material;           // the unlit colour, constant over the draw
 #endif
 #include "chunks/fog.glsl"
 #include "chunks/srgb.glsl"
@@ -32,7 +38,13 @@ in vec3 v_normal;
 #else
 #define SHADE_IN in
 #endif
+#if COLOR_VARYING
 SHADE_IN vec4 v_color;
+#elif LIGHTING_ENABLED
+const vec4 v_color = vec4(1.0);      // no vertex colours: material_with_color ignores it
+#else
+#define v_color vec4(material.diffuse, material.alpha)
+#endif
 #if LIGHTING_ENABLED && !PER_PIXEL_LIGHTING
 #if SEPARATE_SPECULAR
 SHADE_IN vec3 v_specular;
@@ -44,7 +56,9 @@ SHADE_IN vec3 v_specular_back;
 #endif
 #endif
 #endif
+#if FOG_MODE > 0
 in float v_depth;
+#endif
 #if TEXTURE_ENABLED
 uniform sampler2D texture_sampler;   // effect.texture (GLSL reserves the name `texture`)
 in vec2 v_texcoord;

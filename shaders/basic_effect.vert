@@ -50,7 +50,9 @@ out vec2 v_texcoord;
 #else
 #define SHADE_OUT out
 #endif
+#if COLOR_VARYING
 SHADE_OUT vec4 v_color;
+#endif
 #if LIGHTING_ENABLED && !PER_PIXEL_LIGHTING
 #if SEPARATE_SPECULAR
 SHADE_OUT vec3 v_specular;
@@ -62,16 +64,22 @@ SHADE_OUT vec3 v_specular_back;
 #endif
 #endif
 #endif
+#if FOG_MODE > 0
 out float v_depth;
-#if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
+#endif
+#if POSITION_VARYING
 out vec3 v_position;
+#endif
+#if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
 out vec3 v_normal;
 #endif
 
 void main() {
     vec4 P = world_view * vec4(in_position, 1.0);
     gl_Position = to_framebuffer(projection * P);
+#if FOG_MODE > 0
     v_depth = -P.z;
+#endif
 #if TEXTURE_ENABLED
     v_texcoord = in_texcoord;
 #endif
@@ -82,12 +90,19 @@ void main() {
 #endif
 #if !LIGHTING_ENABLED
     // XNA: unlit colour = (diffuse + emissive) * vertex colour; the Python side
-    // folds emissive into material.diffuse for this variant.
+    // folds emissive into material.diffuse for this variant.  Without vertex
+    // colours the fragment stage reads the material itself (no varying).
+#if COLOR_VARYING
     v_color = vec4(material.diffuse, material.alpha) * vc;
+#endif
 #elif PER_PIXEL_LIGHTING
+#if POSITION_VARYING
     v_position = P.xyz;
+#endif
     v_normal = world_view_normal * in_normal;
+#if COLOR_VARYING
     v_color = vc;
+#endif
 #else
     Material m = material_with_color(material, vc);
     vec3 N = safe_normalize(world_view_normal * in_normal);

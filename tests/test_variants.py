@@ -88,7 +88,7 @@ def test_every_define_is_read_by_the_shaders():
     # A switch no shader reads is #if rot: it multiplies the cache for nothing.
     text = assemble("basic_effect.vert").text + assemble("basic_effect.frag").text
     for name in all_variant_defines()[0]:
-        assert re.search(rf"#\s*(el)?if\b.*\b{name}\b", text), f"{name} is never tested by an #if"
+        assert re.search(rf"(#\s*(el)?if\b.*\b{name}\b|LIGHT_BIT\({name},)", text), f"{name} is never tested by an #if"
     for stem in ("ambient_effect", "diffuse_effect", "specular_effect"):
         text = assemble(f"{stem}.vert").text + assemble(f"{stem}.frag").text
         for name in AmbientEffect().defines():

@@ -68,14 +68,17 @@ float spot_factor(SpotLight s, vec3 L) {
 vec3 shade_specular;
 #endif
 
-// Accumulates one light's contribution.  `scale` = att * spot.
+// Accumulates one light's contribution.  `scale` = att * spot.  `ambient` and
+// `specular` are compile-time constants after the light loops unroll (LIGHT_BIT of the
+// variant's masks): a term whose inputs are zero is not computed at all.
 void add_light(inout vec3 acc, float scale, vec3 N, vec3 L, vec3 V,
-               vec3 la, vec3 ld, vec3 ls, Material m) {
-    vec3 c = la * m.ambient + lambert(N, L) * ld * m.diffuse;
+               vec3 la, vec3 ld, vec3 ls, Material m, bool ambient, bool specular) {
+    vec3 c = lambert(N, L) * ld * m.diffuse;
+    if (ambient) c = la * m.ambient + c;
 #if SEPARATE_SPECULAR
-    shade_specular += scale * (specular_term(N, L, V, m.specular_power) * ls * m.specular);
+    if (specular) shade_specular += scale * (specular_term(N, L, V, m.specular_power) * ls * m.specular);
 #elif SPECULAR_ENABLED
-    c += specular_term(N, L, V, m.specular_power) * ls * m.specular;
+    if (specular) c += specular_term(N, L, V, m.specular_power) * ls * m.specular;
 #endif
     acc += scale * c;
 }
@@ -108,38 +111,53 @@ uniform PointLight point_lights[NUM_POINT_LIGHTS];
 uniform SpotLight spot_lights[NUM_SPOT_LIGHTS];
 #endif
 
+#if GLOBAL_AMBIENT
 uniform vec3 ambient_light_color;   // A_global
+#endif
 
-// Full equation at view-space point P with unit normal N (or zero).
+// Full equation at view-space point P with unit normal N (or zero), less the terms
+// the variant leaves out (their inputs are zero: structures.glsl).
 // (SEPARATE_SPECULAR: without the specular term, which goes to shade_specular.)
 vec3 shade(vec3 P, vec3 N, Material m) {
 #if SEPARATE_SPECULAR
     shade_specular = vec3(0.0);
 #endif
+#if EMISSIVE && GLOBAL_AMBIENT
     vec3 acc = m.emissive + ambient_light_color * m.ambient;
+#elif EMISSIVE
+    vec3 acc = m.emissive;
+#elif GLOBAL_AMBIENT
+    vec3 acc = ambient_light_color * m.ambient;
+#else
+    vec3 acc = vec3(0.0);
+#endif
     vec3 V = view_vector(P, N);
 #if NUM_DIR_LIGHTS > 0
     for (int i = 0; i < NUM_DIR_LIGHTS; ++i) {
         add_light(acc, 1.0, N, -dir_lights[i].direction, V, dir_lights[i].ambient_color,
-                  dir_lights[i].diffuse_color, dir_lights[i].specular_color, m);
+                  dir_lights[i].diffuse_color, dir_lights[i].specular_color, m,
+                  LIGHT_BIT(DIR_AMBIENT_MASK, i), LIGHT_BIT(DIR_SPECULAR_MASK, i));
     }
 #endif
 #if NUM_POINT_LIGHTS > 0
     for (int i = 0; i < NUM_POINT_LIGHTS; ++i) {
         float d;
         vec3 L = light_vector(point_lights[i].position, P, N, d);
-        add_light(acc, attenuation_factor(point_lights[i].attenuation, d), N, L, V,
-                  point_lights[i].ambient_color, point_lights[i].diffuse_color,
-                  point_lights[i].specular_color, m);
+        float scale = LIGHT_BIT(POINT_ATTENUATION_MASK, i) ? attenuation_factor(point_lights[i].attenuation, d) : 1.0;
+        add_light(acc, scale, N, L, V, point_lights[i].ambient_color, point_lights[i].diffuse_color,
+                  point_lights[i].specular_color, m,
+                  LIGHT_BIT(POINT_AMBIENT_MASK, i), LIGHT_BIT(POINT_SPECULAR_MASK, i));
     }
 #endif
 #if NUM_SPOT_LIGHTS > 0
     for (int i = 0; i < NUM_SPOT_LIGHTS; ++i) {
         float d;
         vec3 L = light_vector(spot_lights[i].position, P, N, d);
-        float scale = attenuation_factor(spot_lights[i].attenuation, d) * spot_factor(spot_lights[i], L);
-        add_light(acc, scale, N, L, V, spot_lights[i].ambient_color,
-                  spot_lights[i].diffuse_color, spot_lights[i].specular_color, m);
+        float scale = LIGHT_BIT(SPOT_ATTENUATION_MASK, i) ? attenuation_factor(spot_lights[i].attenuation, d) : 1.0;
+        if (LIGHT_BIT(SPOT_CONE_MASK, i)) scale *= spot_factor(spot_lights[i], L);
+        add_light(acc, scale, N, L, V, spot_lights[i].ambient_color, spot_lights[i].diffuse_color,
+                  spot_lights[i].specular_color, m,
+                  LIGHT_BIT(SPOT_AMBIENT_MASK, i), LIGHT_BIT(SPOT_SPECULAR_MASK, i));
     }
 #endif
     return acc;

@@ -29,6 +29,79 @@
 #define PREMULTIPLY_ALPHA 0
 #endif
 
+// Terms of the equation (docs/LIGHTING.md) that the variant computes; shadelab/effects.py
+// leaves out every term whose inputs are exactly zero in the effect's state.  Without a
+// define a term is computed (the full equation).  Masks: bit i is light i of that type.
+//   EMISSIVE          M_e is not black
+//   GLOBAL_AMBIENT    A_global and M_a are not black
+//   *_AMBIENT_MASK    L_a,i and M_a are not black
+//   *_SPECULAR_MASK   L_s,i and M_s are not black (and SPECULAR_ENABLED)
+//   *_ATTENUATION_MASK  attenuation is not (1, 0, 0)
+//   SPOT_CONE_MASK    the cutoff is not 180 degrees
+#ifndef EMISSIVE
+#define EMISSIVE 1
+#endif
+#ifndef GLOBAL_AMBIENT
+#define GLOBAL_AMBIENT 1
+#endif
+#ifndef DIR_AMBIENT_MASK
+#define DIR_AMBIENT_MASK 255
+#endif
+#ifndef POINT_AMBIENT_MASK
+#define POINT_AMBIENT_MASK 255
+#endif
+#ifndef SPOT_AMBIENT_MASK
+#define SPOT_AMBIENT_MASK 255
+#endif
+#ifndef DIR_SPECULAR_MASK
+#define DIR_SPECULAR_MASK 255
+#endif
+#ifndef POINT_SPECULAR_MASK
+#define POINT_SPECULAR_MASK 255
+#endif
+#ifndef SPOT_SPECULAR_MASK
+#define SPOT_SPECULAR_MASK 255
+#endif
+#ifndef POINT_ATTENUATION_MASK
+#define POINT_ATTENUATION_MASK 255
+#endif
+#ifndef SPOT_ATTENUATION_MASK
+#define SPOT_ATTENUATION_MASK 255
+#endif
+#ifndef SPOT_CONE_MASK
+#define SPOT_CONE_MASK 255
+#endif
+#define LIGHT_BIT(mask, i) ((((mask) >> (i)) & 1) != 0)
+
+// Varyings the fragment stage reads (the vertex stage writes no others):
+//   COLOR_VARYING     v_color: the lit (Gouraud/flat) colour, or the vertex colour, or the
+//                     unlit colour times the vertex colour; not for per-pixel lighting without
+//                     vertex colours, nor unlit without them (the fragment stage reads the material)
+//   POSITION_VARYING  v_position (per-pixel): only a local viewer or a positional light reads it
+//   v_depth           only with fog (FOG_MODE > 0)
+#ifndef LIGHTING_ENABLED
+#define LIGHTING_ENABLED 0
+#endif
+#ifndef PER_PIXEL_LIGHTING
+#define PER_PIXEL_LIGHTING 0
+#endif
+#ifndef VERTEX_COLOR_ENABLED
+#define VERTEX_COLOR_ENABLED 0
+#endif
+#ifndef LOCAL_VIEWER
+#define LOCAL_VIEWER 0
+#endif
+#if VERTEX_COLOR_ENABLED || (LIGHTING_ENABLED && !PER_PIXEL_LIGHTING)
+#define COLOR_VARYING 1
+#else
+#define COLOR_VARYING 0
+#endif
+#if LIGHTING_ENABLED && PER_PIXEL_LIGHTING && (LOCAL_VIEWER || NUM_POINT_LIGHTS > 0 || NUM_SPOT_LIGHTS > 0)
+#define POSITION_VARYING 1
+#else
+#define POSITION_VARYING 0
+#endif
+
 // Separate specular (OpenGL's GL_SEPARATE_SPECULAR_COLOR, BasicEffect's
 // AddSpecular): with a texture, the specular term is kept apart (shade()
 // leaves it in `shade_specular`) and added after the texel has multiplied the
