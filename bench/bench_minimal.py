@@ -33,7 +33,8 @@ Contenders, all on ONE context (the Renderer's), interleaved frame by frame
 
 Before anything is timed, the images of the three contenders at the same
 frame state are compared (:func:`check_images`): within 1/255 on every pixel
-without MSAA; with MSAA on interior pixels only (shadelab negates clip-space y,
+without MSAA but for rasteriser ties on the silhouette (a pixel centre exactly
+on a silhouette edge: a handful at 300k triangles, counted); with MSAA on interior pixels only (shadelab negates clip-space y,
 which mirrors the sample pattern, so silhouette pixels may legitimately
 differ).  The same check runs again after the timed frames.  A mismatch stops
 the bench with :class:`ImageMismatch`.
@@ -291,26 +292,44 @@ class Shadelab:
 # the image check
 # ---------------------------------------------------------------------------
 
+def _erode(mask: np.ndarray, radius: int) -> np.ndarray:
+    """Pixels whose (2 radius + 1)^2 neighbourhood is all in ``mask`` (outside the image counts as out)."""
+    m = mask.copy()
+    h, w = mask.shape
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            shifted = np.zeros_like(mask)
+            ys, yd = (slice(dy, h), slice(0, h - dy)) if dy >= 0 else (slice(0, h + dy), slice(-dy, h))
+            xs, xd = (slice(dx, w), slice(0, w - dx)) if dx >= 0 else (slice(0, w + dx), slice(-dx, w))
+            shifted[yd, xd] = mask[ys, xs]
+            m &= shifted
+    return m
+
+
+def _covered(img: np.ndarray) -> np.ndarray:
+    return img[..., :3].max(axis=-1) > 0          # the background is black; the lit sphere never is (ambient)
+
+
 def interior_mask(a: np.ndarray, b: np.ndarray, radius: int = 2) -> np.ndarray:
     """Pixels covered in both images (any channel of rgb > 0 on the black background) whose
     (2 radius + 1)^2 neighbourhood is covered too: the silhouette and its neighbours are left out."""
-    cov = (a[..., :3].max(axis=-1) > 0) & (b[..., :3].max(axis=-1) > 0)
-    m = cov.copy()
-    h, w = cov.shape
-    for dy in range(-radius, radius + 1):
-        for dx in range(-radius, radius + 1):
-            shifted = np.zeros_like(cov)
-            ys, yd = (slice(dy, h), slice(0, h - dy)) if dy >= 0 else (slice(0, h + dy), slice(-dy, h))
-            xs, xd = (slice(dx, w), slice(0, w - dx)) if dx >= 0 else (slice(0, w + dx), slice(-dx, w))
-            shifted[yd, xd] = cov[ys, xs]
-            m &= shifted
-    return m
+    return _erode(_covered(a) & _covered(b), radius)
+
+
+def silhouette_ties(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pixels covered in one image and background in the other, next to background in both: a pixel
+    centre exactly on a silhouette edge, which the rasteriser's fill rule gives to one side.  shadelab
+    negates clip-space y, which mirrors the fill rule, so such ties may fall the other way."""
+    ca, cb = _covered(a), _covered(b)
+    near_outside = ~_erode(ca | cb, 1)
+    return (ca ^ cb) & near_outside
 
 
 def check_images(a: np.ndarray, b: np.ndarray, *, interior: bool = False, tolerance: int = TOLERANCE,
                  label: str = "images") -> dict[str, Any]:
     """Hold two uint8 (H, W, 4) images to each other within ``tolerance``/255 on every pixel
-    (``interior``: on :func:`interior_mask` pixels only).
+    (``interior``: on :func:`interior_mask` pixels only) but rasteriser ties on the silhouette
+    (:func:`silhouette_ties`: at most 1e-4 of the covered pixels + 4, counted in the result).
 
     Returns max difference, pixels checked and pixels differing at all; raises
     :class:`ImageMismatch` when a checked pixel differs by more than ``tolerance``.
@@ -320,14 +339,18 @@ def check_images(a: np.ndarray, b: np.ndarray, *, interior: bool = False, tolera
         raise ImageMismatch(f"{label}: expected two uint8 images of one shape, got {a.dtype}{a.shape} "
                             f"and {b.dtype}{b.shape}")
     diff = np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=-1)
-    mask = interior_mask(a, b) if interior else np.ones(diff.shape, bool)
+    ties = silhouette_ties(a, b) if not interior else np.zeros(diff.shape, bool)   # MSAA: the silhouette is out
+    if ties.sum() > 1e-4 * max(int((_covered(a) | _covered(b)).sum()), 1) + 4:
+        raise ImageMismatch(f"{label}: {int(ties.sum())} pixels on the silhouette are covered in one image only: "
+                            "more than rasteriser ties (1e-4 of the covered pixels, + 4)")
+    mask = interior_mask(a, b) if interior else ~ties
     if interior and mask.sum() < 0.05 * mask.size:
         raise ImageMismatch(f"{label}: only {int(mask.sum())} interior pixels: the images do not show the scene")
     checked = diff[mask]
     worst = int(checked.max()) if checked.size else 0
     over = int((checked > tolerance).sum())
     res = {"max_diff": worst, "checked": int(checked.size), "differing": int((checked > 0).sum()),
-           "over_tolerance": over, "interior": bool(interior)}
+           "over_tolerance": over, "interior": bool(interior), "silhouette_ties": int(ties.sum())}
     if over:
         ys, xs = np.nonzero(mask & (diff > tolerance))
         raise ImageMismatch(f"{label}: {over} of {checked.size} {'interior ' if interior else ''}pixels differ by "

@@ -43,6 +43,22 @@ def test_check_images_tolerance_is_one_level(bm):
         bm.check_images(a, a[:-1])
 
 
+def test_check_images_allows_only_a_few_silhouette_ties(bm):
+    a = _disc(size=64, radius=20)
+    b = a.copy()
+    edge = np.argwhere(a[..., 0] > 0)[0]                  # the top row of the disc
+    b[edge[0], edge[1], :3] = 0                            # a tie: covered in one image only, on the silhouette
+    res = bm.check_images(a, b)
+    assert res["silhouette_ties"] == 1 and res["max_diff"] == 0
+    b = a.copy()
+    b[32, 32, :3] = 0                                      # a hole inside the disc is no tie
+    with pytest.raises(bm.ImageMismatch, match="differ by more than 1/255"):
+        bm.check_images(a, b)
+    b = _disc(size=64, radius=21)                          # a whole ring more: no rasteriser tie
+    with pytest.raises(bm.ImageMismatch, match="more than rasteriser ties"):
+        bm.check_images(a, b)
+
+
 def test_check_images_interior_leaves_out_only_the_silhouette(bm):
     a = _disc()
     b = a.copy()
@@ -50,8 +66,10 @@ def test_check_images_interior_leaves_out_only_the_silhouette(bm):
     b[edge[0], edge[1], :3] = 0
     res = bm.check_images(a, b, interior=True)
     assert res["interior"] and 0 < res["checked"] < (a[..., 0] > 0).sum()
+    assert bm.check_images(a, b)["silhouette_ties"] == 1   # every pixel: a tie, counted
+    b[edge[0], edge[1], :3] = a[edge[0], edge[1], :3] // 2
     with pytest.raises(bm.ImageMismatch):
-        bm.check_images(a, b)                              # every pixel: the edge counts
+        bm.check_images(a, b)                              # every pixel: a covered edge pixel counts
     b = a.copy()
     b[16, 16, 0] -= 5                                      # the centre: interior
     with pytest.raises(bm.ImageMismatch, match="interior pixels differ"):
