@@ -61,7 +61,7 @@ if str(ROOT) not in sys.path:
 import moderngl  # noqa: E402
 
 import shadelab as sl  # noqa: E402
-from shadelab.bench import _raw_fs, interleave, machine_info, summarize, write_json  # noqa: E402
+from shadelab.bench import _raw_fs, machine_info, summarize, write_json  # noqa: E402
 
 #: sphere name -> (stacks, slices): 2 * slices * (stacks - 1) triangles
 SPHERES = {"1k": (17, 32), "20k": (71, 142), "300k": (274, 548)}   # 1024, 19880, 299208
@@ -374,6 +374,30 @@ def check_contenders(contenders: dict[str, Callable[[], np.ndarray]], reference:
 # one case
 # ---------------------------------------------------------------------------
 
+def interleave(contenders: dict[str, Callable[[], Any]], frames: int = 30,
+               warmup: int = 5) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Call each contender ``frames`` times, interleaved A B C A B C ..., after ``warmup`` rounds.
+
+    Returns (wall ms, process CPU ms) per call per contender.  The CPU time counts every
+    thread of the process (llvmpipe's rasteriser threads too) and is far less disturbed by
+    other load on a shared machine than the wall time; each call is synchronous (a readback).
+    """
+    for _ in range(warmup):
+        for fn in contenders.values():
+            fn()
+    wall: dict[str, list[float]] = {k: [] for k in contenders}
+    cpu: dict[str, list[float]] = {k: [] for k in contenders}
+    pc, pt = time.perf_counter, time.process_time
+    for _ in range(frames):
+        for k, fn in contenders.items():
+            t0, c0 = pc(), pt()
+            fn()
+            c1, t1 = pt(), pc()
+            wall[k].append((t1 - t0) * 1e3)
+            cpu[k].append((c1 - c0) * 1e3)
+    return wall, cpu
+
+
 SHADELAB, MINIMAL, EQUIVALENT = "shadelab", "minimal", "shadelab's equation, hand-written"
 
 
@@ -389,17 +413,20 @@ def run_case(renderer: sl.Renderer, mesh: sl.Mesh, *, frames: int, warmup: int, 
     try:
         before = check_contenders(contenders, MINIMAL, interior=bool(samples), label=f"{label} before timing")
         compiles = renderer.programs.compiles
-        times = interleave(contenders, frames=frames, warmup=warmup)
+        times, cpu = interleave(contenders, frames=frames, warmup=warmup)
         new_compiles = renderer.programs.compiles - compiles
         after = check_contenders(contenders, MINIMAL, interior=bool(samples), label=f"{label} after timing")
     finally:
         for v in raws.values():
             v.release()
     stats = {k: summarize(v) for k, v in times.items()}
+    cstats = {k: summarize(v) for k, v in cpu.items()}
     base = stats[MINIMAL]["median"]
+    cbase = cstats[MINIMAL]["median"]
     return {"label": label, "size": list(size), "samples": samples, "triangles": mesh.n_triangles,
-            "moving_camera": moving_camera, "ms": stats,
+            "moving_camera": moving_camera, "ms": stats, "cpu_ms": cstats,
             "ratios": {k: s["median"] / base for k, s in stats.items()},
+            "cpu_ratios": {k: s["median"] / cbase if cbase > 0 else float("nan") for k, s in cstats.items()},
             "over_minimal_us": (stats[SHADELAB]["median"] - base) * 1e3,
             "check_before": before, "check_after": after,
             "compiles_during_timing": new_compiles, "program_cache_hits": frames + warmup,
@@ -445,19 +472,22 @@ def run(spheres=("1k", "20k", "300k"), sizes=SIZES, samples=(0, 4), frames=30, w
 def format_ratios(res: dict[str, Any]) -> str:
     ms = res["ms"]
     return (f"shadelab {ms[SHADELAB]['median']:.3f} ms / minimal {ms[MINIMAL]['median']:.3f} ms = "
-            f"{res['ratios'][SHADELAB]:.2f}x; equivalent {res['ratios'][EQUIVALENT]:.2f}x; "
+            f"{res['ratios'][SHADELAB]:.2f}x (CPU {res['cpu_ratios'][SHADELAB]:.2f}x); "
+            f"equivalent {res['ratios'][EQUIVALENT]:.2f}x (CPU {res['cpu_ratios'][EQUIVALENT]:.2f}x); "
             f"max diff {max(c['max_diff'] for c in res['check_before'].values())}/255")
 
 
 def markdown(results: dict[str, Any]) -> str:
-    lines = ["| case | shadelab ms | minimal ms | shadelab / minimal | shadelab's equation, hand-written / minimal "
-             "| shadelab - minimal | max diff (pixels checked) |",
+    lines = ["| case | shadelab ms | minimal ms | shadelab / minimal (wall; CPU) "
+             "| shadelab's equation, hand-written / minimal (wall; CPU) "
+             "| shadelab - minimal (wall) | max diff (pixels checked) |",
              "|---|---|---|---|---|---|---|"]
     for c in results["cases"]:
         ms = c["ms"]
         chk = c["check_before"][SHADELAB]
         lines.append(f"| {c['label']} | {ms[SHADELAB]['median']:.3f} | {ms[MINIMAL]['median']:.3f} | "
-                     f"**{c['ratios'][SHADELAB]:.2f}x** | {c['ratios'][EQUIVALENT]:.2f}x | "
+                     f"**{c['ratios'][SHADELAB]:.2f}x**; {c['cpu_ratios'][SHADELAB]:.2f}x | "
+                     f"{c['ratios'][EQUIVALENT]:.2f}x; {c['cpu_ratios'][EQUIVALENT]:.2f}x | "
                      f"{c['over_minimal_us']:+.0f} us | {chk['max_diff']}/255 ({chk['checked']}"
                      f"{' interior' if chk['interior'] else ''}) |")
     return "\n".join(lines)

@@ -110,13 +110,13 @@ def test_run_checks_before_it_times(bm, gl_context, monkeypatch):
     assert res["cases"][-1]["moving_camera"] and res["cases"][-1]["size"] == [32, 32]
     for c in res["cases"]:
         assert c["compiles_during_timing"] == 0
-        assert set(c["ms"]) == {bm.SHADELAB, bm.MINIMAL, bm.EQUIVALENT}
+        assert set(c["ms"]) == set(c["cpu_ms"]) == {bm.SHADELAB, bm.MINIMAL, bm.EQUIVALENT}
         assert all(v["max_diff"] <= 1 for v in (*c["check_before"].values(), *c["check_after"].values()))
     assert "shadelab / minimal" in bm.markdown(res)
     # shadelab drawing another shininess than the hand-written programs: the run stops before timing
     monkeypatch.setattr(bm, "SHININESS", 4.0)
     called = []
-    monkeypatch.setattr(bm, "interleave", lambda *a, **k: called.append(1))
+    monkeypatch.setattr(bm, "interleave", lambda *a, **k: called.append(1) or ({}, {}))
     with pytest.raises(bm.ImageMismatch):
         bm.run(spheres=["1k"], sizes=[(48, 32)], samples=(0,), frames=1, warmup=0, tiny=False,
                context=gl_context, progress=lambda s: None)
