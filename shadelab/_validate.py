@@ -1,26 +1,100 @@
-"""Small argument validators shared by the public classes (errors name the argument)."""
+"""Small argument validators shared by the public classes (errors name the argument).
+
+The input rule (written once, in ``docs/CONVENTIONS.md`` under "Input values")
+is implemented here and every validator of the API goes through it:
+
+* a **number** is an ``int``, a ``float`` or a NumPy real scalar / 0-d array;
+  ``bool`` is not a number and a **string is never a number** (``'45'`` is
+  refused, not parsed);
+* a **flag** is ``True`` / ``False`` (or ``np.bool_``); ``1`` and ``'yes'`` are refused;
+* an **array** of numbers (a vector, a matrix) holds only numbers, by the same rule;
+* a **colour** given as an integer NumPy array (any integer dtype) is bytes
+  ``0..255`` (divided by 255), everywhere; given as plain Python numbers it
+  is linear 0..1 floats, and all-integer components above 1 (``[255, 128, 0]``)
+  warn that they look like 0..255;
+* messages print plain numbers (``0.0``, never ``np.float64(0.0)``).
+"""
 
 from __future__ import annotations
 
+import difflib
 import math
+import numbers
+import os
+import sys
+import warnings
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Any, ClassVar, Iterator
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import InvalidArgumentError
 
-__all__ = ["finite_float", "vec3", "color3", "choice", "flag", "draw_pairs"]
+__all__ = ["finite_float", "vec3", "color3", "choice", "flag", "draw_pairs", "number_array", "show",
+           "is_number", "not_a_number", "integer_typed", "bytes_to_unit", "StrictAttributes", "unknown_attribute"]
+
+
+# ----------------------------------------------------------------------------- the input rule
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return type(v)(_plain(x) for x in v) if type(v) in (list, tuple) else [_plain(x) for x in v]
+    return v
+
+
+def show(value: object) -> str:
+    """A value as an error message prints it: plain numbers, short, never a NumPy scalar repr."""
+    if isinstance(value, np.ndarray) and value.size > 16:
+        return f"an array of shape {value.shape} and dtype {value.dtype}"
+    if isinstance(value, (list, tuple)) and len(value) > 16:
+        return f"a {type(value).__name__} of length {len(value)}"
+    text = repr(_plain(value))
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def is_number(value: object) -> bool:
+    """The rule's number: int, float, NumPy real scalar or 0-d array; never bool, never str."""
+    if isinstance(value, numbers.Real):
+        return not isinstance(value, (bool, np.bool_))
+    return isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"
+
+
+def _has_string(value: object) -> bool:
+    if isinstance(value, (str, bytes)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "USO" and any(isinstance(x, (str, bytes)) for x in value.flat)
+    if isinstance(value, (list, tuple)):
+        return any(_has_string(x) for x in value)
+    return False
+
+
+def _why(value: object) -> str:
+    if _has_string(value):
+        return " (strings are never numbers)"
+    if (isinstance(value, (bool, np.bool_)) or (isinstance(value, np.ndarray) and value.dtype.kind == "b")
+            or (isinstance(value, (list, tuple)) and any(isinstance(x, (bool, np.bool_)) for x in value))):
+        return " (bools are not numbers)"
+    return ""
+
+
+def not_a_number(name: str, what: str, value: object) -> InvalidArgumentError:
+    return InvalidArgumentError(f"{name}: expected {what}, got {show(value)}{_why(value)}")
 
 
 def finite_float(name: str, value: object, *, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False) -> float:
     """A finite float, optionally in [lo, hi] (or (lo, hi] with ``lo_open``)."""
-    if isinstance(value, bool):
-        raise InvalidArgumentError(f"{name}: expected a number, got {value!r}")
-    try:
+    if type(value) is float or type(value) is int or is_number(value):
         v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidArgumentError(f"{name}: expected a number, got {value!r}") from None
+    else:
+        raise not_a_number(name, "a number", value)
     if not math.isfinite(v):
         raise InvalidArgumentError(f"{name}: expected a finite number, got {v}")
     if lo is not None and (v < lo or (lo_open and v == lo)):
@@ -30,12 +104,28 @@ def finite_float(name: str, value: object, *, lo: float | None = None, hi: float
     return v
 
 
+def number_array(name: str, value: object, what: str = "numbers") -> np.ndarray:
+    """``value`` as a float64 array, by the rule: only numbers (no strings, no bools), else a clear error."""
+    if isinstance(value, (list, tuple)) and len(value) <= 16 and any(
+            isinstance(x, (bool, np.bool_, str, bytes)) for x in value):
+        raise not_a_number(name, what, value)
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):  # ragged lists, odd objects
+        raise not_a_number(name, what, value) from None
+    kind = a.dtype.kind
+    if kind == "f":
+        return a if a.dtype == np.float64 else a.astype(np.float64)
+    if kind in "iu":
+        return a.astype(np.float64)
+    if kind == "O" and all(is_number(x) for x in a.flat):
+        return a.astype(np.float64)
+    raise not_a_number(name, what, value)
+
+
 def vec3(name: str, value: object, *, nonzero: bool = False) -> tuple[float, float, float]:
     """Three finite floats (a tuple, so that values compare and hash)."""
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidArgumentError(f"{name}: expected 3 numbers, got {value!r}") from None
+    a = number_array(name, value, "3 numbers")
     if a.shape == (4,) and hasattr(value, "to_vector3"):
         a = a[:3]
     if a.shape != (3,):
@@ -47,8 +137,65 @@ def vec3(name: str, value: object, *, nonzero: bool = False) -> tuple[float, flo
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
+def integer_typed(value: object) -> bool:
+    """Integer-typed input by the rule: an integer NumPy array, or (nested) sequences of integer NumPy
+    arrays / scalars.  Plain Python ints are numbers, not bytes."""
+    while isinstance(value, (list, tuple)) and len(value) > 0:
+        value = value[0]
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "iu"
+    return isinstance(value, np.integer)
+
+
+def bytes_to_unit(name: str, value: object) -> np.ndarray:
+    """An integer-typed colour (the rule: bytes 0..255) as float64 ``byte / 255``."""
+    a = np.asarray(value)
+    if a.size and (a.min() < 0 or a.max() > 255):
+        raise InvalidArgumentError(
+            f"{name}: an integer-typed colour ({a.dtype}) is read as bytes 0..255, got values in "
+            f"[{_plain(a.min())}, {_plain(a.max())}]; give floats 0..1 for other ranges")
+    return a.astype(np.float64) / 255.0
+
+
+def _user_stacklevel() -> int:
+    """The stacklevel of the first frame outside shadelab (so a warning points at the user's line)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    f, level = sys._getframe(1), 1
+    while f is not None and os.path.dirname(os.path.abspath(f.f_code.co_filename)) == here:
+        f, level = f.f_back, level + 1
+    return level
+
+
+_ARGUMENT_PATH: ContextVar[str | None] = ContextVar("shadelab_argument_path", default=None)
+
+
+@contextmanager
+def argument_path(path: str) -> Iterator[None]:
+    """Within the block, warnings name ``path`` (a scene key path) instead of the bare argument."""
+    token = _ARGUMENT_PATH.set(path)
+    try:
+        yield
+    finally:
+        _ARGUMENT_PATH.reset(token)
+
+
+def warn_if_bytes_like(name: str, value: object) -> None:
+    """Warn when plain Python integers with a component above 1 look like a 0..255 colour."""
+    if (isinstance(value, (list, tuple)) and len(value) == 3
+            and all(type(x) is int for x in value) and max(value) > 1):
+        name = _ARGUMENT_PATH.get() or name
+        warnings.warn(
+            f"{name}: {show(value)} are integers above 1, which look like a 0..255 colour; colours are "
+            f"linear floats 0..1 (divide by 255, or pass a uint8 NumPy array, which is read as bytes)",
+            UserWarning, stacklevel=_user_stacklevel())
+
+
 def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[float, float, float]:
-    """An RGB colour: a :class:`~shadelab.Color` (alpha dropped), a name, hex, or 3 floats >= 0."""
+    """An RGB colour: a :class:`~shadelab.Color` (alpha dropped), a name, hex, or 3 floats >= 0.
+
+    Integer-typed input (an integer NumPy array) is bytes 0..255; plain Python
+    integers above 1 warn (see the module docstring).
+    """
     if isinstance(value, str) or hasattr(value, "to_vector3"):
         from .color import Color
 
@@ -56,6 +203,12 @@ def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[f
             value = Color.from_any(value).to_vector3()
         except InvalidArgumentError as exc:
             raise InvalidArgumentError(f"{name}: {exc}") from None
+    elif integer_typed(value):
+        if np.shape(value) != (3,):
+            raise InvalidArgumentError(f"{name}: expected 3 components, got shape {np.shape(value)}")
+        value = bytes_to_unit(name, value)
+    else:
+        warn_if_bytes_like(name, value)
     c = vec3(name, value)
     if not allow_negative and min(c) < 0.0:
         raise InvalidArgumentError(f"{name}: expected colour components >= 0, got {list(c)}")
@@ -64,13 +217,13 @@ def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[f
 
 def choice(name: str, value: object, options: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in options:
-        raise InvalidArgumentError(f"{name}: expected one of {', '.join(map(repr, options))}, got {value!r}")
+        raise InvalidArgumentError(f"{name}: expected one of {', '.join(map(repr, options))}, got {show(value)}")
     return value
 
 
 def flag(name: str, value: object) -> bool:
     if not isinstance(value, (bool, np.bool_)):
-        raise InvalidArgumentError(f"{name}: expected True or False, got {value!r}")
+        raise InvalidArgumentError(f"{name}: expected True or False, got {show(value)}")
     return bool(value)
 
 
@@ -99,3 +252,51 @@ def draw_pairs(mesh: object, effect: object, *, single: type, effect_hint: str) 
     if effect is None:
         raise InvalidArgumentError(f"effect: expected {effect_hint}, got None")
     return [(mesh, effect)]
+
+
+# ----------------------------------------------------------------------------- attributes
+
+def unknown_attribute(obj: object, name: str, known: "Any") -> AttributeError:
+    """The AttributeError for setting ``name``, which ``obj``'s class does not define, with a did-you-mean."""
+    cls = type(obj).__name__
+    close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+    hint = f"; did you mean {close[0]!r}?" if close else f" (settable: {', '.join(sorted(known))})"
+    err = AttributeError(f"{cls} has no attribute {name!r}{hint}")
+    err.name, err.obj = name, obj
+    return err
+
+
+_set = object.__setattr__
+
+
+class StrictAttributes:
+    """Setting an attribute the class does not define raises :class:`AttributeError` with a did-you-mean.
+
+    So ``effect.prefer_per_pixel_ligthing = True`` fails instead of being
+    stored where nothing reads it.  Settable public names are the class's
+    properties that have a setter and the names annotated at class level
+    (dataclass fields, declared instance attributes), through the MRO; names
+    starting with ``_`` are the library's own and always settable.  The
+    check is one set lookup per assignment (see ``_settable``).
+    """
+
+    __slots__ = ()
+    _settable: ClassVar[frozenset[str]] = frozenset()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        names: set[str] = set()
+        for klass in cls.__mro__:
+            names.update(k for k in vars(klass).get("__annotations__", {}) if not k.startswith("_"))
+            for k, v in vars(klass).items():
+                if not k.startswith("_") and isinstance(v, property) and v.fset is not None:
+                    names.add(k)
+        cls._settable = frozenset(names)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self._settable or name[0] == "_":
+            _set(self, name, value)
+        elif hasattr(type(self), name):
+            _set(self, name, value)  # a read-only property or a method: Python's own error
+        else:
+            raise unknown_attribute(self, name, self._settable)

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pyrr import matrix44
 
+from ._validate import StrictAttributes, finite_float, flag, number_array, show
 from .errors import InvalidArgumentError
 
 __all__ = [
@@ -33,17 +34,11 @@ DEPTH_RATIO_WARN = 1e4
 
 
 def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidArgumentError(f"{name}: expected a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise InvalidArgumentError(f"{name}: expected a finite number, got {v}")
-    return v
+    return finite_float(name, value)
 
 
 def _vec3(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(value, dtype=np.float64)
+    a = number_array(name, value, "3 numbers")
     if a.shape != (3,):
         raise InvalidArgumentError(f"{name}: expected 3 components, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -53,7 +48,7 @@ def _vec3(name: str, value: ArrayLike) -> NDArray[np.float64]:
 
 def as_matrix(name: str, value: ArrayLike) -> NDArray[np.float64]:
     """Validate a 4x4 matrix argument (finite, shape (4, 4)) and return it as float64."""
-    a = np.asarray(value, dtype=np.float64)
+    a = number_array(name, value, "a 4x4 matrix of numbers")
     if a.shape == (16,):
         a = a.reshape(4, 4)
     if a.shape != (4, 4):
@@ -83,7 +78,8 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) 
     sn = math.sqrt(sx * sx + sy * sy + sz * sz)
     un = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
     if sn <= 1e-12 * max(un, 1e-300):
-        raise InvalidArgumentError(f"up: must not be parallel to the view direction {[fx * fn, fy * fn, fz * fn]}, got {u.tolist()}")
+        raise InvalidArgumentError(
+            f"up: must not be parallel to the view direction {show([fx * fn, fy * fn, fz * fn])}, got {u.tolist()}")
     sx, sy, sz = sx / sn, sy / sn, sz / sn
     ux, uy, uz = sy * fz - sz * fy, sz * fx - sx * fz, sx * fy - sy * fx                # s x f
     # row-vector view matrix: columns are the camera axes (s, u, -f); last row the translation
@@ -149,7 +145,7 @@ def orthographic(left: float, right: float, bottom: float, top: float, near: flo
 
 
 @dataclass
-class Camera:
+class Camera(StrictAttributes):
     """A perspective (or orthographic) camera.
 
     ``view`` and ``projection`` give row-vector matrices for
@@ -174,9 +170,13 @@ class Camera:
     def validate(self) -> None:
         """Check every field; raises :class:`InvalidArgumentError` naming the bad one."""
         look_at(self.eye, self.target, self.up)
+        flag("reversed_z", self.reversed_z)
+        if self.aspect is not None:
+            _finite("aspect", self.aspect)
         if self.ortho_height is None:
             perspective(self.fov_y, 1.0 if self.aspect is None else self.aspect, self.near, self.far)
         else:
+            _finite("fov_y", self.fov_y)
             h = _finite("ortho_height", self.ortho_height)
             if h <= 0:
                 raise InvalidArgumentError(f"ortho_height: expected > 0, got {h}")

@@ -322,10 +322,11 @@ class Color:
             * a :class:`Color` (returned as is);
             * a sequence of 3 or 4 real numbers (floats, linear; alpha defaults
               to 1.0);
-            * a NumPy array of shape ``(3,)`` or ``(4,)``.  A ``uint8`` array
-              (e.g. a pixel read back from an RGBA8 target) is read as bytes
-              ``0..255``, as is a ``bytes``/``bytearray`` of length 3 or 4;
-              any other real dtype is read as floats;
+            * a NumPy array of shape ``(3,)`` or ``(4,)``.  An integer array
+              (any integer dtype, e.g. a ``uint8`` pixel read back from an
+              RGBA8 target) is read as bytes ``0..255``, as is a
+              ``bytes``/``bytearray`` of length 3 or 4; a float array is read
+              as floats;
             * a hex string ``"#rrggbb"`` / ``"#rrggbbaa"`` (the ``#`` is
               optional);
             * a colour name, CamelCase or snake_case, case-insensitive
@@ -786,7 +787,7 @@ class Color:
             raise InvalidArgumentError(
                 f"{argname}: expected 3 or 4 components, got shape {arr.shape}"
             )
-        if arr.dtype == np.uint8:
+        if arr.dtype.kind in "iu":  # integer-typed: bytes 0..255 (docs/CONVENTIONS.md, "Input values")
             return cls._from_byte_seq(arr.tolist(), argname)
         if arr.dtype.kind not in "iuf":
             raise InvalidArgumentError(

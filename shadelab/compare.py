@@ -43,6 +43,7 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from ._validate import is_number, not_a_number
 from .errors import InvalidArgumentError
 
 __all__ = [
@@ -320,10 +321,9 @@ def psnr(a: object, b: object, mask: object = None) -> float:
 
 
 def _check_threshold(threshold: object) -> float:
-    try:
-        t = float(threshold)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidArgumentError(f"threshold: expected a number >= 0; got {threshold!r}") from None
+    if not is_number(threshold):
+        raise not_a_number("threshold", "a number >= 0", threshold)
+    t = float(threshold)  # type: ignore[arg-type]
     if not t >= 0.0:  # also refuses NaN
         raise InvalidArgumentError(f"threshold: expected a number >= 0; got {threshold!r}")
     return t
@@ -745,10 +745,9 @@ def check_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_METRI
     if tolerance is None:
         tol = _default_tolerance(primary)
     else:
-        try:
-            tol = float(tolerance)
-        except (TypeError, ValueError):
-            raise InvalidArgumentError(f"tolerance: expected a number; got {tolerance!r}") from None
+        if not is_number(tolerance):
+            raise not_a_number("tolerance", "a number", tolerance)
+        tol = float(tolerance)  # type: ignore[arg-type]
         if math.isnan(tol):
             raise InvalidArgumentError("tolerance: expected a number; got NaN")
     shape = cast("tuple[int, int, int]", tuple(int(s) for s in ra[0].shape))  # (H, W, C): _as_raw made it 3-D

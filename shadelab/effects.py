@@ -32,7 +32,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import as_f4, choice, color3, finite_float, flag
+from ._validate import StrictAttributes, as_f4, choice, color3, finite_float, flag
 from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
 from .formats import U1, PixelFormat, pixel_format
@@ -147,7 +147,7 @@ class Effect:
         raise NotImplementedError
 
 
-class BasicEffect(Effect):
+class BasicEffect(StrictAttributes, Effect):
     """XNA's BasicEffect in GLSL, extended with point/spot lights and shading modes.
 
     Parameters are the properties below, all settable as keyword arguments.
@@ -183,6 +183,12 @@ class BasicEffect(Effect):
     """
 
     shader_name = "basic_effect"
+    # plain public attributes (the rest are properties); StrictAttributes refuses any other name
+    directional_light0: DirectionalLight
+    directional_light1: DirectionalLight
+    directional_light2: DirectionalLight
+    point_lights: list[PointLight]
+    spot_lights: list[SpotLight]
 
     def __init__(self, **kwargs: Any) -> None:
         self._dirty = EffectDirtyFlags.ALL

@@ -47,7 +47,7 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import as_f4, color3, finite_float, vec3
+from ._validate import StrictAttributes, as_f4, color3, finite_float, vec3
 from .camera import as_matrix
 from .effects import Effect, PreparedDraw, TargetFormat, frame_matrix
 from .errors import InvalidArgumentError
@@ -109,7 +109,7 @@ def _direction(name: str, v: Any) -> tuple[float, float, float]:
     return vec3(name, v, nonzero=True)
 
 
-class AmbientEffect(Effect):
+class AmbientEffect(StrictAttributes, Effect):
     """The course's ambient-only HLSL effect: ``colour = ambient_intensity * ambient_color``.
 
     Parameters are the properties below, all settable as keyword arguments.

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import color3, finite_float, flag, vec3
+from ._validate import color3, finite_float, flag, unknown_attribute, vec3
 from .errors import InvalidArgumentError
 
 __all__ = ["DirectionalLight", "PointLight", "SpotLight", "Material", "ViewDirectionalLight", "ViewPointLight",
@@ -50,7 +50,7 @@ class _Versioned:
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name not in self._fields:
-            raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
+            raise unknown_attribute(self, name, self._fields)
         v = self._validate(name, value)
         old = self.__dict__[name]
         if old != v:
@@ -67,7 +67,9 @@ class _Versioned:
     def __getattr__(self, name: str) -> Any:
         if name in type(self)._fields:
             return self.__dict__[name]
-        raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
+        if name.startswith("__"):  # copy/pickle probe dunders: plain AttributeError
+            raise AttributeError(name)
+        raise unknown_attribute(self, name, type(self)._fields)
 
     def as_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self._fields}

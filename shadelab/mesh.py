@@ -47,6 +47,7 @@ from typing import Any, Iterable, Literal, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._validate import bytes_to_unit, integer_typed, is_number, not_a_number, number_array
 from .errors import InvalidArgumentError, InvalidMeshError
 
 __all__ = [
@@ -163,6 +164,7 @@ def _validate_vectors(name: str, value: ArrayLike, n_vertices: int, width: int) 
 
 def _validate_colors(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
     arr = _as_numeric_array("colors", value)
+    integer = integer_typed(value)
     if arr.ndim == 1 and arr.shape[0] in (3, 4):  # one colour for every vertex
         arr = np.broadcast_to(arr, (n_vertices, arr.shape[0]))
     elif arr.size == 0 and arr.ndim == 1:
@@ -170,8 +172,8 @@ def _validate_colors(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
     if arr.ndim != 2 or arr.shape[1] not in (3, 4):
         raise InvalidMeshError(f"colors: expected shape (N, 3) or (N, 4), got {arr.shape}")
     _check_rows("colors", arr, n_vertices)
-    if arr.dtype == np.uint8:  # byte colours (images, trimesh, XNA Color) -> 0..1
-        arr = arr.astype(np.float64) / 255.0
+    if integer and arr.dtype.kind in "iu":  # byte colours (images, trimesh, XNA Color) -> 0..1
+        arr = bytes_to_unit("colors", arr)
     out = _to_float32("colors", arr)
     if out.shape[1] == 3:
         out = np.concatenate([out, np.ones((out.shape[0], 1), np.float32)], axis=1)
@@ -226,10 +228,9 @@ def _validate_indices(value: ArrayLike, n_vertices: int) -> NDArray[np.uint32]:
 
 
 def _check_rtol(rtol: float) -> float:
-    try:
-        r = float(rtol)
-    except (TypeError, ValueError):
-        raise InvalidArgumentError(f"rtol: expected a finite number >= 0, got {rtol!r}") from None
+    if not is_number(rtol):
+        raise not_a_number("rtol", "a finite number >= 0", rtol)
+    r = float(rtol)  # type: ignore[arg-type]
     if not (math.isfinite(r) and r >= 0.0):
         raise InvalidArgumentError(f"rtol: expected a finite number >= 0, got {r}")
     return r
@@ -718,7 +719,7 @@ class Mesh:
         InvalidMeshError
             If transformed positions overflow float32.
         """
-        m = np.asarray(matrix, dtype=np.float64)
+        m = number_array("matrix", matrix, "a 4x4 matrix of numbers")
         if m.shape == (16,):
             m = m.reshape(4, 4)
         if m.shape != (4, 4):

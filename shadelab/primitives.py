@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._validate import is_number, not_a_number, show
 from .errors import InvalidArgumentError
 from .mesh import Mesh
 
@@ -52,23 +53,20 @@ XNA_COLORS: dict[str, tuple[int, int, int, int]] = {
 def _int(name: str, value: Any, lo: int, hi: int | None = None) -> int:
     want = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
     if isinstance(value, bool):
-        raise InvalidArgumentError(f"{name}: expected {want}, got {value!r}")
+        raise InvalidArgumentError(f"{name}: expected {want}, got {show(value)}")
     try:
         v = operator.index(value)
     except TypeError:
-        raise InvalidArgumentError(f"{name}: expected {want}, got {value!r}") from None
+        raise InvalidArgumentError(f"{name}: expected {want}, got {show(value)}") from None
     if v < lo or (hi is not None and v > hi):
         raise InvalidArgumentError(f"{name}: expected {want}, got {v}")
     return v
 
 
 def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise InvalidArgumentError(f"{name}: expected a finite number > 0, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidArgumentError(f"{name}: expected a finite number > 0, got {value!r}") from None
+    if not is_number(value):
+        raise not_a_number(name, "a finite number > 0", value)
+    v = float(value)  # type: ignore[arg-type]
     if not (math.isfinite(v) and v > 0.0):
         raise InvalidArgumentError(f"{name}: expected a finite number > 0, got {v}")
     return v

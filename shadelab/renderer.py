@@ -27,6 +27,7 @@ from .camera import Camera
 from ._gl import gl_functions
 from .context import Context, create_context
 from .effects import Effect, PreparedDraw, TargetFormat
+from ._validate import StrictAttributes, flag
 from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
 from .formats import pixel_format
 from .frame import Frame
@@ -279,7 +280,7 @@ class _MeshRecord:
             self.flat.release()
 
 
-class Renderer:
+class Renderer(StrictAttributes):
     """Renders meshes with effects into an offscreen target and reads the pixels back.
 
     Parameters
@@ -314,15 +315,22 @@ class Renderer:
     ...     frame = r.render(shadelab.color_cube(), effect, camera=shadelab.Camera(eye=(3, 3, 5)))
     """
 
+    # the public attributes; StrictAttributes refuses any other public name (a misspelling)
+    context: Context
+    ctx: moderngl.Context
+    programs: ProgramCache
+    target: RenderTarget
+    reversed_z: bool
+    hdr: bool
+    texture_uploads: int
+
     def __init__(self, size: tuple[int, int] = (512, 512), *, backend: str = "auto", samples: int = 0,
                  dtype: str = "u1", hdr: bool = False, context: Context | None = None,
                  device_index: int | None = None, require_gpu: bool = False, reversed_z: bool = False,
                  srgb: bool = False) -> None:
         check_size(size)
         self._thread = threading.get_ident()
-        if not isinstance(reversed_z, (bool, np.bool_)):
-            raise InvalidArgumentError(f"reversed_z: expected a bool, got {reversed_z!r}")
-        self.reversed_z = bool(reversed_z)
+        self.reversed_z = flag("reversed_z", reversed_z)
         self._owns_context = context is None
         self.context = context if context is not None else create_context(
             backend=backend, device_index=device_index, require_gpu=require_gpu)
@@ -331,7 +339,7 @@ class Renderer:
         self._meshes: _WeakGLCache[Mesh, _MeshRecord] = _WeakGLCache(self._release_later)
         self._textures: _WeakGLCache[Texture, moderngl.Texture] = _WeakGLCache(self._release_later)
         self.texture_uploads = 0  # textures uploaded so far (for tests and the benchmark)
-        self.hdr = bool(hdr)
+        self.hdr = flag("hdr", hdr)
         try:
             self.target = RenderTarget(self.context, size, samples=samples, dtype=dtype,
                                        depth_dtype="f4" if self.reversed_z else "u3", srgb=srgb)

@@ -37,7 +37,7 @@ import numpy as np
 import tomli_w
 
 from . import primitives as _primitives
-from ._validate import finite_float, flag, vec3
+from ._validate import argument_path, finite_float, flag, show, vec3
 from .camera import Camera, as_matrix
 from .color import Color
 from .effects import BasicEffect
@@ -137,7 +137,7 @@ def _join(path: str, key: str) -> str:
 
 def _int(path: str, v: Any, lo: int = 0) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-        raise _err(path, f"expected an integer, got {v!r}")
+        raise _err(path, f"expected an integer, got {show(v)}")
     if v < lo:
         raise _err(path, f"expected >= {lo}, got {v}")
     return int(v)
@@ -162,6 +162,16 @@ def _plain(v: Any) -> Any:
 
 # ----------------------------------------------------------------------------- transform
 
+def _scale(v: Any) -> tuple[float, float, float]:
+    """A uniform (one number) or per-axis (three) scale, every factor non-zero."""
+    s = (finite_float("scale", v),) * 3 if np.ndim(v) == 0 else vec3("scale", v)
+    if 0.0 in s:
+        raise InvalidArgumentError(
+            f"scale: expected non-zero factors (a zero factor flattens the mesh: its world matrix is singular "
+            f"and its normals undefined), got {show(v)}")
+    return s
+
+
 @dataclass(eq=False)
 class Transform:
     """A mesh's world matrix: scale, then rotate about X, Y, Z (degrees), then translate.
@@ -179,7 +189,7 @@ class Transform:
     def __post_init__(self) -> None:
         self.translate = vec3("translate", self.translate)
         self.rotate = vec3("rotate", self.rotate)
-        self.scale = (finite_float("scale", self.scale),) * 3 if np.ndim(self.scale) == 0 else vec3("scale", self.scale)
+        self.scale = _scale(self.scale)
         if self.matrix is not None:
             self.matrix = as_matrix("matrix", self.matrix)
             if (self.translate, self.rotate, self.scale) != ((0.0,) * 3, (0.0,) * 3, (1.0,) * 3):
@@ -208,8 +218,8 @@ class Transform:
             try:
                 if k == "matrix":
                     kw[k] = as_matrix(k, d[k])
-                elif k == "scale" and np.ndim(d[k]) == 0:
-                    kw[k] = finite_float(k, d[k])
+                elif k == "scale":
+                    kw[k] = _scale(d[k])
                 else:
                     kw[k] = vec3(k, d[k])
             except (InvalidArgumentError, TypeError, ValueError) as exc:
@@ -225,7 +235,8 @@ def _light_from_dict(cls: type[_Versioned], d: Any, path: str, base: Any = None)
     light = base if base is not None else cls()
     for k, v in d.items():
         try:
-            setattr(light, k, v)
+            with argument_path(_join(path, k)):
+                setattr(light, k, v)
         except (InvalidArgumentError, TypeError, ValueError) as exc:
             raise _reprefix(_join(path, k), exc) from None
     return light
@@ -246,7 +257,8 @@ def _set_material(m: Material, table: Mapping[str, Any], path: str) -> Material:
     """Set the (already key-checked) material ``table`` on ``m``; errors name ``path.key``."""
     for k, v in table.items():
         try:
-            setattr(m, k, v)
+            with argument_path(_join(path, k)):
+                setattr(m, k, v)
         except (InvalidArgumentError, TypeError, ValueError) as exc:
             raise _reprefix(_join(path, k), exc) from None
     return m
@@ -354,7 +366,8 @@ def effect_from_dict(d: Any, path: str = "effect", base_dir: str | os.PathLike |
     for k in EFFECT_PROPERTIES:
         if k in d:
             try:
-                setattr(e, k, d[k])
+                with argument_path(_join(path, k)):
+                    setattr(e, k, d[k])
             except (InvalidArgumentError, TypeError, ValueError) as exc:
                 raise _reprefix(_join(path, k), exc) from None
     if "back_material" in d:

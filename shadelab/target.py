@@ -16,6 +16,7 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
+from ._validate import show
 from .errors import InvalidArgumentError, LimitExceededError, ShadelabError
 from .formats import DTYPES, pixel_format
 
@@ -32,7 +33,7 @@ def check_size(size: Any, limits: dict[str, Any] | None = None, name: str = "siz
         raise InvalidArgumentError(f"{name}: expected (width, height), got {size!r}") from None
     for label, v in (("width", w), ("height", h)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise InvalidArgumentError(f"{name}: expected integer {label}, got {v!r}")
+            raise InvalidArgumentError(f"{name}: expected integer {label}, got {show(v)}")
         if v <= 0:
             raise InvalidArgumentError(f"{name}: expected {label} >= 1, got {v}")
     w, h = int(w), int(h)

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._validate import flag, integer_typed
 from .errors import InvalidArgumentError
 
 __all__ = ["Texture", "FILTERS", "WRAP_MODES"]
@@ -62,12 +63,10 @@ def _image_array(source: Any) -> NDArray[Any]:
 
 
 def _check_flags(data: NDArray[Any], srgb: Any, premultiplied: Any) -> None:
-    if not isinstance(srgb, (bool, np.bool_)):
-        raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
+    flag("srgb", srgb)
     if srgb and data.dtype != np.uint8:
         raise InvalidArgumentError("srgb: sRGB decoding applies to uint8 texels; give float texels in linear space")
-    if not isinstance(premultiplied, (bool, np.bool_)):
-        raise InvalidArgumentError(f"premultiplied: expected True or False, got {premultiplied!r}")
+    flag("premultiplied", premultiplied)
     if premultiplied and srgb:
         raise InvalidArgumentError(
             "premultiplied: a premultiplied texture cannot also be srgb=True (GL decodes each byte, and the "
@@ -122,13 +121,21 @@ class Texture:
             raise InvalidArgumentError(f"source: expected an (H, W, 3) or (H, W, 4) image, got shape {arr.shape}")
         if arr.dtype == np.uint8:
             data = arr
+        elif arr.dtype.kind in "iu" and integer_typed(source):  # the rule: integer-typed texels are bytes
+            if arr.size and (arr.min() < 0 or arr.max() > 255):
+                raise InvalidArgumentError(
+                    f"source: integer texels ({arr.dtype}) are bytes 0..255, got values in "
+                    f"[{int(arr.min())}, {int(arr.max())}]; give floats for other ranges")
+            data = arr.astype(np.uint8)
         elif arr.dtype.kind == "f":
             with np.errstate(over="ignore"):
                 data = arr.astype(np.float32)
             if not np.all(np.isfinite(data)):  # after the cast: float64 beyond float32's range is inf
                 raise InvalidArgumentError("source: expected finite texel values, got NaN/Inf")
         else:
-            raise InvalidArgumentError(f"source: expected uint8 or float texels, got dtype {arr.dtype}")
+            plain = " (plain Python ints: give floats 0..1, or a uint8 array of bytes)" if arr.dtype.kind in "iu" else ""
+            raise InvalidArgumentError(f"source: expected integer (bytes 0..255) or float texels, "
+                                       f"got dtype {arr.dtype}{plain}")
         if data.shape[2] == 3:
             one = np.full(data.shape[:2] + (1,), 255 if data.dtype == np.uint8 else 1.0, dtype=data.dtype)
             data = np.concatenate([data, one], axis=2)

@@ -409,7 +409,8 @@ def test_from_any_accepts_every_form() -> None:
     assert Color.from_any((0.1, 0.2, 0.3, 0.4)) == c
     assert Color.from_any(np.array([1.0, 0.0, 0.0])) == red
     assert Color.from_any(np.array([0.1, 0.2, 0.3, 0.4], dtype=np.float64)) == c
-    assert Color.from_any(np.array([1, 0, 0], dtype=np.int64)) == red
+    # integer-typed input is bytes 0..255, whatever the integer dtype (docs/CONVENTIONS.md)
+    assert Color.from_any(np.array([255, 0, 0], dtype=np.int64)) == red
     assert Color.from_any(np.array([0.5, 0.25, 0.0], dtype=np.float32)) == Color(0.5, 0.25, 0.0)
     assert Color.from_any("#ff0000") == red
     assert Color.from_any("ff0000ff") == red
