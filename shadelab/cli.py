@@ -14,7 +14,7 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import NoReturn, Sequence
+from typing import Any, NoReturn, Sequence
 
 __all__ = ["main"]
 
@@ -346,6 +346,30 @@ def _done_before(manifest: Path, meta: list[dict]) -> dict[int, dict]:
     return kept
 
 
+def _check_sweeps(scenes: list, sweeps: list, size: Any) -> None:
+    """Apply each sweep's first and last values (with --size) to every scene before any job starts.
+
+    A misspelt key path or a value out of range is bad input: one line and exit 2,
+    not one failed job per frame.  A sweep is linear, so its values lie between
+    the two ends that are checked; combinations of several sweeps (far below
+    near ...) can still fail per job.
+    """
+    if not sweeps and size is None:
+        return
+    import shadelab as sl
+
+    for pick in (0, -1):
+        ov = {p: values[pick] for p, values in sweeps}
+        if size is not None:
+            ov["size"] = list(size)
+        for name, scene, *_ in scenes:
+            try:
+                scene.with_overrides(ov)
+            except sl.InvalidArgumentError as exc:
+                which = next((f"--sweep {p}" for p in ov if p in str(exc)), "--sweep")
+                raise sl.InvalidArgumentError(f"{which} on {name}: {_first_line(exc)}") from None
+
+
 def _render_many(args: argparse.Namespace) -> int:
     import itertools
     import time
@@ -363,6 +387,7 @@ def _render_many(args: argparse.Namespace) -> int:
         _parse_path(param)
     if args.timeout is not None and args.scheduler is not None:
         raise sl.InvalidArgumentError("--timeout: only with local workers (a Dask job cannot be stopped)")
+    _check_sweeps(scenes, args.sweep, args.size)
     grids = [[(p, v) for v in values] for p, values in args.sweep]
     jobs, meta = [], []
     for name, scene, digest in scenes:

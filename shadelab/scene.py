@@ -964,6 +964,11 @@ def _set_path(d: Any, keys: list[str | int], value: Any, full: str) -> None:
             if last:
                 cur[k] = value
             else:
+                if k not in cur and isinstance(keys[j + 1], int):
+                    # indexing a key the table lacks: a misspelling (camera.eyes[0]), not a new table
+                    close = difflib.get_close_matches(k, [str(x) for x in cur], n=1, cutoff=0.6)
+                    hint = f"; did you mean {close[0]!r}?" if close else ""
+                    raise InvalidArgumentError(f"overrides[{full!r}]: {where}: unknown key{hint}")
                 if k not in cur:
                     cur[k] = {}
                 elif isinstance(cur[k], tuple):

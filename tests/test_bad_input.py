@@ -224,3 +224,156 @@ def test_random_input_gives_a_finite_image_or_a_shadelab_error(make_renderer, gl
         assert np.isfinite(frame.rgba).all()
     assert gl_context.ctx.error == "GL_NO_ERROR"
 
+
+
+# ----------------------------------------------------------------------------- issue 13, item 5: misspelt attributes
+@pytest.mark.parametrize("make, name, suggestion", [
+    (sl.BasicEffect, "prefer_per_pixel_ligthing", "prefer_per_pixel_lighting"),
+    (sl.BasicEffect, "point_light", "point_lights"),
+    (sl.BasicEffect, "specular_powr", "specular_power"),
+    (sl.AmbientEffect, "ambient_colour", "ambient_color"),
+    (sl.DiffuseEffect, "light_directon", "light_direction"),
+    (sl.SpecularEffect, "specular_intensty", "specular_intensity"),
+    (sl.DirectionalLight, "directon", "direction"),
+    (sl.PointLight, "attenuaton", "attenuation"),
+    (sl.SpotLight, "cuttoff", "cutoff"),
+    (sl.Material, "diffuse_colour", "diffuse_color"),
+    (sl.Camera, "eyes", "eye"),
+    (sl.Camera, "fovy", "fov_y"),
+])
+def test_a_misspelt_attribute_raises_with_a_did_you_mean(make, name, suggestion):
+    obj = make()
+    with pytest.raises(AttributeError, match=rf"{type(obj).__name__} has no attribute '{name}'; did you mean '{suggestion}'\?"):
+        setattr(obj, name, 1.0)
+    assert name not in vars(obj)
+
+
+def test_a_misspelt_renderer_attribute_raises_and_known_ones_still_set(renderer):
+    with pytest.raises(AttributeError, match=r"Renderer has no attribute 'hrd'; did you mean 'hdr'\?"):
+        renderer.hrd = True
+    old = renderer.hdr
+    renderer.hdr = not old       # a declared public attribute
+    renderer.hdr = old
+    renderer._scratch = 1        # the library's own (private) names are always settable
+    del renderer._scratch
+
+
+def test_known_attributes_still_set_and_render_after_a_refused_misspelling(renderer):
+    e = lit_effect()
+    with pytest.raises(AttributeError, match="did you mean 'prefer_per_pixel_lighting'"):
+        e.prefer_per_pixel_ligthing = True
+    e.prefer_per_pixel_lighting = True
+    e.point_lights = [sl.PointLight(position=(0, 0, 2))]
+    e.directional_light1 = sl.DirectionalLight(enabled=False)
+    cam = sl.Camera()
+    cam.eye = (0.0, 0.0, 4.0)
+    assert e.shading == "phong"
+    frame = renderer.render(sl.Mesh(TRI, [[0, 1, 2]], normals=[[0, 0, 1]] * 3), e, camera=cam)
+    assert frame.rgba[frame.rgba.shape[0] // 2, frame.rgba.shape[1] // 2, 3] == 255
+
+
+# ----------------------------------------------------------------------------- item 6: strings are never numbers
+@pytest.mark.parametrize("make, name", [
+    (lambda: sl.Camera(near="0.1"), "near"),
+    (lambda: sl.Camera(far="100"), "far"),
+    (lambda: sl.Camera(fov_y="45"), "fov_y"),
+    (lambda: sl.Camera(aspect="1.5"), "aspect"),
+    (lambda: sl.Camera(eye=(0, 0, "a")), "eye"),
+    (lambda: sl.Camera(eye=("0", "0", "5")), "eye"),
+    (lambda: sl.Camera(ortho_height=2.0, fov_y="45"), "fov_y"),
+    (lambda: sl.camera.perspective("45", 1.0, 0.1, 10.0), "fov_y"),
+    (lambda: sl.BasicEffect(specular_power="64"), "specular_power"),
+    (lambda: sl.BasicEffect(alpha="0.5"), "alpha"),
+    (lambda: sl.BasicEffect(fog_start="1"), "fog_start"),
+    (lambda: sl.BasicEffect(diffuse_color=("1", "0", "0")), "diffuse_color"),
+    (lambda: sl.BasicEffect(world=np.eye(4).astype(str)), "world"),
+    (lambda: sl.Material(specular_power="64"), "specular_power"),
+    (lambda: sl.SpotLight(cutoff="45"), "SpotLight.cutoff"),
+    (lambda: sl.PointLight(attenuation=("1", "0", "0")), "PointLight.attenuation"),
+    (lambda: sl.PointLight(position=["0", "0", "1"]), "PointLight.position"),
+    (lambda: sl.AmbientEffect(ambient_intensity="0.1"), "ambient_intensity"),
+    (lambda: sl.SpecularEffect(specular_power="64"), "specular_power"),
+    (lambda: sl.DiffuseEffect(light_direction=["0", "-1", "0"]), "light_direction"),
+    (lambda: sl.color_cube().transformed(np.eye(4).astype(str)), "matrix"),
+    (lambda: sl.uv_sphere(radius="1"), "radius"),
+    (lambda: sl.Mesh(TRI, [[0, 1, 2]]).face_normals(rtol="0.1"), "rtol"),
+])
+def test_strings_are_never_numbers(make, name):
+    with pytest.raises(sl.InvalidArgumentError, match=rf"^{re_escape(name)}: expected .*\(strings are never numbers\)$"):
+        make()
+
+
+def re_escape(s):
+    import re
+
+    return re.escape(s)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: sl.Camera(reversed_z=1), r"^reversed_z: expected True or False, got 1$"),
+    (lambda: sl.Camera(reversed_z="yes"), r"^reversed_z: expected True or False, got 'yes'$"),
+    (lambda: sl.Camera(eye=(0, 0, True)), r"^eye: expected 3 numbers, got \(0, 0, True\) \(bools are not numbers\)$"),
+    (lambda: sl.BasicEffect(alpha=True), r"^alpha: expected a number, got True \(bools are not numbers\)$"),
+])
+def test_bools_are_bools_and_not_numbers(make, match):
+    with pytest.raises(sl.InvalidArgumentError, match=match):
+        make()
+
+
+def test_renderer_refuses_a_non_bool_hdr(gl_context):
+    with pytest.raises(sl.InvalidArgumentError, match=r"^hdr: expected True or False, got 1$"):
+        sl.Renderer((8, 8), context=gl_context, hdr=1)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: sl.camera.look_at(np.zeros(3), np.array([0.0, 0.0, -5.0]), np.array([0.0, 0.0, 1.0])),
+     r"^up: must not be parallel to the view direction \[0\.0, 0\.0, -5\.0\], got \[0\.0, 0\.0, 1\.0\]$"),
+    (lambda: sl.BasicEffect(lighting_enabled=np.int64(1)), r"^lighting_enabled: expected True or False, got 1$"),
+    (lambda: sl.BasicEffect(fog_mode=np.str_("fast")), r"fog_mode: expected one of .*, got 'fast'$"),
+    (lambda: sl.Camera(fov_y=np.float64(200.0)), r"^fov_y: expected degrees in \(0, 180\), got 200\.0$"),
+    (lambda: sl.Renderer(size=(np.float64(8.0), 8)), r"^size: expected integer width, got 8\.0$"),
+])
+def test_messages_print_plain_numbers_not_numpy_reprs(make, match):
+    with pytest.raises(sl.InvalidArgumentError, match=match) as exc:
+        make()
+    assert "np." not in str(exc.value)
+
+
+# ----------------------------------------------------------------------------- item 9: integer-typed colours
+@pytest.mark.parametrize("dtype", [np.uint8, np.int32, np.int64, np.uint16])
+def test_an_integer_array_colour_is_bytes_everywhere(dtype):
+    c = np.array([255, 51, 0], dtype)
+    want = (1.0, 51 / 255, 0.0)
+    assert sl.Material(diffuse_color=c).diffuse_color == pytest.approx(want, abs=1e-15)
+    assert sl.BasicEffect(emissive_color=c).emissive_color == pytest.approx(want, abs=1e-15)
+    assert sl.PointLight(diffuse_color=c).diffuse_color == pytest.approx(want, abs=1e-15)
+    assert sl.DiffuseEffect(diffuse_color=c).diffuse_color == pytest.approx(want, abs=1e-15)
+    assert tuple(sl.Color.from_any(c))[:3] == pytest.approx(want, abs=1e-15)
+    mesh = sl.Mesh(TRI, [[0, 1, 2]], colors=np.tile(c, (3, 1)))
+    np.testing.assert_allclose(mesh.colors[:, :3], np.tile(want, (3, 1)).astype(np.float32), rtol=0, atol=0)
+    tex = sl.Texture(np.tile(np.append(c, 255).astype(dtype), (2, 2, 1)))
+    assert tex.data.dtype == np.uint8 and tex.data[1, 1].tolist() == [255, 51, 0, 255]
+
+
+def test_an_integer_array_colour_out_of_0_255_is_refused():
+    with pytest.raises(sl.InvalidArgumentError, match=r"^diffuse_color: an integer-typed colour \(int64\) is read as bytes 0\.\.255, got values in \[0, 300\]"):
+        sl.Material(diffuse_color=np.array([300, 0, 0]))
+
+
+def test_plain_integer_colours_above_1_warn_once_naming_the_argument():
+    with pytest.warns(UserWarning, match=r"^diffuse_color: \[255, 128, 0\] are integers above 1, which look like a 0\.\.255 colour") as rec:
+        m = sl.Material(diffuse_color=[255, 128, 0])
+    assert len(rec) == 1 and m.diffuse_color == (255.0, 128.0, 0.0)  # a warning, not a reinterpretation
+    with pytest.warns(UserWarning, match=r"^PointLight\.specular_color: \(2, 2, 2\)") as rec:
+        sl.PointLight(specular_color=(2, 2, 2))
+    assert len(rec) == 1
+
+
+def test_colours_that_do_not_look_like_bytes_do_not_warn():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sl.Material(diffuse_color=[1, 0, 1])          # integers, none above 1
+        sl.Material(emissive_color=[2.0, 0.5, 0.0])   # floats above 1: HDR, on purpose
+        sl.DirectionalLight(diffuse_color=np.array([255, 0, 0], np.uint8))  # bytes, read as such

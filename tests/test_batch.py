@@ -139,19 +139,19 @@ def test_cli_render_many_over_dask_scheduler(scene, dask_cluster, tmp_path, caps
 
 def test_cli_render_many_sweeps_a_grid_with_progress_and_a_manifest(tmp_path, capsys):
     out = tmp_path / "sweep"
-    code = main(["render-many", str(TORUS), "--sweep", "effect.specular_power=-1:15:2",
-                 "--sweep", "meshes[0].transform.rotate[1]=0:90:2", "--size", "16x16", "--workers", "1", "-o", str(out)])
-    assert code == 1  # specular_power -1 fails for two of the four jobs
+    # each sweep is valid at both ends (checked before any job); one combination is not: far 10 < near 20
+    code = main(["render-many", str(TORUS), "--sweep", "camera.near=0.5:20:2",
+                 "--sweep", "camera.far=10:100:2", "--size", "16x16", "--workers", "1", "-o", str(out)])
+    assert code == 1
     captured = capsys.readouterr()
     assert "frame/s" in captured.err and "4/4" in captured.err  # tqdm: frames done, rate, ETA
-    assert captured.err.count("meshes[0].effect.specular_power: expected >= 0, got -1") == 2
+    assert captured.err.count("camera.far: expected > near (20.0), got 10.0") == 1
     manifest = json.loads((out / "manifest.json").read_text())
     assert [m["index"] for m in manifest] == [0, 1, 2, 3]
-    assert manifest[3]["overrides"] == {"effect.specular_power": 15.0, "meshes[0].transform.rotate[1]": 90.0,
-                                        "size": [16, 16]}
-    assert [m["error"] is None for m in manifest] == [False, False, True, True]
-    assert sorted(p.name for p in out.glob("*.png")) == ["00002.png", "00003.png"]
-    assert "rendered 2 of 4 frames" in captured.out
+    assert manifest[3]["overrides"] == {"camera.near": 20.0, "camera.far": 100.0, "size": [16, 16]}
+    assert [m["error"] is None for m in manifest] == [True, True, False, True]
+    assert sorted(p.name for p in out.glob("*.png")) == ["00000.png", "00001.png", "00003.png"]
+    assert "rendered 3 of 4 frames" in captured.out
 
 
 @pytest.mark.parametrize("args, needle", [

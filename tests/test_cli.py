@@ -234,3 +234,25 @@ def test_texel_knife_edges_marks_pixels_on_a_texel_boundary():
         ref = render_reference(quad, e, (w, 6))
         cols = set(np.nonzero(texel_knife_edges(ref, [(quad, e)]).any(axis=0))[0].tolist())
         assert cols == want_cols, (w, cols)
+
+
+@pytest.mark.parametrize("sweep, needle", [
+    ("camera.eyes[0]=-1:1:3", "camera.eyes: unknown key; did you mean 'eye'?"),
+    ("effect.specular_power=-1:15:3", "meshes[0].effect.specular_power: expected >= 0, got -1"),
+    ("camera.fov_y=10:200:3", "camera.fov_y: expected degrees in (0, 180), got 200.0"),
+    ("transform.scale=0:1:3", "meshes[0].transform.scale: expected non-zero factors"),
+])
+def test_a_bad_sweep_is_reported_once_before_any_job_exit_2(sweep, needle, tmp_path, capsys, monkeypatch):
+    import shadelab as sl
+
+    def no_jobs(*a, **kw):
+        raise AssertionError("render_many was called for a sweep that cannot work")
+
+    monkeypatch.setattr(sl, "render_many", no_jobs)
+    out = tmp_path / "sweep"
+    code = main(["render-many", str(ROOT / "examples" / "torus.toml"), "--sweep", sweep, "--size", "16x16",
+                 "--workers", "1", "--no-progress", "-o", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and err.startswith("shadelab: error: --sweep "), err
+    assert needle in err
+    assert not out.exists()

@@ -492,3 +492,35 @@ def test_a_texture_file_that_is_a_folder_is_named_as_such(tmp_path):
     d = _set(_scene_dict(), "meshes[0].effect.texture", {"file": "tex.png"})
     with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.effect\.texture\.file: not a file: "):
         sl.Scene.from_dict(d, base_dir=tmp_path)
+
+
+# ----------------------------------------------------------------------------- issue 13, items 7 and 9
+def test_a_zero_scale_names_the_transform_key_path():
+    d = {"meshes": [{"primitive": "cube", "transform": {"scale": 0}}]}
+    with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.transform\.scale: expected non-zero factors"):
+        sl.Scene.from_dict(d)
+    d["meshes"][0]["transform"]["scale"] = [1, 0, 1]
+    with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.transform\.scale: expected non-zero factors"):
+        sl.Scene.from_dict(d)
+
+
+def test_a_zero_scale_override_names_the_transform_key_path():
+    scene = sl.Scene.from_dict({"meshes": [{"primitive": "cube", "effect": {"default_lighting": True}}]})
+    with pytest.raises(sl.InvalidArgumentError, match=r"^meshes\[0\]\.transform\.scale: expected non-zero"):
+        scene.with_overrides({"transform.scale": 0.0})
+
+
+def test_an_override_indexing_a_misspelt_key_gets_a_did_you_mean():
+    scene = sl.Scene.from_dict({"meshes": [{"primitive": "cube"}]})
+    with pytest.raises(sl.InvalidArgumentError,
+                       match=r"^overrides\['camera\.eyes\[0\]'\]: camera\.eyes: unknown key; did you mean 'eye'\?$"):
+        scene.with_overrides({"camera.eyes[0]": 1.0})
+
+
+def test_a_bytes_like_colour_in_a_scene_warns_naming_its_key_path():
+    d = {"meshes": [{"primitive": "cube", "effect": {"lighting_enabled": True, "diffuse_color": [255, 128, 0],
+                                                      "point_lights": [{"diffuse_color": [0, 200, 0]}]}}]}
+    with pytest.warns(UserWarning) as rec:
+        sl.Scene.from_dict(d)
+    msgs = sorted(str(w.message).split(":")[0] for w in rec)
+    assert msgs == ["meshes[0].effect.diffuse_color", "meshes[0].effect.point_lights[0].diffuse_color"]
