@@ -106,6 +106,15 @@ def finite_float(name: str, value: object, *, lo: float | None = None, hi: float
 
 def number_array(name: str, value: object, what: str = "numbers") -> np.ndarray:
     """``value`` as a float64 array, by the rule: only numbers (no strings, no bools), else a clear error."""
+    t = type(value)
+    if t is tuple or t is list:  # the common case, a few plain floats: no further checks needed
+        for x in value:  # type: ignore[attr-defined]
+            if type(x) is not float and type(x) is not int:
+                break
+        else:
+            return np.array(value, dtype=np.float64)
+    elif t is np.ndarray and value.dtype == np.float64:  # type: ignore[attr-defined]
+        return value  # type: ignore[return-value]
     if isinstance(value, (list, tuple)) and len(value) <= 16 and any(
             isinstance(x, (bool, np.bool_, str, bytes)) for x in value):
         raise not_a_number(name, what, value)

@@ -33,8 +33,7 @@ __all__ = [
 DEPTH_RATIO_WARN = 1e4
 
 
-def _finite(name: str, value: float) -> float:
-    return finite_float(name, value)
+_finite = finite_float  # the input rule (shadelab/_validate.py): a string is never a number
 
 
 def _vec3(name: str, value: ArrayLike) -> NDArray[np.float64]:
