@@ -25,6 +25,7 @@ import sys
 import warnings
 from contextlib import contextmanager
 from contextvars import ContextVar
+from types import FrameType
 from typing import Any, ClassVar, Iterator
 
 import numpy as np
@@ -169,7 +170,8 @@ def bytes_to_unit(name: str, value: object) -> np.ndarray:
 def _user_stacklevel() -> int:
     """The stacklevel of the first frame outside shadelab (so a warning points at the user's line)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    f, level = sys._getframe(1), 1
+    f: FrameType | None = sys._getframe(1)
+    level = 1
     while f is not None and os.path.dirname(os.path.abspath(f.f_code.co_filename)) == here:
         f, level = f.f_back, level + 1
     return level
@@ -213,9 +215,10 @@ def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[f
         except InvalidArgumentError as exc:
             raise InvalidArgumentError(f"{name}: {exc}") from None
     elif integer_typed(value):
-        if np.shape(value) != (3,):
-            raise InvalidArgumentError(f"{name}: expected 3 components, got shape {np.shape(value)}")
-        value = bytes_to_unit(name, value)
+        ints = np.asarray(value)
+        if ints.shape != (3,):
+            raise InvalidArgumentError(f"{name}: expected 3 components, got shape {ints.shape}")
+        value = bytes_to_unit(name, ints)
     else:
         warn_if_bytes_like(name, value)
     c = vec3(name, value)

@@ -191,7 +191,7 @@ def test_two_renderers_alternating_give_their_solo_images(make_renderer):
     b = make_renderer((32, 16), dtype="f4", hdr=True)
     ea = sl.BasicEffect(lighting_enabled=True, shading="gouraud", diffuse_color=(0.9, 0.3, 0.1))
     eb = sl.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=(0.1, 0.4, 0.9))
-    eb.point_lights = [sl.PointLight(position=(1, 2, 3), diffuse_color=(3, 3, 3))]
+    eb.point_lights = [sl.PointLight(position=(1, 2, 3), diffuse_color=(3.0, 3.0, 3.0))]  # HDR on purpose
     ma, mb = sl.uv_sphere(12, 24), sl.torus()
     ca, cb = sl.Camera(eye=(0, 1, 4)), sl.Camera(eye=(2, 2, 5))
     solo_a = a.render(ma, ea, camera=ca).rgba
