@@ -48,6 +48,11 @@ GL_UNSIGNED_BYTE = 0x1401
 #: Soname tried when ``ctypes.util.find_library("OSMesa")`` finds nothing.
 DEFAULT_SONAME = "libOSMesa.so.8"
 
+# ``OSMesaGetCurrentContext`` of every libOSMesa a loader has opened in this
+# process (library path -> function), for shadelab.context to see which
+# OSMesa context is actually current.
+GET_CURRENT: dict[str, Any] = {}
+
 
 class OSMesaError(RuntimeError):
     """OSMesa could not be loaded or could not create a context.
@@ -152,6 +157,7 @@ class OSMesaLoader:
         self._make_current = make_current
         self._get_current = get_current
         self._get_proc = get_proc
+        GET_CURRENT.setdefault(self.library, get_current)
 
         major, minor = gl_version // 100, gl_version // 10 % 10
         attribs = [

@@ -23,7 +23,25 @@ Current context
 A new context is current on the calling thread.  When several are alive
 (for instance an EGL and an OSMesa one), call :meth:`Context.make_current`
 before using one: moderngl does not switch contexts by itself, and GL calls
-go to whichever context is current.
+go to whichever context is current.  :meth:`Context.ensure_current` (which a
+:class:`~shadelab.Renderer` calls before every frame, upload, readback and
+release) asks the driver which context is actually current
+(``eglGetCurrentContext``, ``OSMesaGetCurrentContext``) and makes its own
+current again when another one -- made by raw moderngl, pyrender, vispy, ...
+-- has taken over the thread.
+
+Foreign contexts
+----------------
+A Renderer leaves the thread's foreign EGL context as it found it: when a
+context that shadelab did not make was current on entry to ``Renderer()``,
+``render()``, ``resize()``, ``forget()``, ``release()`` or the freeing of a
+dropped mesh or texture, shadelab makes that context (its display, draw and
+read surfaces) current again on the way out, so the user's own GL code keeps
+drawing into its own context.  A foreign *OSMesa* context is detected (when
+its libOSMesa is the one shadelab loaded) but not made current again: OSMesa
+cannot report the pixel type its buffer was bound with; call
+``OSMesaMakeCurrent`` again after shadelab's calls.  docs/HARD_CASES.md has
+the cases tested.
 """
 
 from __future__ import annotations
@@ -31,6 +49,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import dataclasses
+import functools
 import numbers
 import os
 import re
@@ -180,6 +199,82 @@ class ContextInfo:
 # per-thread state; this mirrors it so that ensure_current() is cheap).
 _CURRENT = threading.local()
 
+_EGL_DRAW, _EGL_READ = 0x3059, 0x305A
+
+
+class _EGL:
+    """The few EGL calls that say (and restore) which context is current, from one libEGL."""
+
+    def __init__(self, lib: ctypes.CDLL) -> None:
+        vp = ctypes.c_void_p
+        self.get_current_context = lib.eglGetCurrentContext
+        self.get_current_context.restype, self.get_current_context.argtypes = vp, []
+        self.get_current_display = lib.eglGetCurrentDisplay
+        self.get_current_display.restype, self.get_current_display.argtypes = vp, []
+        self.get_current_surface = lib.eglGetCurrentSurface
+        self.get_current_surface.restype, self.get_current_surface.argtypes = vp, [ctypes.c_int]
+        self.make_current = lib.eglMakeCurrent
+        self.make_current.restype, self.make_current.argtypes = ctypes.c_uint, [vp, vp, vp, vp]
+
+
+_EGL_APIS: dict[str, _EGL | None] = {}
+# Native handles (EGLContext) of the live EGL contexts shadelab made: any other
+# current EGL context is a foreign one.
+_OWN_EGL: set[int] = set()
+
+
+def _egl_api() -> _EGL | None:
+    """The libEGL that glcontext uses (``SHADELAB_EGL_LIBRARY`` or the system one), None if it cannot load."""
+    path = _egl_library()[0]
+    if path not in _EGL_APIS:
+        try:
+            _EGL_APIS[path] = _EGL(ctypes.CDLL(path))
+        except (OSError, AttributeError):
+            _EGL_APIS[path] = None
+    return _EGL_APIS[path]
+
+
+def _foreign_egl() -> tuple[int, int, int, int] | None:
+    """``(display, draw, read, context)`` of the thread's current EGL context when shadelab did not make it."""
+    egl = _egl_api()
+    if egl is None:
+        return None
+    current = egl.get_current_context()
+    if not current or current in _OWN_EGL:
+        return None
+    return (egl.get_current_display(), egl.get_current_surface(_EGL_DRAW),
+            egl.get_current_surface(_EGL_READ), current)
+
+
+def _restore_egl(saved: tuple[int, int, int, int] | None) -> None:
+    """Make the foreign EGL context that :func:`_foreign_egl` saw current again (no-op for None)."""
+    egl = _egl_api()
+    if saved is None or egl is None:
+        return
+    display, draw, read, context = saved
+    # Unbind first: after an OSMesa context took over Mesa's dispatch, EGL still
+    # records the foreign context as current and would skip a plain rebind.
+    egl.make_current(display, None, None, None)
+    egl.make_current(display, draw, read, context)
+    _CURRENT.context = None  # shadelab's context is no longer current on this thread
+
+
+def keeps_foreign_context(method: Any) -> Any:
+    """Decorate a method doing GL work so that a foreign EGL context current on entry is current on exit."""
+    @functools.wraps(method)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        saved = _foreign_egl()
+        if saved is None:
+            return method(*args, **kwargs)
+        binds = getattr(_CURRENT, "binds", 0)
+        try:
+            return method(*args, **kwargs)
+        finally:
+            if getattr(_CURRENT, "binds", 0) != binds:  # shadelab made a context current meanwhile
+                _restore_egl(saved)
+
+    return wrapper
+
 
 class Context:
     """A headless OpenGL context: a moderngl context plus how it was made.
@@ -228,7 +323,18 @@ class Context:
         # moderngl context goes (whether or not this wrapper is still around;
         # moderngl itself keeps the newest one until its next create_context),
         # or by release().  The callback holds only ctx.mglo, never ctx.
-        self._finalizer = weakref.finalize(ctx, _release_native, ctx.mglo)
+        # What is actually current (eglGetCurrentContext and the OSMesa
+        # libraries' OSMesaGetCurrentContext), read while this context is:
+        # ensure_current() rebinds when it differs (someone else's context took over).
+        self._egl = _egl_api()
+        self._native = 0
+        if backend == "egl" and self._egl is not None:
+            self._native = int(self._egl.get_current_context() or 0)
+            if self._native:
+                _OWN_EGL.add(self._native)
+        self._bound_state = self._current_state()
+        _CURRENT.binds = getattr(_CURRENT, "binds", 0) + 1
+        self._finalizer = weakref.finalize(ctx, _release_native, ctx.mglo, self._native)
         self._finalizer.atexit = False  # process exit frees it; no GL at shutdown
         _CURRENT.context = weakref.ref(self)  # a new context is current on this thread
 
@@ -283,17 +389,32 @@ class Context:
             ctx.__exit__(None, None, None)  # type: ignore[no-untyped-call]
         ctx.__enter__()  # type: ignore[no-untyped-call]
         _CURRENT.context = weakref.ref(self)
+        _CURRENT.binds = getattr(_CURRENT, "binds", 0) + 1
+        self._bound_state = self._current_state()
+
+    def _current_state(self) -> Any:
+        # The thread's current EGL context and current OSMesa context of each
+        # libOSMesa shadelab loaded: a few ctypes calls, no GL.
+        egl = self._egl
+        state = egl.get_current_context() if egl is not None else None
+        if _osmesa.GET_CURRENT:
+            return (state, *[get() for get in _osmesa.GET_CURRENT.values()])
+        return state
 
     def ensure_current(self) -> None:
-        """Make this context current unless shadelab already made it current on this thread.
+        """Make this context current unless it already is on this thread.
 
-        Cheap enough to call per frame: renderers call it before every draw so
-        that several contexts (say an EGL and an OSMesa one) can be used in
-        turn.  A context made current behind shadelab's back (raw moderngl)
-        is not seen: call :meth:`make_current` after such code.
+        Cheap enough to call per frame (docs/BENCHMARKS.md): renderers call it
+        before every draw, upload, readback and release, so that several
+        contexts (say an EGL and an OSMesa one) can be used in turn, and so
+        that a context made current behind shadelab's back (raw moderngl,
+        another library; also unbound by its ``with`` block) is noticed:
+        besides shadelab's own record it compares what the driver reports as
+        current (``eglGetCurrentContext``, ``OSMesaGetCurrentContext``) with
+        what it reported when this context was made current.
         """
         ref = getattr(_CURRENT, "context", None)
-        if ref is None or ref() is not self:
+        if ref is None or ref() is not self or self._current_state() != self._bound_state:
             self.make_current()
 
     def gc(self) -> int:
@@ -341,6 +462,7 @@ class Context:
         if ref is not None and ref() is self:
             _CURRENT.context = None
         self._finalizer.detach()
+        _OWN_EGL.discard(self._native)
         ctx.release()
 
     def __enter__(self) -> Context:
@@ -363,9 +485,10 @@ class Context:
         )
 
 
-def _release_native(mglo: Any) -> None:
+def _release_native(mglo: Any, native: int = 0) -> None:
     # moderngl.Context.release() minus the Python-side bookkeeping: the
     # MGLContext releases the glcontext / OSMesa loader exactly once.
+    _OWN_EGL.discard(native)
     try:
         mglo.release()
     except Exception:  # finalizers must not raise
@@ -393,7 +516,12 @@ def _egl_library() -> tuple[str, str]:
     env = os.environ.get(EGL_LIBRARY_ENV)
     if env:
         return env, f" (from {EGL_LIBRARY_ENV})"
-    return ctypes.util.find_library("EGL") or "libEGL.so.1", ""
+    return _system_egl(), ""
+
+
+@functools.lru_cache(maxsize=None)
+def _system_egl() -> str:
+    return ctypes.util.find_library("EGL") or "libEGL.so.1"  # find_library runs ldconfig: once
 
 
 def _egl_context(device_index: int | None, gl_version: int) -> Context:

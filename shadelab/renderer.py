@@ -25,7 +25,7 @@ import numpy as np
 
 from .camera import Camera
 from ._gl import gl_functions
-from .context import Context, create_context
+from .context import Context, create_context, keeps_foreign_context
 from .effects import Effect, PreparedDraw, TargetFormat
 from ._validate import StrictAttributes, flag
 from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
@@ -324,6 +324,7 @@ class Renderer(StrictAttributes):
     hdr: bool
     texture_uploads: int
 
+    @keeps_foreign_context  # a foreign EGL context current on entry is current on exit
     def __init__(self, size: tuple[int, int] = (512, 512), *, backend: str = "auto", samples: int = 0,
                  dtype: str = "u1", hdr: bool = False, context: Context | None = None,
                  device_index: int | None = None, require_gpu: bool = False, reversed_z: bool = False,
@@ -360,6 +361,7 @@ class Renderer(StrictAttributes):
     def size(self) -> tuple[int, int]:
         return self.target.size
 
+    @keeps_foreign_context
     def resize(self, size: tuple[int, int], samples: int | None = None, dtype: str | None = None,
                srgb: bool | None = None) -> None:
         """Replace the default target (only if something changed); None keeps a setting."""
@@ -399,11 +401,13 @@ class Renderer(StrictAttributes):
     def n_cached_textures(self) -> int:
         return len(self._textures)
 
+    @keeps_foreign_context
     def forget(self, mesh: Mesh | Texture) -> None:
         """Release the GL objects of ``mesh`` (or a texture) now (they are also freed when it is garbage-collected)."""
         (self._textures if isinstance(mesh, Texture) else self._meshes).drop(id(mesh))
 
     # -- drawing -------------------------------------------------------------------
+    @keeps_foreign_context
     def render(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
                camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                target: RenderTarget | None = None, with_depth: bool = False, read: bool = True,
@@ -554,6 +558,7 @@ class Renderer(StrictAttributes):
                 "a GL context is current on one thread at a time, so create one Renderer per thread"
             )
 
+    @keeps_foreign_context
     def _release_later(self, payload: Any) -> None:
         """Free one cache entry's GL objects (a dead mesh or texture, forget(), or release());
         nothing to do once the context is gone: it took its objects with it."""
@@ -561,6 +566,7 @@ class Renderer(StrictAttributes):
             self.context.ensure_current()
             payload.release()
 
+    @keeps_foreign_context
     def release(self) -> None:
         """Release targets, buffers, programs and (if owned) the context; safe to call twice."""
         if getattr(self, "_released", False):
