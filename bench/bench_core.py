@@ -1,6 +1,7 @@
 """Core speed benchmark (issues 2 and 3): shadelab against raw moderngl, same process, same work.
 
     PYTHONPATH=. python bench/bench_core.py [--frames 30] [--warmup 5] [--sizes 512,1920x1080] [--quick]
+    PYTHONPATH=. python bench/bench_core.py --context-check   # only the current-context check's cost
 
 Contenders are interleaved frame by frame (A B A B ...) after a warm-up;
 each frame includes the readback into numpy with the vertical flip, so it
@@ -34,7 +35,10 @@ of the same bytes), the cold ``shadelab render colorcube`` process, and
   ``shadelab.Texture``) vs untextured, two-sided vs one-sided, blended
   (``blend="alpha"``, alpha 0.5) vs opaque, an sRGB target vs a linear one,
   the mipmapped texture vs the bilinear one, a blended draw with
-  ``depth_sort="triangles"`` (a per-frame argsort and index upload) vs by object.
+  ``depth_sort="triangles"`` (a per-frame argsort and index upload) vs by object;
+* the current-context check (issue 13 item 1): the driver calls one
+  ``render()`` makes to see which GL context is current, timed per call and
+  set against a cube frame (``--context-check`` runs only this).
 
 Prints markdown; writes JSON to bench/results/core-<timestamp>.json.
 """
@@ -224,6 +228,56 @@ def attribute_upload(r, rows, n):
     return out
 
 
+def current_context_check(r, rows, results, n=20000, frames=30):
+    """Per-frame cost of asking the driver which GL context is current (issue 13 item 1).
+
+    Counts the calls one ``render()`` makes to the check (``Context._current_state``: eglGetCurrentContext,
+    plus OSMesaGetCurrentContext per libOSMesa loaded; ``context._foreign_egl``: eglGetCurrentContext),
+    times each in a loop of ``n``, and sets their sum against the median cube frame.
+    """
+    import shadelab.context as slc
+
+    mesh, e, _raw = cube_setup(r, r.size)
+    _raw.release()
+    r.render(mesh, e, clear_color=CLEAR)
+    calls = {"_current_state": 0, "_foreign_egl": 0}
+    orig_state, orig_foreign = slc.Context._current_state, slc._foreign_egl
+
+    def counted_state(self):
+        calls["_current_state"] += 1
+        return orig_state(self)
+
+    def counted_foreign():
+        calls["_foreign_egl"] += 1
+        return orig_foreign()
+
+    slc.Context._current_state, slc._foreign_egl = counted_state, counted_foreign
+    try:
+        r.render(mesh, e, clear_color=CLEAR)
+    finally:
+        slc.Context._current_state, slc._foreign_egl = orig_state, orig_foreign
+    context = r.context
+    per_call = {}
+    for name, fn in (("_current_state", lambda: context._current_state()), ("_foreign_egl", slc._foreign_egl)):
+        best = float("inf")
+        for _ in range(5):  # best of 5 loops of n: the call's cost without the machine's noise
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            best = min(best, (time.perf_counter() - t0) / n * 1e6)
+        per_call[name] = best
+    check_us = sum(per_call[k] * calls[k] for k in calls)
+    frame = summarize(interleave({"cube": lambda: r.render(mesh, e, clear_color=CLEAR)}, frames=frames, warmup=3)["cube"])
+    share = check_us / (frame["median"] * 1e3)
+    w, h = r.size
+    results["current_context_check"] = {"calls_per_frame": calls, "us_per_call": per_call,
+                                        "us_per_frame": check_us, "cube_frame_ms": frame, "share": share}
+    rows.append(f"| current-context check {w}x{h} | per frame ({calls['_current_state']} state + "
+                f"{calls['_foreign_egl']} foreign probes) | {check_us / 1e3:.4f} | | | "
+                f"{share:.5f} (vs cube frame {frame['median']:.3f} ms) |")
+    return results["current_context_check"]
+
+
 # ---------------------------------------------------------------------------
 # batching many frames of one scene (issue 6 item 3)
 # ---------------------------------------------------------------------------
@@ -394,7 +448,20 @@ def main(argv=None):
     ap.add_argument("--batch-sizes", type=_parse_sizes, default=[(256, 256), (512, 512)],
                     help="sizes of the batch comparison (default 256,512)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--context-check", action="store_true",
+                    help="only the per-frame cost of the current-context check (cube, 512x512), then exit")
     args = ap.parse_args(argv)
+    if args.context_check:
+        with sl.Renderer(size=(512, 512)) as r:
+            m = machine_info(r)
+            rows = []
+            c = current_context_check(r, rows, {})
+        print(f"Machine: {m['cpu']}, {m['cores']} cores; {m.get('gl_renderer')}; Python {m['python']}\n")
+        print(f"current-context check: {c['us_per_frame']:.2f} us per frame "
+              f"({c['calls_per_frame']['_current_state']} x {c['us_per_call']['_current_state']:.2f} us state + "
+              f"{c['calls_per_frame']['_foreign_egl']} x {c['us_per_call']['_foreign_egl']:.2f} us foreign probe), "
+              f"{100 * c['share']:.3f} % of a {c['cube_frame_ms']['median']:.3f} ms cube frame at 512x512")
+        return 0
     if args.quick:
         args.frames, args.sizes = 10, [(512, 512)]
         args.batch_frames, args.batch_reps, args.batch_sizes = 30, 2, [(512, 512)]
@@ -490,6 +557,8 @@ def main(argv=None):
             batch_frames(r, size, args.batch_frames, args.batch_reps, rows, res)
         # attributes: upload + VAO of what the variant reads vs every attribute the mesh has
         res["attribute_upload"] = attribute_upload(r, rows, 3 if args.quick else 7)
+        r.resize(args.sizes[0])
+        current_context_check(r, rows, res, frames=F)
         res["cold_cli"] = cold_cli(3 if args.quick else 5)
     m = res["machine"]
     print(f"Machine: {m['cpu']}, {m['cores']} cores; {m.get('gl_renderer')}; {m.get('gl_version')}; "
