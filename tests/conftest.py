@@ -1,7 +1,9 @@
 """Shared fixtures: one EGL context per session, a renderer per test, and a
 check that GL reports no error before and after every test that touches it.
 
-In CI (``CI=true``) a skipped test is a failure: everything must run there.
+Tests marked ``osmesa`` skip where libOSMesa cannot be used, with the reason
+and the install command (``apt-get install libosmesa6``).  In CI (``CI=true``)
+a skipped test is a failure: everything must run there.
 """
 
 from __future__ import annotations
@@ -48,6 +50,30 @@ def make_renderer(gl_context):
     for r in made:
         r.release()
     assert gl_context.ctx.error == "GL_NO_ERROR"
+
+
+_OSMESA_MISSING: list[str | None] = []  # [reason] once asked: None when OSMesa works here
+
+
+def _osmesa_missing() -> str | None:
+    """Why no OSMesa context can be made on this machine (None when one can): asked once per session."""
+    if not _OSMESA_MISSING:
+        try:
+            shadelab.create_context(backend="osmesa").release()
+            _OSMESA_MISSING.append(None)
+        except shadelab.ContextUnavailable as exc:
+            _OSMESA_MISSING.append(str(exc))
+    return _OSMESA_MISSING[0]
+
+
+def pytest_runtest_setup(item):
+    # Tests marked `osmesa` need libOSMesa. Without it they skip, saying why and how to install it;
+    # in CI a skip is a failure (below), so there they still have to run.
+    if item.get_closest_marker("osmesa") is not None:
+        reason = _osmesa_missing()
+        if reason is not None:
+            pytest.skip(f"needs libOSMesa, which cannot be used here; install it with "
+                        f"`apt-get install libosmesa6` (shadelab said: {reason})")
 
 
 def pytest_collectreport(report):

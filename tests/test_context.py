@@ -1,7 +1,8 @@
 """Tests for :mod:`shadelab.context` (EGL and OSMesa contexts).
 
 Both backends must work where these run (CI installs libegl1, libgl1-mesa-dri
-and libosmesa6), so nothing here is skipped.  What depends on the machine --
+and libosmesa6), so nothing here is skipped in CI; elsewhere the tests marked
+``osmesa`` skip, with the install command, when libOSMesa cannot load.  What depends on the machine --
 a software renderer or a GPU -- is read from a plain context first and the
 expectation follows from it, never from a hard-coded renderer name.
 """
@@ -53,6 +54,8 @@ TRIANGLE = np.array(
     dtype="f4",
 )
 SIZE = 32
+# "osmesa" tests skip (outside CI) where libOSMesa cannot load: tests/conftest.py
+BACKENDS = ["egl", pytest.param("osmesa", marks=pytest.mark.osmesa)]
 
 
 def render_triangle(context: Context) -> np.ndarray:
@@ -153,6 +156,7 @@ def test_auto_picks_egl():
 # ------------------------------------------------------------------ OSMesa
 
 
+@pytest.mark.osmesa
 def test_osmesa_context_reports_sensible_info():
     with create_context("osmesa") as context:
         info = context.info
@@ -164,6 +168,7 @@ def test_osmesa_context_reports_sensible_info():
         assert info.mesa_version is not None
 
 
+@pytest.mark.osmesa
 def test_osmesa_renders_the_same_pixels_as_egl():
     # Both alive at once: make_current() must route each draw to its context.
     with create_context("egl") as egl, create_context("osmesa") as osmesa:
@@ -180,6 +185,7 @@ def test_osmesa_renders_the_same_pixels_as_egl():
         assert np.mean(diff > 2) < 0.05
 
 
+@pytest.mark.osmesa
 def test_make_current_switches_between_backends():
     with create_context("egl") as egl, create_context("osmesa") as osmesa:
         egl.make_current()
@@ -198,7 +204,7 @@ def test_make_current_switches_between_backends():
 # --------------------------------------------------------- lifetime, gc_mode
 
 
-@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_release_twice_is_fine(backend):
     context = create_context(backend)
     assert not context.released
@@ -207,7 +213,7 @@ def test_release_twice_is_fine(backend):
     assert context.released
 
 
-@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_use_after_release_raises(backend):
     context = create_context(backend)
     context.release()
@@ -237,6 +243,7 @@ def test_context_manager_releases_on_error():
     assert context.released
 
 
+@pytest.mark.osmesa
 def test_repr_names_backend_and_renderer():
     context = create_context("osmesa")
     text = repr(context)
@@ -274,6 +281,7 @@ def test_gc_deletes_in_its_own_context_not_the_current_one():
         kept.release()
 
 
+@pytest.mark.osmesa
 def test_moderngl_context_outlives_a_dropped_wrapper():
     # Releasing is tied to the moderngl context, not to the wrapper.
     ctx = create_context("osmesa").ctx
@@ -285,7 +293,7 @@ def test_moderngl_context_outlives_a_dropped_wrapper():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_fifty_contexts_in_a_loop(backend):
     for i in range(50):
         context = create_context(backend)
@@ -315,6 +323,7 @@ def test_require_gpu_refuses_software_and_accepts_hardware():
             assert not context.info.is_software
 
 
+@pytest.mark.osmesa
 def test_require_gpu_with_osmesa_raises():
     with pytest.raises(ContextUnavailable, match="only a software renderer") as err:
         create_context("osmesa", require_gpu=True)
@@ -406,6 +415,7 @@ def test_a_library_that_is_not_osmesa_raises(monkeypatch):
         create_context("osmesa")
 
 
+@pytest.mark.osmesa
 def test_auto_falls_back_to_osmesa_when_egl_fails(monkeypatch):
     monkeypatch.setenv("SHADELAB_EGL_LIBRARY", "/nonexistent/libEGL.so")
     with create_context() as context:

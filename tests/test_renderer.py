@@ -267,6 +267,7 @@ def test_renderer_owns_its_context_as_a_context_manager():
     assert ctx.released
 
 
+@pytest.mark.osmesa
 def test_egl_and_osmesa_render_the_colour_cube_identically():
     cam = sl.Camera(eye=(3, 2.5, 4))
     images = {}

@@ -11,6 +11,10 @@ from __future__ import annotations
 
 import ctypes
 import gc
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import moderngl
 import numpy as np
@@ -170,3 +174,39 @@ def test_ensure_current_rebinds_after_a_foreign_context():
         raw.release()
     finally:
         context.release()
+
+
+# ----------------------------------------------------------------- item 10: no libOSMesa here
+
+ROOT = Path(__file__).resolve().parent.parent
+OSMESA_TESTS = ["tests/test_context.py::test_osmesa_context_reports_sensible_info",
+                "tests/test_renderer.py::test_egl_and_osmesa_render_the_colour_cube_identically"]
+
+
+def run_pytest_without_osmesa(ci: bool) -> subprocess.CompletedProcess:
+    """Run two OSMesa tests in a fresh pytest with libOSMesa pointed at a file that does not exist."""
+    env = {k: v for k, v in os.environ.items() if k not in ("CI", "PYTEST_ADDOPTS")}
+    env["SHADELAB_OSMESA_LIBRARY"] = "/nonexistent/libOSMesa.so.8"
+    if ci:
+        env["CI"] = "true"
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs", *OSMESA_TESTS],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_without_libosmesa_the_osmesa_tests_skip_with_the_install_command():
+    run = run_pytest_without_osmesa(ci=False)
+    out = run.stdout + run.stderr
+    summary = out.strip().splitlines()[-1]
+    assert run.returncode == 0, out
+    assert "2 skipped" in summary and "failed" not in summary and "error" not in summary, out
+    assert "apt-get install libosmesa6" in out and "/nonexistent/libOSMesa.so.8" in out, out
+
+
+def test_without_libosmesa_in_ci_the_osmesa_tests_fail():
+    run = run_pytest_without_osmesa(ci=True)
+    out = run.stdout + run.stderr
+    summary = out.strip().splitlines()[-1]
+    assert run.returncode == 1, out
+    # the CI rule turns the skip in setup into a failure (pytest reports it as an error of the setup)
+    assert ("2 failed" in summary or "2 errors" in summary) and "skipped" not in summary, out
+    assert out.count("skipped in CI, which must run everything") == 2, out
