@@ -137,7 +137,8 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--threshold", type=_threshold, default=2 / 255,
                    help="largest channel difference allowed (default 2/255): interior pixels directly, "
                         "edge pixels through the 3x3 neighbourhood compare")
-    v.add_argument("--out", default=None, metavar="DIR", help="write gpu, reference and diff images here")
+    v.add_argument("--out", default=None, metavar="DIR",
+                   help="write gpu, reference and diff images here (created if missing)")
     v.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     c = sub.add_parser("compare", help="compare two images (PNG or .npy); see `shadelab compare --help`", add_help=False)
     c.add_argument("args", nargs=argparse.REMAINDER)
@@ -171,6 +172,8 @@ def _run(args: argparse.Namespace) -> int:
 
     import shadelab as sl
     from .demos import DEFAULT_SIZE, list_demos, render_demo
+    from .frame import image_format, save_image
+    from .target import check_samples
 
     if args.command == "info":
         with sl.create_context(backend=args.backend) as ctx:
@@ -201,19 +204,19 @@ def _run(args: argparse.Namespace) -> int:
             raise sl.InvalidArgumentError(f"demo: expected one of {', '.join(list_demos())} or 'all', got {args.demo!r}")
         if args.samples < 0:
             raise sl.InvalidArgumentError(f"--samples: expected >= 0, got {args.samples}")
+        check_samples(args.samples, name="--samples")
         out = Path(args.output)
         if args.demo == "all":
             out.mkdir(parents=True, exist_ok=True)
         elif out.parent and not out.parent.exists():
             raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
+        else:
+            image_format(out, "-o")  # an unknown extension is refused before rendering
         with sl.Renderer(size=args.size or DEFAULT_SIZE, backend=args.backend, samples=args.samples) as r:
             for name in names:
                 path = out / f"{name}.png" if args.demo == "all" else out
                 img = render_demo(name, r)
-                if path.suffix.lower() == ".npy":
-                    _save(path, lambda p: np.save(p, img))
-                else:
-                    _save(path, lambda p: sl.to_pil(img).save(p))
+                _save(path, lambda p: save_image(img, p, "-o"))
                 print(path)
         return 0
     raise AssertionError(args.command)  # pragma: no cover
@@ -221,6 +224,8 @@ def _run(args: argparse.Namespace) -> int:
 
 def _render_scene(args: argparse.Namespace) -> int:
     import shadelab as sl
+    from .frame import image_format, save_image
+    from .target import check_samples
 
     scene = sl.Scene.load(args.demo)
     if args.size is not None:
@@ -228,15 +233,16 @@ def _render_scene(args: argparse.Namespace) -> int:
     if args.samples is not None:
         if args.samples < 0:
             raise sl.InvalidArgumentError(f"--samples: expected >= 0, got {args.samples}")
-        scene.samples = args.samples
+        scene.samples = check_samples(args.samples, name="--samples")
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
+    image_format(out, "-o")  # an unknown extension is refused before rendering
     with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
                      srgb=scene.srgb,
                      reversed_z=scene.camera.reversed_z) as r:
         frame = scene.render(r)
-        _save(out, frame.save)
+        _save(out, lambda p: save_image(frame.rgba, p, "-o"))
     print(out)
     return 0
 
@@ -492,8 +498,13 @@ def _verify(args: argparse.Namespace) -> int:
     if scene.samples not in (0, 4):
         raise sl.InvalidArgumentError(f"samples: the reference models 0 or 4 samples, the scene has {scene.samples}")
     out = None if args.out is None else Path(args.out)
-    if out is not None and not out.is_dir():
-        raise sl.InvalidArgumentError(f"--out: expected an existing folder, got {args.out!r}")
+    if out is not None:  # created as render-many and bench create theirs
+        if out.exists() and not out.is_dir():
+            raise sl.InvalidArgumentError(f"--out: expected a folder, got the file {args.out!r}")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise sl.InvalidArgumentError(f"--out: cannot create the folder {args.out!r}: {_first_line(exc)}") from None
     with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
                      srgb=scene.srgb, reversed_z=scene.camera.reversed_z) as r:
         gpu = scene.render(r).rgba
@@ -554,6 +565,19 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _check_ffmpeg() -> None:
+    """Refuse an .mp4 before any frame is rendered when imageio cannot find ffmpeg to write it."""
+    import shadelab as sl
+
+    try:
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError) as exc:  # not installed; installed without a binary
+        raise sl.ShadelabError(f"-o: writing .mp4 needs ffmpeg, which is not available ({_first_line(exc)}): "
+                               "pip install 'shadelab[video]' (imageio-ffmpeg), or write a .gif") from None
+
+
 def _turntable(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -567,8 +591,10 @@ def _turntable(args: argparse.Namespace) -> int:
     if not (args.fps > 0 and math.isfinite(args.fps)):
         raise sl.InvalidArgumentError(f"--fps: expected > 0, got {args.fps}")
     out = Path(args.output)
-    if not out.suffix:
+    if out.suffix.lower() not in (".gif", ".mp4"):
         raise sl.InvalidArgumentError(f"-o: expected a file name ending in .gif or .mp4, got {args.output!r}")
+    if out.suffix.lower() == ".mp4":
+        _check_ffmpeg()
     if out.parent and not out.parent.exists():
         raise sl.InvalidArgumentError(f"-o: folder {out.parent} does not exist")
     if not _is_scene_file(args.scene):
@@ -600,7 +626,7 @@ def _turntable(args: argparse.Namespace) -> int:
             iio.imwrite(out, stack, duration=1000.0 / args.fps, loop=0)
         else:
             iio.imwrite(out, stack, fps=args.fps)
-    except Exception as exc:  # a missing video plugin, an unknown extension
+    except Exception as exc:  # a failing video plugin (the extension and ffmpeg were checked before rendering)
         hint = " (video formats need ffmpeg: pip install 'shadelab[video]')" if out.suffix.lower() != ".gif" else ""
         raise sl.ShadelabError(f"-o: could not write {str(out)!r}: {_first_line(exc)}{hint}") from None
     print(out)

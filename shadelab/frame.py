@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ShadelabError
+from .errors import InvalidArgumentError, ShadelabError
 
-__all__ = ["Frame", "to_pil", "to_uint8"]
+__all__ = ["Frame", "to_pil", "to_uint8", "save_image", "image_format"]
 
 
 def to_uint8(rgba: NDArray) -> NDArray[np.uint8]:
@@ -28,6 +28,75 @@ def to_pil(rgba: NDArray):
     from PIL import Image
 
     return Image.fromarray(np.ascontiguousarray(to_uint8(np.asarray(rgba))))
+
+
+_ALPHA: dict[str, bool] = {}  # Pillow format -> whether it stores RGBA
+
+
+def _takes_rgba(fmt: str) -> bool | None:
+    """Whether Pillow writes RGBA in ``fmt`` (True), only RGB (False), or neither (None); tried on 1x1."""
+    if fmt not in _ALPHA:
+        import io
+
+        from PIL import Image
+
+        for mode in ("RGBA", "RGB"):
+            try:
+                Image.new(mode, (1, 1)).save(io.BytesIO(), format=fmt)
+            except Exception:  # Pillow raises OSError, ValueError, KeyError ... per plugin
+                continue
+            _ALPHA[fmt] = mode == "RGBA"
+            break
+    return _ALPHA.get(fmt)
+
+
+def image_format(path: str | Path, argname: str = "path") -> tuple[str, bool]:
+    """``(format, keeps_alpha)`` that :func:`save_image` writes ``path`` in: ``("NPY", True)`` for
+    ``.npy``, else Pillow's format name; writes nothing.
+
+    Raises :class:`InvalidArgumentError` naming ``argname`` for an extension Pillow cannot write."""
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext == ".npy":
+        return "NPY", True
+    from PIL import Image
+
+    fmt = Image.registered_extensions().get(ext)
+    alpha = None if fmt is None or fmt not in Image.SAVE else _takes_rgba(fmt)
+    if fmt is None or alpha is None:
+        what = f"the extension {ext!r}" if ext else "a name without an extension"
+        why = "is not an image format Pillow writes" if fmt is None or fmt not in Image.SAVE else \
+            f"is {fmt}, which Pillow cannot write in RGB or RGBA"
+        raise InvalidArgumentError(f"{argname}: expected .png, .jpg, .tif, .webp, .bmp, ... or .npy; "
+                                   f"{what} of {str(p)!r} {why}")
+    return fmt, alpha
+
+
+def save_image(rgba: NDArray, path: str | Path, argname: str = "path") -> Path:
+    """Write an ``(H, W, 4)`` image to ``path``; the format follows the extension.
+
+    ``.npy`` stores the array as it is (float frames keep their values).  Any
+    image format Pillow writes is taken, as 8 bits per channel (floats clamped
+    to [0, 1] and quantised, :func:`to_uint8`).  Formats with an alpha channel
+    (PNG, TIFF, WebP, TGA, ...) keep alpha; formats without one (JPEG, BMP,
+    PPM, PCX, ...) get the RGB channels as they are and alpha is dropped, which
+    is the image composited over the clear colour it was rendered on (render
+    with an opaque clear colour, e.g. ``(0, 0, 0, 1)``, for a defined
+    background).  An unknown extension, or a format Pillow cannot write in RGB
+    or RGBA, raises :class:`InvalidArgumentError` before anything is written.
+    """
+    p = Path(path)
+    fmt, alpha = image_format(p, argname)
+    if fmt == "NPY":
+        np.save(p, rgba)
+        return p
+    from PIL import Image
+
+    img = np.ascontiguousarray(to_uint8(np.asarray(rgba)))
+    if not alpha and img.ndim == 3 and img.shape[-1] == 4:
+        img = np.ascontiguousarray(img[..., :3])
+    Image.fromarray(img).save(p, format=fmt)
+    return p
 
 
 @dataclass
@@ -74,13 +143,10 @@ class Frame:
         return to_pil(self.rgba)
 
     def save(self, path: str | Path) -> Path:
-        """Save as PNG (8-bit) or, for ``.npy``, the raw array."""
-        p = Path(path)
-        if p.suffix.lower() == ".npy":
-            np.save(p, self.rgba)
-        else:
-            self.image.save(p)
-        return p
+        """Save as an 8-bit image in the format of the extension (``.png``, ``.jpg``, ...) or,
+        for ``.npy``, the raw array.  Formats without alpha (JPEG, BMP, ...) drop it; an
+        unknown extension raises before anything is written (:func:`save_image`)."""
+        return save_image(self.rgba, path)
 
     @property
     def metadata(self) -> dict[str, Any]:

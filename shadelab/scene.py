@@ -45,7 +45,7 @@ from .errors import InvalidArgumentError, ShadelabError
 from .formats import DTYPES
 from .lights import DirectionalLight, Material, PointLight, SpotLight, _Versioned
 from .mesh import WEIGHTINGS, Mesh
-from .target import check_size
+from .target import check_samples, check_size
 from .texture import Texture
 from .transforms import rotation_x, rotation_y, rotation_z, scaling, translation
 
@@ -735,7 +735,7 @@ class Scene:
             self.size = check_size(self.size)
         except InvalidArgumentError as exc:
             raise _reprefix("size", exc) from None
-        self.samples = _int("samples", self.samples)
+        self.samples = check_samples(_int("samples", self.samples))  # 0, 1 or a power of two
         if self.dtype not in _DTYPES:
             raise _err("dtype", f"expected one of {', '.join(map(repr, _DTYPES))}, got {self.dtype!r}")
         try:

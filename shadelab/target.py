@@ -20,7 +20,7 @@ from ._validate import show
 from .errors import InvalidArgumentError, LimitExceededError, ShadelabError
 from .formats import DTYPES, pixel_format
 
-__all__ = ["RenderTarget", "DTYPES", "DEPTH_DTYPES", "check_size"]
+__all__ = ["RenderTarget", "DTYPES", "DEPTH_DTYPES", "check_size", "check_samples", "supported_samples"]
 
 DEPTH_DTYPES = ("u3", "f4")
 
@@ -50,6 +50,36 @@ def check_size(size: Any, limits: dict[str, Any] | None = None, name: str = "siz
     return w, h
 
 
+def supported_samples(max_samples: int | None = None) -> tuple[int, ...]:
+    """The MSAA sample counts a target accepts: 0 (none; 1 means the same) and the powers of two
+    up to ``max_samples`` (a context's ``GL_MAX_SAMPLES``; 2, 4, 8, 16 when unknown).
+
+    A GL implementation may round a count up to one it stores (llvmpipe stores 4 for 2)."""
+    top = 16 if max_samples is None else int(max_samples)
+    return (0,) + tuple(2 ** k for k in range(1, 8) if 2 ** k <= top)
+
+
+def check_samples(samples: Any, max_samples: int | None = None, name: str = "samples") -> int:
+    """Validate an MSAA sample count (before any GL object is made); returns it as an int.
+
+    Raises :class:`InvalidArgumentError` (not an integer >= 0, or not 0, 1 or a power of two) or
+    :class:`LimitExceededError` (above ``max_samples``), naming ``name`` and the supported counts."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+        raise InvalidArgumentError(f"{name}: expected an integer >= 0, got {samples!r}")
+    samples = int(samples)
+    if samples <= 1:
+        return samples
+    counts = supported_samples(max_samples)
+    where = " (up to the context's GL_MAX_SAMPLES)" if max_samples is None else f" (GL_MAX_SAMPLES={max_samples} here)"
+    supported = f"supported: {', '.join(map(str, counts))}{where}"
+    if samples & (samples - 1):
+        raise InvalidArgumentError(f"{name}: expected 0 (no MSAA) or a power of two, got {samples}; {supported}")
+    if max_samples is not None and samples > max_samples:
+        raise LimitExceededError(f"{name}: {samples} exceeds GL_MAX_SAMPLES={max_samples}; "
+                                 f"supported: {', '.join(map(str, counts))}")
+    return samples
+
+
 def _limits_of(context: Any) -> dict[str, Any]:
     info = getattr(context, "info", None)
     if info is None or not hasattr(info, "max_samples"):
@@ -72,7 +102,8 @@ class RenderTarget:
     size : (int, int)
         Width and height in pixels, checked against the context's limits.
     samples : int
-        0 for none, else an MSAA sample count <= GL_MAX_SAMPLES (resolved on read).
+        0 for none (1 is the same), else an MSAA sample count: a power of two
+        <= GL_MAX_SAMPLES (:func:`supported_samples`; resolved on read).
     dtype : {"u1", "f2", "f4"}
         Colour format; float targets keep values outside [0, 1].
     depth : bool
@@ -99,11 +130,7 @@ class RenderTarget:
         self.srgb = bool(srgb)
         self.size = check_size(size, limits)
         fmt = pixel_format(dtype)
-        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
-            raise InvalidArgumentError(f"samples: expected an integer >= 0, got {samples!r}")
-        max_samples = limits.get("max_samples")
-        if samples and max_samples is not None and samples > max_samples:
-            raise LimitExceededError(f"samples: {samples} exceeds GL_MAX_SAMPLES={max_samples}")
+        samples = check_samples(samples, limits.get("max_samples"))
         if samples == 1:
             samples = 0
         if depth_dtype not in DEPTH_DTYPES:
@@ -237,7 +264,10 @@ class RenderTarget:
         return to_pil(self.read_rgba())
 
     def save(self, path: str) -> None:
-        self.to_image().save(path)
+        """Write the colour buffer to ``path`` (format from the extension; see :func:`shadelab.frame.save_image`)."""
+        from .frame import save_image
+
+        save_image(self.read_rgba(), path)
 
     def release(self) -> None:
         """Free the GL objects; safe to call twice."""

@@ -92,7 +92,7 @@ def test_render_a_demo_to_npy_as_the_help_says(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args", [
-    ["render", str(TORUS), "-o", "x.jpg", "--size", "16x16"],
+    ["render", str(TORUS), "-o", "x.frob", "--size", "16x16"],
     ["render", str(TORUS), "-o", "x", "--size", "16x16"],
     ["render", "colorcube", "-o", "x.frob", "--size", "16x16"],
     ["turntable", str(TORUS), "-o", "s.gif", "--frames", "2", "--fps", "nan", "--size", "16x16", "--no-progress"],
@@ -184,7 +184,9 @@ def test_verify_fails_when_the_images_differ(capsys, monkeypatch):
     (["verify", "scene.yaml"], "scene: expected a .toml or .json file"),
     (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "lots"], "--threshold: expected a number"),
     (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "1/0"], "--threshold: expected a number"),
-    (["verify", str(EXAMPLES / "torus.toml"), "--out", "/nonexistent/dir"], "--out: expected an existing folder"),
+    (["verify", str(EXAMPLES / "torus.toml"), "--out", str(EXAMPLES / "torus.toml")], "--out: expected a folder, got the file"),
+    (["verify", str(EXAMPLES / "torus.toml"), "--out", str(EXAMPLES / "torus.toml" / "sub")],
+     "--out: cannot create the folder"),
 ])
 def test_verify_bad_arguments_exit_2_with_one_line(args, needle, capsys):
     with pytest.raises(SystemExit) as exc:

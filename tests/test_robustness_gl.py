@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +22,7 @@ import numpy as np
 import pytest
 
 import shadelab as sl
+from shadelab.cli import main
 
 pytestmark = pytest.mark.gl
 
@@ -210,3 +212,162 @@ def test_without_libosmesa_in_ci_the_osmesa_tests_fail():
     # the CI rule turns the skip in setup into a failure (pytest reports it as an error of the setup)
     assert ("2 failed" in summary or "2 errors" in summary) and "skipped" not in summary, out
     assert out.count("skipped in CI, which must run everything") == 2, out
+
+
+# ----------------------------------------------------------------- item 2: unsupported sample counts
+
+EXAMPLES = ROOT / "examples"
+
+
+def supported_counts(max_samples: int) -> str:
+    # GL: 0 (none) and power-of-two counts up to GL_MAX_SAMPLES (moderngl refuses other counts)
+    return ", ".join(str(n) for n in [0, 2, 4, 8, 16, 32, 64] if n <= max_samples)
+
+
+def gl_object_names(context: sl.Context) -> dict[str, int]:
+    """How many of the names 1..256 GL itself says are live textures, renderbuffers, framebuffers."""
+    context.ensure_current()
+    load = context.ctx.mglo._context.load_opengl_function
+    out = {}
+    for name in ("glIsTexture", "glIsRenderbuffer", "glIsFramebuffer", "glIsBuffer"):
+        fn = ctypes.CFUNCTYPE(ctypes.c_ubyte, ctypes.c_uint)(int(load(name)))
+        out[name] = sum(1 for i in range(1, 257) if fn(i))
+    return out
+
+
+@pytest.mark.parametrize("samples", [3, 6, 12])
+def test_renderer_refuses_a_sample_count_that_is_not_a_power_of_two(gl_context, samples):
+    before = gl_object_names(gl_context)
+    want = (f"samples: expected 0 (no MSAA) or a power of two, got {samples}; "
+            f"supported: {supported_counts(gl_context.info.max_samples)}")
+    with pytest.raises(sl.InvalidArgumentError, match=re.escape(want)):
+        sl.Renderer((16, 16), context=gl_context, samples=samples)
+    assert gl_object_names(gl_context) == before  # no GL object was created
+    with pytest.raises(sl.InvalidArgumentError, match=re.escape(want)):
+        sl.Renderer((16, 16), backend="egl", samples=samples)  # its own context, released again
+
+
+def test_cli_samples_3_exits_2_with_one_line(tmp_path, capsys):
+    out = tmp_path / "x.png"
+    assert main(["render", "colorcube", "-o", str(out), "--samples", "3", "--size", "16x16"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("shadelab: error: --samples: expected 0 (no MSAA) or a power of two, got 3; "
+                          "supported: 0, 2, 4"), err
+    assert main(["render", str(EXAMPLES / "torus.toml"), "-o", str(out), "--samples", "3"]) == 2
+    assert "--samples: expected 0 (no MSAA) or a power of two, got 3" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_scene_file_with_samples_3_is_refused_on_load(tmp_path, capsys):
+    scene = tmp_path / "s3.toml"
+    scene.write_text((EXAMPLES / "torus.toml").read_text().replace("samples = 0", "samples = 3"))
+    assert "samples = 3" in scene.read_text()
+    with pytest.raises(sl.InvalidArgumentError, match=r"^samples: expected 0 \(no MSAA\) or a power of two, got 3"):
+        sl.Scene.load(scene)
+    for args in (["render", str(scene), "-o", str(tmp_path / "x.png")], ["verify", str(scene)],
+                 ["render-many", str(scene), "-o", str(tmp_path / "many"), "--no-progress"]):
+        assert main(args) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "samples: expected 0 (no MSAA) or a power of two, got 3" in err, err
+
+
+# ----------------------------------------------------------------- item 3: verify --out creates its folder
+
+def test_verify_out_creates_the_folder(tmp_path, capsys):
+    out = tmp_path / "check" / "deeper"
+    assert main(["verify", str(EXAMPLES / "torus.toml"), "--size", "32x32", "--out", f"{out}/"]) == 0
+    assert capsys.readouterr().out.strip().endswith("PASS")
+    assert {p.name for p in out.iterdir()} == {"gpu.png", "reference.png", "diff.png"}
+
+
+# ----------------------------------------------------------------- item 8: outputs checked before the work
+
+def frame_of(rgba: np.ndarray) -> sl.Frame:
+    h, w = rgba.shape[:2]
+    return sl.Frame(rgba, "test", "egl", (w, h), "u1" if rgba.dtype == np.uint8 else "f4")
+
+
+def test_frame_save_jpeg_and_other_formats_without_alpha_drop_it(tmp_path):
+    from PIL import Image
+
+    rgba = np.zeros((8, 12, 4), np.uint8)
+    rgba[..., 0], rgba[..., 1], rgba[..., 2], rgba[..., 3] = 10, 200, 30, 128
+    rgba[:4, :, 0] = 250
+    frame = frame_of(rgba)
+    jpg = Image.open(frame_of(rgba[4:]).save(tmp_path / "x.jpg"))  # one colour: JPEG keeps it within a few codes
+    assert jpg.format == "JPEG" and jpg.mode == "RGB" and jpg.size == (12, 4)
+    assert np.abs(np.asarray(jpg).astype(int) - rgba[4:, :, :3]).max() <= 4
+    ppm = np.asarray(Image.open(frame.save(tmp_path / "x.ppm")))  # lossless, RGB only
+    np.testing.assert_array_equal(ppm, rgba[..., :3])
+    png = np.asarray(Image.open(frame.save(tmp_path / "x.png")))  # alpha kept
+    np.testing.assert_array_equal(png, rgba)
+    f = frame_of(rgba.astype(np.float32) / 255.0)  # a float frame, quantised
+    np.testing.assert_array_equal(np.asarray(Image.open(f.save(tmp_path / "f.ppm"))), rgba[..., :3])
+
+
+def test_a_rendered_frame_saves_as_jpeg(renderer, tmp_path):
+    from PIL import Image
+
+    frame = renderer.render(sl.uv_sphere(), lit_effect(), camera=CAMERA, clear_color=(0, 0, 0, 1))
+    img = np.asarray(Image.open(frame.save(tmp_path / "sphere.jpeg")))
+    assert img.shape == (64, 64, 3)
+    assert np.abs(img.astype(int) - frame.rgba[..., :3].astype(int)).mean() < 4
+
+
+@pytest.mark.parametrize("name", ["x.frob", "x", "x.mp4"])
+def test_frame_save_refuses_an_unknown_format_before_writing(tmp_path, name):
+    with pytest.raises(sl.InvalidArgumentError, match=r"^path: expected \.png, \.jpg, .* or \.npy; "):
+        frame_of(np.zeros((4, 4, 4), np.uint8)).save(tmp_path / name)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture
+def no_rendering(monkeypatch):
+    """Fail the test if the CLI starts rendering (sl.render_many is where every turntable frame starts)."""
+    calls = []
+
+    def refuse(*a, **kw):
+        calls.append(a)
+        raise AssertionError("rendering started before the output was checked")
+
+    monkeypatch.setattr(sl, "render_many", refuse)
+    return calls
+
+
+@pytest.mark.parametrize("output, fps, needle", [
+    ("t.gif", "0", "--fps: expected > 0, got 0.0"),
+    ("t.gif", "-5", "--fps: expected > 0"),
+    ("t.xyz", "30", "-o: expected a file name ending in .gif or .mp4, got"),
+    ("t.png", "30", "-o: expected a file name ending in .gif or .mp4, got"),
+    ("t", "30", "-o: expected a file name ending in .gif or .mp4, got"),
+])
+def test_turntable_bad_output_or_fps_is_refused_before_any_frame(tmp_path, capsys, no_rendering, output, fps, needle):
+    code = main(["turntable", str(EXAMPLES / "torus.toml"), "-o", str(tmp_path / output), "--fps", fps,
+                 "--frames", "2", "--size", "16x16", "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and needle in err, err
+    assert no_rendering == [] and list(tmp_path.iterdir()) == []
+
+
+def test_turntable_mp4_without_ffmpeg_is_refused_before_any_frame(tmp_path, capsys, no_rendering, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import imageio_ffmpeg now raises ImportError
+    code = main(["turntable", str(EXAMPLES / "torus.toml"), "-o", str(tmp_path / "t.mp4"),
+                 "--frames", "2", "--size", "16x16", "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "-o: writing .mp4 needs ffmpeg" in err and "pip install 'shadelab[video]'" in err, err
+    assert no_rendering == [] and list(tmp_path.iterdir()) == []
+
+
+def test_render_refuses_an_unknown_extension_before_rendering(tmp_path, capsys, monkeypatch):
+    import shadelab.demos
+
+    monkeypatch.setattr(sl, "Renderer", lambda *a, **kw: (_ for _ in ()).throw(AssertionError("rendered")))
+    for args in (["render", "colorcube", "-o", str(tmp_path / "x.frob")],
+                 ["render", str(EXAMPLES / "torus.toml"), "-o", str(tmp_path / "x.frob")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "-o: expected .png, .jpg" in err and "'.frob'" in err, err
+    assert list(tmp_path.iterdir()) == []
+    assert shadelab.demos  # the demo module is the one the CLI renders through
