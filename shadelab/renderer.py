@@ -290,7 +290,8 @@ class Renderer(StrictAttributes):
     backend : {"auto", "egl", "osmesa"}
         Passed to :func:`shadelab.create_context` (ignored with ``context``).
     samples : int
-        MSAA samples of the default target (0 = none).
+        MSAA samples of the default target (0 = none), a power of two up to
+        GL_MAX_SAMPLES; another count raises, naming the supported ones.
     dtype : {"u1", "f2", "f4"}
         Colour format of the default target.
     hdr : bool
