@@ -7,8 +7,10 @@ shadelab's OSMesa loader), so they belong to the same driver and context.
 
 Only what shadelab needs is here: ``glClipControl`` (GL 4.5 /
 ARB_clip_control) and re-specifying a depth texture or renderbuffer as
-``GL_DEPTH_COMPONENT32F`` for reversed-Z, and texture wrap modes moderngl
-cannot set (``GL_MIRRORED_REPEAT``).  Functions are looked up on first use;
+``GL_DEPTH_COMPONENT32F`` for reversed-Z, texture wrap modes moderngl
+cannot set (``GL_MIRRORED_REPEAT``), and for ``Renderer.render_stream``
+``glFlush`` and a ``glReadPixels`` from a framebuffer bound to
+``GL_READ_FRAMEBUFFER`` only (moderngl's reads bind ``GL_FRAMEBUFFER``).  Functions are looked up on first use;
 every call restores the bindings it touched.
 """
 
@@ -46,6 +48,13 @@ _SIGS: dict[str, tuple[Any, tuple[Any, ...]]] = {  # name -> (restype, argtypes)
     "glRenderbufferStorageMultisample": (None, (_u, _i, _u, _i, _i)),
     "glGetError": (_u, ()),
     "glTexParameteri": (None, (_u, _u, _i)),
+    # render_stream (shadelab/stream.py): a flush and a read that binds only the READ framebuffer
+    "glFlush": (None, ()),
+    "glBindFramebuffer": (None, (_u, _u)),
+    "glReadBuffer": (None, (_u,)),
+    "glPixelStorei": (None, (_u, _i)),
+    "glClampColor": (None, (_u, _u)),
+    "glReadPixels": (None, (_i, _i, _i, _i, _u, _u, ctypes.c_void_p)),
 }
 GL_TEXTURE_WRAP_S = 0x2802
 GL_TEXTURE_WRAP_T = 0x2803

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Callable, Generic, Sequence, TypeVar, cast
 
@@ -513,6 +514,46 @@ class Renderer(StrictAttributes):
         info = self.context.info
         return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
                      tuple(d.prepared.key for d in plan.draws), info.mesa_version, depth, lin)
+
+    def render_stream(self, jobs: Iterable[Any], mesh: Mesh | Sequence[tuple[Mesh, Effect]] | None = None,
+                      effect: Effect | None = None, *, camera: Camera | None = None,
+                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), with_depth: bool = False, in_flight: int = 3,
+                      readback: str = "auto") -> Iterator[Frame]:
+        """Frames for many jobs, in order, each equal to what :meth:`render` gives for it, with the
+        readback of one frame overlapped with the drawing of the next ones (``shadelab/stream.py``).
+
+        A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``,
+        ``camera``, ``clear_color``, ``with_depth``); ``mesh``, ``effect``, ``camera``, ``clear_color``
+        and ``with_depth`` given here are the defaults a job overrides.  Up to ``in_flight`` frames
+        are in flight, each in its own target of the renderer's format (created for the stream,
+        released when it ends or is closed).  ``readback``: ``"deferred"`` (read with a plain
+        ``glReadPixels`` ``in_flight - 1`` frames later; the default on software renderers),
+        ``"pbo"`` (into pixel-pack buffers right after each draw; the default on GPUs) or ``"auto"``.
+        A bad job raises an error naming ``jobs[i]`` (a list is checked whole before the first
+        draw); frames drawn before it still come out first, and the renderer stays usable.
+
+        >>> for frame in r.render_stream(cameras, sphere, effect):   # doctest: +SKIP
+        ...     frame.save(...)
+        """
+        from .stream import render_stream
+
+        return render_stream(self, jobs, mesh, effect, camera=camera, clear_color=clear_color,
+                             with_depth=with_depth, in_flight=in_flight, readback=readback)
+
+    def _clear_rgba(self, clear_color: Any) -> tuple[float, float, float, float]:
+        """The clear colour as 4 floats; the last conversion is remembered (it is per-frame work)."""
+        last = self.__dict__.get("_last_clear")
+        if last is not None and type(clear_color) is tuple and last[0] == clear_color:
+            return last[1]
+        from .color import Color
+
+        try:
+            cc = tuple(Color.from_any(clear_color, argname="clear_color"))
+        except TypeError:
+            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+        if type(clear_color) is tuple:
+            self._last_clear = (clear_color, cc)
+        return cc  # type: ignore[return-value]
 
     def _set_raster_state(self, tgt: RenderTarget, cull: str, mirrored: bool, blend: str) -> None:
         ctx = self.ctx

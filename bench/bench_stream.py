@@ -1,0 +1,257 @@
+"""Streaming many frames (issue 14 item 5): Renderer.render_stream against one render() at a time
+and against raw moderngl's synchronous loop, on the same context.
+
+    python bench/bench_stream.py [--frames 100] [--reps 7] [--size 512x512] [--samples 0] [--dtype u1]
+                                 [--in-flight 3] [--json out.json] [--quick]
+
+The scene is bench_core's batch scene: the ~20k-triangle lit sphere of
+``shadelab.bench.SCENES["sphere"]`` (per-pixel, one directional light) with
+the camera orbiting it, a new ``Camera`` per frame (``--frames`` of them).
+Each contender is a whole loop over the orbit that ends with every frame's
+pixels in a numpy array; the loops are interleaved (A B C ... A B C ...) over
+``--reps`` repetitions after one warm-up loop each, and the table gives the
+median frames per second and the ratio to raw moderngl's synchronous loop:
+
+* ``render() loop``: ``r.render(mesh, effect, camera=c)`` per frame;
+* ``render_stream (deferred)`` / ``render_stream (pbo)``: the two readback
+  modes of ``r.render_stream(cameras, mesh, effect, in_flight=N)``
+  (``"auto"`` picks deferred on software renderers, pbo on GPUs);
+* ``raw sync``: hand-written moderngl (``shadelab.bench.RawScene``'s program
+  and VAO; per frame the world-view, normal-matrix and light-direction
+  uniforms from numpy, use, clear, draw, ``fbo.read_into`` a new array);
+* ``raw pipelined``: the same raw frames through a ring of ``--in-flight``
+  framebuffers with ``glFlush`` and a ``glReadPixels`` (read framebuffer only)
+  ``in-flight - 1`` frames later: what the driver allows with no shadelab in
+  the way;
+* ``raw draw only``: the raw frames with no readback, ``glFlush`` per frame and
+  one ``ctx.finish()`` per loop: the ceiling any overlap can reach.
+
+Before timing, every frame of each ``render_stream`` mode is checked to be
+identical to ``render()``'s (exact array equality) and the raw image is
+compared with shadelab's (max difference, informational).  Set
+``LP_NUM_THREADS`` in the environment to change llvmpipe's rasteriser threads.
+Not a timed test: copy the table into docs/BENCHMARKS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+import shadelab as sl  # noqa: E402
+from shadelab.bench import SCENES, interleave, machine_info, write_json  # noqa: E402
+from bench_core import CLEAR, SPHERE_LEVEL, orbit_eyes, raw_frame_uniforms  # noqa: E402
+
+_GL_READ_FRAMEBUFFER = 0x8CA8
+
+
+def _parse_size(text):
+    w, _, h = text.lower().partition("x")
+    return int(w), int(h or w)
+
+
+class RawLoops:
+    """Raw moderngl loops over ``views`` with RawScene's program and VAO: sync, pipelined, draw only."""
+
+    def __init__(self, ctx, raw, size, samples, dtype, ring, light_dir):
+        import moderngl
+
+        self.ctx, self.raw, self.size, self.light = ctx, raw, size, light_dir
+        self.gl_dtype = "f1" if dtype == "u1" else "f4"
+        self.np_dtype = np.uint8 if dtype == "u1" else np.float32
+        self.samples = samples
+        load = ctx.mglo._context.load_opengl_function
+        u = ctypes.c_uint
+        self.glFlush = ctypes.CFUNCTYPE(None)(int(load("glFlush")))
+        self.glBind = ctypes.CFUNCTYPE(None, u, u)(int(load("glBindFramebuffer")))
+        self.glReadBuffer = ctypes.CFUNCTYPE(None, u)(int(load("glReadBuffer")))
+        i = ctypes.c_int
+        self.glReadPixels = ctypes.CFUNCTYPE(None, i, i, i, i, u, u, ctypes.c_void_p)(int(load("glReadPixels")))
+        self._objects = []
+        self.ring = []          # (draw fbo, read fbo)
+        for _ in range(ring):
+            if samples:
+                c = ctx.renderbuffer(size, 4, samples=samples, dtype=self.gl_dtype)
+                d = ctx.depth_renderbuffer(size, samples=samples)
+                rc, rd = ctx.texture(size, 4, dtype=self.gl_dtype), ctx.depth_texture(size)
+                f, rf = ctx.framebuffer([c], d), ctx.framebuffer([rc], rd)
+                self._objects += [f, rf, c, d, rc, rd]
+            else:
+                c, d = ctx.texture(size, 4, dtype=self.gl_dtype), ctx.depth_texture(size)
+                f = rf = ctx.framebuffer([c], d)
+                self._objects += [f, c, d]
+            self.ring.append((f, rf))
+        self.depth_test = moderngl.DEPTH_TEST
+
+    def _draw(self, view, k):
+        ctx, raw = self.ctx, self.raw
+        for name, data in raw_frame_uniforms(view, light_dir=self.light).items():
+            raw.program[name].write(data)
+        f, rf = self.ring[k]
+        f.use()
+        ctx.viewport = (0, 0, *self.size)
+        ctx.enable_only(self.depth_test)
+        f.clear(*CLEAR, depth=1.0)
+        raw.vao.render()
+        if self.samples:
+            ctx.copy_framebuffer(rf, f)
+        return rf
+
+    def _new(self):
+        w, h = self.size
+        return np.empty((h, w, 4), self.np_dtype)
+
+    def sync(self, views):
+        out = []
+        for v in views:
+            rf = self._draw(v, 0)
+            a = self._new()
+            rf.read_into(a, components=4, dtype=self.gl_dtype)
+            out.append(a)
+        return out
+
+    def _read_deferred(self, rf, a):
+        w, h = self.size
+        self.glBind(_GL_READ_FRAMEBUFFER, rf.glo)
+        self.glReadBuffer(0x8CE0)
+        self.glReadPixels(0, 0, w, h, 0x1908, 0x1401 if self.gl_dtype == "f1" else 0x1406, a.ctypes.data)
+        self.glBind(_GL_READ_FRAMEBUFFER, self.ctx.fbo.glo)
+
+    def pipelined(self, views):
+        n, out, pending = len(self.ring), [], []
+        for i, v in enumerate(views):
+            rf = self._draw(v, i % n)
+            self.glFlush()
+            pending.append(rf)
+            if len(pending) == n:
+                a = self._new()
+                self._read_deferred(pending.pop(0), a)
+                out.append(a)
+        for rf in pending:
+            a = self._new()
+            self._read_deferred(rf, a)
+            out.append(a)
+        return out
+
+    def draw_only(self, views):
+        for v in views:
+            self._draw(v, 0)
+            self.glFlush()
+        self.ctx.finish()
+
+    def release(self):
+        for o in self._objects:
+            o.release()
+
+
+def run(args):
+    size = args.size
+    sc = SCENES["sphere"]
+    mesh = sc.make_mesh(SPHERE_LEVEL)
+    e = sc.effect("phong")
+    cams = [sl.Camera(eye=tuple(eye), fov_y=40.0, near=0.5, far=20.0) for eye in orbit_eyes(args.frames)]
+    views = [c.view for c in cams]
+    results = {"frames": args.frames, "reps": args.reps, "size": list(size), "samples": args.samples,
+               "dtype": args.dtype, "in_flight": args.in_flight, "triangles": int(mesh.n_triangles),
+               "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS")}
+    with sl.Renderer(size, samples=args.samples, dtype=args.dtype) as r:
+        results["machine"] = machine_info(r)
+        raw = sc.raw(r.ctx, size, mesh, samples=args.samples, dtype=args.dtype, clear_color=CLEAR)
+        rawl = RawLoops(r.ctx, raw, size, args.samples, args.dtype, args.in_flight, sc.dir_light["direction"])
+        try:
+            # every streamed frame equals render()'s, exactly, before anything is timed
+            want = [r.render(mesh, e, camera=c, clear_color=CLEAR).rgba.copy() for c in cams]
+            for mode in ("deferred", "pbo"):
+                got = [f.rgba for f in r.render_stream(cams, mesh, e, clear_color=CLEAR, in_flight=args.in_flight,
+                                                       readback=mode)]
+                same = len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
+                if not same:
+                    raise SystemExit(f"render_stream(readback={mode!r}) frames differ from render()'s")
+            raw_img = rawl.sync(views[:1])[0][::-1]          # raw draws bottom-up
+            rp = rawl.pipelined(views)
+            if not all(np.array_equal(a, b) for a, b in zip(rp, rawl.sync(views))):
+                raise SystemExit("raw pipelined frames differ from raw sync frames")
+            results["max diff raw vs shadelab"] = float(np.abs(raw_img.astype(np.float64) - want[0]).max())
+            results["frames identical to render()"] = True
+
+            def loop_render(cs=cams):
+                for c in cs:
+                    r.render(mesh, e, camera=c, clear_color=CLEAR)
+
+            def loop_stream(mode):
+                def fn(cs=cams):
+                    for _ in r.render_stream(cs, mesh, e, clear_color=CLEAR, in_flight=args.in_flight, readback=mode):
+                        pass
+                return fn
+
+            loops = {
+                "raw sync": lambda: rawl.sync(views),
+                "render() loop": loop_render,
+                "render_stream (deferred)": loop_stream("deferred"),
+                "render_stream (pbo)": loop_stream("pbo"),
+                "raw pipelined": lambda: rawl.pipelined(views),
+                "raw draw only": lambda: rawl.draw_only(views),
+            }
+            times = interleave(loops, frames=args.reps, warmup=1)
+        finally:
+            rawl.release()
+            raw.release()
+    fps = {k: args.frames / (float(np.median(v)) / 1e3) for k, v in times.items()}
+    base = fps["raw sync"]
+    results["loop_ms"] = times
+    results["fps"] = fps
+    results["ratio_to_raw_sync"] = {k: v / base for k, v in fps.items()}
+    results["ratio_to_render_loop"] = {k: v / fps["render() loop"] for k, v in fps.items()}
+    return results
+
+
+def print_table(res):
+    m = res["machine"]
+    w, h = res["size"]
+    print(f"{res['frames']}-frame orbit, {res['triangles']} triangles, {w}x{h}, samples {res['samples']}, "
+          f"{res['dtype']}, in_flight {res['in_flight']}, LP_NUM_THREADS={res['LP_NUM_THREADS'] or 'unset'}; "
+          f"{m.get('cpu', '?')}, {m.get('cores', '?')} cores, {m.get('gl_renderer', '?')}; "
+          f"medians of {res['reps']} interleaved loops; load average {os.getloadavg()[0]:.1f}")
+    print("| loop | fps | vs raw sync | vs render() loop |")
+    print("|---|---:|---:|---:|")
+    for k, v in res["fps"].items():
+        print(f"| {k} | {v:.1f} | {res['ratio_to_raw_sync'][k]:.2f}x | {res['ratio_to_render_loop'][k]:.2f}x |")
+    print(f"every render_stream frame identical to render(): {res['frames identical to render()']}; "
+          f"raw vs shadelab max difference {res['max diff raw vs shadelab']:.0f} (uint8 steps)")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=int, default=100)
+    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--size", type=_parse_size, default=(512, 512))
+    ap.add_argument("--samples", type=int, default=0)
+    ap.add_argument("--dtype", default="u1", choices=("u1", "f2", "f4"))
+    ap.add_argument("--in-flight", type=int, default=3)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--quick", action="store_true", help="20 frames, 2 repetitions, 128x128 (a smoke run)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.frames, args.reps, args.size = 20, 2, (128, 128)
+    t0 = time.perf_counter()
+    res = run(args)
+    res["seconds"] = time.perf_counter() - t0
+    print_table(res)
+    if args.json:
+        write_json(res, args.json)
+    return res
+
+
+if __name__ == "__main__":
+    main()
