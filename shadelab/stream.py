@@ -44,6 +44,7 @@ a shared effect in the loop body after a frame comes back.
 from __future__ import annotations
 
 import difflib
+import threading
 from collections import deque
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -220,6 +221,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         return ring[k]
 
     def submit(i: int, kw: dict[str, Any]) -> None:
+        renderer._alive()       # released, or resumed on another thread: before any GL call
         slot = slot_for(i)
         tgt = slot.target
         # render(target=tgt, read=False), by its own steps: the plan (every check, no GL), the draws,
@@ -262,6 +264,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
     def collect(p: _Pending) -> Frame:
         from .renderer import _linear_depth
 
+        renderer._alive()
         context.ensure_current()
         slot = p.slot
         rgba = np.empty((h, w, 4), dtype=out_dtype)
@@ -305,6 +308,9 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
             raise failure
     finally:
         pending.clear()
-        for s in ring:
-            s.release(context)
+        if threading.get_ident() == renderer._thread:
+            for s in ring:
+                s.release(context)
+        # else (closed on another thread): the GL context is not current here; the dropped objects
+        # are queued by moderngl (gc_mode="context_gc") and freed by the renderer's next frame
         ring.clear()
