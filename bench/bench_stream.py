@@ -93,6 +93,7 @@ class RawLoops:
                 self._objects += [f, c, d]
             self.ring.append((f, rf))
         self.depth_test = moderngl.DEPTH_TEST
+        self.read_ms = {"sync": [], "pipelined": []}     # wall time of each readback call
 
     def _draw(self, view, k):
         ctx, raw = self.ctx, self.raw
@@ -117,7 +118,9 @@ class RawLoops:
         for v in views:
             rf = self._draw(v, 0)
             a = self._new()
+            t0 = time.perf_counter()
             rf.read_into(a, components=4, dtype=self.gl_dtype)
+            self.read_ms["sync"].append((time.perf_counter() - t0) * 1e3)
             out.append(a)
         return out
 
@@ -136,7 +139,9 @@ class RawLoops:
             pending.append(rf)
             if len(pending) == n:
                 a = self._new()
+                t0 = time.perf_counter()
                 self._read_deferred(pending.pop(0), a)
+                self.read_ms["pipelined"].append((time.perf_counter() - t0) * 1e3)
                 out.append(a)
         for rf in pending:
             a = self._new()
@@ -203,7 +208,11 @@ def run(args):
                 "raw pipelined": lambda: rawl.pipelined(views),
                 "raw draw only": lambda: rawl.draw_only(views),
             }
+            for v in rawl.read_ms.values():
+                v.clear()
             times = interleave(loops, frames=args.reps, warmup=1)
+            # a read that waits for the rasteriser takes far longer than the copy itself
+            results["raw read call ms (median)"] = {k: float(np.median(v)) for k, v in rawl.read_ms.items()}
         finally:
             rawl.release()
             raw.release()
@@ -227,6 +236,9 @@ def print_table(res):
     print("|---|---:|---:|---:|")
     for k, v in res["fps"].items():
         print(f"| {k} | {v:.1f} | {res['ratio_to_raw_sync'][k]:.2f}x | {res['ratio_to_render_loop'][k]:.2f}x |")
+    rc = res["raw read call ms (median)"]
+    print(f"raw readback call, median wall time: sync loop (waits for the frame) {rc['sync']:.3f} ms, "
+          f"pipelined loop {rc['pipelined']:.3f} ms")
     print(f"every render_stream frame identical to render(): {res['frames identical to render()']}; "
           f"raw vs shadelab max difference {res['max diff raw vs shadelab']:.0f} (uint8 steps)")
 
