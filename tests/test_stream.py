@@ -295,3 +295,23 @@ def test_a_stream_on_a_released_renderer_or_other_thread_refuses(gl_context):
     r.release()
     with pytest.raises(sl.ShadelabError, match="already released"):
         r.render_stream(orbit(3), sl.plane(), sl.BasicEffect())
+
+
+# ----------------------------------------------------------------------------- the benchmark runs
+def test_bench_stream_runs_and_checks_frames_first(tmp_path, capsys):
+    # a smoke run of bench/bench_stream.py (no timing asserted): it checks every streamed frame
+    # against render() before timing anything and reports every contender
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "bench" / "bench_stream.py"
+    spec = importlib.util.spec_from_file_location("bench_stream", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "stream.json"
+    res = mod.main(["--frames", "5", "--reps", "1", "--size", "24x16", "--json", str(out)])
+    assert res["frames identical to render()"] is True
+    assert set(res["fps"]) == {"raw sync", "render() loop", "render_stream (deferred)", "render_stream (pbo)",
+                               "raw pipelined", "raw draw only"}
+    assert all(v > 0 for v in res["fps"].values()) and res["ratio_to_raw_sync"]["raw sync"] == 1.0
+    assert out.exists() and "| render_stream (deferred) |" in capsys.readouterr().out
