@@ -2,7 +2,7 @@
 and against raw moderngl's synchronous loop, on the same context.
 
     python bench/bench_stream.py [--frames 100] [--reps 7] [--size 512x512] [--samples 0] [--dtype u1]
-                                 [--in-flight 3] [--json out.json] [--quick]
+                                 [--in-flight 3] [--json out.json] [--quick] [--phases]
 
 The scene is bench_core's batch scene: the ~20k-triangle lit sphere of
 ``shadelab.bench.SCENES["sphere"]`` (per-pixel, one directional light) with
@@ -25,6 +25,17 @@ median frames per second and the ratio to raw moderngl's synchronous loop:
   the way;
 * ``raw draw only``: the raw frames with no readback, ``glFlush`` per frame and
   one ``ctx.finish()`` per loop: the ceiling any overlap can reach.
+
+``--phases`` instead measures where a frame's CPU time goes, in a child
+process with ``LP_NUM_THREADS=0`` (llvmpipe then rasterises on the calling
+thread, at the flush) and with ``time.thread_time`` (CPU time, so other load
+on the machine inflates it far less than wall time): Python + GL calls +
+vertex work and binning (``render(read=False)``), rasterisation
+(``glFlush`` + ``glFinish``), resolve + readback copy.  From those it prints
+the frame rates a quiet machine with ``--cores`` cores allows: the synchronous
+loop (binning, then rasterisation spread over the cores, then the copy) and
+the best overlap (the main thread's share or all the work spread over the
+cores, whichever is longer).
 
 Before timing, every frame of each ``render_stream`` mode is checked to be
 identical to ``render()``'s (exact array equality) and the raw image is
@@ -225,6 +236,54 @@ def run(args):
     return results
 
 
+def phases(args):
+    """CPU ms per phase of a render() frame with LP_NUM_THREADS=0 (run in a child process)."""
+    import subprocess
+
+    if os.environ.get("LP_NUM_THREADS") != "0":
+        env = dict(os.environ, LP_NUM_THREADS="0")
+        cmd = [sys.executable, __file__, "--phases", "--frames", str(args.frames), "--size", f"{args.size[0]}x{args.size[1]}",
+               "--samples", str(args.samples), "--dtype", args.dtype, "--cores", str(args.cores)]
+        return subprocess.run(cmd, env=env, check=True).returncode
+    sc = SCENES["sphere"]
+    mesh, e = sc.make_mesh(SPHERE_LEVEL), sc.effect("phong")
+    cams = [sl.Camera(eye=tuple(eye), fov_y=40.0, near=0.5, far=20.0) for eye in orbit_eyes(args.frames)]
+    from shadelab._gl import gl_functions
+
+    names = ("Python + GL calls + binning", "rasterise (flush + finish)", "resolve + readback copy")
+    ms = {k: [] for k in names}
+    tt = time.thread_time
+    with sl.Renderer(args.size, samples=args.samples, dtype=args.dtype) as r:
+        gl = gl_functions(r.ctx)
+        out = np.empty((args.size[1], args.size[0], 4), r.target.out_dtype)
+        for rep in range(2):
+            for c in cams:
+                t0 = tt()
+                r.render(mesh, e, camera=c, clear_color=CLEAR, read=False)
+                t1 = tt()
+                gl.glFlush()
+                r.ctx.finish()
+                t2 = tt()
+                r.target.read_into(out)
+                t3 = tt()
+                if rep:
+                    for k, v in zip(names, (t1 - t0, t2 - t1, t3 - t2)):
+                        ms[k].append(v * 1e3)
+    med = {k: float(np.median(v)) for k, v in ms.items()}
+    b, ra, c = med[names[0]], med[names[1]], med[names[2]]
+    n = args.cores
+    sync = b + ra / n + c
+    best = max(b + c, (b + ra + c) / n)
+    w, h = args.size
+    print(f"CPU time per frame with LP_NUM_THREADS=0 (median of {args.frames}, thread_time), {w}x{h}, "
+          f"samples {args.samples}, {args.dtype}, load average {os.getloadavg()[0]:.1f}:")
+    for k, v in med.items():
+        print(f"  {k:30s} {v:7.3f} ms")
+    print(f"on a quiet {n}-core machine with {n} raster threads: synchronous loop ~{1e3 / sync:.0f} fps, "
+          f"best overlap ~{1e3 / best:.0f} fps = {sync / best:.2f}x the synchronous loop")
+    return 0
+
+
 def print_table(res):
     m = res["machine"]
     w, h = res["size"]
@@ -253,7 +312,11 @@ def main(argv=None):
     ap.add_argument("--in-flight", type=int, default=3)
     ap.add_argument("--json", default=None)
     ap.add_argument("--quick", action="store_true", help="20 frames, 2 repetitions, 128x128 (a smoke run)")
+    ap.add_argument("--phases", action="store_true", help="CPU time per phase (LP_NUM_THREADS=0) and the ceiling")
+    ap.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores of the machine --phases predicts")
     args = ap.parse_args(argv)
+    if args.phases:
+        return phases(args)
     if args.quick:
         args.frames, args.reps, args.size = 20, 2, (128, 128)
     t0 = time.perf_counter()
