@@ -55,7 +55,7 @@ import numpy as np
 from .camera import Camera
 from .errors import InvalidArgumentError, ShadelabError
 from .frame import Frame
-from .plan import GL, _check_pairs, pair_draws
+from .plan import GL, _check_pairs, encode_clear, pair_draws
 from .target import RenderTarget
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -185,7 +185,7 @@ def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, e
         raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
     defaults = {"mesh": mesh, "effect": effect, "camera": camera, "clear_color": clear_color,
                 "with_depth": _check_flag("with_depth", with_depth)}
-    renderer._clear_rgba(clear_color)   # a bad default colour fails here, not at the first frame
+    encode_clear(clear_color)   # a bad default colour fails here, not at the first frame
     normaliser = _Jobs(renderer, defaults)
     if isinstance(jobs, Sequence):
         # a list is checked whole before anything is drawn (a generator job by job, as it is pulled)

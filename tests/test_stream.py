@@ -37,10 +37,22 @@ def assert_same_frame(got: sl.Frame, want: sl.Frame, depth: bool = False) -> Non
         np.testing.assert_array_equal(got.linear_depth, want.linear_depth)
 
 
+def _name_bound(context):
+    """Above every GL name in use: Mesa hands out new names above the largest one so far, per kind,
+    so one fresh object of each kind the stream makes bounds them (the session context has made many)."""
+    ctx = context.ctx
+    probes = [ctx.buffer(reserve=4), ctx.texture((1, 1), 4), ctx.renderbuffer((1, 1))]
+    probes.append(ctx.framebuffer([probes[1]]))
+    top = max(p.glo for p in probes)
+    for p in reversed(probes):
+        p.release()
+    return max(top + 64, 4096)       # and at least what the soak test counts
+
+
 def gl_objects(context):
     gc.collect()
     context.gc()
-    return len(context.ctx._objects), live_gl_names(context, upto=1024)
+    return len(context.ctx._objects), live_gl_names(context, upto=_name_bound(context))
 
 
 # ----------------------------------------------------------------------------- same frames as render()
@@ -258,7 +270,7 @@ def test_early_termination_releases_everything(make_renderer, gl_context, mode, 
     names_mid = None
     for i, f in enumerate(r.render_stream(cams, mesh, e, with_depth=True, readback=mode)):
         if i == 0:
-            names_mid = live_gl_names(gl_context, upto=1024)
+            names_mid = live_gl_names(gl_context, upto=_name_bound(gl_context))
         if i == 2:
             break                                                   # the for loop closes the generator
     assert sum(names_mid.values()) > sum(base[1].values())          # the ring was really there (and counted)
