@@ -208,6 +208,8 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
                                                proto.depth_dtype)
     w, h = size
     out_dtype = proto.out_dtype
+    read_gl_dtype = proto.format.readback_gl_dtype           # "f1" (bytes) or "f4" (floats), as read_into
+    read_gl_type = {"f1": _GL_UNSIGNED_BYTE, "f4": _GL_FLOAT}[read_gl_dtype]
     gl = gl_functions(ctx)
     ring: list[_Slot] = []
     pending: deque[_Pending] = deque()
@@ -236,7 +238,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
             # queued behind the draw on a GPU; read back (mapped) when this frame is yielded
             if slot.color_pbo is None:
                 slot.color_pbo = ctx.buffer(reserve=w * h * 4 * out_dtype.itemsize)
-            tgt.resolve_fbo.read_into(slot.color_pbo, components=4, dtype="f1" if dtype == "u1" else "f4")
+            tgt.resolve_fbo.read_into(slot.color_pbo, components=4, dtype=read_gl_dtype)
             if kw["with_depth"]:
                 if slot.depth_pbo is None:
                     slot.depth_pbo = ctx.buffer(reserve=w * h * 4)
@@ -255,8 +257,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
                 gl.glReadPixels(0, 0, w, h, _GL_DEPTH_COMPONENT, _GL_FLOAT, out.ctypes.data)
             else:
                 gl.glClampColor(_GL_CLAMP_READ_COLOR, _GL_FIXED_ONLY)   # as moderngl's read(clamp=False)
-                gl.glReadPixels(0, 0, w, h, _GL_RGBA, _GL_UNSIGNED_BYTE if dtype == "u1" else _GL_FLOAT,
-                                out.ctypes.data)
+                gl.glReadPixels(0, 0, w, h, _GL_RGBA, read_gl_type, out.ctypes.data)
         finally:
             bound = ctx.fbo
             gl.glBindFramebuffer(_GL_READ_FRAMEBUFFER, bound.glo if bound is not None else 0)
