@@ -34,7 +34,8 @@ Foreign contexts
 ----------------
 A Renderer leaves the thread's foreign EGL context as it found it: when a
 context that shadelab did not make was current on entry to ``Renderer()``,
-``render()``, ``resize()``, ``forget()``, ``release()`` or the freeing of a
+``render()``, ``resize()``, ``forget()``, ``release()``, a frame of
+``render_stream()`` or the freeing of a
 dropped mesh or texture, shadelab makes that context (its display, draw and
 read surfaces) current again on the way out, so the user's own GL code keeps
 drawing into its own context.  A foreign *OSMesa* context is detected (when

@@ -53,6 +53,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .camera import Camera
+from .context import keeps_foreign_context
 from .errors import InvalidArgumentError, ShadelabError
 from .frame import Frame
 from .plan import GL, _check_pairs, encode_clear, pair_draws
@@ -87,6 +88,7 @@ class _Slot:
     color_pbo: Any = None
     depth_pbo: Any = None
 
+    @keeps_foreign_context  # (docs/HARD_CASES.md: other GL code in the same thread)
     def release(self, context: Any) -> None:
         if not context.released:
             context.ensure_current()
@@ -222,6 +224,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
                                            depth_dtype=depth_dtype, srgb=srgb)))
         return ring[k]
 
+    @keeps_foreign_context  # the user's code runs between frames: leave its context current
     def submit(i: int, kw: dict[str, Any]) -> None:
         renderer._alive()       # released, or resumed on another thread: before any GL call
         slot = slot_for(i)
@@ -262,6 +265,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
             bound = ctx.fbo
             gl.glBindFramebuffer(_GL_READ_FRAMEBUFFER, bound.glo if bound is not None else 0)
 
+    @keeps_foreign_context
     def collect(p: _Pending) -> Frame:
         from .renderer import _linear_depth
 

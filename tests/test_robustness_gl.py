@@ -160,6 +160,22 @@ def test_a_dropped_mesh_freed_while_a_foreign_context_is_current(foreign):
         assert_lit(draw(r), reference)
 
 
+def test_render_stream_leaves_the_foreign_context_current_at_every_frame(foreign):
+    with sl.Renderer(SIZE, backend="egl") as r:
+        reference = draw(r)
+        f = foreign()
+        cameras = [CAMERA] * 5
+        stream = r.render_stream(cameras, sl.uv_sphere(), lit_effect())
+        for frame in stream:  # user code runs between frames: its context must be the current one
+            f.assert_current_and_intact()
+            assert_lit(frame.rgba, reference)
+        f.assert_current_and_intact()
+        stream = r.render_stream(cameras, sl.uv_sphere(), lit_effect())
+        assert_lit(next(stream).rgba, reference)
+        stream.close()  # the ring's targets are released in shadelab's context
+        f.assert_current_and_intact()
+
+
 def test_ensure_current_rebinds_after_a_foreign_context():
     context = sl.create_context("egl")
     try:
