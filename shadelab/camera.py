@@ -36,13 +36,21 @@ DEPTH_RATIO_WARN = 1e4
 _finite = finite_float  # the input rule (shadelab/_validate.py): a string is never a number
 
 
-def _vec3(name: str, value: ArrayLike) -> NDArray[np.float64]:
+def _vec3(name: str, value: ArrayLike) -> tuple[float, float, float]:
+    """Three finite floats; a tuple or list of three plain numbers is checked without numpy (per frame)."""
+    if (type(value) is tuple or type(value) is list) and len(value) == 3:
+        x, y, z = value
+        if (type(x) is float or type(x) is int) and (type(y) is float or type(y) is int) \
+                and (type(z) is float or type(z) is int):
+            x, y, z = float(x), float(y), float(z)
+            if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+                return (x, y, z)
     a = number_array(name, value, "3 numbers")
     if a.shape != (3,):
         raise InvalidArgumentError(f"{name}: expected 3 components, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise InvalidArgumentError(f"{name}: expected finite values, got {a.tolist()}")
-    return a
+    return (float(a[0]), float(a[1]), float(a[2]))
 
 
 def as_matrix(name: str, value: ArrayLike) -> NDArray[np.float64]:
@@ -52,7 +60,7 @@ def as_matrix(name: str, value: ArrayLike) -> NDArray[np.float64]:
         a = a.reshape(4, 4)
     if a.shape != (4, 4):
         raise InvalidArgumentError(f"{name}: expected a 4x4 matrix, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise InvalidArgumentError(f"{name}: expected finite values, got {int(np.sum(~np.isfinite(a)))} non-finite")
     return a
 
@@ -71,14 +79,14 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) 
     fx, fy, fz = t[0] - e[0], t[1] - e[1], t[2] - e[2]
     fn = math.sqrt(fx * fx + fy * fy + fz * fz)
     if fn == 0.0:
-        raise InvalidArgumentError(f"target: must differ from eye, both are {e.tolist()}")
+        raise InvalidArgumentError(f"target: must differ from eye, both are {list(e)}")
     fx, fy, fz = fx / fn, fy / fn, fz / fn
     sx, sy, sz = fy * u[2] - fz * u[1], fz * u[0] - fx * u[2], fx * u[1] - fy * u[0]   # f x up
     sn = math.sqrt(sx * sx + sy * sy + sz * sz)
     un = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
     if sn <= 1e-12 * max(un, 1e-300):
         raise InvalidArgumentError(
-            f"up: must not be parallel to the view direction {show([fx * fn, fy * fn, fz * fn])}, got {u.tolist()}")
+            f"up: must not be parallel to the view direction {show([fx * fn, fy * fn, fz * fn])}, got {list(u)}")
     sx, sy, sz = sx / sn, sy / sn, sz / sn
     ux, uy, uz = sy * fz - sz * fy, sz * fx - sx * fz, sx * fy - sy * fx                # s x f
     # row-vector view matrix: columns are the camera axes (s, u, -f); last row the translation
@@ -104,6 +112,12 @@ def perspective(fov_y: float, aspect: float, near: float, far: float, *, reverse
         ``fov_y`` outside (0, 180), ``aspect <= 0``, ``near <= 0``, ``far <= near``
         or any non-finite value.
     """
+    numeric = (type(fov_y) in _NUMBER_TYPES and type(aspect) in _NUMBER_TYPES and type(near) in _NUMBER_TYPES
+               and type(far) in _NUMBER_TYPES and type(reversed_z) is bool)
+    key = (fov_y, aspect, near, far, reversed_z)
+    hit = _PERSPECTIVES.get(key) if numeric else None
+    if hit is not None:
+        return hit.copy()
     fov = _finite("fov_y", fov_y)
     asp = _finite("aspect", aspect)
     n = _finite("near", near)
@@ -116,6 +130,21 @@ def perspective(fov_y: float, aspect: float, near: float, far: float, *, reverse
         raise InvalidArgumentError(f"near: expected > 0, got {n}")
     if f <= n:
         raise InvalidArgumentError(f"far: expected > near ({n}), got {f}")
+    m = _perspective(fov, asp, n, f, bool(reversed_z))
+    if numeric:
+        if len(_PERSPECTIVES) >= 64:
+            _PERSPECTIVES.clear()
+        _PERSPECTIVES[key] = m.copy()
+    return m
+
+
+#: perspective() results by their (numeric) arguments: a camera that moves keeps its projection,
+#: and pyrr's construction costs more than a lookup
+_PERSPECTIVES: dict[tuple, NDArray[np.float64]] = {}
+_NUMBER_TYPES = (int, float, np.float64, np.float32, np.int64)
+
+
+def _perspective(fov: float, asp: float, n: float, f: float, reversed_z: bool) -> NDArray[np.float64]:
     if not reversed_z:
         return np.asarray(matrix44.create_perspective_projection(fov, asp, n, f, dtype=np.float64), dtype=np.float64)
     t = 1.0 / math.tan(math.radians(fov) / 2.0)
@@ -162,13 +191,15 @@ class Camera(StrictAttributes):
     ortho_height: float | None = None
     reversed_z: bool = False
     _warned: bool = field(default=False, repr=False, compare=False)
+    _view: tuple | None = field(default=None, init=False, repr=False, compare=False)  # (eye, target, up), matrix
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> None:
         """Check every field; raises :class:`InvalidArgumentError` naming the bad one."""
-        look_at(self.eye, self.target, self.up)
+        self._view = None
+        self.view  # noqa: B018 - look_at checks eye, target and up (and keeps the matrix)
         flag("reversed_z", self.reversed_z)
         if self.aspect is not None:
             _finite("aspect", self.aspect)
@@ -183,7 +214,15 @@ class Camera(StrictAttributes):
 
     @property
     def view(self) -> NDArray[np.float64]:
-        return look_at(self.eye, self.target, self.up)
+        """``look_at(eye, target, up)``, kept while those three stay the same (tuples compared by value)."""
+        key = (self.eye, self.target, self.up)
+        cached = self._view
+        if cached is not None and type(self.eye) is tuple and type(self.target) is tuple and type(self.up) is tuple \
+                and cached[0] == key:
+            return cached[1].copy()
+        m = look_at(*key)
+        self._view = (key, m.copy())
+        return m
 
     def projection_for(self, aspect: float) -> NDArray[np.float64]:
         """Projection matrix for a target of the given aspect (width / height)."""

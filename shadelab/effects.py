@@ -128,6 +128,36 @@ def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
     return as_matrix(name, m)
 
 
+_ALL = EffectDirtyFlags.ALL.value
+_WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
+_PROJECTION = EffectDirtyFlags.PROJECTION.value
+_LIGHTS = EffectDirtyFlags.LIGHTS.value
+
+
+def _det3(a: NDArray[np.float64]) -> float:
+    """The determinant of a 3x3 (cofactor expansion in Python floats: only its sign and its size
+    against the matrix's scale are used, and numpy's LU costs ~10x more on a 3x3)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+
+
+@dataclass(eq=False)
+class _StaticDraw:
+    """What :meth:`BasicEffect.prepare` keeps between frames whose only change is the matrices."""
+
+    key: tuple                 # BasicEffect._static_key
+    defines: dict[str, int]
+    lights: tuple              # the active (directional, point, spot) lights
+    lit: bool
+    uniforms: dict[str, bytes]  # material, fog, texture unit, light colours
+    textures: tuple
+    state: tuple               # the upload state without the matrix counter
+    program_key: ProgramKey
+    attributes: tuple[str, ...]
+    flat: bool
+    limit_ok: int | None = None  # the uniform limit check_uniform_limits last passed for this state
+
+
 class Effect:
     """Base class: an effect names its shader files and derives defines and uniforms."""
 
@@ -191,9 +221,10 @@ class BasicEffect(StrictAttributes, Effect):
     spot_lights: list[SpotLight]
 
     def __init__(self, **kwargs: Any) -> None:
-        self._dirty = EffectDirtyFlags.ALL
+        self._dirty = _ALL  # EffectDirtyFlags bits as an int (Flag arithmetic costs per frame)
         self._token = object()  # identity of this effect in program upload state
-        self._version = 0
+        self._version = 0         # every change but the matrices'
+        self._matrix_version = 0  # world, view, projection (and a frame's view / projection)
         self._world = _IDENTITY.copy()
         self._view = _IDENTITY.copy()
         self._projection = _IDENTITY.copy()
@@ -238,13 +269,22 @@ class BasicEffect(StrictAttributes, Effect):
         same = np.array_equal(old, value) if isinstance(old, np.ndarray) else old == value
         if not same:
             object.__setattr__(self, attr, value)
-            self._dirty |= bit
+            self._dirty |= bit.value
             self._version += 1
+
+    def _set_matrix(self, attr: str, value: NDArray[np.float64], bits: int) -> None:
+        """A matrix property: its change moves only the matrix state (the variant and the other
+        uniforms stay as prepared); ``bits``: EffectDirtyFlags values."""
+        old = getattr(self, attr)
+        if not bool((old == value).all()):
+            object.__setattr__(self, attr, value)
+            self._dirty |= bits
+            self._matrix_version += 1
 
     @property
     def dirty(self) -> EffectDirtyFlags:
         """Bits raised since the last :meth:`prepare` (for tests and curious users)."""
-        return self._dirty
+        return EffectDirtyFlags(self._dirty)
 
     # -- matrices ------------------------------------------------------------
     @property
@@ -253,7 +293,7 @@ class BasicEffect(StrictAttributes, Effect):
 
     @world.setter
     def world(self, m: Any) -> None:
-        self._set("_world", as_matrix("world", m), EffectDirtyFlags.WORLD_VIEW)
+        self._set_matrix("_world", as_matrix("world", m), _WORLD_VIEW)
 
     @property
     def view(self) -> NDArray[np.float64]:
@@ -261,7 +301,7 @@ class BasicEffect(StrictAttributes, Effect):
 
     @view.setter
     def view(self, m: Any) -> None:
-        self._set("_view", as_matrix("view", m), EffectDirtyFlags.WORLD_VIEW | EffectDirtyFlags.LIGHTS)
+        self._set_matrix("_view", as_matrix("view", m), _WORLD_VIEW | _LIGHTS)
 
     @property
     def projection(self) -> NDArray[np.float64]:
@@ -269,7 +309,7 @@ class BasicEffect(StrictAttributes, Effect):
 
     @projection.setter
     def projection(self, m: Any) -> None:
-        self._set("_projection", as_matrix("projection", m), EffectDirtyFlags.PROJECTION)
+        self._set_matrix("_projection", as_matrix("projection", m), _PROJECTION)
 
     def copy(self) -> "BasicEffect":
         """An independent copy (materials and lights copied, the texture shared) with fresh upload state."""
@@ -278,7 +318,7 @@ class BasicEffect(StrictAttributes, Effect):
         tex = self._texture
         dup = _copy.deepcopy(self, {} if tex is None else {id(tex): tex})
         dup._token = object()  # a new identity: programs must not take it for this effect
-        dup._cache, dup._last_state, dup._dirty = {}, None, EffectDirtyFlags.ALL
+        dup._cache, dup._last_state, dup._dirty = {}, None, _ALL
         return dup
 
     @property
@@ -456,14 +496,20 @@ class BasicEffect(StrictAttributes, Effect):
 
     def check_uniform_limits(self, max_vertex_components: int, max_fragment_components: int) -> None:
         """Raise :class:`LimitExceededError` if the active lights exceed the GL uniform limits."""
+        limit = min(max_vertex_components, max_fragment_components)
+        static = self._cache.get("static")
+        if static is not None and static.key[0] == self._version and static.limit_ok == limit \
+                and static.key == self._static_key(static.key[-2], static.key[-1]):
+            return
         d, p, s = self.active_lights()
         need = 64 + (16 if self._lighting_enabled and self._two_sided else 0) + sum(n * _UNIFORM_COMPONENTS_PER_LIGHT[k] for k, n in (("dir", len(d)), ("point", len(p)), ("spot", len(s))))
-        limit = min(max_vertex_components, max_fragment_components)
         if need > limit:
             raise LimitExceededError(
                 f"lights: this variant needs ~{need} uniform components, the GL limit is {limit} "
                 "(GL_MAX_VERTEX/FRAGMENT_UNIFORM_COMPONENTS); use fewer lights"
             )
+        if static is not None and static.key == self._static_key(static.key[-2], static.key[-1]):
+            static.limit_ok = limit
 
     # -- uniforms ----------------------------------------------------------------
     def _frame_matrices(self, view: Any, projection: Any) -> None:
@@ -476,27 +522,27 @@ class BasicEffect(StrictAttributes, Effect):
         vb = v.tobytes()
         if vb != c.get("view_bytes"):
             c["view"], c["view_bytes"] = v, vb
-            self._dirty |= EffectDirtyFlags.WORLD_VIEW | EffectDirtyFlags.LIGHTS
-            self._version += 1
+            self._dirty |= _WORLD_VIEW | _LIGHTS
+            self._matrix_version += 1
         pb = p.tobytes()
         if pb != c.get("projection_in"):
             c["projection_matrix"], c["projection_in"] = p, pb
-            self._dirty |= EffectDirtyFlags.PROJECTION
-            self._version += 1
+            self._dirty |= _PROJECTION
+            self._matrix_version += 1
 
     def _derived(self) -> dict[str, Any]:
         c = self._cache
         dirty = self._dirty
-        if dirty & EffectDirtyFlags.WORLD_VIEW or "world_view" not in c:
+        if dirty & _WORLD_VIEW or "world_view" not in c:
             wv = self._world @ c["view"]
             c["world_view"] = wv
             c["world_view_bytes"] = as_f4(wv)
             c["normal_error"] = None
             c["normal_matrix"] = None
             a = wv[:3, :3]
-            det = float(np.linalg.det(a))
+            det = _det3(a)
             c["mirrored"] = bool(det < 0.0)
-            scale = float(np.max(np.abs(a))) ** 3
+            scale = float(abs(a).max()) ** 3
             if not math.isfinite(det) or scale == 0.0 or abs(det) <= 1e-12 * scale:
                 c["normal_bytes"] = None
                 c["normal_error"] = (
@@ -508,8 +554,8 @@ class BasicEffect(StrictAttributes, Effect):
                 c["normal_matrix"] = nm
                 # scale to a largest entry of 1: directions are unchanged and the
                 # shader's normalize never sees tiny or huge vectors
-                c["normal_bytes"] = as_f4(nm / np.max(np.abs(nm)))
-        if dirty & EffectDirtyFlags.PROJECTION or "projection" not in c:
+                c["normal_bytes"] = as_f4(nm / abs(nm).max())
+        if dirty & _PROJECTION or "projection" not in c:
             c["projection"] = as_f4(c["projection_matrix"])
         return c
 
@@ -557,26 +603,35 @@ class BasicEffect(StrictAttributes, Effect):
             u["back_material.alpha"] = as_f4([b.alpha])
 
     @staticmethod
-    def _light_uniforms(u: dict[str, bytes], state: LightingState) -> None:
+    def _light_colour_uniforms(u: dict[str, bytes], state: LightingState) -> None:
+        """The light uniforms that do not move with the view (colours, attenuation, cone)."""
         for i, l in enumerate(state.dir_lights):
             pre = f"dir_lights[{i}]."
-            u[pre + "direction"] = as_f4(l.direction)
             u[pre + "ambient_color"] = as_f4(l.ambient_color)
             u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
             u[pre + "specular_color"] = as_f4(l.specular_color)
         for prefix, lst in (("point_lights", state.point_lights), ("spot_lights", state.spot_lights)):
             for i, pl in enumerate(lst):
                 pre = f"{prefix}[{i}]."
-                u[pre + "position"] = as_f4(pl.position)
                 u[pre + "ambient_color"] = as_f4(pl.ambient_color)
                 u[pre + "diffuse_color"] = as_f4(pl.diffuse_color)
                 u[pre + "specular_color"] = as_f4(pl.specular_color)
                 u[pre + "attenuation"] = as_f4(pl.attenuation)
                 if isinstance(pl, ViewSpotLight):
-                    u[pre + "direction"] = as_f4(pl.direction)
                     u[pre + "cos_cutoff"] = as_f4([pl.cos_cutoff])
                     u[pre + "cos_inner"] = as_f4([pl.cos_inner])
                     u[pre + "exponent"] = as_f4([pl.exponent])
+
+    @staticmethod
+    def _light_view_uniforms(u: dict[str, bytes], state: LightingState) -> None:
+        """The light uniforms that move with the view: directions and positions in view space."""
+        for i, l in enumerate(state.dir_lights):
+            u[f"dir_lights[{i}].direction"] = as_f4(l.direction)
+        for prefix, lst in (("point_lights", state.point_lights), ("spot_lights", state.spot_lights)):
+            for i, pl in enumerate(lst):
+                u[f"{prefix}[{i}].position"] = as_f4(pl.position)
+                if isinstance(pl, ViewSpotLight):
+                    u[f"{prefix}[{i}].direction"] = as_f4(pl.direction)
 
     def _fog_uniforms(self, u: dict[str, bytes]) -> None:
         u["fog_color"] = as_f4(self._fog_color)
@@ -595,6 +650,47 @@ class BasicEffect(StrictAttributes, Effect):
             attrs.append("texcoord")
         return tuple(attrs)
 
+    def _static_key(self, target: TargetFormat, glsl_version: int) -> tuple:
+        """Everything but the matrices that the variant and its uniforms depend on: the effect's
+        change counter, the material and every light slot (objects and their counters), the target."""
+        lights = tuple((l, getattr(l, "version", None))
+                       for l in (*self.directional_lights, *self.point_lights, *self.spot_lights))
+        m, back = self._material, self._back_material
+        return (self._version, m, m.version, lights, back, None if back is None else back.version,
+                target, glsl_version)
+
+    def _static(self, target: TargetFormat, glsl_version: int) -> "_StaticDraw":
+        """The part of a draw that does not move with the matrices, rebuilt only when its key changes."""
+        key = self._static_key(target, glsl_version)
+        st = self._cache.get("static")
+        if st is not None and st.key == key:
+            return st
+        defines = self.defines(target)
+        d, p, s = self.active_lights()
+        lit = bool(defines["LIGHTING_ENABLED"])
+        u: dict[str, bytes] = {}
+        self._material_uniforms(u, lit, bool(defines["TWO_SIDED"]))
+        textures: tuple = ()
+        if defines["TEXTURE_ENABLED"]:
+            u["texture_sampler"] = np.int32(0).tobytes()
+            textures = ((0, self._texture),)
+        if lit:
+            # colours etc. through the same view-space records as the lights' positions (any view)
+            self._light_colour_uniforms(u, self._lighting(defines, _IDENTITY))
+        if defines["FOG_MODE"]:
+            self._fog_uniforms(u)
+        back = self._back_material
+        light_state = tuple((l, l.version) for l in (*d, *p, *s))
+        state = (self._token, self._version, self.material, self.material.version, light_state,
+                 defines["VERTEX_COLOR_ENABLED"], back, None if back is None else back.version)
+        old = self._cache.get("key")
+        pkey = old if (old is not None and self._cache.get("defines") == defines
+                       and old.glsl_version == glsl_version) else ProgramKey.make(self.shader_name, defines, glsl_version)
+        st = _StaticDraw(key, defines, (d, p, s), lit, u, textures, state, pkey, self._attributes(defines),
+                         bool(lit and defines["FLAT_SHADING"]))
+        self._cache.update(static=st, key=pkey, defines=defines)
+        return st
+
     def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330, *,
                 view: Any = None, projection: Any = None) -> PreparedDraw:
         """Validate the state, pick the variant and compute uniforms (no GL calls).
@@ -602,50 +698,37 @@ class BasicEffect(StrictAttributes, Effect):
         ``view`` / ``projection`` (float64 4x4, row-vector), when given, are used
         for this draw instead of the effect's own (a frame's camera:
         :func:`shadelab.plan.plan_frame`); the effect's properties are not changed.
+
+        Two parts, each rebuilt only when its inputs change: :meth:`_static` (the
+        variant, the material, fog and light-colour uniforms) and the matrices
+        (world-view, normal matrix, projection, the lights in view space).
         """
         self._frame_matrices(view, projection)
-        defines = self.defines(target)
-        d, p, s = self.active_lights()
-        lit = bool(defines["LIGHTING_ENABLED"])
-        # The state holds the objects themselves (not id()s, which are reused after
-        # an object dies) plus their change counters.
-        light_state = tuple((l, l.version) for l in (*d, *p, *s))
-        back = self._back_material
-        state = (self._token, self._version, self.material, self.material.version, light_state,
-                 defines["VERTEX_COLOR_ENABLED"], back, None if back is None else back.version)
-        if state == self._last_state and "prepared" in self._cache and self._cache.get("defines") == defines:
-            return self._cache["prepared"]
-
+        st = self._static(target, glsl_version)
+        state = (*st.state, self._matrix_version)
+        c = self._cache
+        prepared = c.get("prepared")
+        if prepared is not None and state == self._last_state:
+            return prepared
         c = self._derived()
+        lit = st.lit
         if lit and c["normal_bytes"] is None:
             raise InvalidArgumentError(c["normal_error"])
         u: dict[str, bytes] = {"world_view": c["world_view_bytes"], "projection": c["projection"]}
         if lit:
             u["world_view_normal"] = c["normal_bytes"]
-        self._material_uniforms(u, lit, bool(defines["TWO_SIDED"]))
-        textures: tuple = ()
-        if defines["TEXTURE_ENABLED"]:
-            u["texture_sampler"] = np.int32(0).tobytes()
-            textures = ((0, self._texture),)
+        u.update(st.uniforms)
         lighting = None
         if lit:
-            lighting = self._lighting(defines, c["view"])
-            self._light_uniforms(u, lighting)
-        if defines["FOG_MODE"]:
-            self._fog_uniforms(u)
-        attrs = self._attributes(defines)
-        key = self._cache.get("key")
-        if key is None or self._cache.get("defines") != defines or key.glsl_version != glsl_version:
-            key = ProgramKey.make(self.shader_name, defines, glsl_version)
-        flat = bool(lit and defines["FLAT_SHADING"])
-        prepared = PreparedDraw(key, attrs, u, flat, state, textures=textures, cull=self._cull,
-                                blend=self._blend, depth_sort=self._depth_sort,
+            lighting = self._lighting(st.defines, c["view"])
+            self._light_view_uniforms(u, lighting)
+        prepared = PreparedDraw(st.program_key, st.attributes, u, st.flat, state, textures=st.textures,
+                                cull=self._cull, blend=self._blend, depth_sort=self._depth_sort,
                                 mirrored=bool(c.get("mirrored", False)),
-                                world_view=c["world_view"], defines=defines, lighting=lighting,
+                                world_view=c["world_view"], defines=st.defines, lighting=lighting,
                                 normal_matrix=c["normal_matrix"] if lit else None)
-        self._cache.update(key=key, attributes=attrs, uniforms=u, flat=flat, defines=defines,
-                           prepared=prepared)
-        self._dirty = EffectDirtyFlags.NONE
+        c.update(attributes=st.attributes, uniforms=u, flat=st.flat, prepared=prepared)
+        self._dirty = 0
         self._last_state = state
         return prepared
 

@@ -244,7 +244,7 @@ _F = NDArray[np.float64]
 def view_direction(direction: Any, view: _F) -> _F:
     """A world direction in view space, unit length: ``normalize(d @ view[:3, :3])`` (float64)."""
     v = np.asarray(direction, dtype=np.float64) @ view[:3, :3]
-    n = np.linalg.norm(v)
+    n = math.sqrt(v.dot(v))   # what np.linalg.norm computes for a float64 vector, without its overhead
     return v / n if n > 0 else v
 
 

@@ -1,0 +1,84 @@
+"""Python per frame: the tiny frame, shadelab against raw moderngl on the same context.
+
+    PYTHONPATH=. .venv/bin/python bench/bench_tiny.py              # ~20 s: 2000 frames each, interleaved
+    PYTHONPATH=. .venv/bin/python bench/bench_tiny.py --frames 300 --profile   # + where shadelab's time goes
+
+A 32x32 frame of a 960-triangle sphere (``bench_minimal``'s scene: one white
+directional light, Blinn-Phong, back faces culled) with the world AND the camera
+moving every frame, so the per-frame Python work (look-at, perspective,
+world-view, normal matrix, view-space light, uniform writes) is most of the
+frame.  The contenders are ``bench_minimal``'s (the same images, checked within
+1/255 first): ``shadelab`` builds a ``Camera`` per frame and calls
+``Renderer.render(mesh, effect, camera=cam)``; ``raw`` is the hand-written
+moderngl program doing the same matrix work in numpy.  Frames are timed A B A
+B ..., medians reported, with the difference in microseconds (the issue's
+target: at most 60 us above raw).  Also reported, without GL: ``plan`` -- the
+Python of shadelab's frame up to the first GL call (``Renderer.plan``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_minimal as bm  # noqa: E402
+
+import shadelab as sl  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=2000, help="timed frames per contender (default 2000)")
+    ap.add_argument("--warmup", type=int, default=50)
+    ap.add_argument("--profile", action="store_true", help="also profile shadelab's frames (cProfile, top 25)")
+    args = ap.parse_args(argv)
+
+    r = sl.Renderer(bm.TINY["size"])
+    mesh = sl.uv_sphere(*bm.TINY["sphere"])
+    shade = bm.Shadelab(r, mesh, moving_camera=True)
+    raw = bm.HandWritten(r.ctx, r.size, mesh, moving_camera=True)
+    try:
+        check = bm.check_contenders({"shadelab": shade.frame, "raw": raw.frame}, "raw", interior=False,
+                                    label="tiny frame")["shadelab"]
+        w, h = r.size
+
+        def plan_only(i=[0]):  # noqa: B006 - a frame counter
+            i[0] += 1
+            shade.effect.world = bm.rotation_y(i[0] * bm.STEP)
+            cam = sl.Camera(eye=bm.tiny_eye(i[0]), fov_y=bm.FOV_Y, near=bm.NEAR, far=bm.FAR)
+            return r.plan(mesh, shade.effect, camera=cam, clear_color=bm.CLEAR)
+
+        times = bm.interleave({"shadelab": shade.frame, "raw": raw.frame, "plan": plan_only},
+                              frames=args.frames, warmup=args.warmup)
+        med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
+        print(f"machine:  {bm.machine_info(r).get('cpu', '?')}; {r.info.renderer}")
+        print(f"tiny frame {w}x{h}, {mesh.n_triangles} triangles, world and camera moving; "
+              f"{args.frames} frames each, interleaved; images within {check['max_diff']}/255")
+        print(f"  shadelab   {med['shadelab']:8.1f} us/frame (median)")
+        print(f"  raw        {med['raw']:8.1f} us/frame (median)")
+        print(f"  over raw   {med['shadelab'] - med['raw']:8.1f} us/frame   ratio {med['shadelab'] / med['raw']:.3f}")
+        print(f"  plan only  {med['plan']:8.1f} us/frame (shadelab's Python before the first GL call)")
+        if args.profile:
+            prof = cProfile.Profile()
+            t0 = time.perf_counter()
+            prof.enable()
+            for _ in range(args.frames):
+                shade.frame()
+            prof.disable()
+            print(f"\nprofiled {args.frames} frames in {time.perf_counter() - t0:.2f} s")
+            pstats.Stats(prof).sort_stats("tottime").print_stats(25)
+    finally:
+        raw.release()
+        r.release()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
