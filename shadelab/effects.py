@@ -25,8 +25,9 @@ Dirty flags (as XNA's EffectDirtyFlags)::
 from __future__ import annotations
 
 import enum
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -38,7 +39,7 @@ from .errors import InvalidArgumentError, LimitExceededError
 from .formats import U1, PixelFormat, pixel_format
 from .glsl import ProgramKey
 from .lights import (DirectionalLight, LightingState, Material, PointLight, SpotLight, ViewDirectionalLight,
-                     ViewPointLight, ViewSpotLight)
+                     ViewPointLight, ViewSpotLight, view_direction, view_position)
 from .texture import Texture
 
 __all__ = [
@@ -116,8 +117,17 @@ class PreparedDraw:
     mirrored: bool = False  # det(world @ view) < 0: the front faces wind clockwise on screen
     world_view: Any = None  # float64 4x4 (row-vector), for sorting blended draws by depth
     defines: dict | None = None  # the variant's switches (BasicEffect), for the reference
-    lighting: Any = None  # LightingState: the float64 view-space lights of a lit BasicEffect draw
+    _lighting: Any = field(default=None, repr=False)  # a LightingState, or a callable making it on first use
     normal_matrix: Any = None  # float64 inv(world_view[:3, :3]).T of a lit BasicEffect draw (unscaled)
+
+    @property
+    def lighting(self) -> Any:
+        """The float64 view-space lights (:class:`~shadelab.lights.LightingState`) of a lit
+        BasicEffect draw; None otherwise."""
+        lt = self._lighting
+        if callable(lt):
+            lt = self._lighting = lt()
+        return lt
 
 
 def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
@@ -132,6 +142,15 @@ _ALL = EffectDirtyFlags.ALL.value
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
 _LIGHTS = EffectDirtyFlags.LIGHTS.value
+
+
+def _light_vectors(lights: tuple, view: NDArray[np.float64]) -> tuple:
+    """The view-space vectors of the active (directional, point, spot) lights: directions, positions,
+    (position, direction) pairs -- :func:`~shadelab.lights.view_direction` / ``view_position``."""
+    d, p, s = lights
+    return (tuple(view_direction(l.direction, view) for l in d),
+            tuple(view_position(l.position, view) for l in p),
+            tuple((view_position(l.position, view), view_direction(l.direction, view)) for l in s))
 
 
 def _det3(a: NDArray[np.float64]) -> float:
@@ -571,12 +590,17 @@ class BasicEffect(StrictAttributes, Effect):
         return self._lighting(self.defines(target), self._view if view is None else as_matrix("view", view))
 
     def _lighting(self, defines: dict[str, int], view: Any) -> LightingState:
-        d, p, s = self.active_lights()
+        lights = self.active_lights()
+        return self._lighting_from(defines, lights, _light_vectors(lights, view))
+
+    def _lighting_from(self, defines: dict[str, int], lights: tuple, vectors: tuple) -> LightingState:
+        """The LightingState of ``lights`` placed at ``vectors`` (:func:`_light_vectors`)."""
+        (d, p, s), (vd, vp, vs) = lights, vectors
         return LightingState(
             np.asarray(self._ambient_light_color, dtype=np.float64),
-            tuple(ViewDirectionalLight.of(l, view) for l in d),
-            tuple(ViewPointLight.of(l, view) for l in p),
-            tuple(ViewSpotLight.of(l, view) for l in s),
+            tuple(ViewDirectionalLight.placed(l, v) for l, v in zip(d, vd)),
+            tuple(ViewPointLight.placed(l, v) for l, v in zip(p, vp)),
+            tuple(ViewSpotLight.placed_spot(l, *v) for l, v in zip(s, vs)),
             bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]), bool(defines["LOCAL_VIEWER"]))
 
     def _material_uniforms(self, u: dict[str, bytes], lit: bool, two_sided: bool) -> None:
@@ -623,15 +647,16 @@ class BasicEffect(StrictAttributes, Effect):
                     u[pre + "exponent"] = as_f4([pl.exponent])
 
     @staticmethod
-    def _light_view_uniforms(u: dict[str, bytes], state: LightingState) -> None:
+    def _light_view_uniforms(u: dict[str, bytes], vectors: tuple) -> None:
         """The light uniforms that move with the view: directions and positions in view space."""
-        for i, l in enumerate(state.dir_lights):
-            u[f"dir_lights[{i}].direction"] = as_f4(l.direction)
-        for prefix, lst in (("point_lights", state.point_lights), ("spot_lights", state.spot_lights)):
-            for i, pl in enumerate(lst):
-                u[f"{prefix}[{i}].position"] = as_f4(pl.position)
-                if isinstance(pl, ViewSpotLight):
-                    u[f"{prefix}[{i}].direction"] = as_f4(pl.direction)
+        vd, vp, vs = vectors
+        for i, v in enumerate(vd):
+            u[f"dir_lights[{i}].direction"] = as_f4(v)
+        for i, v in enumerate(vp):
+            u[f"point_lights[{i}].position"] = as_f4(v)
+        for i, (pos, direction) in enumerate(vs):
+            u[f"spot_lights[{i}].position"] = as_f4(pos)
+            u[f"spot_lights[{i}].direction"] = as_f4(direction)
 
     def _fog_uniforms(self, u: dict[str, bytes]) -> None:
         u["fog_color"] = as_f4(self._fog_color)
@@ -720,12 +745,14 @@ class BasicEffect(StrictAttributes, Effect):
         u.update(st.uniforms)
         lighting = None
         if lit:
-            lighting = self._lighting(st.defines, c["view"])
-            self._light_view_uniforms(u, lighting)
+            vectors = _light_vectors(st.lights, c["view"])
+            self._light_view_uniforms(u, vectors)
+            # the reference reads the float64 LightingState; GL needs only the bytes: built on first use
+            lighting = functools.partial(self._lighting_from, st.defines, st.lights, vectors)
         prepared = PreparedDraw(st.program_key, st.attributes, u, st.flat, state, textures=st.textures,
                                 cull=self._cull, blend=self._blend, depth_sort=self._depth_sort,
                                 mirrored=bool(c.get("mirrored", False)),
-                                world_view=c["world_view"], defines=st.defines, lighting=lighting,
+                                world_view=c["world_view"], defines=st.defines, _lighting=lighting,
                                 normal_matrix=c["normal_matrix"] if lit else None)
         c.update(attributes=st.attributes, uniforms=u, flat=st.flat, prepared=prepared)
         self._dirty = 0

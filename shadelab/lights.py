@@ -266,8 +266,12 @@ class ViewDirectionalLight:
 
     @classmethod
     def of(cls, light: DirectionalLight, view: _F) -> "ViewDirectionalLight":
-        return cls(view_direction(light.direction, view), _a3(light.ambient_color), _a3(light.diffuse_color),
-                   _a3(light.specular_color))
+        return cls.placed(light, view_direction(light.direction, view))
+
+    @classmethod
+    def placed(cls, light: DirectionalLight, direction: _F) -> "ViewDirectionalLight":
+        """``light`` with its view-space ``direction`` (:func:`view_direction`) already computed."""
+        return cls(direction, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color))
 
 
 @dataclass(frozen=True)
@@ -280,8 +284,13 @@ class ViewPointLight:
 
     @classmethod
     def of(cls, light: PointLight, view: _F) -> "ViewPointLight":
-        return cls(view_position(light.position, view), _a3(light.ambient_color), _a3(light.diffuse_color),
-                   _a3(light.specular_color), _a3(light.attenuation))
+        return cls.placed(light, view_position(light.position, view))
+
+    @classmethod
+    def placed(cls, light: PointLight, position: _F) -> "ViewPointLight":
+        """``light`` with its view-space ``position`` (:func:`view_position`) already computed."""
+        return cls(position, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color),
+                   _a3(light.attenuation))
 
 
 @dataclass(frozen=True)
@@ -294,9 +303,14 @@ class ViewSpotLight(ViewPointLight):
     @classmethod
     def of(cls, light: PointLight, view: _F) -> "ViewSpotLight":
         assert isinstance(light, SpotLight)
-        return cls(view_position(light.position, view), _a3(light.ambient_color), _a3(light.diffuse_color),
-                   _a3(light.specular_color), _a3(light.attenuation), view_direction(light.direction, view),
-                   float(light.cos_cutoff), float(light.cos_inner), float(light.exponent))
+        return cls.placed_spot(light, view_position(light.position, view), view_direction(light.direction, view))
+
+    @classmethod
+    def placed_spot(cls, light: SpotLight, position: _F, direction: _F) -> "ViewSpotLight":
+        """``light`` with its view-space position and direction already computed."""
+        return cls(position, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color),
+                   _a3(light.attenuation), direction, float(light.cos_cutoff), float(light.cos_inner),
+                   float(light.exponent))
 
 
 @dataclass(frozen=True)

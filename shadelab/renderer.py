@@ -52,6 +52,7 @@ class _Program:
     last: dict[str, bytes] = field(default_factory=dict)   # uniform bytes last uploaded
     last_state: tuple | None = None                         # effect state last applied
     uploads: int = 0                                        # uniform writes (for tests/bench)
+    members: dict | None = None                             # name -> program member, looked up once
 
 
 class ProgramCache:
@@ -581,13 +582,18 @@ class Renderer(StrictAttributes):
     def _upload(self, entry: _Program, p: PreparedDraw) -> None:
         if entry.last_state == p.state:
             return
-        prog = entry.program
+        members = entry.members
+        if members is None:  # `name in program` scans the members: look them up once
+            prog = entry.program
+            members = entry.members = {name: prog[name] for name in prog}
         last = entry.last
         for name, data in p.uniforms.items():
-            if last.get(name) != data and name in prog:
-                cast("moderngl.Uniform", prog[name]).write(data)  # p.uniforms names plain uniforms only
-                last[name] = data
-                entry.uploads += 1
+            if last.get(name) != data:
+                u = members.get(name)
+                if u is not None:
+                    cast("moderngl.Uniform", u).write(data)  # p.uniforms names plain uniforms only
+                    last[name] = data
+                    entry.uploads += 1
         entry.last_state = p.state
 
     # -- lifetime ------------------------------------------------------------------

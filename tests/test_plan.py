@@ -135,3 +135,52 @@ def test_render_reference_with_a_camera_leaves_the_effect_untouched():
     fresh = render_reference(mesh, _lit_effect(), (24, 24))
     assert np.array_equal(b.rgba, fresh.rgba)
     assert not np.array_equal(a.rgba, b.rgba)
+
+
+def _fresh_copy(e):
+    """An effect in e's state that has never been prepared (no per-frame caches)."""
+    f = sl.BasicEffect(lighting_enabled=e.lighting_enabled, shading=e.shading, world=e.world, view=e.view,
+                       projection=e.projection, fog_enabled=e.fog_enabled, two_sided=e.two_sided)
+    f.material = e.material.copy()
+    f.ambient_light_color = e.ambient_light_color
+    for i, l in enumerate(e.directional_lights):
+        setattr(f, f"directional_light{i}", l.copy())
+    f.point_lights = [l.copy() for l in e.point_lights]
+    f.spot_lights = [l.copy() for l in e.spot_lights]
+    return f
+
+
+def test_prepare_frame_after_frame_matches_a_fresh_effect():
+    # the per-frame path keeps the variant and the non-matrix uniforms between frames: every
+    # frame's uniforms, variant and view-space lights must be those of an effect prepared once
+    rng = np.random.default_rng(7)
+    e = _lit_effect()
+    e.spot_lights.append(sl.SpotLight(position=(0.0, 3.0, 0.0), direction=(0, -1, 0), cutoff=30.0))
+    e.directional_light1.enabled = True
+    fmt = TargetFormat("u1")
+    for step in range(40):
+        kind = step % 5
+        if kind == 0:
+            e.world = sl.rotation((rng.normal(), rng.normal(), 1.0), float(rng.uniform(0, 360)))
+        elif kind == 1:
+            e.point_lights[0].diffuse_color = tuple(rng.uniform(0, 1, 3))
+        elif kind == 2:
+            e.material.specular_power = float(rng.uniform(1, 64))
+        elif kind == 3 and step < 20:
+            e.point_lights.append(sl.PointLight(position=tuple(rng.normal(size=3))))
+        elif kind == 4:
+            e.fog_enabled = not e.fog_enabled
+        cam = sl.Camera(eye=tuple(rng.normal(size=3) * 3 + (0, 0, 6)))
+        view, proj = cam.view, cam.projection_for(1.0)
+        p = e.prepare(fmt, view=view, projection=proj)
+        q = _fresh_copy(e).prepare(fmt, view=view, projection=proj)
+        assert p.key == q.key, step
+        assert p.uniforms == q.uniforms, step
+        assert len(p.lighting.point_lights) == len(e.point_lights)
+        for a, b in zip(p.lighting.point_lights, q.lighting.point_lights):
+            assert np.array_equal(a.position, b.position) and np.array_equal(a.diffuse_color, b.diffuse_color)
+        assert np.array_equal(p.lighting.spot_lights[0].direction, q.lighting.spot_lights[0].direction)
+        # the effect's own matrices were never touched by the frames' camera
+        assert np.array_equal(e.view, np.eye(4))
+        # the same frame again: the prepared draw as it was
+        assert e.prepare(fmt, view=view, projection=proj) is p
