@@ -26,6 +26,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_minimal as bm  # noqa: E402
@@ -55,16 +57,29 @@ def main(argv: list[str] | None = None) -> int:
             cam = sl.Camera(eye=bm.tiny_eye(i[0]), fov_y=bm.FOV_Y, near=bm.NEAR, far=bm.FAR)
             return r.plan(mesh, shade.effect, camera=cam, clear_color=bm.CLEAR)
 
-        times = bm.interleave({"shadelab": shade.frame, "raw": raw.frame, "plan": plan_only},
+        def raw_python(i=[0]):  # noqa: B006 - the raw frame's matrix work alone (no GL)
+            i[0] += 1
+            model = bm.rotation_y(i[0] * bm.STEP)
+            view = bm.user_look_at(bm.tiny_eye(i[0]))
+            proj = bm.user_perspective(bm.FOV_Y, w / h, bm.NEAR, bm.FAR)
+            mv = model @ view
+            ld = np.asarray(bm.LIGHT_DIR) @ view[:3, :3]
+            return (mv.astype("f4").tobytes(), np.linalg.inv(mv[:3, :3]).T.astype("f4").tobytes(),
+                    (ld / np.linalg.norm(ld)).astype("f4").tobytes(), proj.astype("f4").tobytes())
+
+        times = bm.interleave({"shadelab": shade.frame, "raw": raw.frame, "plan": plan_only, "raw_py": raw_python},
                               frames=args.frames, warmup=args.warmup)
         med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
+        low = {k: statistics.quantiles(v, n=10)[0] * 1e3 for k, v in times.items()}
         print(f"machine:  {bm.machine_info(r).get('cpu', '?')}; {r.info.renderer}")
         print(f"tiny frame {w}x{h}, {mesh.n_triangles} triangles, world and camera moving; "
               f"{args.frames} frames each, interleaved; images within {check['max_diff']}/255")
-        print(f"  shadelab   {med['shadelab']:8.1f} us/frame (median)")
-        print(f"  raw        {med['raw']:8.1f} us/frame (median)")
-        print(f"  over raw   {med['shadelab'] - med['raw']:8.1f} us/frame   ratio {med['shadelab'] / med['raw']:.3f}")
-        print(f"  plan only  {med['plan']:8.1f} us/frame (shadelab's Python before the first GL call)")
+        print(f"{'':12s}{'median':>9s}{'10th pct':>10s}  us/frame")
+        for k, label in (("shadelab", "shadelab"), ("raw", "raw"), ("plan", "plan only"), ("raw_py", "raw numpy")):
+            print(f"  {label:10s}{med[k]:9.1f}{low[k]:10.1f}")
+        print(f"  over raw  {med['shadelab'] - med['raw']:9.1f}{low['shadelab'] - low['raw']:10.1f}   "
+              f"ratio {med['shadelab'] / med['raw']:.3f} (median)")
+        print("  (plan only: shadelab's Python up to the first GL call; raw numpy: the raw frame's matrix work)")
         if args.profile:
             prof = cProfile.Profile()
             t0 = time.perf_counter()
