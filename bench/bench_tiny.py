@@ -33,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_minimal as bm  # noqa: E402
 
 import shadelab as sl  # noqa: E402
+from shadelab.bench import interleave  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             return (mv.astype("f4").tobytes(), np.linalg.inv(mv[:3, :3]).T.astype("f4").tobytes(),
                     (ld / np.linalg.norm(ld)).astype("f4").tobytes(), proj.astype("f4").tobytes())
 
-        times = bm.interleave({"shadelab": shade.frame, "raw": raw.frame, "plan": plan_only, "raw_py": raw_python},
+        times = interleave({"shadelab": shade.frame, "raw": raw.frame, "plan": plan_only, "raw_py": raw_python},
                               frames=args.frames, warmup=args.warmup)
         med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
         low = {k: statistics.quantiles(v, n=10)[0] * 1e3 for k, v in times.items()}
