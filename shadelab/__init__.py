@@ -7,6 +7,7 @@ pyrr, linear colour, top-left readback) are written once in
 
 from __future__ import annotations
 
+from .batch import render_many
 from .camera import Camera, look_at, orthographic, perspective
 from .color import Color
 from .context import Context, ContextInfo, create_context
@@ -21,16 +22,15 @@ from .errors import (
 )
 from .frame import Frame, to_pil, to_uint8
 from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
-from .montage import montage
-from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 from .lights import DirectionalLight, Material, PointLight, SpotLight
 from .mesh import Mesh
+from .montage import montage
 from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
 from .renderer import Renderer
 from .scene import Scene
-from .batch import render_many
 from .target import RenderTarget
 from .texture import Texture
+from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 
 __version__ = "0.1.0"
 

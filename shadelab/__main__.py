@@ -1,3 +1,5 @@
+"""``python -m shadelab``: the command line (:func:`shadelab.cli.main`)."""
+
 from .cli import main
 
 raise SystemExit(main())

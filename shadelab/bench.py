@@ -76,7 +76,7 @@ SHADINGS = ("flat", "gouraud", "phong")
 # ---------------------------------------------------------------------------
 
 def summarize(ms: Sequence[float]) -> dict[str, float]:
-    """median / min / max / n of a list of milliseconds."""
+    """Median / min / max / n of a list of milliseconds."""
     ms = list(ms)
     if not ms:
         return {"median": float("nan"), "min": float("nan"), "max": float("nan"), "n": 0}
@@ -343,6 +343,7 @@ class RawScene:
         self._depth_test = moderngl.DEPTH_TEST
 
     def frame(self) -> np.ndarray:
+        """Draw and read back one frame into ``self.out`` (top row first), which it returns."""
         ctx = self.ctx
         self.fbo.use()
         ctx.viewport = (0, 0, *self.size)
@@ -356,6 +357,7 @@ class RawScene:
         return self.out
 
     def release(self) -> None:
+        """Release every GL object this baseline made."""
         for o in self._objects:
             o.release()
         self._objects.clear()
@@ -384,11 +386,13 @@ class Scene:
     shadings: tuple[str, ...] = SHADINGS
 
     def camera(self):
+        """The scene's perspective camera (40 degrees, looking at the origin from ``eye``)."""
         from .camera import Camera
 
         return Camera(eye=self.eye, fov_y=40.0, near=0.5, far=20.0)
 
     def effect(self, shading: str):
+        """A :class:`~shadelab.BasicEffect` with the scene's material and lights, shaded per ``shading``."""
         from .effects import BasicEffect
         from .lights import DirectionalLight, PointLight, SpotLight
 
@@ -423,8 +427,10 @@ class Scene:
 
     def raw(self, ctx: Any, size: tuple[int, int], mesh: Any, samples: int = 0, dtype: str = "u1",
             clear_color=(0.0, 0.0, 0.0, 0.0)) -> RawScene:
+        """The hand-written moderngl twin of this scene on ``ctx``, drawing ``mesh``."""
         cam = self.camera()
-        return RawScene(ctx, size, mesh, world=np.eye(4), view=cam.view, projection=cam.projection_for(size[0] / size[1]),
+        return RawScene(ctx, size, mesh, world=np.eye(4), view=cam.view,
+                        projection=cam.projection_for(size[0] / size[1]),
                         lit=self.lit, material=self.material, ambient_light=self.ambient_light,
                         dir_light=self.dir_light, point_light=self.point_light, spot_light=self.spot_light,
                         samples=samples, dtype=dtype, clear_color=clear_color)
@@ -575,7 +581,10 @@ def flip_error(img: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None)
 
 
 def _reference_image(scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray | None, str]:
-    """The exact surface from ``shadelab.reference.render_analytic`` (float64 RGBA, alpha = coverage), or (None, why not)."""
+    """The exact surface from ``shadelab.reference.render_analytic`` (float64 RGBA, alpha = coverage).
+
+    Or (None, why not).
+    """
     if scene.analytic is None:
         return None, "no analytic form (unlit scene)"
     try:
@@ -584,8 +593,8 @@ def _reference_image(scene: Scene, size: tuple[int, int]) -> tuple[np.ndarray | 
         surfaces = {"sphere": lambda: reference.analytic_sphere((0.0, 0.0, 0.0), 1.0),
                     "plane": lambda: reference.analytic_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (2.0, 2.0))}
         surf = surfaces[scene.analytic]()
-        out = reference.render_analytic(surf, scene.effect("phong"), cast("tuple[int, int]", tuple(size)), camera=scene.camera(),
-                                        clear_color=(0.0, 0.0, 0.0, 0.0), dtype="f4")
+        out = reference.render_analytic(surf, scene.effect("phong"), cast("tuple[int, int]", tuple(size)),
+                                        camera=scene.camera(), clear_color=(0.0, 0.0, 0.0, 0.0), dtype="f4")
     except Exception as exc:
         msg = str(exc).splitlines()[0] if str(exc) else ""
         return None, f"shadelab.reference unavailable or failed ({type(exc).__name__}: {msg})"
@@ -793,17 +802,17 @@ def write_plot(results: dict, path: str | Path, metric: str = "rmse") -> str | N
         return "no error figures: no plot written"
     fig, axes = plt.subplots(1, len(scenes), figsize=(5 * len(scenes), 4), squeeze=False)
     marker = {"flat": "s", "gouraud": "^", "phong": "o"}
-    for ax, scene in zip(axes[0], scenes):
+    for ax, scene in zip(axes[0], scenes, strict=True):
         cs = [c for c in configs if c["scene"] == scene]
         pts = [(c["ms"]["median"], _err(c, metric)) for c in cs]
         for sh in SHADINGS:
-            sel = [p for c, p in zip(cs, pts) if c["shading"] == sh]
+            sel = [p for c, p in zip(cs, pts, strict=True) if c["shading"] == sh]
             if sel:
-                ax.scatter(*zip(*sel), marker=marker[sh], label=sh, alpha=0.6)
+                ax.scatter(*zip(*sel, strict=True), marker=marker[sh], label=sh, alpha=0.6)
         # configs holds only records with an error figure, so no None in pts
         front = [pts[i] for i in pareto_front(cast("list[tuple[float, float]]", pts))]
         if front:
-            ax.step(*zip(*front), where="post", color="k", lw=1.5, label="Pareto frontier")
+            ax.step(*zip(*front, strict=True), where="post", color="k", lw=1.5, label="Pareto frontier")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("ms per frame (with readback)")
@@ -881,7 +890,8 @@ def _first_frame(r: Any, mesh: Any, effect: Any, clear) -> dict[str, float | Non
     return out
 
 
-def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, int]] = ((256, 256), (512, 512), (1920, 1080)),
+def run_bench(scenes: Sequence[str] = tuple(SCENES),
+              sizes: Sequence[tuple[int, int]] = ((256, 256), (512, 512), (1920, 1080)),
               shadings: Sequence[str] = SHADINGS, levels: Sequence[int] | None = None,
               samples: Sequence[int] = (0, 4), dtypes: Sequence[str] = ("u1", "f4"), frames: int = 30,
               warmup: int = 5, raw: bool = True, proxy_error: bool = False, progress: bool = True,
@@ -966,7 +976,8 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES), sizes: Sequence[tuple[int, 
             tracemalloc.stop()
             rec: dict[str, Any] = {
                 "scene": sname, "shading": sh, "level": li, "triangles": n_triangles(sc, sc.levels[li]),
-                "size": list(size), "samples": ns, "dtype": dt, "variant": str(frame.variants[0]) if frame.variants else None,
+                "size": list(size), "samples": ns, "dtype": dt,
+                "variant": str(frame.variants[0]) if frame.variants else None,
                 "ms": summarize(times["shadelab"]), "first_frame": ff,
                 "memory": {"tracemalloc_peak_bytes": peak,
                            "rss_peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss},

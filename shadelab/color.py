@@ -593,11 +593,23 @@ class Color:
         return text + f"{a:02x}" if alpha else text
 
     def to_vector3(self) -> npt.NDArray[np.float64]:
-        """``(r, g, b)`` as a new ``float64`` array of shape ``(3,)``."""
+        """``(r, g, b)`` as a vector.
+
+        Returns
+        -------
+        numpy.ndarray
+            A new ``float64`` array of shape ``(3,)``.
+        """
         return np.array([self.r, self.g, self.b], dtype=np.float64)
 
     def to_vector4(self) -> npt.NDArray[np.float64]:
-        """``(r, g, b, a)`` as a new ``float64`` array of shape ``(4,)``."""
+        """``(r, g, b, a)`` as a vector.
+
+        Returns
+        -------
+        numpy.ndarray
+            A new ``float64`` array of shape ``(4,)``.
+        """
         return np.array([self.r, self.g, self.b, self.a], dtype=np.float64)
 
     @property
@@ -646,12 +658,33 @@ class Color:
         """Premultiply by alpha: ``Color(r*a, g*a, b*a, a)``.
 
         This is what XNA's ``Color.FromNonPremultiplied`` does to its input.
+
+        Returns
+        -------
+        Color
+            A new colour; alpha unchanged.
         """
         a = self.a
         return Color(self.r * a, self.g * a, self.b * a, a)
 
     def with_alpha(self, a: float) -> Color:
-        """The same RGB with alpha replaced by `a` (not premultiplied)."""
+        """The same RGB with alpha replaced by `a` (not premultiplied).
+
+        Parameters
+        ----------
+        a : float
+            The new alpha, a finite real number (not clamped).
+
+        Returns
+        -------
+        Color
+            A new colour.
+
+        Raises
+        ------
+        InvalidArgumentError
+            If `a` is not a finite real number.
+        """
         return Color(self.r, self.g, self.b, _finite(a, "a"))
 
     def __mul__(self, scale: object) -> Color:
@@ -704,7 +737,7 @@ class Color:
         names = (
             [f"{argname}[{i}]" for i in range(len(values))] if argname else ["r", "g", "b", "a"]
         )
-        comps = [_byte(v, n) for v, n in zip(values, names)]
+        comps = [_byte(v, n) for v, n in zip(values, names, strict=True)]
         if len(comps) == 3:
             comps.append(255)
         return cls(comps[0] / 255, comps[1] / 255, comps[2] / 255, comps[3] / 255)

@@ -67,7 +67,8 @@ def srgb8_to_linear(b: ArrayLike) -> NDArray[np.float64]:
 _PNG_MODES = {"L": 1, "LA": 2, "RGB": 3, "RGBA": 4}
 
 
-def convert_png(src: str | os.PathLike[str] | Any, dst: str | os.PathLike[str], to: str = "linear") -> NDArray[np.uint8]:
+def convert_png(src: str | os.PathLike[str] | Any, dst: str | os.PathLike[str],
+                to: str = "linear") -> NDArray[np.uint8]:
     """Convert an 8-bit image between sRGB and linear encoding and save it as PNG.
 
     Parameters

@@ -151,8 +151,10 @@ class _Loaded(tuple):
 
 
 def _as_raw(x: object, argname: str = "image") -> _Loaded:
-    """``(array, scale)``: array (H, W, C) in its own dtype; scale 255/65535/1 for
-    integer and bool images (divide to get 0..1), None for float images."""
+    """``(array, scale)``: array (H, W, C) in its own dtype, and how to get to 0..1.
+
+    The scale is 255/65535/1 for integer and bool images (divide to get 0..1), None for float images.
+    """
     if isinstance(x, _Loaded):
         return x
     if isinstance(x, (str, Path)):
@@ -207,6 +209,11 @@ def load_image(path_or_array: object) -> NDArray[np.float64]:
         uint16 (by 65535), bool or float (taken as is) array of shape
         ``(H, W)`` or ``(H, W, C)``; a Pillow image; or an object with an
         ``.rgba`` array such as a :class:`~shadelab.Frame`.
+
+    Returns
+    -------
+    numpy.ndarray
+        A new float64 ``(H, W, C)`` array (``C`` = 1 for a 2-D input).
 
     Raises
     ------
@@ -279,14 +286,50 @@ def _masked_values(d: NDArray, mask: NDArray | None) -> NDArray:
 # Metrics
 # --------------------------------------------------------------------------- #
 def max_abs(a: object, b: object, mask: object = None) -> float:
-    """Largest absolute difference over all (selected) pixels and channels."""
+    """Largest absolute difference over all (selected) pixels and channels.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    float
+        The largest difference, 0..1 scale.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+    """
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
     return float(np.max(_masked_values(_absdiff(ra, rb), m)))
 
 
 def mean_abs(a: object, b: object, mask: object = None) -> float:
-    """Mean absolute difference over all (selected) pixels and channels."""
+    """Mean absolute difference over all (selected) pixels and channels.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    float
+        The mean difference, 0..1 scale.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+    """
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
     return float(np.mean(_masked_values(_absdiff(ra, rb), m)))
@@ -298,7 +341,25 @@ def _mse(d: NDArray, m: NDArray | None) -> float:
 
 
 def rmse(a: object, b: object, mask: object = None) -> float:
-    """Root of the mean squared difference over all (selected) pixels and channels."""
+    """Root of the mean squared difference over all (selected) pixels and channels.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    float
+        The root mean squared difference, 0..1 scale.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+    """
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
     return math.sqrt(_mse(_absdiff(ra, rb), m))
@@ -313,8 +374,27 @@ def _psnr_from_mse(mse: float) -> float:
 
 
 def psnr(a: object, b: object, mask: object = None) -> float:
-    """Peak signal-to-noise ratio in dB with peak 1.0: ``10 log10(1 / MSE)``;
-    ``inf`` for identical images."""
+    """Peak signal-to-noise ratio in dB with peak 1.0: ``10 log10(1 / MSE)``.
+
+    ``inf`` for identical images.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    float
+        The PSNR in dB; ``inf`` for equal images, ``-inf`` for an infinite difference.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+    """
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
     return _psnr_from_mse(_mse(_absdiff(ra, rb), m))
@@ -330,8 +410,30 @@ def _check_threshold(threshold: object) -> float:
 
 
 def fraction_over(a: object, b: object, threshold: float, mask: object = None) -> float:
-    """Fraction of (selected) pixels whose largest channel difference is
-    strictly greater than `threshold` (0..1 scale)."""
+    """Fraction of (selected) pixels whose largest channel difference is over `threshold`.
+
+    Strictly greater than `threshold`, on the 0..1 scale.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    threshold : float
+        The per-pixel threshold, >= 0, on the 0..1 scale.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    float
+        The fraction, 0..1, of the (selected) pixels over the threshold.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+        Or when ``threshold`` is not a number >= 0.
+    """
     t = _check_threshold(threshold)
     ra, rb = _pair(a, b)
     m = _check_mask(mask, ra[0].shape[:2])
@@ -363,6 +465,7 @@ class NeighborhoodResult:
 
     @property
     def fraction_failed(self) -> float:
+        """``n_failed / n_pixels``."""
         return self.n_failed / self.n_pixels
 
     def __bool__(self) -> bool:
@@ -373,8 +476,7 @@ _OFFSETS = tuple((dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1))
 
 
 def _best_neighbour_diff(ra: _Loaded, rb: _Loaded) -> NDArray:
-    """Per pixel of a: the smallest, over the 3x3 neighbourhood in b, of the
-    largest channel difference."""
+    """Per pixel of a: the smallest, over the 3x3 neighbourhood in b, of the largest channel difference."""
     a, sa = ra
     b, sb = rb
     h, w = a.shape[:2]
@@ -398,6 +500,26 @@ def neighborhood_compare(a: object, b: object, threshold: float = DEFAULT_THRESH
     Checking both ways means a feature present in only one image fails even
     when it is a single pixel wide, while an edge that moved by one pixel
     passes.  Pixels outside `mask` never fail.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    threshold : float, optional
+        The per-pixel threshold, >= 0, on the 0..1 scale (default two 8-bit steps).
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    NeighborhoodResult
+        Whether every pixel passed, which failed, and how many.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+        Or when ``threshold`` is not a number >= 0.
     """
     t = _check_threshold(threshold)
     ra, rb = _pair(a, b)
@@ -431,6 +553,17 @@ def background_mask(img: object, clear_color: object, *, tolerance: float | None
         must equal the clear colour as the target stores it: quantised like
         :func:`shadelab.frame.to_uint8` for integer images, cast to the
         image's float type for float images.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W)`` bool, True where the pixel holds the clear colour.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When the image cannot be read, ``clear_color`` is not one number per channel (or 3 for RGBA), or
+        ``tolerance`` is not a number >= 0.
     """
     raw, scale = _as_raw(img, "img")
     try:
@@ -480,6 +613,22 @@ def edge_mask(coverage_or_id_image: object) -> NDArray[np.bool_]:
     Takes a coverage mask or object-id image ``(H, W)`` of any dtype, or an
     image ``(H, W, C)`` (a neighbour differs if any channel differs).  The
     image border is not an edge by itself.
+
+    Parameters
+    ----------
+    coverage_or_id_image : array_like, image
+        ``(H, W)`` coverage or object ids of any dtype, or an ``(H, W, C)`` image (or anything
+        :func:`load_image` reads); no NaN.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W)`` bool, True where a neighbour differs.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When the input is empty, not 2-D or 3-D, or holds NaN.
     """
     arr = _as_label_image(coverage_or_id_image, "coverage_or_id_image")
     h, w = arr.shape[:2]
@@ -496,6 +645,21 @@ def interior_mask(coverage: object) -> NDArray[np.bool_]:
     """Covered pixels that are not on an edge: ``covered & ~edge_mask(covered)``.
 
     `coverage` is ``(H, W)`` (or ``(H, W, 1)``); non-zero means covered.
+
+    Parameters
+    ----------
+    coverage : array_like
+        ``(H, W)`` or ``(H, W, 1)``; non-zero means covered; no NaN.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W)`` bool.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``coverage`` is empty, of another shape, or holds NaN.
     """
     arr = np.asarray(coverage)
     if arr.ndim == 3 and arr.shape[2] == 1:
@@ -523,6 +687,23 @@ def diff_image(a: object, b: object, amplify: float = DEFAULT_AMPLIFY) -> NDArra
     Equal pixels are black; any non-zero difference is at least 1/8 up the
     ramp so it is never invisible; with the default ``amplify=32`` one 8-bit
     step is a clear dark red and 8 steps or more are white.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    amplify : float, optional
+        The ramp's gain: a difference of ``1 / amplify`` is white.  Finite and > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The ``(H, W, 3)`` uint8 picture.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``amplify`` is not a finite number > 0.
     """
     try:
         amp = float(amplify)
@@ -559,6 +740,30 @@ def flip_mean(a: object, b: object, mask: object = None, *, srgb: bool = True, h
     sRGB-encoded as a viewer would show them; ``srgb=False`` treats them as
     linear.  ``hdr=True`` uses HDR-FLIP (linear, non-negative values).
     Needs the ``flip-evaluator`` package (the ``metrics`` extra).
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+    srgb : bool, optional
+        Whether LDR values are sRGB-encoded (default) or linear.
+    hdr : bool, optional
+        Use HDR-FLIP instead of LDR-FLIP.
+
+    Returns
+    -------
+    float
+        The mean FLIP error over the (selected) pixels.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+        Or when an image holds a non-finite value.
+    ImportError
+        Without the ``flip-evaluator`` package.
     """
     ra, rb = _pair(a, b)
     return _flip(ra, rb, _check_mask(mask, ra[0].shape[:2]), srgb=srgb, hdr=hdr)
@@ -585,9 +790,29 @@ def _flip(ra: _Loaded, rb: _Loaded, m: NDArray | None, *, srgb: bool = True, hdr
 
 
 def ssim(a: object, b: object, mask: object = None) -> float:
-    """Mean structural similarity (1 = identical) via scikit-image, data range 1.0,
-    all channels.  Uses a 7x7 window, smaller (odd, at least 3) for tiny
-    images.  Needs scikit-image (the ``metrics`` extra)."""
+    """Mean structural similarity (1 = identical) via scikit-image, data range 1.0, all channels.
+
+    Uses a 7x7 window, smaller (odd, at least 3) for tiny images.  Needs scikit-image (the ``metrics`` extra).
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    float
+        The mean SSIM over the (selected) pixels.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+    ImportError
+        Without scikit-image.
+    """
     ra, rb = _pair(a, b)
     return _ssim(ra, rb, _check_mask(mask, ra[0].shape[:2]))
 
@@ -634,6 +859,30 @@ def compare_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_MET
 
     `threshold` (0..1 scale) is the per-pixel threshold of ``fraction`` and
     ``neighborhood``.  Names are those in :data:`METRICS`.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    metrics : sequence of str, optional
+        Names from :data:`METRICS`, in the order wanted.
+    threshold : float, optional
+        The per-pixel threshold of ``fraction`` and ``neighborhood``, >= 0, 0..1 scale.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    dict of str to float
+        ``name -> value`` in the order of ``metrics``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+        Or when a metric name is unknown or ``threshold`` is not a number >= 0.
+    ImportError
+        When ``flip`` or ``ssim`` is asked for without the ``metrics`` extra.
     """
     names = _check_metric_names(metrics)
     t = _check_threshold(threshold)
@@ -705,10 +954,23 @@ class CompareResult:
     shape: tuple[int, int, int]
 
     def lines(self) -> list[str]:
-        """``"name value"`` per metric, as the command line prints them."""
+        """``"name value"`` per metric, as the command line prints them.
+
+        Returns
+        -------
+        list of str
+            One line per metric, in order.
+        """
         return [f"{k} {_fmt(v)}" for k, v in self.metrics.items()]
 
     def verdict(self) -> str:
+        """The primary metric against the tolerance, one line.
+
+        Returns
+        -------
+        str
+            ``"PASS: ..."`` or ``"FAIL: ..."``.
+        """
         v = self.metrics[self.primary]
         if self.passed:
             return f"PASS: {self.primary} {_fmt(v)} within tolerance {_fmt(self.tolerance)}"
@@ -736,6 +998,32 @@ def check_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_METRI
     The tolerance is the largest allowed value of the first metric (for
     ``psnr`` and ``ssim``, the smallest).  Without one, the images must be
     equal: 0 for the error metrics, ``inf`` for psnr, 1 for ssim.
+
+    Parameters
+    ----------
+    a, b : image
+        Anything :func:`load_image` accepts, of the same shape.
+    metrics : sequence of str, optional
+        Names from :data:`METRICS`, in the order wanted; the first is judged.
+    tolerance : float, optional
+        The largest allowed value of the first metric (the smallest for ``psnr`` and ``ssim``).
+    threshold : float, optional
+        The per-pixel threshold of ``fraction`` and ``neighborhood``, >= 0, 0..1 scale.
+    mask : ndarray of bool, optional
+        ``(H, W)``: only these pixels count (at least one); default all.
+
+    Returns
+    -------
+    CompareResult
+        The metrics and the verdict (true when passed).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an image cannot be read, the shapes differ or ``mask`` is not a non-empty (H, W) bool array.
+        Or when a metric name is unknown, ``threshold`` is not a number >= 0 or ``tolerance`` not a number.
+    ImportError
+        When ``flip`` or ``ssim`` is asked for without the ``metrics`` extra.
     """
     names = _check_metric_names(metrics)
     t = _check_threshold(threshold)
@@ -755,7 +1043,20 @@ def check_images(a: object, b: object, *, metrics: Sequence[str] = DEFAULT_METRI
 
 
 def save_png(rgb: NDArray, path: str | Path) -> Path:
-    """Write a uint8 (H, W[, C]) array as PNG, creating parent folders."""
+    """Write a uint8 (H, W[, C]) array as PNG, creating parent folders.
+
+    Parameters
+    ----------
+    rgb : numpy.ndarray
+        ``(H, W)``, ``(H, W, 3)`` or ``(H, W, 4)`` uint8.
+    path : str or Path
+        The file to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     from PIL import Image
 
     p = Path(path)
@@ -809,7 +1110,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``shadelab compare A B``: exit status 0 within tolerance, 1 over it, 2 on bad input."""
+    """``shadelab compare A B``: exit status 0 within tolerance, 1 over it, 2 on bad input.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``shadelab compare`` (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 within tolerance, 1 over it, 2 on bad input.
+    """
     prog = "shadelab compare"
     try:
         args = _parser().parse_args(list(sys.argv[1:] if argv is None else argv))

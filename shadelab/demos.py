@@ -38,11 +38,34 @@ def _modules() -> dict[str, ModuleType | Path]:
 
 
 def list_demos() -> dict[str, str]:
-    """Demo name -> title."""
+    """Every demo's title, by name.
+
+    Returns
+    -------
+    dict of str to str
+        Demo name -> its one-line ``TITLE``, sorted by name.
+    """
     return {name: load_demo(name).TITLE for name in _modules()}
 
 
 def load_demo(name: str) -> ModuleType:
+    """Import demo ``name``: from the installed ``shadelab._demos``, else from the source tree's ``demos/``.
+
+    Parameters
+    ----------
+    name : str
+        The demo's name, one of :func:`list_demos`.
+
+    Returns
+    -------
+    types.ModuleType
+        The demo module (``TITLE`` and ``render(renderer)``).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When there is no demo of that name; the message lists those there are.
+    """
     mods = _modules()
     if name not in mods:
         raise InvalidArgumentError(f"demo: expected one of {', '.join(mods)}, got {name!r}")
@@ -57,7 +80,25 @@ def load_demo(name: str) -> ModuleType:
 
 
 def render_demo(name: str, renderer):
-    """Run demo ``name`` on ``renderer``; returns an ``(H, W, 4)`` uint8 image."""
+    """Run demo ``name`` on ``renderer``.
+
+    Parameters
+    ----------
+    name : str
+        The demo's name, one of :func:`list_demos`.
+    renderer : Renderer
+        The renderer it draws with (its size is the image's).
+
+    Returns
+    -------
+    numpy.ndarray
+        The ``(H, W, 4)`` uint8 image (float frames quantised like the GL).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When there is no demo of that name.
+    """
     import numpy as np
 
     from .frame import Frame, to_uint8

@@ -93,8 +93,10 @@ DRIVERS: tuple[DriverModel, ...] = (LLVMPIPE,)
 
 
 def detect_driver(renderer: str | None) -> DriverModel:
-    """The model for a ``GL_RENDERER`` string: the first of :data:`DRIVERS` whose
-    ``renderer_match`` occurs in it, else :data:`GENERIC` (also for None)."""
+    """The model for a ``GL_RENDERER`` string.
+
+    The first of :data:`DRIVERS` whose ``renderer_match`` occurs in it, else :data:`GENERIC` (also for None).
+    """
     low = (renderer or "").lower()
     for d in DRIVERS:
         if any(m in low for m in d.renderer_match):

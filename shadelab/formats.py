@@ -33,9 +33,21 @@ HALF_MAX = 65504.0
 
 
 def to_half(x: ArrayLike) -> _F:
-    """Values as a float16 target stores them: rounded toward zero to float16 (as llvmpipe
-    converts float32 to half; test_reference.py measures it), returned as float64.
-    Finite values only (callers clamp to +-65504 first)."""
+    """Values as a float16 target stores them: rounded toward zero to float16.
+
+    That is how llvmpipe converts float32 to half (test_reference.py measures it).
+    Finite values only (callers clamp to +-65504 first).
+
+    Parameters
+    ----------
+    x : array_like
+        Finite values within +-65504.
+
+    Returns
+    -------
+    numpy.ndarray
+        The stored values, as float64.
+    """
     a = np.asarray(x, dtype=np.float64)
     h = a.astype(np.float16)                       # round to nearest even ...
     over = np.abs(h.astype(np.float64)) > np.abs(a)
@@ -103,8 +115,10 @@ class PixelFormat:
         return np.clip(a, *self.clamp)
 
     def store(self, rgba: ArrayLike) -> _F:
-        """What the target holds after a write, as float64: 8-bit codes / 255, float16 rounded
-        toward zero, or float32-as-is (no clamp: see :meth:`clamp_output`)."""
+        """What the target holds after a write, as float64.
+
+        8-bit codes / 255, float16 rounded toward zero, or float32-as-is (no clamp: see :meth:`clamp_output`).
+        """
         if self.unorm8:
             return quantize_u8(rgba).astype(np.float64) / 255.0
         if self.half:

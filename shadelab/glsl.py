@@ -53,6 +53,7 @@ class ProgramKey:
 
     @classmethod
     def make(cls, effect: str, defines: Mapping[str, object], glsl_version: int = 330) -> "ProgramKey":
+        """The key of ``effect`` with ``defines`` (sorted, values normalised) at ``glsl_version``."""
         return cls(effect, tuple(sorted((k, _define_value(k, v)) for k, v in defines.items())), glsl_version)
 
     def __str__(self) -> str:
@@ -164,13 +165,15 @@ def _expand(lines, first_line, string_no, name, loader, out, included, chunks, s
             continue
         inc = m.group(1)
         if inc in stack:
-            raise ShaderCompileError(f"{name}:{first_line + offset}: circular #include of {inc!r} ({' -> '.join(stack)})")
+            raise ShaderCompileError(
+                f"{name}:{first_line + offset}: circular #include of {inc!r} ({' -> '.join(stack)})")
         if inc in included:
             chunks.append(f"// #include \"{inc}\" (already included)")
             continue
         if len(stack) > max_depth:
             raise ShaderCompileError(
-                f"{name}:{first_line + offset}: #include nesting deeper than max_depth={max_depth} ({' -> '.join(stack)})"
+                f"{name}:{first_line + offset}: #include nesting deeper than max_depth={max_depth}"
+                f" ({' -> '.join(stack)})"
             )
         try:
             text = loader(inc)

@@ -116,6 +116,11 @@ def color_cube() -> Mesh:
     of triangles of each of its three faces.  The course's mean vertex normal
     (:meth:`Mesh.compute_vertex_normals`) of corner ``p`` is therefore exactly
     ``p / sqrt(3)``, as for the ideal cube.
+
+    Returns
+    -------
+    Mesh
+        The mesh named ``"color_cube"``: 8 vertices with colours, 12 triangles, no normals.
     """
     positions = [
         (-1.0, -1.0, 1.0),
@@ -163,6 +168,16 @@ def cube(size: float = 2.0) -> Mesh:
     to the right and ``v`` up seen from outside (the side faces' up is +Y,
     the top's is -Z, the bottom's +Z); 12 CCW triangles.
 
+    Parameters
+    ----------
+    size : float, optional
+        The edge length, finite and > 0.
+
+    Returns
+    -------
+    Mesh
+        The mesh named ``"cube"`` (24 vertices with normals and uv, 12 triangles).
+
     Raises
     ------
     InvalidArgumentError
@@ -189,6 +204,18 @@ def plane(size: float = 2.0, segments: int = 1) -> Mesh:
     segments`` cells of two CCW triangles: ``(segments + 1)**2`` vertices,
     ``2 * segments**2`` triangles, normals ``(0, 0, 1)``, uv
     ``((x + size/2) / size, (y + size/2) / size)``.
+
+    Parameters
+    ----------
+    size : float, optional
+        The edge length, finite and > 0.
+    segments : int, optional
+        The cells per side, >= 1.
+
+    Returns
+    -------
+    Mesh
+        The mesh named ``"plane"``, with normals and uv.
 
     Raises
     ------
@@ -233,6 +260,20 @@ def uv_sphere(stacks: int = 16, slices: int = 32, radius: float = 1.0) -> Mesh:
     The seam and pole vertices are split for the texture coordinates, so
     :meth:`Mesh.compute_vertex_normals` on this mesh would crease there; the
     analytic normals it comes with do not.
+
+    Parameters
+    ----------
+    stacks : int, optional
+        The rings from pole to pole, >= 2.
+    slices : int, optional
+        The segments around the Y axis, >= 3.
+    radius : float, optional
+        The radius, finite and > 0.
+
+    Returns
+    -------
+    Mesh
+        The mesh named ``"uv_sphere"``, with exact normals and uv.
 
     Raises
     ------
@@ -313,6 +354,18 @@ def icosphere(subdivisions: int = 2, radius: float = 1.0) -> Mesh:
     exact unit positions (float64, stored float32); positions are ``radius``
     times them.  No texture coordinates (a seam would need split vertices).
 
+    Parameters
+    ----------
+    subdivisions : int, optional
+        How many times the icosahedron is split, 0 to 7.
+    radius : float, optional
+        The radius, finite and > 0.
+
+    Returns
+    -------
+    Mesh
+        The mesh named ``"icosphere"``, with exact normals and no uv.
+
     Raises
     ------
     InvalidArgumentError
@@ -366,6 +419,22 @@ def torus(
     seams are duplicated, giving ``(major_segments + 1) * (minor_segments +
     1)`` vertices and ``2 * major_segments * minor_segments`` triangles; uv
     ``(j / major_segments, i / minor_segments)``.
+
+    Parameters
+    ----------
+    major_radius : float, optional
+        The distance from the Y axis to the centre of the tube.
+    minor_radius : float, optional
+        The tube's radius, > 0 and < ``major_radius``.
+    major_segments : int, optional
+        The segments around the Y axis, >= 3.
+    minor_segments : int, optional
+        The segments around the tube, >= 3.
+
+    Returns
+    -------
+    Mesh
+        The mesh named ``"torus"``, with exact normals and uv.
 
     Raises
     ------

@@ -121,14 +121,19 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pyte
 # --------------------------------------------------------------------------- #
 @pytest.fixture(scope="session")
 def image_regression_renderer() -> Any:
-    """The renderer that made the images checked in this session, for baselines'
-    sidecars and for choosing exact vs. tolerant compares.
+    """The renderer that made the images checked in this session.
 
+    Written to the baselines' sidecars, and it chooses between exact and tolerant compares.
     Returns None (unknown) by default.  Override it in a conftest to return a
     ``GL_RENDERER`` string, a mapping ``{"renderer": ..., "mesa_version": ...}``
     or an object with ``.renderer`` (and ``.mesa_version``) such as
     :class:`shadelab.ContextInfo`.  A ``renderer=`` argument to ``check`` or an
     ``actual.renderer`` attribute takes precedence.
+
+    Returns
+    -------
+    object
+        None, a ``GL_RENDERER`` string, a mapping or an object with ``.renderer``.
     """
     return None
 
@@ -139,6 +144,18 @@ def image_regression(request: pytest.FixtureRequest, image_regression_renderer: 
 
     A test that requests this fixture and never calls ``check`` (in its body or
     in the teardown of a fixture built on this one) fails at teardown.
+
+    Parameters
+    ----------
+    request : pytest.FixtureRequest
+        The requesting test's (pytest passes it).
+    image_regression_renderer : object
+        The session's renderer (the fixture of that name), used when a check names none.
+
+    Yields
+    ------
+    ImageRegression
+        The test's checker.
     """
     reg = ImageRegression(request, default_renderer=image_regression_renderer)
     yield reg
@@ -158,13 +175,22 @@ def image_regression(request: pytest.FixtureRequest, image_regression_renderer: 
 class ImageCheck:
     """What one check did.
 
-    ``status`` is ``"matched"`` (compared and within tolerance), ``"added"``
-    (baseline was missing and got written), ``"regenerated"`` (baseline
-    overwritten by ``--shadelab-regen``) or ``"unchanged"`` (``--shadelab-regen``
-    found the baseline and sidecar already holding exactly this).  Under
-    ``--shadelab-regen`` a baseline is written once per session: later checks
-    of the same name are compared with it.  ``method`` is ``"exact"``, ``"threshold"`` or
-    ``"neighborhood"`` (None when nothing was compared).
+    Under ``--shadelab-regen`` a baseline is written once per session: later checks
+    of the same name are compared with it.
+
+    Attributes
+    ----------
+    status : str
+        ``"matched"`` (compared and within tolerance), ``"added"`` (baseline was missing and
+        got written), ``"regenerated"`` (baseline overwritten by ``--shadelab-regen``) or
+        ``"unchanged"`` (``--shadelab-regen`` found the baseline and sidecar already holding
+        exactly this).
+    baseline : Path
+        The baseline file.
+    method : str or None
+        ``"exact"``, ``"threshold"`` or ``"neighborhood"`` (None when nothing was compared).
+    metrics : dict of str to float
+        What the compare measured (empty when nothing was compared).
     """
 
     status: str
@@ -174,7 +200,15 @@ class ImageCheck:
 
 
 class ImageRegression:
-    """The ``image_regression`` fixture's object (one per test)."""
+    """The ``image_regression`` fixture's object (one per test).
+
+    Parameters
+    ----------
+    request : pytest.FixtureRequest
+        The test's request: names the baselines and their folder, and reads the plugin's options.
+    default_renderer : object, optional
+        The renderer of images whose own is not known (see :func:`image_regression_renderer`).
+    """
 
     def __init__(self, request: pytest.FixtureRequest, default_renderer: Any = None) -> None:
         self._request = request
@@ -208,6 +242,19 @@ class ImageRegression:
             Baseline format: 8-bit RGBA PNG, or ``.npy`` keeping float values.
         mask : bool array (H, W), optional
             Compare only these pixels.
+
+        Returns
+        -------
+        ImageCheck
+            What the check did (it raises when the image does not match).
+
+        Raises
+        ------
+        ImageComparisonFailure
+            When the image does not match its baseline, or the baseline is missing (without
+            ``--shadelab-add-missing``).
+        InvalidArgumentError
+            When a name, format, threshold or mask is not valid, or ``actual`` is not an image.
         """
         __tracebackhide__ = True
         self.n_checks += 1
@@ -226,9 +273,9 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
                          renderer: Any = None, fmt: str = "png", mask: Any = None,
                          result_dir: str | Path | None = None, regen: bool | None = None,
                          add_missing: bool | None = None) -> ImageCheck:
-    """Compare `actual` with the baseline ``<baseline_dir>/<name>.png``; raise
-    :class:`ImageComparisonFailure` when it does not match or is missing.
+    """Compare `actual` with the baseline ``<baseline_dir>/<name>.png``.
 
+    Raises :class:`ImageComparisonFailure` when it does not match or is missing.
     Works with or without pytest.  `baseline_dir` is the folder holding the
     baselines themselves; by default ``<dir of the test file>/baseline_images/
     <module stem>`` where the test file is ``request``'s, or the calling
@@ -237,6 +284,43 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     `add_missing` default to the ``--shadelab-regen`` / ``--shadelab-add-missing``
     options when `request` is given, else False.  Other parameters: see
     :meth:`ImageRegression.check`.
+
+    Parameters
+    ----------
+    actual : ndarray, PIL.Image.Image or Frame
+        The image, as for :meth:`ImageRegression.check`.
+    name : str
+        The baseline file stem: letters, digits, ``_ . -``.
+    baseline_dir : str or Path, optional
+        The folder holding the baselines (default above).
+    request : pytest.FixtureRequest, optional
+        The test's request: the default folders and the plugin's options come from it.
+    threshold : float, optional
+        Per-pixel tolerance (0..1 scale), as for :meth:`ImageRegression.check`.
+    renderer : str, mapping or object, optional
+        GL_RENDERER of the image (see :func:`image_regression_renderer`).
+    fmt : {"png", "npy"}
+        Baseline format.
+    mask : bool array (H, W), optional
+        Compare only these pixels.
+    result_dir : str or Path, optional
+        Where a failure writes the actual, expected and difference images (default above).
+    regen : bool, optional
+        Overwrite the baseline instead of comparing.
+    add_missing : bool, optional
+        Write a missing baseline instead of failing.
+
+    Returns
+    -------
+    ImageCheck
+        What the check did.
+
+    Raises
+    ------
+    ImageComparisonFailure
+        When the image does not match its baseline, or the baseline is missing and may not be added.
+    InvalidArgumentError
+        When ``name``, ``fmt``, ``threshold`` or ``mask`` is not valid, or ``actual`` is not an image.
     """
     __tracebackhide__ = True
     _check_name(name)
@@ -399,8 +483,10 @@ def _has_renderer(x: Any) -> bool:
 
 
 def _renderer_info(x: Any) -> tuple[str | None, str | None]:
-    """``(renderer, mesa_version)`` from a string, mapping, ContextInfo/Frame-like
-    object, or an object whose ``.info`` / ``.context`` has them."""
+    """``(renderer, mesa_version)`` from a string, mapping or object that has them.
+
+    The object may be ContextInfo/Frame-like, or one whose ``.info`` / ``.context`` has them.
+    """
     for _ in range(3):
         if x is None:
             return None, None

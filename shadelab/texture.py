@@ -76,6 +76,9 @@ def _check_flags(data: NDArray[Any], srgb: Any, premultiplied: Any) -> None:
 class Texture:
     """An RGBA texture and how it is sampled.
 
+    A texture is immutable (its pixels are a read-only array); use
+    :meth:`with_sampler` for the same pixels sampled differently.
+
     Parameters
     ----------
     source : PIL.Image.Image, ndarray or path
@@ -104,8 +107,11 @@ class Texture:
     name : str, optional
         A label for ``repr``.
 
-    A texture is immutable (its pixels are a read-only array); use
-    :meth:`with_sampler` for the same pixels sampled differently.
+    Raises
+    ------
+    InvalidArgumentError
+        When ``source`` is not an image of 3 or 4 channels, an image file cannot be read, or a sampler
+        setting or flag is not one of those above.
     """
 
     __slots__ = ("_data", "_filter", "_mipmaps", "_wrap", "_srgb", "_premultiplied", "_name", "_path", "_token",
@@ -158,7 +164,8 @@ class Texture:
         pair = (wrap, wrap) if isinstance(wrap, str) else tuple(wrap) if isinstance(wrap, (tuple, list)) else None
         if pair is None or len(pair) != 2 or any(w not in WRAP_MODES for w in pair):
             raise InvalidArgumentError(
-                f"wrap: expected one of {', '.join(map(repr, WRAP_MODES))} or a (wrap_u, wrap_v) pair of them, got {wrap!r}")
+                f"wrap: expected one of {', '.join(map(repr, WRAP_MODES))} or a (wrap_u, wrap_v) pair of them,"
+                f" got {wrap!r}")
         self._filter = filter
         self._mipmaps = bool(mipmaps)
         self._wrap = (str(pair[0]), str(pair[1]))
@@ -171,10 +178,12 @@ class Texture:
 
     @property
     def width(self) -> int:
+        """Width in texels."""
         return int(self._data.shape[1])
 
     @property
     def height(self) -> int:
+        """Height in texels."""
         return int(self._data.shape[0])
 
     @property
@@ -189,10 +198,12 @@ class Texture:
 
     @property
     def filter(self) -> str:
+        """``"linear"`` or ``"nearest"`` (magnification and minification)."""
         return self._filter
 
     @property
     def mipmaps(self) -> bool:
+        """Whether a mipmap chain is built on upload and minification goes through it."""
         return self._mipmaps
 
     @property
@@ -202,6 +213,7 @@ class Texture:
 
     @property
     def srgb(self) -> bool:
+        """Whether the bytes are sRGB-encoded (decoded to linear when sampled)."""
         return self._srgb
 
     @property
@@ -221,14 +233,58 @@ class Texture:
         One texture per source and settings: asking twice gives the same object (so a
         renderer uploads it once), and asking for the texture's own settings gives itself.
         A derived texture is kept as long as its source is (its GL copy too).
+
+        Parameters
+        ----------
+        filter : {"linear", "nearest"}, optional
+            The new filter; None keeps this texture's.
+        mipmaps : bool, optional
+            Whether to minify through mipmaps; None keeps this texture's.
+        wrap : str or (wrap_u, wrap_v), optional
+            The new wrap modes; None keeps this texture's.
+
+        Returns
+        -------
+        Texture
+            The texture with those settings (this one when they are its own).
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a setting is not one :class:`Texture` accepts.
         """
         return self.derived(filter=filter, mipmaps=mipmaps, wrap=wrap)
 
     def derived(self, *, filter: str | None = None, mipmaps: bool | None = None,
                 wrap: str | tuple[str, str] | None = None, srgb: bool | None = None,
                 premultiplied: bool | None = None) -> "Texture":
-        """:meth:`with_sampler` that may also change how the bytes are read (``srgb``,
-        ``premultiplied``); the pixels, ``path`` and ``name`` are kept."""
+        """:meth:`with_sampler` that may also change how the bytes are read.
+
+        The pixels, ``path`` and ``name`` are kept; ``srgb`` and ``premultiplied`` may change.
+
+        Parameters
+        ----------
+        filter : {"linear", "nearest"}, optional
+            The new filter; None keeps this texture's.
+        mipmaps : bool, optional
+            Whether to minify through mipmaps; None keeps this texture's.
+        wrap : str or (wrap_u, wrap_v), optional
+            The new wrap modes; None keeps this texture's.
+        srgb : bool, optional
+            Whether the bytes are sRGB-encoded; None keeps this texture's.
+        premultiplied : bool, optional
+            Whether the texels hold premultiplied alpha; None keeps this texture's.
+
+        Returns
+        -------
+        Texture
+            The texture with those settings (this one when they are its own; one object per settings).
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a setting is not one :class:`Texture` accepts, or ``srgb`` and ``premultiplied`` are both set.
+        """
         t = Texture.__new__(Texture)
         t._data, t._name, t._path, t._token = self._data, self._name, self._path, None
         t._srgb = self._srgb if srgb is None else srgb
@@ -263,7 +319,13 @@ class Texture:
         return self
 
     def upload_rows(self) -> NDArray[Any]:
-        """The texels in GL's row order (row 0 = bottom = v 0), C-contiguous."""
+        """The texels in GL's row order (row 0 = bottom = v 0), C-contiguous.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(H, W, 4)``, the rows of :attr:`data` bottom first.
+        """
         return np.ascontiguousarray(self._data[::-1])
 
     def __repr__(self) -> str:

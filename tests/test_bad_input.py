@@ -146,7 +146,8 @@ def test_too_many_lights_names_the_limit(renderer, kind):
         return
     cls = sl.PointLight if kind == "point_lights" else sl.SpotLight
     setattr(e, kind, [cls(position=(0, 0, 2)) for _ in range(n)])
-    with NoGL(renderer), pytest.raises(sl.LimitExceededError, match=f"MAX_LIGHTS_PER_TYPE={sl.MAX_LIGHTS_PER_TYPE}.*got {n}"):
+    with NoGL(renderer), pytest.raises(sl.LimitExceededError,
+                                       match=f"MAX_LIGHTS_PER_TYPE={sl.MAX_LIGHTS_PER_TYPE}.*got {n}"):
         renderer.render(sl.plane(), e)
 
 

@@ -28,7 +28,8 @@ def scene():
 
 
 def _jobs(scene, n=5):
-    jobs = [(scene, {"camera.eye": [3 * math.sin(a), 2.0, 3 * math.cos(a)], "effect.diffuse_color": [0.2 * i, 0.5, 0.8]})
+    jobs = [(scene, {"camera.eye": [3 * math.sin(a), 2.0, 3 * math.cos(a)],
+                     "effect.diffuse_color": [0.2 * i, 0.5, 0.8]})
             for i, a in enumerate(np.linspace(0, 2, n))]
     jobs.insert(2, (scene, {"meshes[0].effect.specular_power": -1}))  # fails in the worker
     jobs.insert(4, (scene, {"camera..eye": 1}))                      # fails in the parent

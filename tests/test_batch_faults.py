@@ -11,7 +11,6 @@ the worker processes (it is pickled to them), so the pool, the writes and the ma
 from __future__ import annotations
 
 import errno
-import functools
 import json
 import multiprocessing
 import os
@@ -143,7 +142,8 @@ def test_a_worker_killed_by_sigkill_mid_job_fails_that_job_only(scene, tmp_path,
     bad = [r for r in got if not r.ok]
     assert [r.index for r in bad] == [2]
     assert isinstance(bad[0].error, B.WorkerDied)
-    assert str(bad[0].error) == f"job 2: its worker process (pid {killed[0]}) died while rendering it (killed by SIGKILL)"
+    assert str(bad[0].error) == (f"job 2: its worker process (pid {killed[0]}) died while rendering it"
+                                  " (killed by SIGKILL)")
     for r in got:
         if r.ok:
             assert r.path == out / f"{r.index:05d}.png"
@@ -163,7 +163,8 @@ def test_a_job_past_its_timeout_has_its_worker_stopped_and_the_rest_finish(scene
     assert list(bad) == [1]
     hung_pid = [pid for i, pid in _ran(log) if i == 1][0]
     assert isinstance(bad[1].error, B.JobTimeout)
-    assert str(bad[1].error) == f"job 1: ran past timeout={TIMEOUT_S:g} s; its worker process (pid {hung_pid}) was stopped"
+    assert str(bad[1].error) == (f"job 1: ran past timeout={TIMEOUT_S:g} s;"
+                                  f" its worker process (pid {hung_pid}) was stopped")
     for r in got:
         if r.ok:
             assert np.array_equal(_png(r.path), _render_here(gl_context, scene, jobs[r.index][1])), r.index
@@ -327,7 +328,8 @@ def test_cli_kill_timeout_and_refused_write_then_resume_renders_only_what_is_mis
     assert [e["index"] for e in m1] == list(range(n))
     assert [e["error"] is None for e in m1] == [True, False, True, False, True, False, True]
     _assert_entries_whole(out, m1)
-    assert sorted(p.name for p in out.iterdir()) == ["00000.png", "00002.png", "00004.png", "00006.png", "manifest.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "00000.png", "00002.png", "00004.png", "00006.png", "manifest.json"]
 
     # damage what was done: one file truncated, one deleted (their manifest entries stay)
     f0 = out / "00000.png"
@@ -343,7 +345,8 @@ def test_cli_kill_timeout_and_refused_write_then_resume_renders_only_what_is_mis
     assert m2[2] == m1[2] and m2[4] == m1[4]
     _assert_entries_whole(out, m2)
     for i in range(n):
-        assert np.array_equal(_png(out / f"{i:05d}.png"), _render_here(gl_context, scene, {"camera.eye[0]": _eye(i)[0]})), i
+        want = _render_here(gl_context, scene, {"camera.eye[0]": _eye(i)[0]})
+        assert np.array_equal(_png(out / f"{i:05d}.png"), want), i
 
     log3 = tmp_path / "run3.log"
     assert _cli(monkeypatch, Faults(log3), argv + ["--resume"]) == 0  # nothing missing: nothing rendered
@@ -390,7 +393,8 @@ def test_cli_output_folder_swapped_for_a_file_mid_run_then_resume(scene, tmp_pat
     _assert_entries_whole(out, m2)
     assert sorted(p.name for p in out.iterdir()) == [f"{i:05d}.png" for i in range(n)] + ["manifest.json"]
     for i in range(n):
-        assert np.array_equal(_png(out / f"{i:05d}.png"), _render_here(gl_context, scene, {"camera.eye[0]": _eye(i)[0]})), i
+        want = _render_here(gl_context, scene, {"camera.eye[0]": _eye(i)[0]})
+        assert np.array_equal(_png(out / f"{i:05d}.png"), want), i
 
 
 def test_cli_manifest_is_replaced_whole_when_a_write_fails_half_way(tmp_path, monkeypatch, capsys):
@@ -448,7 +452,8 @@ def test_cli_an_output_that_is_a_file_or_a_bad_manifest_exits_2(tmp_path, capsys
     (d / "manifest.json").write_text("[{")
     assert main(["render-many", str(TORUS), "-o", str(d), "--resume", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith(f"shadelab: error: --resume: cannot read {d / 'manifest.json'}") and len(err.splitlines()) == 1
+    assert err.startswith(f"shadelab: error: --resume: cannot read {d / 'manifest.json'}")
+    assert len(err.splitlines()) == 1
 
 
 def test_cli_help_documents_the_exit_codes(capsys):

@@ -67,7 +67,8 @@ def test_advise_per_scene_and_size_and_nothing_under_budget():
                         ("colorcube", (256, 256))}
     assert ans[("sphere", (512, 512))]["config"]["ms"]["median"] == 5.0
     assert ans[("plane_point", (256, 256))]["config"] is None
-    assert ans[("colorcube", (256, 256))]["config"] is None and "no error figures" in ans[("colorcube", (256, 256))]["note"]
+    cube = ans[("colorcube", (256, 256))]
+    assert cube["config"] is None and "no error figures" in cube["note"]
     assert "nothing measured meets the budget" in bench.format_advice(list(ans.values()))
 
 
@@ -310,7 +311,8 @@ def test_per_frame_ms_and_batch_ratios(core):
              "raw moderngl": {"median": 9.5}, "read=False, finish per frame": {"median": 8.0}}
     r = core.batch_ratios(stats)
     assert r["ratio_to"] == "render(out=) reused"
-    assert r["ratios"]["render() fresh array"] == pytest.approx(1.1) and r["ratios"]["raw moderngl"] == pytest.approx(0.95)
+    assert r["ratios"]["render() fresh array"] == pytest.approx(1.1)
+    assert r["ratios"]["raw moderngl"] == pytest.approx(0.95)
     assert r["readback_ms"] == pytest.approx(2.0) and r["readback_share"] == pytest.approx(0.2)
     r = core.batch_ratios({"render(out=) reused": {"median": 4.0}})
     assert r["readback_ms"] is None and r["readback_share"] is None

@@ -123,12 +123,13 @@ def test_lit_blended_sphere_sorting_by_bounds_centre(make_renderer):
     effects = [eff(c, 0.5, "alpha") for c in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
     for e in effects:
         e.cull = "back"                                          # one layer per sphere
-    img = r.render(list(zip(meshes, effects)), camera=cam, clear_color=(0, 0, 0, 0)).rgba
+    img = r.render(list(zip(meshes, effects, strict=True)), camera=cam, clear_color=(0, 0, 0, 0)).rgba
     # centre pixel: green (far) first, then blue, then red (near)
     want = over((1, 0, 0), 0.5, over((0, 0, 1), 0.5, over((0, 1, 0), 0.5, (0, 0, 0, 0))))
     np.testing.assert_allclose(img[16, 16], want, atol=2e-6)
 
 
 def test_blend_argument_is_checked():
-    with pytest.raises(InvalidArgumentError, match=r"blend: expected one of 'opaque', 'alpha', 'premultiplied', got 'add'"):
+    with pytest.raises(InvalidArgumentError,
+                       match=r"blend: expected one of 'opaque', 'alpha', 'premultiplied', got 'add'"):
         sl.BasicEffect(blend="add")

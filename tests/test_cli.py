@@ -197,7 +197,8 @@ def test_verify_bad_arguments_exit_2_with_one_line(args, needle, capsys):
 
 
 def test_verify_a_reversed_z_msaa_scene(tmp_path, capsys):
-    text = (EXAMPLES / "torus.toml").read_text().replace("fov_y = 45.0", "fov_y = 45.0\nnear = 0.001\nfar = 1000.0\nreversed_z = true")
+    text = (EXAMPLES / "torus.toml").read_text().replace(
+        "fov_y = 45.0", "fov_y = 45.0\nnear = 0.001\nfar = 1000.0\nreversed_z = true")
     text = text.replace("samples = 0", "samples = 4")
     assert "reversed_z = true" in text and "samples = 4" in text
     p = tmp_path / "rz.toml"

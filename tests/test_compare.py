@@ -574,7 +574,8 @@ def test_big_endian_arrays_compare_as_their_values(tmp_path, dtype):
 def test_masks_refuse_nan_labels():
     lab = np.zeros((4, 4), np.float32)
     lab[1, 2] = np.nan
-    with pytest.raises(InvalidArgumentError, match=r"^coverage_or_id_image: expected labels or coverage without NaN; got 1 NaN"):
+    with pytest.raises(InvalidArgumentError,
+                       match=r"^coverage_or_id_image: expected labels or coverage without NaN; got 1 NaN"):
         cmp.edge_mask(lab)
     with pytest.raises(InvalidArgumentError, match=r"^coverage: expected labels or coverage without NaN; got 1 NaN"):
         cmp.interior_mask(lab)

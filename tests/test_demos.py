@@ -57,8 +57,8 @@ def test_every_frame_of_every_demo_matches_the_float64_reference(name, demo_rend
     render_demo(name, rec)
     assert rec.calls
     for i, (pairs, kw, frame) in enumerate(rec.calls):
-        ref = render_reference(pairs, size=SIZE, camera=kw.get("camera"), clear_color=kw.get("clear_color", (0, 0, 0, 0)),
-                               dtype=demo_renderer.target.dtype)
+        ref = render_reference(pairs, size=SIZE, camera=kw.get("camera"),
+                               clear_color=kw.get("clear_color", (0, 0, 0, 0)), dtype=demo_renderer.target.dtype)
         want = to_uint8(ref.rgba)
         inner = interior_mask(ref.fragment_ids()) & ref.coverage         # (few on dense meshes at this size)
         assert np.abs(frame.rgba.astype(int) - want.astype(int))[inner].max(initial=0) <= 1, f"{name} frame {i}"

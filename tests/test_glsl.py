@@ -46,7 +46,8 @@ def test_header_after_version_and_line_directive():
 
 
 def test_version_must_come_first():
-    with pytest.raises(ShaderCompileError, match=r"a.frag: expected '#version' as the first directive, found '#define X 1'"):
+    with pytest.raises(ShaderCompileError,
+                       match=r"a.frag: expected '#version' as the first directive, found '#define X 1'"):
         assemble("a.frag", source="#define X 1\n#version 330\n", loader=_loader({}))
     with pytest.raises(ShaderCompileError, match="found 'nothing'"):
         assemble("b.frag", source="/* only a comment */\n", loader=_loader({}))
@@ -121,7 +122,8 @@ def test_compile_error_message_shows_the_failing_line():
 
 
 def test_shipped_shaders_are_found_and_assemble():
-    for name in ("basic_effect.vert", "basic_effect.frag", "chunks/lighting.glsl", "chunks/structures.glsl", "chunks/fog.glsl"):
+    for name in ("basic_effect.vert", "basic_effect.frag", "chunks/lighting.glsl", "chunks/structures.glsl",
+                 "chunks/fog.glsl"):
         assert shader_exists(name)
         assert read_shader_file(name)
     out = assemble("basic_effect.frag", {"LIGHTING_ENABLED": 1, "PER_PIXEL_LIGHTING": 1, "NUM_DIR_LIGHTS": 1})

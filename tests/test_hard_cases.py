@@ -233,7 +233,7 @@ def test_degenerate_triangles_leave_normals_and_image_unchanged(make_renderer):
     clean = sl.Mesh(pos, idx).compute_vertex_normals()
     dirty = dirty.compute_vertex_normals()
     for shading in SHADINGS:
-        def eff():
+        def eff(shading=shading):
             e = lit(shading=shading, diffuse_color=(0.9, 0.7, 0.5), specular_color=(1, 1, 1))
             e.point_lights = [sl.PointLight(position=(1.5, 2.0, 3.0))]
             return e

@@ -86,7 +86,8 @@ def quad_reference(w: int, h: int, vertex_colours: np.ndarray) -> np.ndarray:
             a, b, c = (QUAD_POS[i, :2] for i in tri)
             T = np.column_stack([b - a, c - a])
             u, v = np.linalg.solve(T, np.array([x, y]) - a)
-            out[row, col] = (1 - u - v) * vertex_colours[tri[0]] + u * vertex_colours[tri[1]] + v * vertex_colours[tri[2]]
+            out[row, col] = ((1 - u - v) * vertex_colours[tri[0]] + u * vertex_colours[tri[1]]
+                             + v * vertex_colours[tri[2]])
     return out
 
 
@@ -119,10 +120,10 @@ def test_diffuse_effect_matches_float64_per_vertex_lighting(make_renderer, world
     e = DiffuseEffect(world=world, **kw)
     img = render_quad(make_renderer, e, hdr=True)
     args = dict(world=world, ka=0.5, Ca=kw["ambient_color"], Cd=kw["diffuse_color"], light_dir=kw["light_direction"])
-    colours = np.array([hlsl64(p, n, **args) for p, n in zip(QUAD_POS, QUAD_NRM)])
+    colours = np.array([hlsl64(p, n, **args) for p, n in zip(QUAD_POS, QUAD_NRM, strict=True)])
     np.testing.assert_allclose(img, quad_reference(32, 32, colours), rtol=2e-5, atol=1e-6)
     if world is STRETCH:     # the printed HLSL's mul(normal, World) would be visibly wrong
-        naive = np.array([hlsl64(p, n, naive_normal=True, **args) for p, n in zip(QUAD_POS, QUAD_NRM)])
+        naive = np.array([hlsl64(p, n, naive_normal=True, **args) for p, n in zip(QUAD_POS, QUAD_NRM, strict=True)])
         assert np.max(np.abs(quad_reference(32, 32, naive) - img)) > 0.05
 
 
@@ -135,7 +136,7 @@ def test_specular_effect_matches_float64_per_vertex_lighting(make_renderer, worl
     e = SpecularEffect(world=world, **kw)
     img = render_quad(make_renderer, e, hdr=True)
     colours = np.array([hlsl64(p, n, world, 0.3, kw["ambient_color"], kw["diffuse_color"], kw["light_direction"],
-                               EYE, kw["specular_color"], 0.7, power) for p, n in zip(QUAD_POS, QUAD_NRM)])
+                               EYE, kw["specular_color"], 0.7, power) for p, n in zip(QUAD_POS, QUAD_NRM, strict=True)])
     np.testing.assert_allclose(img, quad_reference(32, 32, colours), rtol=2e-5, atol=1e-6)
 
 

@@ -16,6 +16,7 @@ pixel centre (col, row) maps to the world point
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -302,7 +303,7 @@ def test_far_point_light_approaches_a_directional_light(make_renderer):
         e.point_lights = [s.PointLight(position=-d * dist, attenuation=(1, 0, 0), **light)]
         effects.append(e)
         errors.append(float(np.max(np.abs(r.render(PLANE, e).rgba[..., :3] - want))))
-    assert all(a > b for a, b in zip(errors, errors[1:])), errors
+    assert all(a > b for a, b in pairwise(errors)), errors
     assert errors[0] > 1e-2 and errors[-1] < 1e-3, errors
 
 
@@ -443,7 +444,8 @@ def test_enable_default_lighting_is_xnas_rig():
         ((0.7198464, 0.3420201, 0.6040227), (0.9647059, 0.7607844, 0.4078432), (0, 0, 0)),
         ((0.4545195, -0.7660444, 0.4545195), (0.3231373, 0.3607844, 0.3937255), (0.3231373, 0.3607844, 0.3937255)),
     ]
-    for light, (d, diff, spec) in zip((e.directional_light0, e.directional_light1, e.directional_light2), rig):
+    lights = (e.directional_light0, e.directional_light1, e.directional_light2)
+    for light, (d, diff, spec) in zip(lights, rig, strict=True):
         assert light.enabled is True
         assert light.direction == d
         assert light.diffuse_color == diff
@@ -671,7 +673,8 @@ def test_too_many_lights_fail_before_any_draw(renderer, kind):
     setattr(e, kind, [cls() for _ in range(MAX_LIGHTS_PER_TYPE + 1)])
     label = "point" if kind == "point_lights" else "spot"
     with pytest.raises(LimitExceededError,
-                       match=rf"{label} lights: at most MAX_LIGHTS_PER_TYPE={MAX_LIGHTS_PER_TYPE} .*got {MAX_LIGHTS_PER_TYPE + 1}"):
+                       match=rf"{label} lights: at most MAX_LIGHTS_PER_TYPE={MAX_LIGHTS_PER_TYPE} "
+                             rf".*got {MAX_LIGHTS_PER_TYPE + 1}"):
         renderer.render(PLANE, e, camera=s.Camera(), clear_color=(0, 1, 0, 1))
     assert np.array_equal(renderer.target.read_rgba(), first), "the target must not be cleared or drawn"
     assert len(renderer.programs) == n_programs

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
+from shadelab import primitives as prim
 from shadelab.errors import InvalidArgumentError, InvalidMeshError
 from shadelab.mesh import DEGENERATE_RTOL, Mesh
-from shadelab import primitives as prim
 
 SQRT3 = math.sqrt(3.0)
 TRI = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
@@ -695,7 +695,8 @@ def test_concatenate_and_merged():
 
 def test_load_without_trimesh_says_how_to_install(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "trimesh", None)  # makes `import trimesh` fail
-    with pytest.raises(ImportError, match=re.escape("Mesh.load needs the optional 'mesh' extra: pip install 'shadelab[mesh]'")):
+    with pytest.raises(ImportError,
+                       match=re.escape("Mesh.load needs the optional 'mesh' extra: pip install 'shadelab[mesh]'")):
         Mesh.load(tmp_path / "x.obj")
 
 

@@ -543,4 +543,5 @@ def test_nan_in_a_float_image_is_not_quantised_to_black_and_passed(tmp_path):
     assert not (base / "other.png").exists()
     # fmt="npy" keeps NaN and compares it as NaN (equal only to NaN)
     assert_image_matches(bad, "raw", baseline_dir=base, result_dir=tmp_path / "res", fmt="npy", add_missing=True)
-    assert assert_image_matches(bad, "raw", baseline_dir=base, result_dir=tmp_path / "res", fmt="npy").status == "matched"
+    res = assert_image_matches(bad, "raw", baseline_dir=base, result_dir=tmp_path / "res", fmt="npy")
+    assert res.status == "matched"

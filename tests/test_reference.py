@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -202,7 +203,8 @@ def test_spot_factor_closed_form():
     t = (c - cc) / (ci - cc)
     assert spot_factor(soft, L_at(20.0))[0, 0] == pytest.approx(t * t * (3 - 2 * t), rel=1e-12)
     assert spot_factor(soft, L_at(5.0))[0, 0] == 1.0
-    no_cone = ViewSpotLight(np.zeros(3), np.zeros(3), np.ones(3), np.ones(3), np.array([1.0, 0, 0]), axis, -1.0, -2.0, 5.0)
+    no_cone = ViewSpotLight(np.zeros(3), np.zeros(3), np.ones(3), np.ones(3), np.array([1.0, 0, 0]), axis,
+                            -1.0, -2.0, 5.0)
     assert spot_factor(no_cone, L_at(170.0))[0, 0] == 1.0
 
 
@@ -228,8 +230,10 @@ def test_analytic_sphere_head_on_centre_pixel(model):
     e = _head_on_effect(model)
     size = (63, 63)
     f = render_analytic(analytic_sphere((0, 0, 0), 1.0), e, size, camera=s.Camera(eye=(0, 0, 3)))
-    Me, Md, Ma, Ms = np.array([0.01, 0.02, 0.03]), np.array([0.3, 0.2, 0.1]), np.array([0.05, 0.06, 0.07]), np.array([0.2, 0.3, 0.4])
-    A, La, Ld, Ls = np.array([0.1, 0.2, 0.3]), np.array([0.3, 0.2, 0.1]), np.array([0.9, 0.8, 0.7]), np.array([0.6, 0.5, 0.4])
+    Me, Md = np.array([0.01, 0.02, 0.03]), np.array([0.3, 0.2, 0.1])
+    Ma, Ms = np.array([0.05, 0.06, 0.07]), np.array([0.2, 0.3, 0.4])
+    A, La = np.array([0.1, 0.2, 0.3]), np.array([0.3, 0.2, 0.1])
+    Ld, Ls = np.array([0.9, 0.8, 0.7]), np.array([0.6, 0.5, 0.4])
     expected = Me + A * Ma + La * Ma + 1.0 * Ld * Md + 1.0 * Ls * Ms
     c = f.rgba[31, 31]
     assert np.allclose(c[:3], expected, rtol=1e-12, atol=0)
@@ -358,7 +362,9 @@ def test_perspective_correct_interpolation():
     # colours = a linear function of the world position: at every pixel the interpolated colour
     # must equal that function at the ray/plane hit (computed here by hand), not the screen-linear blend
     pos = np.array([[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -6.0], [-1.0, 0.0, -6.0]])
-    fcol = lambda p: np.c_[(p[:, 0] + 1) / 2, (p[:, 2] + 6) / 7, np.full(len(p), 0.5), np.ones(len(p))]
+    def fcol(p):
+        return np.c_[(p[:, 0] + 1) / 2, (p[:, 2] + 6) / 7, np.full(len(p), 0.5), np.ones(len(p))]
+
     m = s.Mesh(pos, np.array([[0, 1, 2], [0, 2, 3]]), colors=fcol(pos))
     e = s.BasicEffect(vertex_color_enabled=True)
     cam = s.Camera(eye=(0.0, 1.0, 2.0), target=(0.0, 0.0, -2.0))
@@ -370,7 +376,7 @@ def test_perspective_correct_interpolation():
     clip = np.c_[pos, np.ones(4)] @ cam.view @ cam.projection_for(1.0)
     win = (clip[:, :2] / clip[:, 3:] + 1.0) * 32.0
     got, want, affine = [], [], []
-    for y, x in zip(ys[::7], xs[::7]):
+    for y, x in zip(ys[::7], xs[::7], strict=True):
         o, d = centre_ray(cam, SIZE, x + 0.5, y + 0.5)
         t = -o[1] / d[1]
         hit = o + t * d
@@ -455,7 +461,9 @@ def test_near_plane_clipping_reference_exact():
     # hits the floor triangle at a view depth >= near (by hand), and the colour of every pixel the
     # linear colour function at the hit point (attributes linear in clip space)
     pos = np.array([[-3.0, -0.5, 4.0], [3.0, -0.5, 4.0], [0.0, -0.5, -8.0]])
-    fcol = lambda p: np.c_[(p[:, 0] + 3) / 6, (p[:, 2] + 8) / 12, np.full(len(p), 0.25), np.ones(len(p))]
+    def fcol(p):
+        return np.c_[(p[:, 0] + 3) / 6, (p[:, 2] + 8) / 12, np.full(len(p), 0.25), np.ones(len(p))]
+
     m = s.Mesh(pos, np.array([[0, 1, 2]]), colors=fcol(pos))
     near = 0.9
     cam = s.Camera(eye=(0, 0, 1.0), target=(0, -0.6, 0), near=near, far=50.0)
@@ -483,7 +491,7 @@ def test_near_plane_clipping_reference_exact():
     assert cut > 200                                        # the near plane really removes part of the floor
     assert int((want != ref.coverage).sum()) <= 3, int((want != ref.coverage).sum())   # boundary centres only
     ys, xs = np.nonzero(ref.coverage)
-    for y, x in zip(ys[::11], xs[::11]):
+    for y, x in zip(ys[::11], xs[::11], strict=True):
         o, d = centre_ray(cam, SIZE, x + 0.5, y + 0.5)
         hit = o + (-0.5 - o[1]) / d[1] * d
         assert np.allclose(ref.rgba[y, x], fcol(hit[None])[0], atol=1e-9)
@@ -727,7 +735,8 @@ def test_gpu_near_plane_clipping(make_renderer):
     r = make_renderer(SIZE, dtype="f4")
     floor = s.plane(6.0, 3)
     e = s.BasicEffect(lighting_enabled=True, shading="phong")
-    e.world = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, -0.5, 0, 1.0]])  # XY plane -> XZ floor at y = -0.5
+    # XY plane -> XZ floor at y = -0.5
+    e.world = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, -0.5, 0, 1.0]])
     e.point_lights.append(s.PointLight(position=(0.2, 0.3, 0.4), attenuation=(0.2, 0.5, 0.5)))
     cam = s.Camera(eye=(0, 0, 1.2), target=(0, -0.3, 0), near=0.5)
     f = r.render(floor, e, camera=cam, with_depth=True)
@@ -821,11 +830,11 @@ def test_phong_converges_to_analytic_sphere(make_renderer):
         mask = _both_interior(gpu_depth(f) < 1.0, exact.coverage)
         errs.append(_rmse(f.rgba.astype(np.float64), exact, mask))
         ref_errs.append(_rmse(ref.rgba, exact, mask))
-    print("phong RMSE vs analytic sphere (gpu, reference):", list(zip(errs, ref_errs)))
-    assert all(a > b for a, b in zip(errs, errs[1:])), errs
-    assert all(a > b for a, b in zip(ref_errs, ref_errs[1:])), ref_errs
+    print("phong RMSE vs analytic sphere (gpu, reference):", list(zip(errs, ref_errs, strict=True)))
+    assert all(a > b for a, b in pairwise(errs)), errs
+    assert all(a > b for a, b in pairwise(ref_errs)), ref_errs
     # second order: halving the edge length divides the error by more than 2.5
-    assert all(a / b > 2.5 for a, b in zip(errs, errs[1:])), errs
+    assert all(a / b > 2.5 for a, b in pairwise(errs)), errs
     assert errs[-1] < 1e-3
 
 

@@ -222,7 +222,8 @@ def test_mip_chain_is_what_glGenerateMipmap_builds(gl_context, size, kind):
     assert chain[-1].size == (1, 1)
     for level, want in enumerate(chain[1:], start=1):
         dt = np.uint8 if tex.dtype == "u1" else np.float32
-        got = np.frombuffer(gpu.read(level=level), dt).reshape(want.height, want.width, 4)[::-1]  # GL rows: bottom first
+        # GL rows: bottom first
+        got = np.frombuffer(gpu.read(level=level), dt).reshape(want.height, want.width, 4)[::-1]
         if kind == "srgb":
             # llvmpipe's approximate sRGB curves: a code per level at most, 2 after 5 levels
             assert np.abs(got.astype(int) - want.data.astype(int)).max() <= (1 if level < 4 else 2), level
@@ -294,7 +295,8 @@ def test_textured_lighting_separate_specular(make_renderer, shading, kind, dtype
 def test_textured_vertex_colours_fog_hdr(make_renderer):
     r = make_renderer(SIZE, dtype="f4", hdr=True)
     rng = np.random.default_rng(3)
-    m = SPHERE.with_colors(np.c_[rng.uniform(0.3, 1.0, (SPHERE.n_vertices, 3)), rng.uniform(0.4, 1.0, SPHERE.n_vertices)])
+    m = SPHERE.with_colors(np.c_[rng.uniform(0.3, 1.0, (SPHERE.n_vertices, 3)),
+                                 rng.uniform(0.4, 1.0, SPHERE.n_vertices)])
     tex = random_texture(6, 8, kind="f4", seed=2, filter="linear", wrap="mirror")
     e = lit_textured("gouraud", tex, vertex_color_enabled=True, fog_enabled=True, fog_start=2.0, fog_end=4.0,
                      fog_color=(0.2, 0.3, 0.4))
@@ -599,7 +601,8 @@ def test_depth_sorted_transparent_sphere(make_renderer, shading, dtype):
 
 
 def test_depth_sort_is_validated():
-    with pytest.raises(s.InvalidArgumentError, match=r"depth_sort: expected one of 'object', 'triangles', got 'pixels'"):
+    with pytest.raises(s.InvalidArgumentError,
+                       match=r"depth_sort: expected one of 'object', 'triangles', got 'pixels'"):
         s.BasicEffect(depth_sort="pixels")
 
 

@@ -39,7 +39,8 @@ def scenes():
             out[f"spec_{model}_{p:g}"] = (sphere, e, cam)
     z = sl.plane(2.0, 4)
     z = z.with_normals(np.zeros((z.n_vertices, 3)))
-    out["zero_normal"] = (z, lit(shading="gouraud", emissive_color=(0.2, 0.1, 0), ambient_light_color=(0.3, 0.3, 0.3)), cam)
+    out["zero_normal"] = (z, lit(shading="gouraud", emissive_color=(0.2, 0.1, 0),
+                                 ambient_light_color=(0.3, 0.3, 0.3)), cam)
     e = lit(shading="gouraud", diffuse_color=(1, 1, 1), specular_color=(1, 1, 1))
     e.point_lights = [sl.PointLight(position=(0.0, 0.0, 0.0))]
     out["light_on_vertex"] = (sl.plane(2.0, 2), e, cam)
@@ -54,7 +55,8 @@ def scenes():
     e.directional_light0.enabled = True
     e.directional_light0.direction = (-0.3, -0.5, -0.8)
     o = np.array([1e5, -1e5, 1e5])
-    out["far_flat"] = (sl.cube(2.0), e, sl.Camera(eye=tuple(o + (3, 2.5, 4.5)), target=tuple(o), ortho_height=4, near=0.1, far=20))
+    out["far_flat"] = (sl.cube(2.0), e,
+                       sl.Camera(eye=tuple(o + (3, 2.5, 4.5)), target=tuple(o), ortho_height=4, near=0.1, far=20))
     e.world = translation(o)
     e = lit(shading="gouraud", diffuse_color=(0.7, 0.5, 0.3), specular_color=(1, 1, 1), world=scaling((1, 0.6, 0.8)))
     e.point_lights = [sl.PointLight(position=(2, 1.5, 3))]
@@ -274,7 +276,8 @@ def test_missing_egl_library_is_context_unavailable(monkeypatch):
 
 def test_missing_osmesa_is_context_unavailable(monkeypatch):
     monkeypatch.setenv("SHADELAB_OSMESA_LIBRARY", "/nonexistent/libOSMesa.so.8")
-    with pytest.raises(sl.ContextUnavailable, match=r"(?s)/nonexistent/libOSMesa.so.8.*(Fix|fix|install|backend='egl')"):
+    with pytest.raises(sl.ContextUnavailable,
+                       match=r"(?s)/nonexistent/libOSMesa.so.8.*(Fix|fix|install|backend='egl')"):
         sl.create_context(backend="osmesa")
 
 
@@ -287,6 +290,6 @@ def test_cli_exits_2_with_one_line():
     p = _run("import runpy; runpy.run_module('shadelab', run_name='__main__')",
              {"SHADELAB_EGL_LIBRARY": "/nonexistent"}, ("info", "--backend", "egl"))
     assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
-    lines = [l for l in (p.stdout + p.stderr).splitlines() if l.strip()]
+    lines = [ln for ln in (p.stdout + p.stderr).splitlines() if ln.strip()]
     assert len(lines) == 1 and "Traceback" not in lines[0], lines
     assert "/nonexistent" in lines[0] and "Fix" in lines[0]

@@ -97,7 +97,8 @@ def test_float_targets_keep_hdr_and_rgba8_saturates(make_renderer):
 
 def test_unlit_emissive_adds_to_diffuse_as_xna(make_renderer):
     quad = sl.Mesh(*_quad(-1, -1, 1, 1, [0, 0, 0, 1])[:2])
-    img = make_renderer((8, 8), dtype="f4").render(quad, _unlit(diffuse_color=(0.25, 0.5, 0), emissive_color=(0.5, 0, 0.125), alpha=0.5)).rgba
+    effect = _unlit(diffuse_color=(0.25, 0.5, 0), emissive_color=(0.5, 0, 0.125), alpha=0.5)
+    img = make_renderer((8, 8), dtype="f4").render(quad, effect).rgba
     np.testing.assert_allclose(img[4, 4], [0.75, 0.5, 0.125, 0.5])
 
 
@@ -127,7 +128,8 @@ def test_read_into_reuses_the_callers_buffer(renderer):
     out = renderer.target.read_into(buf)
     assert out is buf
     np.testing.assert_array_equal(buf, first)
-    with pytest.raises(InvalidArgumentError, match=r"out: expected a \(64, 64, 4\) uint8 array, got \(64, 64, 3\) uint8"):
+    with pytest.raises(InvalidArgumentError,
+                       match=r"out: expected a \(64, 64, 4\) uint8 array, got \(64, 64, 3\) uint8"):
         renderer.target.read_into(np.zeros((64, 64, 3), dtype=np.uint8))
     with pytest.raises(InvalidArgumentError, match="float32"):
         renderer.target.read_into(np.zeros((64, 64, 4), dtype=np.float32))
@@ -273,7 +275,8 @@ def test_egl_and_osmesa_render_the_colour_cube_identically():
     images = {}
     for backend in ("egl", "osmesa"):
         with sl.Renderer((96, 96), backend=backend) as r:
-            f = r.render(sl.color_cube(), sl.BasicEffect(vertex_color_enabled=True), camera=cam, clear_color=(0, 0, 0, 1))
+            f = r.render(sl.color_cube(), sl.BasicEffect(vertex_color_enabled=True), camera=cam,
+                         clear_color=(0, 0, 0, 1))
             assert f.backend == backend
             images[backend] = f.rgba
     assert (images["egl"][..., :3] > 0).any(axis=-1).sum() > 2000

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
@@ -132,7 +132,8 @@ def test_the_toml_writer_takes_numpy_values_and_leaves_none_keys_out():
 
 def test_transform_order_is_scale_rotate_xyz_translate():
     t = Transform(translate=(1, 2, 3), rotate=(10, 20, 30), scale=(2, 3, 4))
-    expect = sl.scaling((2, 3, 4)) @ sl.rotation_x(10) @ sl.rotation_y(20) @ sl.rotation_z(30) @ sl.translation((1, 2, 3))
+    expect = (sl.scaling((2, 3, 4)) @ sl.rotation_x(10) @ sl.rotation_y(20) @ sl.rotation_z(30)
+              @ sl.translation((1, 2, 3)))
     np.testing.assert_allclose(t.world(), expect)
     p = np.array([1.0, 0.0, 0.0, 1.0]) @ Transform(translate=(0, 0, 5), rotate=(0, 90, 0)).world()
     np.testing.assert_allclose(p, [0, 0, 4, 1], atol=1e-12)  # +X turned about +Y to -Z, then moved
@@ -192,7 +193,8 @@ def _set(d, path, value):
 
 BAD = [
     ("meshes[1].effect.specular_power", -1, "meshes[1].effect.specular_power: expected >= 0, got -1"),
-    ("meshes[0].effect.specular_powr", 3, "meshes[0].effect.specular_powr: unknown key; did you mean 'specular_power'?"),
+    ("meshes[0].effect.specular_powr", 3,
+     "meshes[0].effect.specular_powr: unknown key; did you mean 'specular_power'?"),
     ("camra", {}, "camra: unknown key; did you mean 'camera'?"),
     ("camera.fov", 30, "camera.fov: unknown key; did you mean 'fov_y'?"),
     ("camera.target", [0.0, 0.0, 4.0], "camera.target: must differ from eye"),
@@ -204,15 +206,23 @@ BAD = [
     ("meshes[0].effect.diffuse_color", "Chartreuse-ish", "meshes[0].effect.diffuse_color: "),
     ("meshes[0].effect.lighting_enabled", 1, "meshes[0].effect.lighting_enabled: expected True or False, got 1"),
     ("meshes[0].effect.shading", "toon", "meshes[0].effect.shading: expected one of 'flat', 'gouraud', 'phong'"),
-    ("meshes[0].effect.world", [[1, 0, 0, 0]] * 4, "meshes[0].effect.world: is set by the scene; use the mesh's transform"),
-    ("meshes[0].effect.spot_lights", [{"cutoff": 120}], "meshes[0].effect.spot_lights[0].cutoff: expected degrees in [0, 90] or exactly 180"),
-    ("meshes[0].effect.spot_lights", [{"cutof": 20}], "meshes[0].effect.spot_lights[0].cutof: unknown key; did you mean 'cutoff'?"),
-    ("meshes[0].effect.point_lights", [{"attenuation": [0, 0, 0]}], "meshes[0].effect.point_lights[0].attenuation: expected at least one"),
-    ("meshes[0].effect.point_lights", {"position": [0, 0, 0]}, "meshes[0].effect.point_lights: expected a list of tables"),
-    ("meshes[0].effect.directional_light1", {"direction": [0, 0, 0]}, "meshes[0].effect.directional_light1.direction: expected a non-zero vector"),
-    ("meshes[1].effect.material", {"specular_power": 2}, "meshes[1].effect.material.specular_power: also given as meshes[1].effect.specular_power"),
+    ("meshes[0].effect.world", [[1, 0, 0, 0]] * 4,
+     "meshes[0].effect.world: is set by the scene; use the mesh's transform"),
+    ("meshes[0].effect.spot_lights", [{"cutoff": 120}],
+     "meshes[0].effect.spot_lights[0].cutoff: expected degrees in [0, 90] or exactly 180"),
+    ("meshes[0].effect.spot_lights", [{"cutof": 20}],
+     "meshes[0].effect.spot_lights[0].cutof: unknown key; did you mean 'cutoff'?"),
+    ("meshes[0].effect.point_lights", [{"attenuation": [0, 0, 0]}],
+     "meshes[0].effect.point_lights[0].attenuation: expected at least one"),
+    ("meshes[0].effect.point_lights", {"position": [0, 0, 0]},
+     "meshes[0].effect.point_lights: expected a list of tables"),
+    ("meshes[0].effect.directional_light1", {"direction": [0, 0, 0]},
+     "meshes[0].effect.directional_light1.direction: expected a non-zero vector"),
+    ("meshes[1].effect.material", {"specular_power": 2},
+     "meshes[1].effect.material.specular_power: also given as meshes[1].effect.specular_power"),
     ("meshes[0].effect.material", {"alpah": 1}, "meshes[0].effect.material.alpah: unknown key; did you mean 'alpha'?"),
-    ("meshes[1].transform.matrix", np.eye(4).tolist(), "meshes[1].transform.matrix: give either matrix or translate/rotate/scale"),
+    ("meshes[1].transform.matrix", np.eye(4).tolist(),
+     "meshes[1].transform.matrix: give either matrix or translate/rotate/scale"),
     ("meshes[0].transform.matrix", [[1, 0, 0]] * 4, "meshes[0].transform.matrix: expected a 4x4 matrix"),
     ("meshes[1].transform.translate", [0, 0], "meshes[1].transform.translate: expected 3 components"),
     ("meshes[0].file", "x.obj", "meshes[0]: expected one of primitive, file or positions, got primitive, file"),
@@ -231,7 +241,8 @@ BAD = [
      "meshes[0].effect.back_material.difuse_color: unknown key; did you mean 'diffuse_color'?"),
     ("meshes[0].effect.back_material", {"alpha": 2}, "meshes[0].effect.back_material.alpha: expected"),
     ("meshes[0].effect.texture_enabled", True, "meshes[0].effect.texture_enabled: true but the effect has no texture"),
-    ("meshes[0].effect.texture", {"filter": "linear"}, "meshes[0].effect.texture.file: expected the path of an image file"),
+    ("meshes[0].effect.texture", {"filter": "linear"},
+     "meshes[0].effect.texture.file: expected the path of an image file"),
     ("meshes[0].effect.texture", {"file": "nowhere.png"}, "meshes[0].effect.texture.file: no such file"),
     ("meshes[0].effect.texture", {"file": "x.png", "filtr": "nearest"},
      "meshes[0].effect.texture.filtr: unknown key; did you mean 'filter'?"),

@@ -101,8 +101,8 @@ def test_unlit_effects_ignore_two_sided(renderer):
 # culling and mirrors
 # --------------------------------------------------------------------------
 
-def coverage(r, e, world=np.eye(4)):
-    e.world = world
+def coverage(r, e, world=None):
+    e.world = np.eye(4) if world is None else world
     return int((r.render(QUAD, e, clear_color=(0, 0, 0, 0)).rgba[..., 3] > 0).sum())
 
 

@@ -201,7 +201,8 @@ def test_vertex_compile_error_names_stage_key_and_line(gl_context):
 
 
 def test_link_error_names_the_key(gl_context):
-    vertex = "#version 330 core\nin vec3 in_position;\nuniform float x;\nvoid main() { gl_Position = vec4(in_position, x); }\n"
+    vertex = ("#version 330 core\nin vec3 in_position;\nuniform float x;\n"
+              "void main() { gl_Position = vec4(in_position, x); }\n")
     fragment = "#version 330 core\nuniform vec3 x;\nout vec4 f_color;\nvoid main() { f_color = vec4(x, 1.0); }\n"
     with pytest.raises(ShaderCompileError, match=rf"program {re.escape(str(KEY))} failed to link"):
         ProgramCache(gl_context.ctx).compile(KEY, vertex=vertex, fragment=fragment)
