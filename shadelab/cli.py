@@ -168,7 +168,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import numpy as np
 
     import shadelab as sl
     from .demos import DEFAULT_SIZE, list_demos, render_demo

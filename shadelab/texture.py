@@ -139,7 +139,8 @@ class Texture:
             if not np.all(np.isfinite(data)):  # after the cast: float64 beyond float32's range is inf
                 raise InvalidArgumentError("source: expected finite texel values, got NaN/Inf")
         else:
-            plain = " (plain Python ints: give floats 0..1, or a uint8 array of bytes)" if arr.dtype.kind in "iu" else ""
+            ints = arr.dtype.kind in "iu"
+            plain = " (plain Python ints: give floats 0..1, or a uint8 array of bytes)" if ints else ""
             raise InvalidArgumentError(f"source: expected integer (bytes 0..255) or float texels, "
                                        f"got dtype {arr.dtype}{plain}")
         if data.shape[2] == 3:

@@ -244,7 +244,8 @@ def test_random_input_gives_a_finite_image_or_a_shadelab_error(make_renderer, gl
 ])
 def test_a_misspelt_attribute_raises_with_a_did_you_mean(make, name, suggestion):
     obj = make()
-    with pytest.raises(AttributeError, match=rf"{type(obj).__name__} has no attribute '{name}'; did you mean '{suggestion}'\?"):
+    with pytest.raises(AttributeError,
+                       match=rf"{type(obj).__name__} has no attribute '{name}'; did you mean '{suggestion}'\?"):
         setattr(obj, name, 1.0)
     assert name not in vars(obj)
 
@@ -300,7 +301,8 @@ def test_known_attributes_still_set_and_render_after_a_refused_misspelling(rende
     (lambda: sl.Mesh(TRI, [[0, 1, 2]]).face_normals(rtol="0.1"), "rtol"),
 ])
 def test_strings_are_never_numbers(make, name):
-    with pytest.raises(sl.InvalidArgumentError, match=rf"^{re_escape(name)}: expected .*\(strings are never numbers\)$"):
+    with pytest.raises(sl.InvalidArgumentError,
+                       match=rf"^{re_escape(name)}: expected .*\(strings are never numbers\)$"):
         make()
 
 
@@ -357,12 +359,14 @@ def test_an_integer_array_colour_is_bytes_everywhere(dtype):
 
 
 def test_an_integer_array_colour_out_of_0_255_is_refused():
-    with pytest.raises(sl.InvalidArgumentError, match=r"^diffuse_color: an integer-typed colour \(int64\) is read as bytes 0\.\.255, got values in \[0, 300\]"):
+    with pytest.raises(sl.InvalidArgumentError, match=r"^diffuse_color: an integer-typed colour \(int64\) is read as "
+                                                      r"bytes 0\.\.255, got values in \[0, 300\]"):
         sl.Material(diffuse_color=np.array([300, 0, 0]))
 
 
 def test_plain_integer_colours_above_1_warn_once_naming_the_argument():
-    with pytest.warns(UserWarning, match=r"^diffuse_color: \[255, 128, 0\] are integers above 1, which look like a 0\.\.255 colour") as rec:
+    with pytest.warns(UserWarning, match=r"^diffuse_color: \[255, 128, 0\] are integers above 1, "
+                                         r"which look like a 0\.\.255 colour") as rec:
         m = sl.Material(diffuse_color=[255, 128, 0])
     assert len(rec) == 1 and m.diffuse_color == (255.0, 128.0, 0.0)  # a warning, not a reinterpretation
     with pytest.warns(UserWarning, match=r"^PointLight\.specular_color: \(2, 2, 2\)") as rec:

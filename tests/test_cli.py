@@ -184,7 +184,8 @@ def test_verify_fails_when_the_images_differ(capsys, monkeypatch):
     (["verify", "scene.yaml"], "scene: expected a .toml or .json file"),
     (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "lots"], "--threshold: expected a number"),
     (["verify", str(EXAMPLES / "torus.toml"), "--threshold", "1/0"], "--threshold: expected a number"),
-    (["verify", str(EXAMPLES / "torus.toml"), "--out", str(EXAMPLES / "torus.toml")], "--out: expected a folder, got the file"),
+    (["verify", str(EXAMPLES / "torus.toml"), "--out", str(EXAMPLES / "torus.toml")],
+     "--out: expected a folder, got the file"),
     (["verify", str(EXAMPLES / "torus.toml"), "--out", str(EXAMPLES / "torus.toml" / "sub")],
      "--out: cannot create the folder"),
 ])

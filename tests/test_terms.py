@@ -14,8 +14,6 @@ frame, drawn into a float32 target, must not change (and does, where the term is
 
 from __future__ import annotations
 
-import math
-
 import moderngl
 import numpy as np
 import pytest
