@@ -29,7 +29,7 @@ from ._gl import gl_functions
 from .context import Context, create_context, keeps_foreign_context
 from .effects import Effect, PreparedDraw, TargetFormat
 from ._validate import StrictAttributes, flag
-from .errors import ShaderCompileError, ShadelabError
+from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
 from .formats import pixel_format
 from .frame import Frame
 from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error

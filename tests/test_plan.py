@@ -143,10 +143,10 @@ def _fresh_copy(e):
                        projection=e.projection, fog_enabled=e.fog_enabled, two_sided=e.two_sided)
     f.material = e.material.copy()
     f.ambient_light_color = e.ambient_light_color
-    for i, l in enumerate(e.directional_lights):
-        setattr(f, f"directional_light{i}", l.copy())
-    f.point_lights = [l.copy() for l in e.point_lights]
-    f.spot_lights = [l.copy() for l in e.spot_lights]
+    for i, light in enumerate(e.directional_lights):
+        setattr(f, f"directional_light{i}", light.copy())
+    f.point_lights = [light.copy() for light in e.point_lights]
+    f.spot_lights = [light.copy() for light in e.spot_lights]
     return f
 
 
@@ -177,7 +177,7 @@ def test_prepare_frame_after_frame_matches_a_fresh_effect():
         assert p.key == q.key, step
         assert p.uniforms == q.uniforms, step
         assert len(p.lighting.point_lights) == len(e.point_lights)
-        for a, b in zip(p.lighting.point_lights, q.lighting.point_lights):
+        for a, b in zip(p.lighting.point_lights, q.lighting.point_lights, strict=True):
             assert np.array_equal(a.position, b.position) and np.array_equal(a.diffuse_color, b.diffuse_color)
         assert np.array_equal(p.lighting.spot_lights[0].direction, q.lighting.spot_lights[0].direction)
         # the effect's own matrices were never touched by the frames' camera

@@ -7,11 +7,10 @@ import gc
 
 import numpy as np
 import pytest
+from test_reliability import live_gl_names
 
 import shadelab as sl
 from shadelab.errors import InvalidArgumentError
-
-from test_reliability import live_gl_names
 
 MODES = ("deferred", "pbo")
 
@@ -65,7 +64,7 @@ def test_orbit_frames_equal_render(make_renderer, mode, in_flight):
     want = [r.render(mesh, e, camera=c) for c in cams]
     got = list(r.render_stream(cams, mesh, e, in_flight=in_flight, readback=mode))
     assert len(got) == len(cams)
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         assert_same_frame(g, w)
     # the orbit really moves: frames differ from each other, so order is checked too
     assert not np.array_equal(got[0].rgba, got[3].rgba)
@@ -85,7 +84,7 @@ def test_formats_with_depth_equal_render(make_renderer, mode, kw):
     cams = orbit(6, reversed_z=rz)
     want = [r.render(mesh, e, camera=c, clear_color=(0.1, 0.2, 0.3, 1.0), with_depth=True) for c in cams]
     got = list(r.render_stream(cams, mesh, e, clear_color=(0.1, 0.2, 0.3, 1.0), with_depth=True, readback=mode))
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         assert_same_frame(g, w, depth=True)
     if kw.get("hdr"):
         assert max(float(g.rgba.max()) for g in got) > 1.0       # float targets keep HDR through the stream
@@ -97,10 +96,11 @@ def test_linear_depth_uses_each_jobs_own_projection(make_renderer, mode):
     # the effect's projection changes with every job while earlier frames are still in flight
     r = make_renderer((32, 32))
     mesh, e = sl.uv_sphere(10, 20), lit()
-    cams = [sl.Camera(eye=(0, 0, 3), fov_y=f, near=n, far=10.0) for f, n in ((30, 0.5), (45, 1.0), (60, 0.2), (90, 2.0))]
+    cams = [sl.Camera(eye=(0, 0, 3), fov_y=f, near=n, far=10.0)
+            for f, n in ((30, 0.5), (45, 1.0), (60, 0.2), (90, 2.0))]
     want = [r.render(mesh, e, camera=c, with_depth=True) for c in cams]
     got = list(r.render_stream(cams, mesh, e, with_depth=True, readback=mode))
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         assert_same_frame(g, w, depth=True)
 
 
@@ -122,10 +122,10 @@ def test_dict_jobs_override_defaults_and_draw_lists(make_renderer, mode):
             r.render([(cube, ec), (sphere, glass)], camera=cam, with_depth=True),
             r.render(sphere, e, camera=cam)]
     got = list(r.render_stream(jobs, sphere, e, camera=cam, readback=mode))
-    for i, (g, w) in enumerate(zip(got, want)):
+    for i, (g, w) in enumerate(zip(got, want, strict=True)):
         assert_same_frame(g, w, depth=i == 3)
     with pytest.raises(sl.ShadelabError, match="with_depth=True"):
-        got[0].depth
+        _ = got[0].depth
 
 
 def test_auto_picks_deferred_on_llvmpipe(renderer):
@@ -133,7 +133,7 @@ def test_auto_picks_deferred_on_llvmpipe(renderer):
     mesh, e = sl.plane(), sl.BasicEffect(diffuse_color=(1, 0, 0))
     got = list(renderer.render_stream(orbit(3), mesh, e))
     want = [renderer.render(mesh, e, camera=c) for c in orbit(3)]
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         assert_same_frame(g, w)
 
 
@@ -158,7 +158,7 @@ def test_render_between_frames_and_bindings_restored(make_renderer, gl_context):
         # the read framebuffer is moderngl's again between frames: its own reads see the right target
         assert binding(0x8CAA) == binding(0x8CA6)     # GL_READ_/GL_DRAW_FRAMEBUFFER_BINDING
         np.testing.assert_array_equal(r.render(sl.plane(), other).rgba, plane_img)
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         assert_same_frame(g, w)
 
 
@@ -171,7 +171,8 @@ def test_bad_list_job_fails_at_the_call_naming_its_index(renderer, gl_context):
         (cams[:3] + [("not", "a job")] + cams[3:], r"jobs\[3\]: expected a shadelab.Camera or a dict .*got tuple"),
         (cams[:1] + [{"camra": cams[0]}], r"jobs\[1\]: unknown key 'camra' \(did you mean 'camera'\?\)"),
         ([{"camera": "front"}], r"jobs\[0\] camera: expected a shadelab.Camera, got str"),
-        (cams[:2] + [{"mesh": "sphere"}], r"jobs\[2\]: mesh: expected a shadelab.Mesh or a list of \(mesh, effect\) pairs, got str"),
+        (cams[:2] + [{"mesh": "sphere"}],
+         r"jobs\[2\]: mesh: expected a shadelab.Mesh or a list of \(mesh, effect\) pairs, got str"),
         ([cams[0], {"with_depth": "yes"}], r"jobs\[1\]: with_depth: expected True or False, got 'yes'"),
     ]
     for jobs, msg in cases:
@@ -225,12 +226,12 @@ def test_failure_mid_stream_yields_earlier_frames_then_names_the_job(make_render
         for f in r.render_stream(jobs(), mesh, e, readback=mode):
             got.append(f)
     assert len(got) == 4                                           # 0..3 were drawn before job 4 failed
-    for g, w in zip(got, want):
+    for g, w in zip(got, want[:4], strict=True):
         assert_same_frame(g, w)
     assert gl_objects(gl_context) == base                           # the ring is gone
     # the renderer is usable: the same frames again, by render() and by a new stream
     assert_same_frame(r.render(mesh, e, camera=cams[5]), want[5])
-    for g, w in zip(r.render_stream(cams, mesh, e, readback=mode), want):
+    for g, w in zip(r.render_stream(cams, mesh, e, readback=mode), want, strict=True):
         assert_same_frame(g, w)
 
     def bad_later():
@@ -268,7 +269,7 @@ def test_early_termination_releases_everything(make_renderer, gl_context, mode, 
     r.render(mesh, e, camera=cams[0])                               # programs and mesh buffers exist
     base = gl_objects(gl_context)
     names_mid = None
-    for i, f in enumerate(r.render_stream(cams, mesh, e, with_depth=True, readback=mode)):
+    for i, _f in enumerate(r.render_stream(cams, mesh, e, with_depth=True, readback=mode)):
         if i == 0:
             names_mid = live_gl_names(gl_context, upto=_name_bound(gl_context))
         if i == 2:
