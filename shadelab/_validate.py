@@ -207,7 +207,12 @@ def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[f
     Integer-typed input (an integer NumPy array) is bytes 0..255; plain Python
     integers above 1 warn (see the module docstring).
     """
-    if isinstance(value, str) or hasattr(value, "to_vector3"):
+    t = type(value)
+    seq: Any = value
+    if (t is tuple or t is list) and len(seq) == 3 and type(seq[0]) is float \
+            and type(seq[1]) is float and type(seq[2]) is float:
+        pass  # the common case, three plain floats: neither bytes nor bytes-like
+    elif isinstance(value, str) or hasattr(value, "to_vector3"):
         from .color import Color
 
         try:
