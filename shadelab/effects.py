@@ -27,7 +27,7 @@ from __future__ import annotations
 import enum
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -194,6 +194,23 @@ class Effect:
         """Everything one draw needs, without GL; ``view`` / ``projection`` (float64 4x4), when
         given, replace the effect's own for this draw and leave its properties untouched."""
         raise NotImplementedError
+
+    def fold_origin(self, p: PreparedDraw, origin: NDArray[np.float64]) -> PreparedDraw:
+        """``p`` for a mesh stored relative to the float64 ``origin`` (``Mesh.origin``).
+
+        ``world_view`` becomes ``translation(origin) @ world @ view``, composed in
+        float64 (the translations of a mesh and a camera both far from 0 cancel
+        there, not in float32 on the GPU).  The 3x3, so the normal matrix, is unchanged.
+        """
+        if p.world_view is None or "world_view" not in p.uniforms:
+            raise InvalidArgumentError(
+                f"mesh: it is stored relative to an origin (Mesh.recentered) and {type(self).__name__} "
+                "cannot fold one into its matrices; build the mesh with recenter=False")
+        wv = np.array(p.world_view, dtype=np.float64)
+        wv[3, :3] = np.asarray(origin, dtype=np.float64) @ wv[:3, :3] + wv[3, :3]
+        u = dict(p.uniforms)
+        u["world_view"] = as_f4(wv)
+        return replace(p, uniforms=u, world_view=wv, state=(p.state, np.asarray(origin).tobytes()))
 
 
 class BasicEffect(StrictAttributes, Effect):

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import enum
 import math
+from dataclasses import replace
 from typing import Any, Callable
 
 import numpy as np
@@ -232,6 +233,30 @@ class AmbientEffect(StrictAttributes, Effect):
             u["ambient_color"] = as_f4(self._ambient_color)
             u["ambient_intensity"] = as_f4([self._ambient_intensity])
 
+    def fold_origin(self, p: PreparedDraw, origin: NDArray[np.float64]) -> PreparedDraw:
+        """``p`` for a mesh stored relative to the float64 ``origin``.
+
+        These effects light in world space, so the world space the shader sees is
+        moved (in float64) to ``s``, the origin's world position: ``world`` keeps
+        its 3x3 with no translation, ``view`` becomes ``translation(s) @ view`` and
+        ``eye_position`` ``eye - s``.  Every light vector and eye vector is unchanged,
+        and no float32 value on the GPU holds the large coordinates.
+        """
+        s = np.asarray(origin, dtype=np.float64) @ self._world[:3, :3] + self._world[3, :3]
+        w = self._world.copy()
+        w[3, :3] = 0.0
+        view = np.asarray(self._view if self._frame[0] is None else self._frame[0], dtype=np.float64)  # prepare's
+        v = view.copy()
+        v[3, :3] = s @ v[:3, :3] + v[3, :3]
+        u = dict(p.uniforms)
+        u["world"] = as_f4(w)
+        u["view"] = as_f4(v)
+        if "eye_position" in u:
+            override = getattr(self, "_eye_override", None)
+            eye = np.asarray(override, dtype=np.float64) if override is not None else getattr(self, "_derived_eye")(view)
+            u["eye_position"] = as_f4(eye - s)
+        return replace(p, uniforms=u, state=(p.state, np.asarray(origin).tobytes()))
+
     def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330, *,
                 view: Any = None, projection: Any = None) -> PreparedDraw:
         """Validate the state, pick the variant and compute the uniforms (no GL calls).
@@ -404,7 +429,7 @@ class SpecularEffect(DiffuseEffect):
     def _derived_eye(self, view: Any = None) -> NDArray[np.float64]:
         v = self._view if view is None else view
         det = float(np.linalg.det(v))
-        scale = float(np.max(np.abs(v))) ** 4
+        scale = float(np.max(np.abs(v[:3, :3]))) ** 3 * float(np.max(np.abs(v[:, 3])))  # not the translation: a far camera is not singular
         inv = np.linalg.inv(v) if math.isfinite(det) and scale > 0.0 and abs(det) > 1e-12 * scale else None
         if inv is None or not (abs(inv[3, 3]) > 0.0) or not np.all(np.isfinite(inv)):
             raise InvalidArgumentError(

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from typing import Any, Iterable, Literal, Sequence
 
 import numpy as np
@@ -56,6 +57,8 @@ __all__ = [
     "WEIGHTINGS",
     "ATTRIBUTES",
     "FALLBACK_NORMAL",
+    "RECENTER_RATIO",
+    "PrecisionWarning",
 ]
 
 #: Relative degeneracy threshold: a face with ``|(p1-p0) x (p2-p0)| <=
@@ -74,6 +77,17 @@ ATTRIBUTES: tuple[str, ...] = ("position", "normal", "color", "texcoord")
 
 #: The last-resort normal of :meth:`Mesh.compute_vertex_normals`.
 FALLBACK_NORMAL: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+#: A mesh whose bounding-box centre is more than ``RECENTER_RATIO`` times its
+#: extent (the largest side of the box) from ``(0, 0, 0)`` is stored relative to
+#: a float64 :attr:`Mesh.origin`: as float32 absolute coordinates it would keep
+#: fewer than 24 - log2(1024) = 14 bits across its own size.
+RECENTER_RATIO: float = 1024.0
+
+
+class PrecisionWarning(UserWarning):
+    """A mesh built with ``recenter=False`` whose float32 positions lose precision."""
+
 
 _PLURALS = {"positions": "position", "normals": "normal", "colors": "color", "texcoords": "texcoord"}
 _F32_MAX = float(np.finfo(np.float32).max)
@@ -149,7 +163,55 @@ def _validate_positions(value: ArrayLike) -> NDArray[np.float32]:
         raise InvalidMeshError(
             f"positions: at most {_MAX_VERTICES} vertices fit uint32 indices, got {arr.shape[0]}"
         )
-    return _to_float32("positions", arr)
+    return arr
+
+
+def _needs_origin(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> bool:
+    """The rule of :data:`RECENTER_RATIO`: the centre far from 0 relative to the extent."""
+    centre = (lo + hi) * 0.5
+    return bool(np.max(np.abs(centre)) > RECENTER_RATIO * float(np.max(hi - lo)))
+
+
+def _place(arr: NDArray[Any], recenter: bool | None) -> tuple[NDArray[np.float64] | None, NDArray[np.float32]]:
+    """Split validated positions into a float64 origin (or None) and float32 offsets.
+
+    The origin is the bounding-box centre rounded to a multiple of the power of two at
+    or above the extent, so positions written out as ``origin + offsets`` (float64, exact)
+    and read back give the same origin and the same offsets.
+    """
+    if recenter is not None and not isinstance(recenter, (bool, np.bool_)):
+        raise InvalidArgumentError(f"recenter: expected True, False or None, got {recenter!r}")
+    if arr.shape[0] == 0:
+        return None, _to_float32("positions", arr)
+    if arr.dtype.kind == "f":
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            raise InvalidMeshError(
+                f"positions: {int(bad.sum())} non-finite values (first at row {_first_row(bad)})"
+            )
+    a = np.asarray(arr, dtype=np.float64)
+    lo, hi = a.min(axis=0), a.max(axis=0)
+    far = _needs_origin(lo, hi)
+    if recenter is False:
+        if far:
+            warnings.warn(
+                "positions: the mesh's centre is more than RECENTER_RATIO times its extent from the "
+                "origin, so float32 positions lose precision; pass recenter=None (the default) or "
+                "True to store them relative to a float64 origin", PrecisionWarning, stacklevel=4)
+        return None, _to_float32("positions", arr)
+    if not (far or recenter):
+        return None, _to_float32("positions", arr)
+    centre = (lo + hi) * 0.5
+    extent = float(np.max(hi - lo))
+    if extent > 0.0:
+        step = 2.0 ** math.ceil(math.log2(extent))
+        origin = np.round(centre / step) * step
+    else:
+        origin = centre
+    if not np.any(origin):
+        return None, _to_float32("positions", arr)
+    origin = _readonly(origin.astype(np.float64))
+    return origin, _to_float32("positions", a - origin)
 
 
 def _validate_vectors(name: str, value: ArrayLike, n_vertices: int, width: int) -> NDArray[np.float32]:
@@ -283,6 +345,17 @@ class Mesh:
         ``v = 0`` is the bottom row of the image).  Stored as float32.
     name : str, optional
         A label shown in ``repr``.
+    recenter : bool or None, optional
+        Coordinates far from the origin: with ``None`` (the default) a mesh whose
+        bounding-box centre is more than :data:`RECENTER_RATIO` (1024) times its
+        extent from ``(0, 0, 0)`` is stored as a float64 :attr:`origin` plus
+        float32 :attr:`positions` relative to it, so that, say, a unit sphere at
+        (5e6, 4e6, 0) keeps all of its vertices distinct (as float32 absolute
+        coordinates 642 vertices collapse to 5 distinct x values).  ``True``
+        always stores it so, ``False`` never (with a :class:`PrecisionWarning`
+        where the rule would have).  The renderer folds the origin into
+        ``world @ view`` in float64, and the reference uses the float64
+        positions, so a scene 1e7 from the origin renders as it does at 0.
 
     Raises
     ------
@@ -300,7 +373,7 @@ class Mesh:
     """
 
     # __weakref__: renderers key GL buffers on the mesh and free them when it dies.
-    __slots__ = ("_positions", "_normals", "_colors", "_texcoords", "_indices", "_name", "__weakref__")
+    __slots__ = ("_positions", "_normals", "_colors", "_texcoords", "_indices", "_name", "_origin", "__weakref__")
 
     def __init__(
         self,
@@ -310,8 +383,9 @@ class Mesh:
         colors: ArrayLike | None = None,
         texcoords: ArrayLike | None = None,
         name: str | None = None,
+        recenter: bool | None = None,
     ) -> None:
-        pos = _validate_positions(positions)
+        origin, pos = _place(_validate_positions(positions), recenter)
         n = pos.shape[0]
         if indices is None:
             if n % 3:
@@ -327,7 +401,7 @@ class Mesh:
         tex = None if texcoords is None else _validate_vectors("texcoords", texcoords, n, 2)
         if name is not None and not isinstance(name, str):
             raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
-        self._set(pos, idx, nrm, col, tex, name)
+        self._set(pos, idx, nrm, col, tex, name, origin)
 
     def _set(
         self,
@@ -337,8 +411,10 @@ class Mesh:
         colors: NDArray[np.float32] | None,
         texcoords: NDArray[np.float32] | None,
         name: str | None,
+        origin: NDArray[np.float64] | None = None,
     ) -> None:
         self._positions = positions
+        self._origin = origin
         self._indices = indices
         self._normals = normals
         self._colors = colors
@@ -354,6 +430,7 @@ class Mesh:
         colors: NDArray[Any] | None = None,
         texcoords: NDArray[Any] | None = None,
         name: str | None = None,
+        origin: NDArray[np.float64] | None = None,
     ) -> "Mesh":
         """Build from arrays already known valid (shares read-only ones, no checks)."""
 
@@ -370,7 +447,7 @@ class Mesh:
             idx = np.array(idx, dtype=np.uint32, order="C")
             idx.flags.writeable = False
         mesh = cls.__new__(cls)
-        mesh._set(f32(positions), idx, f32(normals), f32(colors), f32(texcoords), name)  # type: ignore[arg-type]
+        mesh._set(f32(positions), idx, f32(normals), f32(colors), f32(texcoords), name, origin)  # type: ignore[arg-type]
         return mesh
 
     def _replace(self, **changes: Any) -> "Mesh":
@@ -381,6 +458,7 @@ class Mesh:
             colors=self._colors,
             texcoords=self._texcoords,
             name=self._name,
+            origin=self._origin,
         )
         fields.update(changes)
         return Mesh._trusted(**fields)
@@ -388,8 +466,28 @@ class Mesh:
     # ---------------------------------------------------------------- properties
     @property
     def positions(self) -> NDArray[np.float32]:
-        """(N, 3) float32 vertex positions (read-only)."""
+        """(N, 3) float32 vertex positions relative to :attr:`origin` (read-only).
+
+        What the GPU receives.  For a mesh stored without an origin (the usual
+        case) these are the positions themselves.
+        """
         return self._positions
+
+    @property
+    def origin(self) -> NDArray[np.float64]:
+        """The float64 point :attr:`positions` are relative to; ``(0, 0, 0)`` unless recentred."""
+        return np.zeros(3) if self._origin is None else self._origin.copy()
+
+    @property
+    def recentered(self) -> bool:
+        """Whether the mesh is stored relative to a non-zero float64 :attr:`origin`."""
+        return self._origin is not None
+
+    @property
+    def absolute_positions(self) -> NDArray[np.float64]:
+        """(N, 3) float64 positions, ``origin + positions``."""
+        p = self._positions.astype(np.float64)
+        return p if self._origin is None else p + self._origin
 
     @property
     def normals(self) -> NDArray[np.float32] | None:
@@ -459,23 +557,26 @@ class Mesh:
         """
         if self.n_vertices == 0:
             return np.zeros(3), np.zeros(3)
-        return (
-            self._positions.min(axis=0).astype(np.float64),
-            self._positions.max(axis=0).astype(np.float64),
-        )
+        lo = self._positions.min(axis=0).astype(np.float64)
+        hi = self._positions.max(axis=0).astype(np.float64)
+        if self._origin is not None:
+            lo, hi = lo + self._origin, hi + self._origin
+        return lo, hi
 
     @property
     def centroid(self) -> NDArray[np.float64]:
         """Mean of all vertex positions (float64); ``(0, 0, 0)`` for an empty mesh."""
         if self.n_vertices == 0:
             return np.zeros(3)
-        return self._positions.mean(axis=0, dtype=np.float64)
+        c = self._positions.mean(axis=0, dtype=np.float64)
+        return c if self._origin is None else c + self._origin
 
     def __repr__(self) -> str:
         label = f"{self._name!r}, " if self._name is not None else ""
+        at = "" if self._origin is None else f", origin={self._origin.tolist()}"
         return (
             f"Mesh({label}n_vertices={self.n_vertices}, n_triangles={self.n_triangles}, "
-            f"attributes={self.attributes})"
+            f"attributes={self.attributes}{at})"
         )
 
     # ---------------------------------------------------------------- face geometry
@@ -645,7 +746,7 @@ class Mesh:
         return self._replace(normals=_readonly(normals.astype(np.float32)))
 
     def _fallback_normals(self, which: NDArray[np.bool_]) -> NDArray[np.float64]:
-        d = self._positions[which].astype(np.float64) - self.centroid
+        d = self._positions[which].astype(np.float64) - self._positions.mean(axis=0, dtype=np.float64)
         length = np.linalg.norm(d, axis=1)
         out = np.tile(np.asarray(FALLBACK_NORMAL, np.float64), (len(d), 1))
         good = length > np.finfo(np.float64).tiny
@@ -689,6 +790,7 @@ class Mesh:
             colors=None if colors is None else _readonly(colors),
             texcoords=None if tex is None else _readonly(tex),
             name=self._name,
+            origin=self._origin,
         )
 
     def transformed(self, matrix: ArrayLike, flip_winding: bool | None = None) -> "Mesh":
@@ -732,8 +834,8 @@ class Mesh:
                 f"(last column (0, 0, 0, 1)), got last column {m[:, 3].tolist()}"
             )
         m3 = m[:3, :3]
-        pos = self._positions.astype(np.float64) @ m3 + m[3, :3]
-        positions = _to_float32("positions", pos)
+        pos = self.absolute_positions @ m3 + m[3, :3]
+        origin, positions = _place(pos, None)   # far from the origin or not, by the result
 
         det = float(np.linalg.det(m3))
         normals = None
@@ -749,7 +851,7 @@ class Mesh:
         indices = self._indices
         if flip:
             indices = _readonly(indices[:, [0, 2, 1]])
-        return self._replace(positions=positions, normals=normals, indices=indices)
+        return self._replace(positions=positions, normals=normals, indices=indices, origin=origin)
 
     def with_colors(self, colors: ArrayLike) -> "Mesh":
         """Return a copy with these vertex colours ((N, 3), (N, 4) or one colour)."""
@@ -820,8 +922,12 @@ class Mesh:
             arrays = [getattr(m, attr) for m in items]
             return None if arrays[0] is None else _readonly(np.concatenate(arrays))
 
+        origin, positions = None, cat("positions")
+        if any(m._origin is not None for m in items):   # one origin for all, in float64
+            origin, positions = _place(np.concatenate([m.absolute_positions for m in items]), None)
         return cls._trusted(
-            positions=cat("positions"),  # type: ignore[arg-type]
+            origin=origin,
+            positions=positions,  # type: ignore[arg-type]
             indices=_readonly(indices),
             normals=cat("normals"),
             colors=cat("colors"),
@@ -831,7 +937,8 @@ class Mesh:
 
     # ---------------------------------------------------------------- I/O (trimesh)
     @classmethod
-    def from_trimesh(cls, tm: Any, include_normals: bool = True, name: str | None = None) -> "Mesh":
+    def from_trimesh(cls, tm: Any, include_normals: bool = True, name: str | None = None,
+                     recenter: bool | None = None) -> "Mesh":
         """Convert a ``trimesh.Trimesh``.
 
         Positions and faces are taken as they are.  Vertex normals are taken
@@ -882,10 +989,11 @@ class Mesh:
             colors=colors,
             texcoords=texcoords,
             name=name,
+            recenter=recenter,
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], **kw: Any) -> "Mesh":
+    def load(cls, path: str | os.PathLike[str], recenter: bool | None = None, **kw: Any) -> "Mesh":
         """Load a mesh file (OBJ, PLY, STL, glTF, OFF, ...) with trimesh.
 
         Needs the optional ``mesh`` extra (``pip install 'shadelab[mesh]'``).
@@ -896,7 +1004,9 @@ class Mesh:
         Keyword arguments go to trimesh's loader; ``process`` defaults to
         ``False`` so that vertices, normals and texture coordinates arrive as
         written in the file (pass ``process=True`` for trimesh's vertex merging
-        and clean-up).
+        and clean-up).  Vertices are read in float64; ``recenter`` is the
+        constructor's (far from the origin they are stored relative to a
+        float64 :attr:`origin`).
 
         Raises
         ------
@@ -940,4 +1050,8 @@ class Mesh:
         drop = sorted({a for p in parts for a in p.attributes} - common)
         if drop:
             parts = [p.without(*drop) for p in parts]
-        return cls.concatenate(parts, name=os.path.basename(fspath))
+        mesh = cls.concatenate(parts, name=os.path.basename(fspath))
+        if recenter is not None and recenter != mesh.recentered:
+            origin, positions = _place(mesh.absolute_positions, recenter)
+            mesh = mesh._replace(positions=positions, origin=origin)
+        return mesh

@@ -37,7 +37,7 @@ from .errors import InvalidArgumentError
 from .mesh import Mesh
 
 __all__ = ["Executor", "GL", "REFERENCE", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
-           "camera_matrices", "encode_clear", "draw_order", "triangle_order", "blend_depth"]
+           "camera_matrices", "encode_clear", "draw_order", "triangle_order", "blend_depth", "fold_origin"]
 
 _F = NDArray[np.float64]
 _IDENTITY4 = np.eye(4)
@@ -214,8 +214,8 @@ def blend_depth(mesh: Mesh, world_view: Any) -> float:
     """The view depth ``-z`` a blended draw is sorted by: its bounding-box centre through ``world_view``."""
     if world_view is None or mesh.n_vertices == 0:
         return 0.0
-    lo, hi = mesh.bounds
-    centre = np.append((lo + hi) * 0.5, 1.0) @ np.asarray(world_view, dtype=np.float64)
+    lo, hi = mesh.bounds   # float64, absolute; world_view has the mesh's origin folded in (fold_origin)
+    centre = np.append((lo + hi) * 0.5 - mesh.origin, 1.0) @ np.asarray(world_view, dtype=np.float64)
     return float(-centre[2])
 
 
@@ -228,6 +228,15 @@ def draw_order(blends: Sequence[str], depths: Any) -> list[int]:
     if len(blended) > 1:
         blended = sorted(blended, key=depths, reverse=True)  # farthest first; sorted() is stable
     return opaque + blended
+
+
+def fold_origin(mesh: Mesh, world_view: Any) -> _F:
+    """``translation(mesh.origin) @ world_view`` in float64: the matrix that takes the mesh's
+    float32 positions (relative to its origin, :attr:`Mesh.origin`) to view space."""
+    wv = np.array(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
+    if mesh.recentered:
+        wv[3, :3] = mesh.origin @ wv[:3, :3] + wv[3, :3]
+    return wv
 
 
 def triangle_order(mesh: Mesh, world_view: Any) -> NDArray[np.int64]:
@@ -246,6 +255,8 @@ def triangle_order(mesh: Mesh, world_view: Any) -> NDArray[np.int64]:
 def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
                glsl_version: int, uniform_limits: tuple[int, int] | None) -> PlannedDraw:
     p = effect.prepare(target, glsl_version, view=view, projection=projection)
+    if mesh.recentered:  # far from 0: the float64 origin goes into world*view, not into float32 positions
+        p = effect.fold_origin(p, mesh.origin)
     _check_attributes(i, mesh, p)
     _check_target(i, effect, p, target, uniform_limits)
     return PlannedDraw(i, mesh, effect, p, getattr(effect, "view", None) if view is None else view,

@@ -91,7 +91,7 @@ from .effects import BasicEffect, TargetFormat
 from .errors import InvalidArgumentError
 from .lights import LightingState, ViewDirectionalLight, ViewPointLight, ViewSpotLight
 from .mesh import Mesh
-from .plan import REFERENCE, FramePlan, PlannedDraw, blend_depth, camera_matrices, encode_clear, pair_draws, plan_frame
+from .plan import REFERENCE, FramePlan, PlannedDraw, blend_depth, camera_matrices, encode_clear, fold_origin, pair_draws, plan_frame
 from .plan import draw_order as _plan_order
 from .plan import triangle_order as _triangle_order
 from .drivers import LLVMPIPE, DriverModel, as_driver
@@ -708,7 +708,8 @@ def triangle_order(mesh: Mesh, effect: BasicEffect) -> NDArray[np.int64]:
     first by the view depth ``-z`` of the centroid ``(p0 + p1 + p2) / 3`` transformed by
     ``world @ view`` (float64), ties in index order (:func:`shadelab.plan.triangle_order`
     with the effect's own view)."""
-    return _triangle_order(mesh, np.asarray(effect.world, dtype=np.float64) @ np.asarray(effect.view, dtype=np.float64))
+    return _triangle_order(mesh, fold_origin(mesh, np.asarray(effect.world, dtype=np.float64)
+                                             @ np.asarray(effect.view, dtype=np.float64)))
 
 
 def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
@@ -721,7 +722,7 @@ def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
     """
     def depth(i: int) -> float:
         m, e = pairs[i]
-        return blend_depth(m, np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64))
+        return blend_depth(m, fold_origin(m, np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)))
 
     return _plan_order([e.blend for _, e in pairs], depth)
 
@@ -1216,9 +1217,9 @@ def _prepare_draw(pd: PlannedDraw) -> _DrawData:
     lit = bool(defs["LIGHTING_ENABLED"])
     flat = bool(defs["FLAT_SHADING"])
     vc_mode = int(defs["VERTEX_COLOR_ENABLED"])
-    wv = cast(_F, p.world_view)
+    wv = cast(_F, p.world_view)   # float64, the mesh's origin folded in (plan.fold_origin)
     proj = np.asarray(pd.projection, dtype=np.float64)
-    pos = mesh.positions.astype(np.float64)
+    pos = mesh.positions.astype(np.float64)   # float32 offsets from mesh.origin, in float64
     P4 = np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ wv
     clip = P4 @ proj
     d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip, mirrored=p.mirrored,

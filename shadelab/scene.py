@@ -587,7 +587,8 @@ class SceneMesh:
                 out["file"] = _relative(os.path.join(base_dir or os.getcwd(), self.file), rel_to)
         else:
             m = cast(Mesh, self.mesh)  # the one source left
-            for k, attr in (("positions", m.positions), ("indices", m.indices), ("normals", m.normals),
+            pos = m.absolute_positions if m.recentered else m.positions   # float64 far from 0: exact
+            for k, attr in (("positions", pos), ("indices", m.indices), ("normals", m.normals),
                             ("colors", m.colors), ("texcoords", m.texcoords)):
                 if attr is not None:
                     out[k] = attr if arrays == "numpy" else attr.tolist()

@@ -550,7 +550,7 @@ def test_far_from_origin_face_normals_stay_accurate():
     off = np.array([1e5, -1e5, 1e5])
     local = np.array([(0, 0, 0), (2, 1, 0), (0, 1, 3)], np.float64)  # exact in float32 after offset
     m = Mesh(local + off)
-    np.testing.assert_array_equal(m.positions.astype(np.float64) - off, local)
+    np.testing.assert_array_equal(m.absolute_positions - off, local)   # positions: relative to m.origin
     expected = np.cross(local[1], local[2])
     expected /= np.linalg.norm(expected)  # (3, -6, 2) / 7
     np.testing.assert_allclose(m.face_normals()[0], expected, atol=1e-12)
