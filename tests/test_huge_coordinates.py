@@ -178,3 +178,19 @@ def test_two_blended_far_meshes_draw_back_to_front(make_renderer):
             pairs.append((m, e))
         out.append(r.render(pairs, camera=_camera(offset), clear_color=(0, 0, 0, 1)).rgba.astype(int))
     assert np.abs(out[1] - out[0]).max() <= 1
+
+
+def test_mesh_load_keeps_a_far_file_exact(tmp_path):
+    # The Mesh.load reproducer: an OBJ of the sphere at (5e6, 4e6, 0), read in float64.
+    exact = SPHERE.positions.astype(np.float64) + (5e6, 4e6, 0.0)
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in exact.tolist()]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in SPHERE.indices.tolist()]
+    path = tmp_path / "far.obj"
+    path.write_text("\n".join(lines) + "\n")
+    m = sl.Mesh.load(path)
+    assert m.recentered and m.n_vertices == 642
+    assert len(np.unique(m.absolute_positions[:, 0])) == len(np.unique(SPHERE.positions[:, 0]))
+    np.testing.assert_allclose(m.absolute_positions, exact, atol=1e-6)
+    with pytest.warns(PrecisionWarning):
+        lossy = sl.Mesh.load(path, recenter=False)
+    assert len(np.unique(lossy.positions[:, 0])) < 10
