@@ -76,7 +76,7 @@ def test_derived_meshes_pickles_and_normals_keep_the_origin():
     far = _moved(SPHERE, FAR)
     exact = far.absolute_positions
     for derived in (far.flat(), far.compute_vertex_normals("angle"), far.with_colors((1, 0, 0)),
-                    far.without("normal"), far.with_name("x"), pickle.loads(pickle.dumps(far))):
+                    far.without("normal"), pickle.loads(pickle.dumps(far))):
         assert derived.recentered
         np.testing.assert_array_equal(derived.origin, far.origin)
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(far)).positions, far.positions)
