@@ -153,7 +153,7 @@ def _check_rows(name: str, arr: NDArray[Any], n_vertices: int) -> None:
         )
 
 
-def _validate_positions(value: ArrayLike) -> NDArray[np.float32]:
+def _validate_positions(value: ArrayLike) -> NDArray[Any]:
     arr = _as_numeric_array("positions", value)
     if arr.size == 0 and arr.ndim == 1:
         arr = arr.reshape(0, 3)
@@ -189,8 +189,7 @@ def _place(arr: NDArray[Any], recenter: bool | None) -> tuple[NDArray[np.float64
             raise InvalidMeshError(
                 f"positions: {int(bad.sum())} non-finite values (first at row {_first_row(bad)})"
             )
-    a = np.asarray(arr, dtype=np.float64)
-    lo, hi = a.min(axis=0), a.max(axis=0)
+    lo, hi = arr.min(axis=0).astype(np.float64), arr.max(axis=0).astype(np.float64)   # no float64 copy yet
     far = _needs_origin(lo, hi)
     if recenter is False:
         if far:
@@ -211,7 +210,7 @@ def _place(arr: NDArray[Any], recenter: bool | None) -> tuple[NDArray[np.float64
     if not np.any(origin):
         return None, _to_float32("positions", arr)
     origin = _readonly(origin.astype(np.float64))
-    return origin, _to_float32("positions", a - origin)
+    return origin, _to_float32("positions", np.asarray(arr, dtype=np.float64) - origin)
 
 
 def _validate_vectors(name: str, value: ArrayLike, n_vertices: int, width: int) -> NDArray[np.float32]:
