@@ -181,8 +181,8 @@ def _check_output(command: str, expected: list[str], proc: subprocess.CompletedP
             continue
         while pos < len(got) and not _line_matches(want.rstrip(), got[pos].rstrip()):
             pos += 1
-        assert pos < len(got), f"`{command}`: the docs show the line\n  {want}\nwhich is not in its output (in order)\n" \
-                               + _explain(command, proc)
+        assert pos < len(got), (f"`{command}`: the docs show the line\n  {want}\n"
+                                "which is not in its output (in order)\n" + _explain(command, proc))
         pos += 1
 
 

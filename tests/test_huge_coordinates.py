@@ -115,10 +115,11 @@ def test_scene_file_round_trip_is_exact(tmp_path):
 
 # ----------------------------------------------------------------------------- rendering
 
-def _lit(shading: str, blend: str = "opaque", offset=np.zeros(3)) -> sl.BasicEffect:
+def _lit(shading: str, blend: str = "opaque", offset=(0.0, 0.0, 0.0)) -> sl.BasicEffect:
     e = sl.BasicEffect(shading=shading, diffuse_color=(0.8, 0.5, 0.3), specular_power=24.0)
     e.enable_default_lighting()
-    e.point_lights = [sl.PointLight(position=tuple(offset + (2.0, 1.5, 2.5)), diffuse_color=(0.3, 0.3, 0.3))]
+    light_at = tuple(np.asarray(offset) + (2.0, 1.5, 2.5))
+    e.point_lights = [sl.PointLight(position=light_at, diffuse_color=(0.3, 0.3, 0.3))]
     if blend != "opaque":
         e.blend, e.alpha, e.depth_sort = blend, 0.6, "triangles"
     return e
@@ -148,7 +149,7 @@ def test_sphere_at_1e7_renders_as_at_the_origin_and_as_the_reference(make_render
     ids = refs[0].triangle_id if shading == "flat" else np.where(np.asarray(refs[0].triangle_id) >= 0, 0, -1)
     inside = interior_mask(ids)
     assert inside.sum() > (40 if shading == "flat" else 800), inside.sum()
-    for frame, ref in zip(frames, refs):
+    for frame, ref in zip(frames, refs, strict=True):
         diff = np.abs(frame - to_uint8(ref.rgba).astype(int)).max(axis=-1)
         assert diff[inside].max() <= 1
     np.testing.assert_array_equal(to_uint8(refs[0].rgba), to_uint8(refs[1].rgba))
