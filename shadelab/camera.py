@@ -68,6 +68,20 @@ def as_matrix(name: str, value: ArrayLike) -> NDArray[np.float64]:
 def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) -> NDArray[np.float64]:
     """View matrix of a camera at ``eye`` looking at ``target`` (row-vector, right-handed).
 
+    Parameters
+    ----------
+    eye : array_like
+        The camera's position, 3 finite numbers.
+    target : array_like
+        The point it looks at (not ``eye``).
+    up : array_like, optional
+        The world's up direction (not parallel to ``target - eye``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The float64 4x4 row-vector view matrix.
+
     Raises
     ------
     InvalidArgumentError
@@ -99,12 +113,29 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) 
     ])
 
 
-def perspective(fov_y: float, aspect: float, near: float, far: float, *, reversed_z: bool = False) -> NDArray[np.float64]:
+def perspective(fov_y: float, aspect: float, near: float, far: float, *,
+                reversed_z: bool = False) -> NDArray[np.float64]:
     """Perspective projection (row-vector), ``fov_y`` in degrees.
 
     With ``reversed_z`` the depth range is mapped far -> 0, near -> 1 for a
     zero-to-one clip space (``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``)
     so that a float depth buffer keeps precision at distance.
+
+    Parameters
+    ----------
+    fov_y : float
+        The vertical field of view in degrees, in (0, 180).
+    aspect : float
+        Width / height, > 0.
+    near, far : float
+        The clip distances along -Z, ``0 < near < far``.
+    reversed_z : bool, optional
+        Map far -> 0 and near -> 1 (zero-to-one clip space).
+
+    Returns
+    -------
+    numpy.ndarray
+        The float64 4x4 row-vector projection matrix.
 
     Raises
     ------
@@ -159,7 +190,27 @@ def _perspective(fov: float, asp: float, n: float, f: float, reversed_z: bool) -
 
 
 def orthographic(left: float, right: float, bottom: float, top: float, near: float, far: float) -> NDArray[np.float64]:
-    """Orthographic projection (row-vector); ``near``/``far`` are distances along -Z."""
+    """Orthographic projection (row-vector); ``near``/``far`` are distances along -Z.
+
+    Parameters
+    ----------
+    left, right : float
+        The view volume's x range (different).
+    bottom, top : float
+        Its y range (different).
+    near, far : float
+        Its distances along -Z (different).
+
+    Returns
+    -------
+    numpy.ndarray
+        The float64 4x4 row-vector projection matrix.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a value is not finite or a range is empty.
+    """
     l_, r = _finite("left", left), _finite("right", right)
     b, t = _finite("bottom", bottom), _finite("top", top)
     n, f = _finite("near", near), _finite("far", far)
@@ -179,6 +230,30 @@ class Camera(StrictAttributes):
     ``view`` and ``projection`` give row-vector matrices for
     :class:`~shadelab.BasicEffect`.  ``aspect=None`` takes the aspect of the
     render target at draw time.
+
+    Parameters
+    ----------
+    eye : (float, float, float)
+        The camera's position.
+    target : (float, float, float)
+        The point it looks at.
+    up : (float, float, float)
+        The world's up direction (not parallel to ``target - eye``).
+    fov_y : float
+        The vertical field of view in degrees, in (0, 180) (perspective only).
+    near, far : float
+        The clip distances along -Z.
+    aspect : float or None
+        Width / height; None: the target's at draw time.
+    ortho_height : float or None
+        The height of an orthographic view volume; None: perspective.
+    reversed_z : bool
+        Reversed-Z depth (far -> 0, near -> 1) for a float depth buffer.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a field is not valid (checked on creation and by :meth:`validate`).
     """
 
     eye: tuple[float, float, float] = (0.0, 0.0, 5.0)
@@ -197,7 +272,13 @@ class Camera(StrictAttributes):
         self.validate()
 
     def validate(self) -> None:
-        """Check every field; raises :class:`InvalidArgumentError` naming the bad one."""
+        """Check every field; raises :class:`InvalidArgumentError` naming the bad one.
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming the first field that is not valid.
+        """
         self._view = None
         self.view  # noqa: B018 - look_at checks eye, target and up (and keeps the matrix)
         flag("reversed_z", self.reversed_z)
@@ -225,7 +306,23 @@ class Camera(StrictAttributes):
         return m
 
     def projection_for(self, aspect: float) -> NDArray[np.float64]:
-        """Projection matrix for a target of the given aspect (width / height)."""
+        """Projection matrix for a target of the given aspect (width / height).
+
+        Parameters
+        ----------
+        aspect : float
+            The target's width / height (used when the camera's ``aspect`` is None).
+
+        Returns
+        -------
+        numpy.ndarray
+            The float64 4x4 row-vector projection matrix.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the camera's fields give no valid projection.
+        """
         a = self.aspect if self.aspect is not None else aspect
         if self.ortho_height is not None:
             h = self.ortho_height / 2.0
@@ -243,4 +340,5 @@ class Camera(StrictAttributes):
 
     @property
     def position(self) -> NDArray[np.float64]:
+        """``eye`` as a float64 (3,) array."""
         return np.asarray(self.eye, dtype=np.float64)

@@ -192,7 +192,13 @@ class ContextInfo:
         )
 
     def as_dict(self) -> dict[str, Any]:
-        """Return the fields as a plain ``dict`` (field name -> value)."""
+        """Return the fields as a plain ``dict``.
+
+        Returns
+        -------
+        dict
+            Field name -> value.
+        """
         return dataclasses.asdict(self)
 
 
@@ -671,10 +677,10 @@ def create_context(
         tried, the underlying error and the fix; for ``"auto"`` it lists
         every backend's failure.
 
-    Environment
-    -----------
-    ``SHADELAB_EGL_LIBRARY``, ``SHADELAB_OSMESA_LIBRARY``
-        Path of the libEGL / libOSMesa to load instead of the system one.
+    Notes
+    -----
+    The environment variables ``SHADELAB_EGL_LIBRARY`` and ``SHADELAB_OSMESA_LIBRARY``
+    give the path of the libEGL / libOSMesa to load instead of the system one.
     """
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise InvalidArgumentError(

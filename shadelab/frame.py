@@ -15,8 +15,21 @@ __all__ = ["Frame", "to_pil", "to_uint8", "save_image", "image_format"]
 
 
 def to_uint8(rgba: NDArray) -> NDArray[np.uint8]:
-    """uint8 copy of an image: uint8 passes through; floats are clamped to [0, 1] and
-    rounded half up (``floor(x * 255 + 0.5)``), the same quantisation the GL uses."""
+    """uint8 copy of an image, quantised as the GL does.
+
+    uint8 passes through; floats are clamped to [0, 1] and rounded half up (``floor(x * 255 + 0.5)``),
+    NaN as 0.
+
+    Parameters
+    ----------
+    rgba : numpy.ndarray
+        An image of any shape, uint8 or float.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8, the shape of ``rgba`` (``rgba`` itself when it is uint8).
+    """
     if rgba.dtype == np.uint8:
         return rgba
     a = np.nan_to_num(np.asarray(rgba, dtype=np.float64), nan=0.0)
@@ -24,7 +37,18 @@ def to_uint8(rgba: NDArray) -> NDArray[np.uint8]:
 
 
 def to_pil(rgba: NDArray):
-    """A Pillow image (mode RGBA, or L / RGB for 2-D / 3-channel arrays)."""
+    """A Pillow image (mode RGBA, or L / RGB for 2-D / 3-channel arrays).
+
+    Parameters
+    ----------
+    rgba : array_like
+        ``(H, W)``, ``(H, W, 3)`` or ``(H, W, 4)``, uint8 or float (quantised by :func:`to_uint8`).
+
+    Returns
+    -------
+    PIL.Image.Image
+        The image.
+    """
     from PIL import Image
 
     return Image.fromarray(np.ascontiguousarray(to_uint8(np.asarray(rgba))))
@@ -51,10 +75,12 @@ def _takes_rgba(fmt: str) -> bool | None:
 
 
 def image_format(path: str | Path, argname: str = "path") -> tuple[str, bool]:
-    """``(format, keeps_alpha)`` that :func:`save_image` writes ``path`` in: ``("NPY", True)`` for
-    ``.npy``, else Pillow's format name; writes nothing.
+    """``(format, keeps_alpha)`` that :func:`save_image` writes ``path`` in; writes nothing.
 
-    Raises :class:`InvalidArgumentError` naming ``argname`` for an extension Pillow cannot write."""
+    ``("NPY", True)`` for ``.npy``, else Pillow's format name.
+
+    Raises :class:`InvalidArgumentError` naming ``argname`` for an extension Pillow cannot write.
+    """
     p = Path(path)
     ext = p.suffix.lower()
     if ext == ".npy":
@@ -110,6 +136,16 @@ class Frame:
         float targets; linear colour (as the shader wrote it).
     renderer, backend : str
         GL_RENDERER string and the context backend ("egl" / "osmesa").
+    size : (int, int)
+        (width, height).
+    dtype : str
+        The target format: "u1", "f2" or "f4".
+    samples : int
+        The MSAA samples of the target (0: none).
+    variants : tuple
+        The program keys of the shader variants the frame was drawn with.
+    mesa_version : str or None
+        Mesa's version, when the driver is Mesa's.
     """
 
     rgba: NDArray
@@ -125,14 +161,26 @@ class Frame:
 
     @property
     def depth(self) -> NDArray[np.float32]:
-        """Window-space depth (H, W) in [0, 1] (render with ``with_depth=True``)."""
+        """Window-space depth (H, W) in [0, 1] (render with ``with_depth=True``).
+
+        Raises
+        ------
+        ShadelabError
+            When the frame was rendered without ``with_depth=True``.
+        """
         if self._depth is None:
             raise ShadelabError("Frame.depth: render with with_depth=True to read depth")
         return self._depth
 
     @property
     def linear_depth(self) -> NDArray[np.float32]:
-        """View-space distance along -Z, (H, W); ``inf`` where nothing was drawn."""
+        """View-space distance along -Z, (H, W); ``inf`` where nothing was drawn.
+
+        Raises
+        ------
+        ShadelabError
+            When the frame was rendered without ``with_depth=True`` (or with an orthographic camera).
+        """
         if self._linear_depth is None:
             raise ShadelabError("Frame.linear_depth: render with with_depth=True (and a perspective camera)")
         return self._linear_depth
@@ -143,12 +191,30 @@ class Frame:
         return to_pil(self.rgba)
 
     def save(self, path: str | Path) -> Path:
-        """Save as an 8-bit image in the format of the extension (``.png``, ``.jpg``, ...) or,
-        for ``.npy``, the raw array.  Formats without alpha (JPEG, BMP, ...) drop it; an
-        unknown extension raises before anything is written (:func:`save_image`)."""
+        """Save as an 8-bit image in the format of the extension (``.png``, ``.jpg``, ...).
+
+        For ``.npy``, the raw array.  Formats without alpha (JPEG, BMP, ...) drop it; an
+        unknown extension raises before anything is written (:func:`save_image`).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write; its extension chooses the format.
+
+        Returns
+        -------
+        Path
+            ``path``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the extension names no format Pillow writes.
+        """
         return save_image(self.rgba, path)
 
     @property
     def metadata(self) -> dict[str, Any]:
+        """Where the frame came from: renderer, backend, size, dtype, samples, Mesa's version (JSON-able)."""
         return {"renderer": self.renderer, "backend": self.backend, "size": list(self.size),
                 "dtype": self.dtype, "samples": self.samples, "mesa_version": self.mesa_version}

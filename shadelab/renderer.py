@@ -70,6 +70,7 @@ class ProgramCache:
         return key in self._programs
 
     def keys(self) -> list[ProgramKey]:
+        """The keys of the programs compiled so far."""
         return list(self._programs)
 
     def get(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> _Program:
@@ -94,6 +95,7 @@ class ProgramCache:
         return prog
 
     def release(self) -> None:
+        """Release every compiled program."""
         for entry in self._programs.values():
             entry.program.release()
         self._programs.clear()
@@ -154,8 +156,10 @@ class _GpuMesh:
         return buf
 
     def write_sorted(self, order_mesh: Mesh, world_view: Any) -> None:
-        """Fill the sorted index buffer with the triangles back to front for ``world_view``
-        (:func:`_triangle_order` of ``order_mesh``); nothing to do when that view is the one it holds."""
+        """Fill the sorted index buffer with the triangles back to front for ``world_view``.
+
+        That is :func:`_triangle_order` of ``order_mesh``; nothing to do when that view is the one it holds.
+        """
         mesh = self._mesh()
         assert mesh is not None and self.ibo is not None, "mesh buffers outlived their mesh"
         key = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64).tobytes()
@@ -310,6 +314,17 @@ class Renderer(StrictAttributes):
         to 0, depth test ``>``, and ``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``
         during this renderer's draws (restored after).  Use with
         ``Camera(reversed_z=True)``.
+    device_index : int, optional
+        The EGL device to open (passed to :func:`shadelab.create_context`; ignored with ``context``).
+    require_gpu : bool
+        Refuse a software renderer (llvmpipe) (passed to :func:`shadelab.create_context`).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``size``, ``samples``, ``dtype`` or a flag is not valid (before any GL object is made).
+    ContextUnavailable
+        When no GL context can be created for ``backend``.
 
     Examples
     --------
@@ -358,16 +373,35 @@ class Renderer(StrictAttributes):
     # -- info ------------------------------------------------------------------
     @property
     def info(self):
+        """The context's :class:`~shadelab.ContextInfo` (renderer string, limits, backend)."""
         return self.context.info
 
     @property
     def size(self) -> tuple[int, int]:
+        """(width, height) of the default target."""
         return self.target.size
 
     @keeps_foreign_context
     def resize(self, size: tuple[int, int], samples: int | None = None, dtype: str | None = None,
                srgb: bool | None = None) -> None:
-        """Replace the default target (only if something changed); None keeps a setting."""
+        """Replace the default target (only if something changed); None keeps a setting.
+
+        Parameters
+        ----------
+        size : (int, int)
+            The new (width, height).
+        samples : int, optional
+            The new MSAA sample count.
+        dtype : {"u1", "f2", "f4"}, optional
+            The new colour format.
+        srgb : bool, optional
+            Whether the new target is an sRGB output target.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a setting is not valid (the old target is kept).
+        """
         samples = self.target.samples if samples is None else samples
         dtype = self.target.dtype if dtype is None else dtype
         srgb = self.target.srgb if srgb is None else bool(srgb)
@@ -390,6 +424,7 @@ class Renderer(StrictAttributes):
 
     @property
     def n_cached_meshes(self) -> int:
+        """How many meshes have GL buffers on this renderer (for tests and memory checks)."""
         return len(self._meshes)
 
     def _gpu_texture(self, texture: Texture) -> moderngl.Texture:
@@ -402,11 +437,18 @@ class Renderer(StrictAttributes):
 
     @property
     def n_cached_textures(self) -> int:
+        """How many textures are uploaded on this renderer."""
         return len(self._textures)
 
     @keeps_foreign_context
     def forget(self, mesh: Mesh | Texture) -> None:
-        """Release the GL objects of ``mesh`` (or a texture) now (they are also freed when it is garbage-collected)."""
+        """Release the GL objects of ``mesh`` (or a texture) now (they are also freed when it is garbage-collected).
+
+        Parameters
+        ----------
+        mesh : Mesh or Texture
+            The mesh or texture whose GL objects go (nothing happens when it has none).
+        """
         (self._textures if isinstance(mesh, Texture) else self._meshes).drop(id(mesh))
 
     # -- drawing -------------------------------------------------------------------
@@ -430,6 +472,39 @@ class Renderer(StrictAttributes):
         ``clear_color`` is linear (encoded on an sRGB target).  ``out``, an
         ``(H, W, 4)`` array of the target's readback dtype, receives the pixels
         (no allocation per frame; ``frame.rgba`` is then ``out``).
+
+        Parameters
+        ----------
+        mesh : Mesh or sequence of (Mesh, Effect)
+            One mesh (with ``effect``), or a list of (mesh, effect) pairs (``effect=None``).
+        effect : Effect, optional
+            The effect of a single mesh.
+        camera : Camera, optional
+            The view and projection of every draw of this frame; None: each effect's own.
+        clear_color : colour, optional
+            Linear RGBA (anything :meth:`Color.from_any` accepts).
+        target : RenderTarget, optional
+            Where to draw; None: the renderer's default target.
+        with_depth : bool, optional
+            Also read the depth buffer (``Frame.depth``, ``Frame.linear_depth``).
+        read : bool, optional
+            Read the colour back (False: ``rgba`` is empty, for timing or chained draws).
+        out : numpy.ndarray, optional
+            An (H, W, 4) array of the target's readback dtype that receives the pixels.
+
+        Returns
+        -------
+        Frame
+            The pixels (``out`` when given), depth when asked for, and what made them.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a mesh, effect, camera, colour or ``out`` is not valid (before any GL call).
+        LimitExceededError
+            When a variant exceeds the context's uniform limits.
+        ShaderCompileError
+            When a shader variant does not compile or link (the target is left untouched).
         """
         self._alive()
         tgt = target if target is not None else self.target
@@ -442,7 +517,33 @@ class Renderer(StrictAttributes):
     def plan(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
              camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
              target: RenderTarget | None = None) -> FramePlan:
-        """The :class:`~shadelab.plan.FramePlan` :meth:`render` would draw (no GL call)."""
+        """The :class:`~shadelab.plan.FramePlan` :meth:`render` would draw (no GL call).
+
+        Parameters
+        ----------
+        mesh : Mesh or sequence of (Mesh, Effect)
+            One mesh (with ``effect``), or a list of (mesh, effect) pairs (``effect=None``).
+        effect : Effect, optional
+            The effect of a single mesh.
+        camera : Camera, optional
+            The view and projection of every draw of this frame; None: each effect's own.
+        clear_color : colour, optional
+            Linear RGBA (anything :meth:`Color.from_any` accepts).
+        target : RenderTarget, optional
+            Where to draw; None: the renderer's default target.
+
+        Returns
+        -------
+        FramePlan
+            The ordered, prepared draws, the encoded clear colour and the frame's camera.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a mesh, effect, camera or colour is not valid.
+        LimitExceededError
+            When a variant exceeds the context's uniform limits.
+        """
         tgt = target if target is not None else self.target
         info = self.context.info
         fmt = TargetFormat(tgt.dtype, self.hdr, bool(getattr(tgt, "srgb", False)))
@@ -451,8 +552,11 @@ class Renderer(StrictAttributes):
                           uniform_limits=(info.max_vertex_uniform_components, info.max_fragment_uniform_components))
 
     def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
-        """Draw a plan into ``tgt``: programs first (a compile error leaves the target untouched),
-        then the clear and the draws in the plan's order."""
+        """Draw a plan into ``tgt``.
+
+        Programs first (a compile error leaves the target untouched), then the clear and the draws
+        in the plan's order.
+        """
         self.context.ensure_current()
         self.context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
         entries = [self.programs.get(d.prepared.key) for d in plan.draws]
@@ -463,7 +567,7 @@ class Renderer(StrictAttributes):
             self.ctx.depth_func = ">"
             self._gl.set_clip_control(0x8CA1, 0x935F)  # GL_LOWER_LEFT, GL_ZERO_TO_ONE
         try:
-            for d, entry in zip(plan.draws, entries):
+            for d, entry in zip(plan.draws, entries, strict=True):
                 raster = self._draw(tgt, d, entry, raster)
         finally:
             if raster is not None and raster != ("none", False, "opaque"):
@@ -520,8 +624,9 @@ class Renderer(StrictAttributes):
                       effect: Effect | None = None, *, camera: Camera | None = None,
                       clear_color: Any = (0.0, 0.0, 0.0, 0.0), with_depth: bool = False, in_flight: int = 3,
                       readback: str = "auto") -> Iterator[Frame]:
-        """Frames for many jobs, in order, each equal to what :meth:`render` gives for it, with the
-        readback of one frame overlapped with the drawing of the next ones (``shadelab/stream.py``).
+        """Frames for many jobs, in order, each equal to what :meth:`render` gives for it.
+
+        The readback of one frame is overlapped with the drawing of the next ones (:mod:`shadelab.stream`).
 
         A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``,
         ``camera``, ``clear_color``, ``with_depth``); ``mesh``, ``effect``, ``camera``, ``clear_color``
@@ -533,6 +638,37 @@ class Renderer(StrictAttributes):
         A bad job raises an error naming ``jobs[i]`` (a list is checked whole before the first
         draw); frames drawn before it still come out first, and the renderer stays usable.
 
+        Parameters
+        ----------
+        jobs : iterable of Camera or dict
+            One job per frame.
+        mesh : Mesh or sequence of (Mesh, Effect), optional
+            The default mesh (or draws) of a job.
+        effect : Effect, optional
+            The default effect.
+        camera : Camera, optional
+            The default camera.
+        clear_color : colour, optional
+            The default clear colour.
+        with_depth : bool, optional
+            The default for reading depth.
+        in_flight : int, optional
+            How many frames may be drawn and not yet read, >= 1.
+        readback : {"auto", "deferred", "pbo"}, optional
+            How frames are read back.
+
+        Returns
+        -------
+        iterator of Frame
+            The frames, in the order of ``jobs``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a job or setting is not valid; the message names ``jobs[i]``.
+
+        Examples
+        --------
         >>> for frame in r.render_stream(cameras, sphere, effect):   # doctest: +SKIP
         ...     frame.save(...)
         """
@@ -608,8 +744,10 @@ class Renderer(StrictAttributes):
 
     @keeps_foreign_context
     def _release_later(self, payload: Any) -> None:
-        """Free one cache entry's GL objects (a dead mesh or texture, forget(), or release());
-        nothing to do once the context is gone: it took its objects with it."""
+        """Free one cache entry's GL objects (a dead mesh or texture, forget(), or release()).
+
+        Nothing to do once the context is gone: it took its objects with it.
+        """
         if not self.context.released:
             self.context.ensure_current()
             payload.release()

@@ -51,10 +51,13 @@ def check_size(size: Any, limits: dict[str, Any] | None = None, name: str = "siz
 
 
 def supported_samples(max_samples: int | None = None) -> tuple[int, ...]:
-    """The MSAA sample counts a target accepts: 0 (none; 1 means the same) and the powers of two
-    up to ``max_samples`` (a context's ``GL_MAX_SAMPLES``; 2, 4, 8, 16 when unknown).
+    """The MSAA sample counts a target accepts.
 
-    A GL implementation may round a count up to one it stores (llvmpipe stores 4 for 2)."""
+    0 (none; 1 means the same) and the powers of two up to ``max_samples`` (a context's
+    ``GL_MAX_SAMPLES``; 2, 4, 8, 16 when unknown).
+
+    A GL implementation may round a count up to one it stores (llvmpipe stores 4 for 2).
+    """
     top = 16 if max_samples is None else int(max_samples)
     return (0,) + tuple(2 ** k for k in range(1, 8) if 2 ** k <= top)
 
@@ -63,7 +66,8 @@ def check_samples(samples: Any, max_samples: int | None = None, name: str = "sam
     """Validate an MSAA sample count (before any GL object is made); returns it as an int.
 
     Raises :class:`InvalidArgumentError` (not an integer >= 0, or not 0, 1 or a power of two) or
-    :class:`LimitExceededError` (above ``max_samples``), naming ``name`` and the supported counts."""
+    :class:`LimitExceededError` (above ``max_samples``), naming ``name`` and the supported counts.
+    """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
         raise InvalidArgumentError(f"{name}: expected an integer >= 0, got {samples!r}")
     samples = int(samples)
@@ -134,7 +138,8 @@ class RenderTarget:
         if samples == 1:
             samples = 0
         if depth_dtype not in DEPTH_DTYPES:
-            raise InvalidArgumentError(f"depth_dtype: expected one of {', '.join(map(repr, DEPTH_DTYPES))}, got {depth_dtype!r}")
+            raise InvalidArgumentError(
+                f"depth_dtype: expected one of {', '.join(map(repr, DEPTH_DTYPES))}, got {depth_dtype!r}")
         self.samples = int(samples)
         self.dtype = fmt.name
         self.format = fmt
@@ -190,23 +195,47 @@ class RenderTarget:
 
     @property
     def width(self) -> int:
+        """Width in pixels."""
         return self.size[0]
 
     @property
     def height(self) -> int:
+        """Height in pixels."""
         return self.size[1]
 
     @property
     def out_dtype(self) -> np.dtype:
+        """The dtype :meth:`read_rgba` returns: uint8 (u1) or float32 (f2/f4)."""
         return self._out_dtype
 
     def use(self) -> None:
+        """Make the context current and bind this target's framebuffer for drawing.
+
+        Raises
+        ------
+        ShadelabError
+            When the target was released.
+        """
         self._alive()
         if hasattr(self._context, "ensure_current"):
             self._context.ensure_current()
         self.fbo.use()
 
     def clear(self, color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0), depth: float = 1.0) -> None:
+        """Clear the colour (and depth) buffers.
+
+        Parameters
+        ----------
+        color : (float, float, float, float), optional
+            The RGBA written, as the target stores it (no encoding here).
+        depth : float, optional
+            The depth written.
+
+        Raises
+        ------
+        ShadelabError
+            When the target was released.
+        """
         self._alive()
         self.fbo.clear(*color, depth=depth)
 
@@ -221,7 +250,18 @@ class RenderTarget:
             self._context.ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
 
     def check_out(self, out: object) -> None:
-        """Raise :class:`InvalidArgumentError` unless ``out`` can receive this target's pixels."""
+        """Raise :class:`InvalidArgumentError` unless ``out`` can receive this target's pixels.
+
+        Parameters
+        ----------
+        out : object
+            The array to check.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When ``out`` is not a writeable C-contiguous (H, W, 4) array of :attr:`out_dtype`.
+        """
         w, h = self.size
         if not isinstance(out, np.ndarray) or out.shape != (h, w, 4) or out.dtype != self._out_dtype:
             got = f"{out.shape} {out.dtype}" if isinstance(out, np.ndarray) else type(out).__name__
@@ -234,6 +274,21 @@ class RenderTarget:
 
         Returns ``out``.  shadelab's shaders store the image top row first, so
         this is one straight copy from GL into ``out``: no flip, no allocation.
+
+        Parameters
+        ----------
+        out : numpy.ndarray
+            (H, W, 4) of :attr:`out_dtype`, C-contiguous and writeable.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When ``out`` cannot receive the pixels (:meth:`check_out`).
         """
         self.check_out(out)
         self.resolve()
@@ -243,12 +298,29 @@ class RenderTarget:
         return out
 
     def read_rgba(self) -> NDArray:
-        """A new ``(H, W, 4)`` array, top-left origin; uint8 (u1) or float32 (f2/f4)."""
+        """A new ``(H, W, 4)`` array, top-left origin; uint8 (u1) or float32 (f2/f4).
+
+        Returns
+        -------
+        numpy.ndarray
+            The image, (H, W, 4).
+        """
         w, h = self.size
         return self.read_into(np.empty((h, w, 4), dtype=self._out_dtype))
 
     def read_depth(self) -> NDArray[np.float32]:
-        """Window-space depth ``(H, W)`` float32 in [0, 1], top-left origin."""
+        """Window-space depth ``(H, W)`` float32 in [0, 1], top-left origin.
+
+        Returns
+        -------
+        numpy.ndarray
+            The depth, (H, W) float32.
+
+        Raises
+        ------
+        ShadelabError
+            When the target has no depth buffer or was released.
+        """
         self._alive()
         if not self.has_depth:
             raise ShadelabError("read_depth: this RenderTarget was created with depth=False")
@@ -258,13 +330,30 @@ class RenderTarget:
         return np.frombuffer(raw, dtype=np.float32).reshape(h, w).copy()
 
     def to_image(self):
-        """The colour buffer as a Pillow RGBA image (float targets clamped to [0, 1] and quantised)."""
+        """The colour buffer as a Pillow RGBA image (float targets clamped to [0, 1] and quantised).
+
+        Returns
+        -------
+        PIL.Image.Image
+            The image.
+        """
         from .frame import to_pil
 
         return to_pil(self.read_rgba())
 
     def save(self, path: str) -> None:
-        """Write the colour buffer to ``path`` (format from the extension; see :func:`shadelab.frame.save_image`)."""
+        """Write the colour buffer to ``path`` (format from the extension; see :func:`shadelab.frame.save_image`).
+
+        Parameters
+        ----------
+        path : str
+            The file to write; its extension chooses the format.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the extension names no format Pillow writes.
+        """
         from .frame import save_image
 
         save_image(self.read_rgba(), path)
@@ -296,4 +385,5 @@ class RenderTarget:
     def __repr__(self) -> str:
         w, h = self.size
         srgb = ", srgb=True" if self.srgb else ""
-        return f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples}, depth_dtype={self.depth_dtype!r}{srgb})"
+        return (f"RenderTarget({w}x{h}, dtype={self.dtype!r}, samples={self.samples},"
+                f" depth_dtype={self.depth_dtype!r}{srgb})")
