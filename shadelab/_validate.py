@@ -148,8 +148,11 @@ def vec3(name: str, value: object, *, nonzero: bool = False) -> tuple[float, flo
 
 
 def integer_typed(value: object) -> bool:
-    """Integer-typed input by the rule: an integer NumPy array, or (nested) sequences of integer NumPy
-    arrays / scalars.  Plain Python ints are numbers, not bytes."""
+    """Whether ``value`` is integer-typed input by the rule.
+
+    That is an integer NumPy array, or (nested) sequences of integer NumPy arrays / scalars.  Plain Python
+    ints are numbers, not bytes.
+    """
     while isinstance(value, (list, tuple)) and len(value) > 0:
         value = value[0]
     if isinstance(value, np.ndarray):

@@ -61,6 +61,8 @@ _IDENTITY = np.eye(4)
 
 
 class HlslDirtyFlags(enum.Flag):
+    """What changed on an HLSL effect since its last ``prepare``."""
+
     NONE = 0
     WORLD = enum.auto()
     VIEW = enum.auto()
@@ -113,16 +115,25 @@ def _direction(name: str, v: Any) -> tuple[float, float, float]:
 class AmbientEffect(StrictAttributes, Effect):
     """The course's ambient-only HLSL effect: ``colour = ambient_intensity * ambient_color``.
 
-    Parameters are the properties below, all settable as keyword arguments.
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the properties (see Attributes), by name; an unknown name is refused.
 
-    Properties (default)
-    --------------------
+    Attributes
+    ----------
     world, view, projection : 4x4, row-vector convention as BasicEffect's (identity)
     ambient_color : RGB >= 0 (1, 1, 1) -- the HLSL ``AmbientColor``
     ambient_intensity : float >= 0 (0.1) -- the HLSL ``AmbientIntensity``
 
-    Equivalent BasicEffect
-    ----------------------
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no property or its value is not valid for it.
+
+    Notes
+    -----
+    The equivalent BasicEffect:
     ``AmbientEffect(ambient_color=c, ambient_intensity=k)`` renders as
     ``BasicEffect(lighting_enabled=True, shading="gouraud", ambient_light_color=k*c)``
     with every light disabled, ``diffuse_color = (1, 1, 1)`` and ``ambient_color``
@@ -194,7 +205,18 @@ class AmbientEffect(StrictAttributes, Effect):
 
     # -- variant ---------------------------------------------------------------
     def defines(self, target: TargetFormat = TargetFormat()) -> dict[str, int]:
-        """The ``#define`` switches for ``target`` (the lighting itself has no switches)."""
+        """The ``#define`` switches for ``target`` (the lighting itself has no switches).
+
+        Parameters
+        ----------
+        target : TargetFormat, optional
+            The target format.
+
+        Returns
+        -------
+        dict of str to int
+            ``#define`` name -> value.
+        """
         fmt = pixel_format(target.dtype)
         return {
             "CLAMP_VERTEX_COLOR": int(not fmt.keeps_hdr(target.hdr)),
@@ -208,8 +230,10 @@ class AmbientEffect(StrictAttributes, Effect):
 
     # -- uniforms --------------------------------------------------------------
     def _frame_matrices(self, view: Any, projection: Any) -> None:
-        """The view / projection this draw uses (None: the effect's own; the properties are not
-        changed); a change from those last used raises the bits as setting the property would."""
+        """The view / projection this draw uses (None: the effect's own; the properties are not changed).
+
+        A change from those last used raises the bits as setting the property would.
+        """
         v = self._view if view is None else frame_matrix("view", view)
         p = self._projection if projection is None else frame_matrix("projection", projection)
         vb, pb = v.tobytes(), p.tobytes()
@@ -241,6 +265,18 @@ class AmbientEffect(StrictAttributes, Effect):
         its 3x3 with no translation, ``view`` becomes ``translation(s) @ view`` and
         ``eye_position`` ``eye - s``.  Every light vector and eye vector is unchanged,
         and no float32 value on the GPU holds the large coordinates.
+
+        Parameters
+        ----------
+        p : PreparedDraw
+            The draw :meth:`prepare` made.
+        origin : numpy.ndarray
+            The mesh's float64 origin (:attr:`Mesh.origin`), (3,).
+
+        Returns
+        -------
+        PreparedDraw
+            A new draw with the moved matrices and eye.
         """
         s = np.asarray(origin, dtype=np.float64) @ self._world[:3, :3] + self._world[3, :3]
         w = self._world.copy()
@@ -253,7 +289,7 @@ class AmbientEffect(StrictAttributes, Effect):
         u["view"] = as_f4(v)
         if "eye_position" in u:
             override = getattr(self, "_eye_override", None)
-            eye = np.asarray(override, dtype=np.float64) if override is not None else getattr(self, "_derived_eye")(view)
+            eye = np.asarray(override, dtype=np.float64) if override is not None else self._derived_eye(view)
             u["eye_position"] = as_f4(eye - s)
         return replace(p, uniforms=u, state=(p.state, np.asarray(origin).tobytes()))
 
@@ -263,6 +299,20 @@ class AmbientEffect(StrictAttributes, Effect):
 
         ``view`` / ``projection``, when given, are used for this draw instead of the
         effect's own (a frame's camera); the effect's properties are not changed.
+
+        Parameters
+        ----------
+        target : TargetFormat, optional
+            The target format the variant is built for.
+        glsl_version : int, optional
+            The ``#version`` of the shaders.
+        view, projection : array_like, optional
+            float64 4x4 row-vector matrices for this draw (a frame's camera); None: the effect's own.
+
+        Returns
+        -------
+        PreparedDraw
+            The program key, attributes and uniforms of the draw.
 
         Raises
         ------
@@ -299,16 +349,28 @@ class DiffuseEffect(AmbientEffect):
     with ``L = -normalize(light_direction)`` and ``N`` the unit world normal by
     the inverse transpose of ``world``'s 3x3 (float64 on the CPU, once per change).
 
-    Properties (default)
-    --------------------
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the properties (see Attributes), by name; an unknown name is refused.
+
+    Attributes
+    ----------
     those of :class:`AmbientEffect`, and
     diffuse_color : RGB >= 0 (1, 1, 1) -- the HLSL ``DiffuseColor`` (light times material)
     light_direction : finite, non-zero 3-vector (0, -1, 0) -- the HLSL
         ``LightDirection``: the way the light travels (from the light into the
         scene), as BasicEffect's; normalised before use
 
-    Equivalent BasicEffect
-    ----------------------
+    Raises
+    ------
+    InvalidArgumentError
+        On :meth:`prepare` when ``world`` is singular (normals cannot be transformed).
+        Also when a keyword names no property or its value is not valid for it.
+
+    Notes
+    -----
+    The equivalent BasicEffect:
     ``BasicEffect(lighting_enabled=True, shading="gouraud")`` with
     ``directional_light0``: ``direction = light_direction``, ``diffuse_color =
     diffuse_color`` (the HLSL DiffuseColor), ``specular_color = (0, 0, 0)``,
@@ -318,11 +380,6 @@ class DiffuseEffect(AmbientEffect):
     ambient_color``.  Then BasicEffect's ``A_global M_a + max(N.L, 0) L_d M_d``
     is this effect's colour (N.L is the same in world and view space, the view
     being rigid).
-
-    Raises
-    ------
-    InvalidArgumentError
-        On :meth:`prepare` when ``world`` is singular (normals cannot be transformed).
     """
 
     shader_name = "diffuse_effect"
@@ -341,7 +398,13 @@ class DiffuseEffect(AmbientEffect):
 
     @property
     def world_inverse_transpose(self) -> NDArray[np.float64]:
-        """``inv(world[:3, :3]).T`` in float64 (row-vector: ``n_world = n @ this``)."""
+        """``inv(world[:3, :3]).T`` in float64 (row-vector: ``n_world = n @ this``).
+
+        Raises
+        ------
+        InvalidArgumentError
+            When ``world`` is singular.
+        """
         a = self._world[:3, :3]
         det = float(np.linalg.det(a))
         scale = float(np.max(np.abs(a))) ** 3
@@ -372,8 +435,13 @@ class SpecularEffect(DiffuseEffect):
     vertex in world space, ``R = reflect(-L, N)``, ``E = normalize(eye_position - P)``
     (``E = N`` for an eye on the surface), ``p = 0`` giving 1 on the lit side.
 
-    Properties (default)
-    --------------------
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the properties (see Attributes), by name; an unknown name is refused.
+
+    Attributes
+    ----------
     those of :class:`DiffuseEffect`, and
     specular_color : RGB >= 0 (1, 1, 1) -- the HLSL ``SpecularColor``
     specular_intensity : float >= 0 (1) -- the HLSL ``SpecularIntensity``
@@ -382,20 +450,22 @@ class SpecularEffect(DiffuseEffect):
         space; None derives it from the inverted view, ``inv(view)[3, :3]``
         (the camera position); reading it returns the value in use.
 
-    Equivalent BasicEffect
-    ----------------------
+    Raises
+    ------
+    InvalidArgumentError
+        On :meth:`prepare` for a singular ``world``, or a singular ``view`` while
+        ``eye_position`` is derived from it.
+        Also when a keyword names no property or its value is not valid for it.
+
+    Notes
+    -----
+    The equivalent BasicEffect:
     As :class:`DiffuseEffect`'s, plus ``specular_model="phong"``,
     ``local_viewer=True``, ``directional_light0.specular_color = specular_intensity
     * specular_color``, material ``specular_color = (1, 1, 1)`` and
     ``specular_power = specular_power`` -- with the view's camera position as the
     eye (BasicEffect's view vector is ``-P`` in view space, i.e. towards the
     camera; an overridden ``eye_position`` has no BasicEffect twin).
-
-    Raises
-    ------
-    InvalidArgumentError
-        On :meth:`prepare` for a singular ``world``, or a singular ``view`` while
-        ``eye_position`` is derived from it.
     """
 
     shader_name = "specular_effect"
@@ -429,7 +499,8 @@ class SpecularEffect(DiffuseEffect):
     def _derived_eye(self, view: Any = None) -> NDArray[np.float64]:
         v = self._view if view is None else view
         det = float(np.linalg.det(v))
-        scale = float(np.max(np.abs(v[:3, :3]))) ** 3 * float(np.max(np.abs(v[:, 3])))  # not the translation: a far camera is not singular
+        # not the translation: a far camera is not singular
+        scale = float(np.max(np.abs(v[:3, :3]))) ** 3 * float(np.max(np.abs(v[:, 3])))
         inv = np.linalg.inv(v) if math.isfinite(det) and scale > 0.0 and abs(det) > 1e-12 * scale else None
         if inv is None or not (abs(inv[3, 3]) > 0.0) or not np.all(np.isfinite(inv)):
             raise InvalidArgumentError(

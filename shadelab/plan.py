@@ -74,6 +74,7 @@ class PlannedDraw:
 
     @property
     def blend(self) -> str:
+        """The draw's blend mode: ``"opaque"``, ``"alpha"`` or ``"premultiplied"``."""
         return getattr(self.prepared, "blend", "opaque")
 
     @property
@@ -83,8 +84,10 @@ class PlannedDraw:
 
     @property
     def by_triangle(self) -> bool:
-        """A blended ``depth_sort="triangles"`` draw of more than one triangle: its triangles
-        are drawn in :func:`triangle_order`."""
+        """Whether this is a blended ``depth_sort="triangles"`` draw of more than one triangle.
+
+        Its triangles are then drawn in :func:`triangle_order`.
+        """
         return (self.blend != "opaque" and getattr(self.prepared, "depth_sort", "object") == "triangles"
                 and self.mesh.n_triangles > 1)
 
@@ -106,10 +109,12 @@ class FramePlan:
 
     @property
     def opaque(self) -> tuple[PlannedDraw, ...]:
+        """The opaque draws, in drawing order."""
         return tuple(d for d in self.draws if d.blend == "opaque")
 
     @property
     def blended(self) -> tuple[PlannedDraw, ...]:
+        """The blended draws, in drawing order (back to front)."""
         return tuple(d for d in self.draws if d.blend != "opaque")
 
 
@@ -164,9 +169,11 @@ def _check_target(i: int, effect: Effect, p: PreparedDraw, target: TargetFormat,
 
 def camera_matrices(camera: Camera | None, size: tuple[int, int], reversed_z: bool | None = None,
                     executor: Executor = GL) -> tuple[_F | None, _F | None, bool]:
-    """The frame's ``(view, projection, reversed_z)``: the camera's (projection for the aspect
-    ``width / height``), or ``(None, None, reversed_z)`` without a camera.  ``reversed_z``
-    None follows the camera; a bool must match it."""
+    """The frame's ``(view, projection, reversed_z)``.
+
+    The camera's (projection for the aspect ``width / height``), or ``(None, None, reversed_z)``
+    without a camera.  ``reversed_z`` None follows the camera; a bool must match it.
+    """
     if camera is None:
         return None, None, bool(reversed_z)
     if not isinstance(camera, Camera):
@@ -185,9 +192,11 @@ _last_clear: tuple[Any, tuple[float, float, float, float]] | None = None
 
 
 def encode_clear(clear_color: Any, srgb: bool = False) -> tuple[float, float, float, float]:
-    """The clear colour (any colour form, linear) as 4 floats encoded for the target: on an
-    sRGB target rgb is clamped to [0, 1] and sRGB-encoded, alpha clamped (docs/COLOR.md).
-    The last conversion of a tuple is remembered (it is per-frame work)."""
+    """The clear colour (any colour form, linear) as 4 floats encoded for the target.
+
+    On an sRGB target rgb is clamped to [0, 1] and sRGB-encoded, alpha clamped (docs/COLOR.md).
+    The last conversion of a tuple is remembered (it is per-frame work).
+    """
     global _last_clear
     last = _last_clear
     key = (clear_color, bool(srgb)) if type(clear_color) is tuple else None
@@ -220,9 +229,11 @@ def blend_depth(mesh: Mesh, world_view: Any) -> float:
 
 
 def draw_order(blends: Sequence[str], depths: Any) -> list[int]:
-    """Indices in drawing order: the opaque ones (``blends[i] == "opaque"``) as given, then the
-    blended ones farthest first by ``depths(i)`` (a callable, asked only when two or more
-    blended draws need sorting), ties as given."""
+    """Indices in drawing order.
+
+    The opaque ones (``blends[i] == "opaque"``) as given, then the blended ones farthest first by
+    ``depths(i)`` (a callable, asked only when two or more blended draws need sorting), ties as given.
+    """
     opaque = [i for i, b in enumerate(blends) if b == "opaque"]
     blended = [i for i, b in enumerate(blends) if b != "opaque"]
     if len(blended) > 1:
@@ -231,8 +242,11 @@ def draw_order(blends: Sequence[str], depths: Any) -> list[int]:
 
 
 def fold_origin(mesh: Mesh, world_view: Any) -> _F:
-    """``translation(mesh.origin) @ world_view`` in float64: the matrix that takes the mesh's
-    float32 positions (relative to its origin, :attr:`Mesh.origin`) to view space."""
+    """``translation(mesh.origin) @ world_view`` in float64.
+
+    The matrix that takes the mesh's float32 positions (relative to its origin, :attr:`Mesh.origin`)
+    to view space.
+    """
     wv = np.array(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
     if mesh.recentered:
         wv[3, :3] = mesh.origin @ wv[:3, :3] + wv[3, :3]
@@ -240,8 +254,10 @@ def fold_origin(mesh: Mesh, world_view: Any) -> _F:
 
 
 def triangle_order(mesh: Mesh, world_view: Any) -> NDArray[np.int64]:
-    """A mesh's triangles back to front: by the view depth of their centroids, farthest first
-    (float64; ties in index order).  The flat copy keeps the triangle order, so one order fits both."""
+    """A mesh's triangles back to front: by the view depth of their centroids, farthest first.
+
+    In float64; ties in index order.  The flat copy keeps the triangle order, so one order fits both.
+    """
     wv = np.asarray(_IDENTITY4 if world_view is None else world_view, dtype=np.float64)
     z = mesh.positions.astype(np.float64) @ wv[:3, 2] + wv[3, 2]   # each vertex's view z
     zc = z[mesh.indices].sum(axis=1)                                # 3 x the centroid's view z

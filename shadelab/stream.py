@@ -170,8 +170,10 @@ class _Jobs:
 def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, effect: Any = None, *,
                   camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                   with_depth: bool = False, in_flight: int = 3, readback: str = "auto") -> Iterator[Frame]:
-    """See :meth:`shadelab.Renderer.render_stream`.  Arguments are checked here, at the call;
-    the frames come from the generator this returns."""
+    """See :meth:`shadelab.Renderer.render_stream`.
+
+    Arguments are checked here, at the call; the frames come from the generator this returns.
+    """
     renderer._alive()
     if isinstance(in_flight, (bool, np.bool_)) or not isinstance(in_flight, (int, np.integer)) or in_flight < 1:
         raise InvalidArgumentError(f"in_flight: expected an integer >= 1, got {in_flight!r}")

@@ -28,8 +28,7 @@ MODULES = ("shadelab", "shadelab.reference", "shadelab.compare", "shadelab.pytes
 HELD = {"GL06", "GL07", "GL08", "SS01", "PR01", "PR02", "RT01", "YD01"}
 # TEMPORARY (issue 11 item 7): modules other engineers are changing tonight; their docstrings are
 # completed, and this set emptied, once that work has landed.
-PENDING = {"effects", "lights", "reference", "batch", "cli", "scene", "_validate", "mesh", "stream",
-           "hlsl_effects", "plan"}
+PENDING = {"effects", "lights", "reference", "batch", "cli", "scene", "mesh"}
 
 
 def _pending(obj: object) -> bool:
