@@ -34,7 +34,8 @@ from numpy.typing import ArrayLike
 from .errors import InvalidArgumentError
 
 __all__ = ["finite_float", "vec3", "color3", "choice", "flag", "draw_pairs", "number_array", "show",
-           "is_number", "not_a_number", "integer_typed", "bytes_to_unit", "StrictAttributes", "unknown_attribute"]
+           "is_number", "not_a_number", "integer_typed", "bytes_to_unit", "StrictAttributes", "unknown_attribute",
+           "F32_MAX", "MAX_COLOR", "f32_range"]
 
 
 # ----------------------------------------------------------------------------- the input rule
@@ -89,6 +90,23 @@ def not_a_number(name: str, what: str, value: object) -> InvalidArgumentError:
     return InvalidArgumentError(f"{name}: expected {what}, got {show(value)}{_why(value)}")
 
 
+#: The largest float32.  Every number of the API reaches the GPU as float32, so a finite
+#: float64 beyond it (1e300) would arrive as inf: validators refuse it instead.
+F32_MAX = float(np.finfo(np.float32).max)
+#: The largest colour component (HDR above 1 is allowed): with at most 8 lights of each type
+#: and the attenuation capped at 1e6 (the shaders' ATTENUATION_MIN_DENOM), lit sums and
+#: products of such colours stay far inside the float32 range (no inf, no inf * 0 = NaN).
+MAX_COLOR = 1e9
+
+
+def f32_range(name: str, a: ArrayLike, what: str = "values") -> None:
+    """Raise unless every entry of the float64 array ``a`` fits a float32 (|v| <= F32_MAX)."""
+    m = float(np.max(np.abs(a))) if np.size(a) else 0.0
+    if not m <= F32_MAX:
+        raise InvalidArgumentError(
+            f"{name}: expected {what} within the float32 range (|v| <= {F32_MAX:.4g}), got |v| up to {m:.4g}")
+
+
 def finite_float(name: str, value: object, *, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False) -> float:
     """A finite float, optionally in [lo, hi] (or (lo, hi] with ``lo_open``)."""
@@ -98,6 +116,9 @@ def finite_float(name: str, value: object, *, lo: float | None = None, hi: float
         raise not_a_number(name, "a number", value)
     if not math.isfinite(v):
         raise InvalidArgumentError(f"{name}: expected a finite number, got {v}")
+    if abs(v) > F32_MAX:
+        raise InvalidArgumentError(
+            f"{name}: expected a number within the float32 range (|v| <= {F32_MAX:.4g}), got {v:g}")
     if lo is not None and (v < lo or (lo_open and v == lo)):
         raise InvalidArgumentError(f"{name}: expected {'>' if lo_open else '>='} {lo:g}, got {v:g}")
     if hi is not None and v > hi:
@@ -142,6 +163,8 @@ def vec3(name: str, value: object, *, nonzero: bool = False) -> tuple[float, flo
         raise InvalidArgumentError(f"{name}: expected 3 components, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise InvalidArgumentError(f"{name}: expected finite values, got {a.tolist()}")
+    if not nonzero:  # a direction (nonzero) is only normalised (in float64, scaled first): any magnitude will do
+        f32_range(name, a)
     if nonzero and not np.any(a):
         raise InvalidArgumentError(f"{name}: expected a non-zero vector, got {a.tolist()}")
     return (float(a[0]), float(a[1]), float(a[2]))
@@ -232,6 +255,8 @@ def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[f
     c = vec3(name, value)
     if not allow_negative and min(c) < 0.0:
         raise InvalidArgumentError(f"{name}: expected colour components >= 0, got {list(c)}")
+    if max(abs(x) for x in c) > MAX_COLOR:
+        raise InvalidArgumentError(f"{name}: expected colour components <= {MAX_COLOR:g}, got {list(c)}")
     return c
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pyrr import matrix44
 
-from ._validate import StrictAttributes, finite_float, flag, number_array, show
+from ._validate import F32_MAX, StrictAttributes, f32_range, finite_float, flag, number_array, show
 from .errors import InvalidArgumentError
 
 __all__ = [
@@ -43,13 +43,14 @@ def _vec3(name: str, value: ArrayLike) -> tuple[float, float, float]:
         if (type(x) is float or type(x) is int) and (type(y) is float or type(y) is int) \
                 and (type(z) is float or type(z) is int):
             x, y, z = float(x), float(y), float(z)
-            if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
-                return (x, y, z)
+            if -F32_MAX <= x <= F32_MAX and -F32_MAX <= y <= F32_MAX and -F32_MAX <= z <= F32_MAX:
+                return (x, y, z)  # finite and within float32 (NaN and inf fail the comparisons)
     a = number_array(name, value, "3 numbers")
     if a.shape != (3,):
         raise InvalidArgumentError(f"{name}: expected 3 components, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise InvalidArgumentError(f"{name}: expected finite values, got {a.tolist()}")
+    f32_range(name, a)
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
@@ -282,8 +283,8 @@ class Camera(StrictAttributes):
         self._view = None
         self.view  # noqa: B018 - look_at checks eye, target and up (and keeps the matrix)
         flag("reversed_z", self.reversed_z)
-        if self.aspect is not None:
-            _finite("aspect", self.aspect)
+        if self.aspect is not None and not _finite("aspect", self.aspect) > 0.0:
+            raise InvalidArgumentError(f"aspect: expected > 0, got {float(self.aspect)}")
         if self.ortho_height is None:
             perspective(self.fov_y, 1.0 if self.aspect is None else self.aspect, self.near, self.far)
         else:
@@ -321,13 +322,23 @@ class Camera(StrictAttributes):
         Raises
         ------
         InvalidArgumentError
-            When the camera's fields give no valid projection.
+            When the camera's fields give no valid projection.  Fields set after
+            construction are checked here (as :meth:`validate` checks them), so a bad
+            one is an error naming it, not a TypeError.
         """
-        a = self.aspect if self.aspect is not None else aspect
+        a = aspect
+        if self.aspect is not None:
+            a = _finite("aspect", self.aspect)
+            if a <= 0.0:
+                raise InvalidArgumentError(f"aspect: expected > 0, got {a}")
         if self.ortho_height is not None:
-            h = self.ortho_height / 2.0
+            h = _finite("ortho_height", self.ortho_height)
+            if h <= 0.0:
+                raise InvalidArgumentError(f"ortho_height: expected > 0, got {h}")
+            h /= 2.0
             return orthographic(-h * a, h * a, -h, h, self.near, self.far)
-        ratio = self.far / self.near
+        p = perspective(self.fov_y, a, self.near, self.far, reversed_z=self.reversed_z)  # checks the fields
+        ratio = float(self.far) / float(self.near)
         if not self.reversed_z and ratio > DEPTH_RATIO_WARN and not self._warned:
             self._warned = True
             warnings.warn(
@@ -336,7 +347,7 @@ class Camera(StrictAttributes):
                 RuntimeWarning,
                 stacklevel=3,
             )
-        return perspective(self.fov_y, a, self.near, self.far, reversed_z=self.reversed_z)
+        return p
 
     @property
     def position(self) -> NDArray[np.float64]:

@@ -33,7 +33,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import StrictAttributes, as_f4, choice, color3, finite_float, flag
+from ._validate import F32_MAX, StrictAttributes, as_f4, choice, color3, finite_float, flag
 from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
 from .formats import U1, PixelFormat, pixel_format
@@ -571,6 +571,8 @@ class BasicEffect(StrictAttributes, Effect):
         dirty = self._dirty
         if dirty & _WORLD_VIEW or "world_view" not in c:
             wv = self._world @ c["view"]
+            _check_f32(wv, "world: world @ view (the world matrix and the camera's view) has entries beyond "
+                       "the float32 range the GPU computes in; scale the world down or move the camera eye nearer")
             c["world_view"] = wv
             c["world_view_bytes"] = as_f4(wv)
             c["normal_error"] = None
@@ -592,6 +594,8 @@ class BasicEffect(StrictAttributes, Effect):
                 # shader's normalize never sees tiny or huge vectors
                 c["normal_bytes"] = as_f4(nm / abs(nm).max())
         if dirty & _PROJECTION or "projection" not in c:
+            _check_f32(c["projection_matrix"], "projection: the projection matrix (camera fov_y, near, far, "
+                       "aspect or ortho_height) has entries beyond the float32 range the GPU computes in")
             c["projection"] = as_f4(c["projection_matrix"])
         return c
 
@@ -667,6 +671,10 @@ class BasicEffect(StrictAttributes, Effect):
     def _light_view_uniforms(u: dict[str, bytes], vectors: tuple) -> None:
         """The light uniforms that move with the view: directions and positions in view space."""
         vd, vp, vs = vectors
+        for prefix, positions in (("point_lights", vp), ("spot_lights", [pos for pos, _ in vs])):
+            for i, pos in enumerate(positions):
+                _check_f32(pos, f"{prefix}[{i}].position: in view space (position @ view) it lies beyond "
+                                "the float32 range the GPU computes in; move the light or the camera nearer")
         for i, v in enumerate(vd):
             u[f"dir_lights[{i}].direction"] = as_f4(v)
         for i, v in enumerate(vp):
@@ -812,6 +820,13 @@ def _term_defines(lit: bool, mats: Sequence[Material], m_amb: bool, spec: bool, 
         "POINT_ATTENUATION_MASK": _mask(p, att), "SPOT_ATTENUATION_MASK": _mask(s, att),
         "SPOT_CONE_MASK": _mask(s, lambda l: l.cos_cutoff > -1.0),
     }
+
+
+def _check_f32(a: Any, message: str) -> None:
+    """Raise ``message`` unless every entry of the float64 array ``a`` fits a float32 (no inf on the GPU)."""
+    m = float(abs(a).max())
+    if not m <= F32_MAX:
+        raise InvalidArgumentError(f"{message} (|v| up to {m:.4g} > {F32_MAX:.4g})")
 
 
 def _texture_arg(v: Any) -> Texture | None:

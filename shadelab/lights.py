@@ -243,7 +243,11 @@ _F = NDArray[np.float64]
 
 def view_direction(direction: Any, view: _F) -> _F:
     """A world direction in view space, unit length: ``normalize(d @ view[:3, :3])`` (float64)."""
-    v = np.asarray(direction, dtype=np.float64) @ view[:3, :3]
+    d = direction
+    m = max(abs(float(x)) for x in d)
+    if m > 0.0 and not 1e-30 < m < 1e30:  # a direction of 1e300 would overflow the norm (1e-300 underflow it)
+        d = [float(x) / m for x in d]
+    v = np.asarray(d, dtype=np.float64) @ view[:3, :3]
     n = math.sqrt(v.dot(v))   # what np.linalg.norm computes for a float64 vector, without its overhead
     return v / n if n > 0 else v
 

@@ -48,7 +48,7 @@ from typing import Any, Iterable, Literal, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import bytes_to_unit, integer_typed, is_number, not_a_number, number_array
+from ._validate import MAX_COLOR, bytes_to_unit, integer_typed, is_number, not_a_number, number_array
 from .errors import InvalidArgumentError, InvalidMeshError
 
 __all__ = [
@@ -104,7 +104,7 @@ def _as_numeric_array(name: str, value: ArrayLike) -> NDArray[Any]:
         arr = np.asarray(value)
     except (ValueError, TypeError) as exc:  # ragged lists, odd objects
         raise InvalidMeshError(f"{name}: could not convert to an array ({exc})") from None
-    if arr.size and arr.dtype.kind not in "iuf":
+    if arr.dtype.kind not in "iuf":  # an empty array too: a complex one would warn when cast
         kind = {"b": "booleans", "c": "complex numbers"}.get(arr.dtype.kind, str(arr.dtype))
         raise InvalidMeshError(f"{name}: expected real numbers, got {kind} (dtype {arr.dtype})")
     return arr
@@ -223,6 +223,20 @@ def _validate_vectors(name: str, value: ArrayLike, n_vertices: int, width: int) 
     return _to_float32(name, arr)
 
 
+#: The largest texture coordinate magnitude: beyond 2**24 a float32 coordinate has no fractional
+#: part left (a repeating texture cannot be sampled), and the GPU's texture-LOD derivatives of
+#: far larger ones overflow to NaN.
+MAX_TEXCOORD = float(2 ** 24)
+
+
+def _check_max(name: str, out: NDArray[np.float32], limit: float, what: str) -> None:
+    if out.size:
+        m = float(np.max(np.abs(out)))
+        if m > limit:
+            first = _first_row(np.abs(out) > limit)
+            raise InvalidMeshError(f"{name}: expected {what} with |v| <= {limit:g}, got {m:g} (first at row {first})")
+
+
 def _validate_colors(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
     arr = _as_numeric_array("colors", value)
     integer = integer_typed(value)
@@ -236,9 +250,16 @@ def _validate_colors(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
     if integer and arr.dtype.kind in "iu":  # byte colours (images, trimesh, XNA Color) -> 0..1
         arr = bytes_to_unit("colors", arr)
     out = _to_float32("colors", arr)
+    _check_max("colors", out, MAX_COLOR, "colour components")
     if out.shape[1] == 3:
         out = np.concatenate([out, np.ones((out.shape[0], 1), np.float32)], axis=1)
         out.flags.writeable = False
+    return out
+
+
+def _validate_texcoords(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
+    out = _validate_vectors("texcoords", value, n_vertices, 2)
+    _check_max("texcoords", out, MAX_TEXCOORD, "texture coordinates")
     return out
 
 
@@ -397,7 +418,7 @@ class Mesh:
             idx = _validate_indices(indices, n)
         nrm = None if normals is None else _validate_vectors("normals", normals, n, 3)
         col = None if colors is None else _validate_colors(colors, n)
-        tex = None if texcoords is None else _validate_vectors("texcoords", texcoords, n, 2)
+        tex = None if texcoords is None else _validate_texcoords(texcoords, n)
         if name is not None and not isinstance(name, str):
             raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
         self._set(pos, idx, nrm, col, tex, name, origin)
@@ -862,7 +883,7 @@ class Mesh:
 
     def with_texcoords(self, texcoords: ArrayLike) -> "Mesh":
         """Return a copy with these (N, 2) texture coordinates."""
-        return self._replace(texcoords=_validate_vectors("texcoords", texcoords, self.n_vertices, 2))
+        return self._replace(texcoords=_validate_texcoords(texcoords, self.n_vertices))
 
     def without(self, *attrs: str) -> "Mesh":
         """Return a copy without the named attributes.

@@ -30,7 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import draw_pairs
+from ._validate import MAX_COLOR, draw_pairs
 from .camera import Camera
 from .effects import BasicEffect, Effect, PreparedDraw, TargetFormat
 from .errors import InvalidArgumentError
@@ -208,6 +208,8 @@ def encode_clear(clear_color: Any, srgb: bool = False) -> tuple[float, float, fl
         cc = tuple(float(c) for c in Color.from_any(clear_color, argname="clear_color"))
     except TypeError:
         raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+    if not max(abs(c) for c in cc) <= MAX_COLOR:
+        raise InvalidArgumentError(f"clear_color: expected components with |v| <= {MAX_COLOR:g}, got {list(cc)}")
     if srgb:
         from .colorspace import linear_to_srgb
 

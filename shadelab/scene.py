@@ -37,7 +37,7 @@ import numpy as np
 import tomli_w
 
 from . import primitives as _primitives
-from ._validate import argument_path, finite_float, flag, show, vec3
+from ._validate import MAX_COLOR, argument_path, finite_float, flag, show, vec3
 from .camera import Camera, as_matrix
 from .color import Color
 from .effects import BasicEffect
@@ -749,6 +749,8 @@ class Scene:
                                    tuple(Color.from_any(self.background, argname="background")))
         except (InvalidArgumentError, TypeError, ValueError) as exc:
             raise _reprefix("background", exc) from None
+        if not max(abs(c) for c in self.background) <= MAX_COLOR:
+            raise _err("background", f"expected components with |v| <= {MAX_COLOR:g}, got {list(self.background)}")
         if self.base_dir is not None:
             self.base_dir = os.fspath(self.base_dir)
 

@@ -161,6 +161,7 @@ def rotation(axis: ArrayLike, degrees: float) -> NDArray[np.float64]:
         When ``axis`` is not a finite non-zero vector or ``degrees`` not a finite number.
     """
     k = np.asarray(vec3("axis", axis, nonzero=True))
+    k = k / np.max(np.abs(k))  # first: the norm of a 1e300 axis would overflow
     k = k / np.linalg.norm(k)
     a = math.radians(finite_float("degrees", degrees))
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
