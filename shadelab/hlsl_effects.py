@@ -257,6 +257,10 @@ class AmbientEffect(StrictAttributes, Effect):
             u["ambient_color"] = as_f4(self._ambient_color)
             u["ambient_intensity"] = as_f4([self._ambient_intensity])
 
+    def _derived_eye(self, view: Any = None) -> NDArray[np.float64]:
+        # Only the specular effect has an eye position (SpecularEffect overrides this).
+        raise NotImplementedError
+
     def fold_origin(self, p: PreparedDraw, origin: NDArray[np.float64]) -> PreparedDraw:
         """``p`` for a mesh stored relative to the float64 ``origin``.
 
