@@ -11,8 +11,12 @@ from __future__ import annotations
 
 import importlib.resources
 from pathlib import Path
+from typing import Callable
 
-__all__ = ["read_shader_file", "shader_exists"]
+__all__ = ["read_shader_file", "shader_exists", "register_generated_shader"]
+
+#: Shader files made in Python (name -> a function returning the text), read like shipped ones.
+_GENERATED: dict[str, Callable[[], str]] = {}
 
 _SOURCE_TREE_SHADERS = Path(__file__).resolve().parent.parent / "shaders"
 
@@ -38,7 +42,7 @@ def shader_exists(name: str) -> bool:
     """Whether ``name`` (e.g. ``"chunks/lighting.glsl"``) is a shipped shader file."""
     if ".." in name.split("/"):
         return False
-    return _resolve(name).is_file()
+    return name in _GENERATED or _resolve(name).is_file()
 
 
 def read_shader_file(name: str) -> str:
@@ -51,7 +55,23 @@ def read_shader_file(name: str) -> str:
     """
     if ".." in name.split("/") or name.startswith("/"):
         raise FileNotFoundError(f"shader {name!r}: only paths inside shadelab's shaders/ are allowed")
+    make = _GENERATED.get(name)
+    if make is not None:
+        return make()
     node = _resolve(name)
     if not node.is_file():
         raise FileNotFoundError(f"shader {name!r} not found in shadelab's shaders/ ({_root()})")
     return node.read_text(encoding="utf-8")
+
+
+def register_generated_shader(name: str, make: Callable[[], str]) -> None:
+    """Serve ``name`` (an include path) from ``make()`` instead of a file under ``shaders/``.
+
+    Parameters
+    ----------
+    name : str
+        The ``/``-separated path an ``#include`` names, e.g. ``"chunks/lights/all.glsl"``.
+    make : callable
+        Returns the file's text (called on each read: it may depend on a registry).
+    """
+    _GENERATED[name] = make

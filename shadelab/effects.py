@@ -38,9 +38,9 @@ from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
 from .formats import U1, PixelFormat, pixel_format
 from .glsl import ProgramKey
-from .lights import (DirectionalLight, LightingState, Material, PointLight, SpotLight, ViewDirectionalLight,
-                     ViewPointLight, ViewSpotLight, view_direction, view_position)
+from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, DirectionalLight, Light, LightingState, Material, PointLight, SpotLight
 from .texture import Texture
+from .variants import _EXTRA_SWITCHES, ALWAYS_DEFINED as _ALWAYS_DEFINED, TERM_SWITCHES, all_variant_defines, premultiplied, term_defines  # noqa: F401
 
 __all__ = [
     "Effect",
@@ -56,10 +56,6 @@ __all__ = [
     "BLEND_MODES",
 ]
 
-#: Lights of each type (directional, point, spot) one BasicEffect draw may use.
-#: Each light costs up to 31 uniform components; 8 of each type stays far
-#: below the GL 3.3 minimum of 1024 components per stage.
-MAX_LIGHTS_PER_TYPE = 8
 SHADING_MODES = ("flat", "gouraud", "phong")
 SPECULAR_MODELS = ("blinn", "phong")
 FOG_MODES = ("linear", "exp", "exp2")
@@ -73,7 +69,6 @@ BLEND_MODES = ("opaque", "alpha", "premultiplied")
 #: its bounding-box centre; its triangles in index order) or "triangles" (its triangles too,
 #: back to front by the view depth of their centroids, re-sorted every frame).
 DEPTH_SORTS = ("object", "triangles")
-_UNIFORM_COMPONENTS_PER_LIGHT = {"dir": 12, "point": 15, "spot": 21}
 _IDENTITY = np.eye(4)
 
 
@@ -144,15 +139,6 @@ _PROJECTION = EffectDirtyFlags.PROJECTION.value
 _LIGHTS = EffectDirtyFlags.LIGHTS.value
 
 
-def _light_vectors(lights: tuple, view: NDArray[np.float64]) -> tuple:
-    """The view-space vectors of the active (directional, point, spot) lights: directions, positions,
-    (position, direction) pairs -- :func:`~shadelab.lights.view_direction` / ``view_position``."""
-    d, p, s = lights
-    return (tuple(view_direction(l.direction, view) for l in d),
-            tuple(view_position(l.position, view) for l in p),
-            tuple((view_position(l.position, view), view_direction(l.direction, view)) for l in s))
-
-
 def _det3(a: NDArray[np.float64]) -> float:
     """The determinant of a 3x3 (cofactor expansion in Python floats: only its sign and its size
     against the matrix's scale are used, and numpy's LU costs ~10x more on a 3x3)."""
@@ -166,7 +152,7 @@ class _StaticDraw:
 
     key: tuple                 # BasicEffect._static_key
     defines: dict[str, int]
-    lights: tuple              # the active (directional, point, spot) lights
+    lights: tuple              # the variant's (light type, lights) groups: light_groups()
     lit: bool
     uniforms: dict[str, bytes]  # material, fog, texture unit, light colours
     textures: tuple
@@ -255,6 +241,7 @@ class BasicEffect(StrictAttributes, Effect):
     directional_light2: DirectionalLight
     point_lights: list[PointLight]
     spot_lights: list[SpotLight]
+    lights: list[Light]
 
     def __init__(self, **kwargs: Any) -> None:
         self._dirty = _ALL  # EffectDirtyFlags bits as an int (Flag arithmetic costs per frame)
@@ -271,6 +258,7 @@ class BasicEffect(StrictAttributes, Effect):
         self.directional_light2 = DirectionalLight(enabled=False)
         self.point_lights: list[PointLight] = []
         self.spot_lights: list[SpotLight] = []
+        self.lights: list[Light] = []  # lights of any registered type (shadelab.lights.LIGHT_TYPES)
         self._lighting_enabled = False
         self._prefer_per_pixel_lighting = False
         self._shading: str | None = None
@@ -293,7 +281,7 @@ class BasicEffect(StrictAttributes, Effect):
         self._cache: dict[str, Any] = {}
         self._last_state: tuple | None = None
         for k, v in kwargs.items():
-            if not hasattr(type(self), k) and k not in ("material", "point_lights", "spot_lights",
+            if not hasattr(type(self), k) and k not in ("material", "point_lights", "spot_lights", "lights",
                                                         "directional_light0", "directional_light1",
                                                         "directional_light2"):
                 raise InvalidArgumentError(f"BasicEffect: unknown property {k!r}")
@@ -465,36 +453,100 @@ class BasicEffect(StrictAttributes, Effect):
         return (self.directional_light0, self.directional_light1, self.directional_light2)
 
     def active_lights(self) -> tuple[list[DirectionalLight], list[PointLight], list[SpotLight]]:
-        """Enabled lights of each type, in slot order (what the variant is built for)."""
+        """Enabled directional, point and spot lights, in slot order (:meth:`light_groups` has every type).
+
+        Returns
+        -------
+        tuple of list
+            The enabled lights of the three slot types (empty where lighting is off).
+
+        Raises
+        ------
+        InvalidArgumentError, LimitExceededError
+            As :meth:`light_groups`.
+        """
+        groups = dict(self.light_groups())
+        return groups[DirectionalLight], groups[PointLight], groups[SpotLight]
+
+    def light_groups(self) -> tuple[tuple[type[Light], list[Light]], ...]:
+        """Every registered light type with its enabled lights, in :data:`~shadelab.lights.LIGHT_TYPES` order.
+
+        The directional slots, ``point_lights`` and ``spot_lights`` come first in their
+        types (a light in a slot list shines as that list's type), then ``lights`` by type.
+
+        Returns
+        -------
+        tuple of (type, list)
+            One pair per registered type (empty lists where lighting is off).
+
+        Raises
+        ------
+        InvalidArgumentError
+            An entry of a light list that is not a light of the expected type.
+        LimitExceededError
+            More than MAX_LIGHTS_PER_TYPE enabled lights of one type.
+        """
+        groups: dict[type[Light], list[Light]] = {cls: [] for cls in LIGHT_TYPES.values()}
         if not self._lighting_enabled:
-            return [], [], []
-        lst: Sequence[object]  # reused below for lists of every light type
-        for kind, lst, cls in (("point_lights", self.point_lights, PointLight), ("spot_lights", self.spot_lights, SpotLight)):
+            return tuple(groups.items())
+        slots: tuple[tuple[str, Sequence[Any], type[Light]], ...] = (
+            ("point_lights", self.point_lights, PointLight), ("spot_lights", self.spot_lights, SpotLight),
+            ("lights", self.lights, Light))
+        for kind, lst, cls in slots:
             for i, light in enumerate(lst):
-                if not isinstance(light, cls):
-                    raise InvalidArgumentError(f"{kind}[{i}]: expected a {cls.__name__}, got {type(light).__name__}")
-        d = [l for l in self.directional_lights if l.enabled]
-        p = [l for l in self.point_lights if l.enabled]
-        s = [l for l in self.spot_lights if l.enabled]
-        for kind, lst in (("directional", d), ("point", p), ("spot", s)):
+                if not isinstance(light, cls) or type(light).type_name not in LIGHT_TYPES:
+                    what = cls.__name__ if cls is not Light else f"light of a registered type {sorted(LIGHT_TYPES)}"
+                    raise InvalidArgumentError(f"{kind}[{i}]: expected a {what}, got {type(light).__name__}")
+        groups[DirectionalLight] += [l for l in self.directional_lights if l.enabled]
+        groups[PointLight] += [l for l in self.point_lights if l.enabled]
+        groups[SpotLight] += [l for l in self.spot_lights if l.enabled]
+        for light in self.lights:
+            if light.enabled:
+                groups[LIGHT_TYPES[type(light).type_name]].append(light)
+        for cls, lst in groups.items():
             if len(lst) > MAX_LIGHTS_PER_TYPE:
-                raise LimitExceededError(
-                    f"{kind} lights: at most MAX_LIGHTS_PER_TYPE={MAX_LIGHTS_PER_TYPE} enabled per effect, got {len(lst)}"
-                )
-        return d, p, s
+                raise LimitExceededError(f"{cls.type_name} lights: at most MAX_LIGHTS_PER_TYPE={MAX_LIGHTS_PER_TYPE} "
+                                         f"enabled per effect, got {len(lst)}")
+        return tuple(groups.items())
+
+    def _lit_materials(self) -> tuple[tuple[Material, ...], bool]:
+        """The materials this draw lights (the back one too when two-sided) and whether M_a shows."""
+        m = self.material
+        two = self._lighting_enabled and self._two_sided
+        mats = (m,) if not two else (m, m if self._back_material is None else self._back_material)
+        return mats, any(any(x.effective_ambient) for x in mats)
+
+    def _variant_groups(self) -> tuple[tuple[type[Light], list[Light]], ...]:
+        """:meth:`light_groups` less the lights whose terms cannot show (``Light.takes_part``)."""
+        m_amb = self._lit_materials()[1]
+        return tuple((cls, [l for l in lst if l.takes_part(m_amb)]) for cls, lst in self.light_groups())
 
     # -- variant -------------------------------------------------------------
     def defines(self, target: TargetFormat = TargetFormat()) -> dict[str, int]:
-        """The ``#define`` switches of the variant this state needs (model only what the scene needs)."""
-        d, p, s = self.active_lights()
+        """The ``#define`` switches of the variant this state needs (model only what the scene needs).
+
+        Parameters
+        ----------
+        target : TargetFormat
+            The target the draw renders into.
+
+        Returns
+        -------
+        dict
+            Define name -> value.
+
+        Raises
+        ------
+        InvalidArgumentError
+            ``texture_enabled`` without a texture, or a bad light list entry.
+        """
+        groups = self._variant_groups()
         lit = self._lighting_enabled
         shading = self.shading
         m = self.material
-        # the materials this draw lights: the back one too when two-sided
-        mats = (m,) if not (lit and self._two_sided) else (m, m if self._back_material is None else self._back_material)
+        mats, m_amb = self._lit_materials()
         m_spec = any(any(x.specular_color) for x in mats)
-        m_amb = any(any(x.effective_ambient) for x in mats)
-        spec = lit and m_spec and any(any(l.specular_color) for l in (*d, *p, *s))
+        spec = lit and m_spec and any(l.shows_specular() for _, lst in groups for l in lst)
         vc = 0
         if self._vertex_color_enabled:
             vc = 2 if (lit and m.ambient_color is not None) else 1
@@ -503,13 +555,13 @@ class BasicEffect(StrictAttributes, Effect):
         if tex and self._texture is None:
             raise InvalidArgumentError(
                 "texture: texture_enabled is True but texture is None; set effect.texture = shadelab.Texture(...)")
+        counts = {cls.count_define: len(lst) for cls, lst in groups
+                  if lst or cls.type_name in _ALWAYS_DEFINED}
         return {
             "LIGHTING_ENABLED": int(lit),
             "FLAT_SHADING": int(shading == "flat"),
             "PER_PIXEL_LIGHTING": int(lit and shading == "phong"),
-            "NUM_DIR_LIGHTS": len(d),
-            "NUM_POINT_LIGHTS": len(p),
-            "NUM_SPOT_LIGHTS": len(s),
+            **counts,
             "SPECULAR_ENABLED": int(spec),
             "SPECULAR_BLINN": int(spec and self._specular_model == "blinn"),
             "LOCAL_VIEWER": int(spec and self._local_viewer),
@@ -522,7 +574,8 @@ class BasicEffect(StrictAttributes, Effect):
             "TWO_SIDED": int(lit and self._two_sided),
             "SRGB_OUTPUT": int(bool(getattr(target, "srgb", False))),
             "PREMULTIPLY_ALPHA": int(self._blend == "premultiplied"),
-            **_term_defines(lit, mats, m_amb, spec, self._ambient_light_color, d, p, s),
+            **term_defines(lit, mats, m_amb, spec, self._ambient_light_color,
+                           [g for g in groups if g[0].type_name in _ALWAYS_DEFINED or g[1]], vc),
         }
 
     @property
@@ -537,8 +590,8 @@ class BasicEffect(StrictAttributes, Effect):
         if static is not None and static.key[0] == self._version and static.limit_ok == limit \
                 and static.key == self._static_key(static.key[-2], static.key[-1]):
             return
-        d, p, s = self.active_lights()
-        need = 64 + (16 if self._lighting_enabled and self._two_sided else 0) + sum(n * _UNIFORM_COMPONENTS_PER_LIGHT[k] for k, n in (("dir", len(d)), ("point", len(p)), ("spot", len(s))))
+        need = 64 + (16 if self._lighting_enabled and self._two_sided else 0) + sum(
+            len(lst) * cls.uniform_components for cls, lst in self.light_groups())
         if need > limit:
             raise LimitExceededError(
                 f"lights: this variant needs ~{need} uniform components, the GL limit is {limit} "
@@ -611,22 +664,28 @@ class BasicEffect(StrictAttributes, Effect):
         return self._lighting(self.defines(target), self._view if view is None else as_matrix("view", view))
 
     def _lighting(self, defines: dict[str, int], view: Any) -> LightingState:
-        lights = self.active_lights()
-        return self._lighting_from(defines, lights, _light_vectors(lights, view))
+        recs = tuple(light.placed(view, None, cls) for cls, lst in self._variant_groups() for light in lst)
+        return self._lighting_state(defines, recs)
 
-    def _lighting_from(self, defines: dict[str, int], lights: tuple, vectors: tuple) -> LightingState:
-        """The LightingState of ``lights`` placed at ``vectors`` (:func:`_light_vectors`)."""
-        (d, p, s), (vd, vp, vs) = lights, vectors
-        return LightingState(
-            np.asarray(self._ambient_light_color, dtype=np.float64),
-            tuple(ViewDirectionalLight.placed(l, v) for l, v in zip(d, vd)),
-            tuple(ViewPointLight.placed(l, v) for l, v in zip(p, vp)),
-            tuple(ViewSpotLight.placed_spot(l, *v) for l, v in zip(s, vs)),
-            bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]), bool(defines["LOCAL_VIEWER"]))
+    def _lighting_state(self, defines: dict[str, int], records: tuple) -> LightingState:
+        """The LightingState of the view-space light ``records`` (in light-type order)."""
+        return LightingState(np.asarray(self._ambient_light_color, dtype=np.float64), records,
+                             bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]),
+                             bool(defines["LOCAL_VIEWER"]))
 
-    def _material_uniforms(self, u: dict[str, bytes], lit: bool, two_sided: bool) -> None:
+    def _material_uniforms(self, u: dict[str, bytes], lit: bool, two_sided: bool, defines: dict[str, int]) -> None:
         m = self.material
-        if lit:
+        if premultiplied(lit, two_sided):
+            # the light uniforms hold L (x) M (_light_colour_uniforms); M_e + A_global (x) M_a is one
+            # constant unless a vertex colour replaces M_a (VERTEX_COLOR_ENABLED 1: A (x) M_a apart)
+            ga = np.multiply(self._ambient_light_color, m.effective_ambient)
+            if defines["VERTEX_COLOR_ENABLED"] == 1:
+                u["material.emissive"] = as_f4(m.emissive_color)
+                u["ambient_light_color"] = as_f4(ga)
+            else:
+                u["material.emissive"] = as_f4(np.add(m.emissive_color, ga))
+            u["material.specular_power"] = as_f4([m.specular_power])
+        elif lit:
             u["material.diffuse"] = as_f4(m.diffuse_color)
             u["material.ambient"] = as_f4(m.effective_ambient)
             u["material.emissive"] = as_f4(m.emissive_color)
@@ -647,41 +706,17 @@ class BasicEffect(StrictAttributes, Effect):
             u["back_material.specular_power"] = as_f4([b.specular_power])
             u["back_material.alpha"] = as_f4([b.alpha])
 
-    @staticmethod
-    def _light_colour_uniforms(u: dict[str, bytes], state: LightingState) -> None:
-        """The light uniforms that do not move with the view (colours, attenuation, cone)."""
-        for i, l in enumerate(state.dir_lights):
-            pre = f"dir_lights[{i}]."
-            u[pre + "ambient_color"] = as_f4(l.ambient_color)
-            u[pre + "diffuse_color"] = as_f4(l.diffuse_color)
-            u[pre + "specular_color"] = as_f4(l.specular_color)
-        for prefix, lst in (("point_lights", state.point_lights), ("spot_lights", state.spot_lights)):
-            for i, pl in enumerate(lst):
-                pre = f"{prefix}[{i}]."
-                u[pre + "ambient_color"] = as_f4(pl.ambient_color)
-                u[pre + "diffuse_color"] = as_f4(pl.diffuse_color)
-                u[pre + "specular_color"] = as_f4(pl.specular_color)
-                u[pre + "attenuation"] = as_f4(pl.attenuation)
-                if isinstance(pl, ViewSpotLight):
-                    u[pre + "cos_cutoff"] = as_f4([pl.cos_cutoff])
-                    u[pre + "cos_inner"] = as_f4([pl.cos_inner])
-                    u[pre + "exponent"] = as_f4([pl.exponent])
-
-    @staticmethod
-    def _light_view_uniforms(u: dict[str, bytes], vectors: tuple) -> None:
-        """The light uniforms that move with the view: directions and positions in view space."""
-        vd, vp, vs = vectors
-        for prefix, positions in (("point_lights", vp), ("spot_lights", [pos for pos, _ in vs])):
-            for i, pos in enumerate(positions):
-                _check_f32(pos, f"{prefix}[{i}].position: in view space (position @ view) it lies beyond "
-                                "the float32 range the GPU computes in; move the light or the camera nearer")
-        for i, v in enumerate(vd):
-            u[f"dir_lights[{i}].direction"] = as_f4(v)
-        for i, v in enumerate(vp):
-            u[f"point_lights[{i}].position"] = as_f4(v)
-        for i, (pos, direction) in enumerate(vs):
-            u[f"spot_lights[{i}].position"] = as_f4(pos)
-            u[f"spot_lights[{i}].direction"] = as_f4(direction)
+    def _light_colour_uniforms(self, u: dict[str, bytes], groups: tuple, two_sided: bool) -> None:
+        """The light uniforms that do not move with the view (:meth:`Light.pack_colors`): times the
+        material's colours in float64 where the variant is premultiplied."""
+        if premultiplied(True, two_sided):
+            m = self.material
+            ma, md, ms = m.effective_ambient, m.diffuse_color, m.specular_color
+        else:
+            ma = md = ms = (1.0, 1.0, 1.0)
+        for cls, lst in groups:
+            for i, light in enumerate(lst):
+                cls.pack_colors(light, u, f"{cls.glsl_array}[{i}].", ma, md, ms)
 
     def _fog_uniforms(self, u: dict[str, bytes]) -> None:
         u["fog_color"] = as_f4(self._fog_color)
@@ -704,7 +739,7 @@ class BasicEffect(StrictAttributes, Effect):
         """Everything but the matrices that the variant and its uniforms depend on: the effect's
         change counter, the material and every light slot (objects and their counters), the target."""
         lights = tuple((l, getattr(l, "version", None))
-                       for l in (*self.directional_lights, *self.point_lights, *self.spot_lights))
+                       for l in (*self.directional_lights, *self.point_lights, *self.spot_lights, *self.lights))
         m, back = self._material, self._back_material
         return (self._version, m, m.version, lights, back, None if back is None else back.version,
                 target, glsl_version)
@@ -716,27 +751,26 @@ class BasicEffect(StrictAttributes, Effect):
         if st is not None and st.key == key:
             return st
         defines = self.defines(target)
-        d, p, s = self.active_lights()
+        groups = tuple((cls, tuple(lst)) for cls, lst in self._variant_groups() if lst)
         lit = bool(defines["LIGHTING_ENABLED"])
         u: dict[str, bytes] = {}
-        self._material_uniforms(u, lit, bool(defines["TWO_SIDED"]))
+        self._material_uniforms(u, lit, bool(defines["TWO_SIDED"]), defines)
         textures: tuple = ()
         if defines["TEXTURE_ENABLED"]:
             u["texture_sampler"] = np.int32(0).tobytes()
             textures = ((0, self._texture),)
         if lit:
-            # colours etc. through the same view-space records as the lights' positions (any view)
-            self._light_colour_uniforms(u, self._lighting(defines, _IDENTITY))
+            self._light_colour_uniforms(u, groups, bool(defines["TWO_SIDED"]))
         if defines["FOG_MODE"]:
             self._fog_uniforms(u)
         back = self._back_material
-        light_state = tuple((l, l.version) for l in (*d, *p, *s))
+        light_state = tuple((l, l.version) for _, lst in groups for l in lst)
         state = (self._token, self._version, self.material, self.material.version, light_state,
                  defines["VERTEX_COLOR_ENABLED"], back, None if back is None else back.version)
         old = self._cache.get("key")
         pkey = old if (old is not None and self._cache.get("defines") == defines
                        and old.glsl_version == glsl_version) else ProgramKey.make(self.shader_name, defines, glsl_version)
-        st = _StaticDraw(key, defines, (d, p, s), lit, u, textures, state, pkey, self._attributes(defines),
+        st = _StaticDraw(key, defines, groups, lit, u, textures, state, pkey, self._attributes(defines),
                          bool(lit and defines["FLAT_SHADING"]))
         self._cache.update(static=st, key=pkey, defines=defines)
         return st
@@ -756,70 +790,48 @@ class BasicEffect(StrictAttributes, Effect):
         self._frame_matrices(view, projection)
         st = self._static(target, glsl_version)
         state = (*st.state, self._matrix_version)
-        c = self._cache
-        prepared = c.get("prepared")
+        prepared = self._cache.get("prepared")
         if prepared is not None and state == self._last_state:
             return prepared
         c = self._derived()
-        lit = st.lit
-        if lit and c["normal_bytes"] is None:
-            raise InvalidArgumentError(c["normal_error"])
-        u: dict[str, bytes] = {"world_view": c["world_view_bytes"], "projection": c["projection"]}
-        if lit:
-            u["world_view_normal"] = c["normal_bytes"]
+        u = self._matrix_uniforms(c, st.lit)
         u.update(st.uniforms)
-        lighting = None
-        if lit:
-            vectors = _light_vectors(st.lights, c["view"])
-            self._light_view_uniforms(u, vectors)
-            # the reference reads the float64 LightingState; GL needs only the bytes: built on first use
-            lighting = functools.partial(self._lighting_from, st.defines, st.lights, vectors)
+        lighting = self._light_view_uniforms(u, st, c) if st.lit else None
         prepared = PreparedDraw(st.program_key, st.attributes, u, st.flat, state, textures=st.textures,
                                 cull=self._cull, blend=self._blend, depth_sort=self._depth_sort,
                                 mirrored=bool(c.get("mirrored", False)),
                                 world_view=c["world_view"], defines=st.defines, _lighting=lighting,
-                                normal_matrix=c["normal_matrix"] if lit else None)
+                                normal_matrix=c["normal_matrix"] if st.lit else None)
         c.update(attributes=st.attributes, uniforms=u, flat=st.flat, prepared=prepared)
         self._dirty = 0
         self._last_state = state
         return prepared
 
+    @staticmethod
+    def _matrix_uniforms(c: dict[str, Any], lit: bool) -> dict[str, bytes]:
+        """Step of :meth:`prepare`: world-view, projection and (lit) the normal matrix."""
+        if lit and c["normal_bytes"] is None:
+            raise InvalidArgumentError(c["normal_error"])
+        u: dict[str, bytes] = {"world_view": c["world_view_bytes"], "projection": c["projection"]}
+        if lit:
+            u["world_view_normal"] = c["normal_bytes"]
+        return u
+
+    def _light_view_uniforms(self, u: dict[str, bytes], st: "_StaticDraw", c: dict[str, Any]) -> Any:
+        """Step of :meth:`prepare`: each light's view-space uniforms (:meth:`Light.pack_view`), its record
+        placed once per frame and light state; returns the maker of the float64 LightingState."""
+        view, key = c["view"], c["view_bytes"]
+        records = []
+        for cls, lst in st.lights:
+            for i, light in enumerate(lst):
+                rec = light.placed(view, key, cls)
+                cls.pack_view(light, u, f"{cls.glsl_array}[{i}].", rec)
+                records.append(rec)
+        # the reference reads the float64 LightingState; GL needs only the bytes: built on first use
+        return functools.partial(self._lighting_state, st.defines, tuple(records))
+
     def __repr__(self) -> str:
         return f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r}, variant={self.variant})"
-
-
-def _mask(lights: Sequence[Any], test: Any) -> int:
-    """Bit i set where ``test(lights[i])``: one light slot of a type."""
-    return sum(1 << i for i, light in enumerate(lights) if test(light))
-
-
-#: The term switches :func:`_term_defines` emits (all 0 where lighting is off).
-TERM_SWITCHES = ("EMISSIVE", "GLOBAL_AMBIENT", "DIR_AMBIENT_MASK", "POINT_AMBIENT_MASK", "SPOT_AMBIENT_MASK",
-                 "DIR_SPECULAR_MASK", "POINT_SPECULAR_MASK", "SPOT_SPECULAR_MASK", "POINT_ATTENUATION_MASK",
-                 "SPOT_ATTENUATION_MASK", "SPOT_CONE_MASK")
-
-
-def _term_defines(lit: bool, mats: Sequence[Material], m_amb: bool, spec: bool, ambient_light: Any,
-                  d: Sequence[Any], p: Sequence[Any], s: Sequence[Any]) -> dict[str, int]:
-    """Which terms of the equation the variant computes: each one whose inputs are not all zero.
-
-    A term left out is exactly zero in this state (a black colour times anything finite,
-    attenuation (1, 0, 0) is 1, a 180-degree cutoff is no cone), so the image is the same
-    up to FMA contraction (1 LSB); the float64 reference keeps computing every term.
-    """
-    if not lit:
-        return dict.fromkeys(TERM_SWITCHES, 0)
-    amb = (lambda l: m_amb and any(l.ambient_color))
-    spc = (lambda l: spec and any(l.specular_color))
-    att = (lambda l: tuple(l.attenuation) != (1.0, 0.0, 0.0))
-    return {
-        "EMISSIVE": int(any(any(x.emissive_color) for x in mats)),
-        "GLOBAL_AMBIENT": int(m_amb and any(ambient_light)),
-        "DIR_AMBIENT_MASK": _mask(d, amb), "POINT_AMBIENT_MASK": _mask(p, amb), "SPOT_AMBIENT_MASK": _mask(s, amb),
-        "DIR_SPECULAR_MASK": _mask(d, spc), "POINT_SPECULAR_MASK": _mask(p, spc), "SPOT_SPECULAR_MASK": _mask(s, spc),
-        "POINT_ATTENUATION_MASK": _mask(p, att), "SPOT_ATTENUATION_MASK": _mask(s, att),
-        "SPOT_CONE_MASK": _mask(s, lambda l: l.cos_cutoff > -1.0),
-    }
 
 
 def _check_f32(a: Any, message: str) -> None:
@@ -843,75 +855,3 @@ def _material_arg(name: str, v: Any) -> Material | None:
     raise InvalidArgumentError(f"{name}: expected a shadelab.Material or None, got {type(v).__name__}")
 
 
-#: The switches added with textures, two-sided lighting, sRGB output and
-#: premultiplied alpha, in the bit order all_variant_defines() cycles them.
-_EXTRA_SWITCHES = ("TEXTURE_ENABLED", "TWO_SIDED", "SRGB_OUTPUT", "PREMULTIPLY_ALPHA")
-
-
-def _term_pattern(t: int, lit: int, spec: int, nd: int, np_: int, ns: int) -> dict[str, int]:
-    """The term switches of covering-list entry pattern ``t`` (0..12, a period of 13, prime and so
-    coprime with every loop length and with the 17 of the extra switches): each switch off, on for
-    every light, and on for every other light, as :func:`_term_defines` can emit them."""
-    if not lit:
-        return dict.fromkeys(TERM_SWITCHES, 0)
-
-    def mask(n: int, kind: int) -> int:   # 0: none, 1: every light, 2: every other light
-        full = (1 << n) - 1
-        return (0, full, full & 0x55)[kind]
-
-    return {
-        "EMISSIVE": t & 1, "GLOBAL_AMBIENT": (t >> 1) & 1,
-        "DIR_AMBIENT_MASK": mask(nd, t % 3), "POINT_AMBIENT_MASK": mask(np_, (t + 1) % 3),
-        "SPOT_AMBIENT_MASK": mask(ns, (t + 2) % 3),
-        "DIR_SPECULAR_MASK": mask(nd, (t + 1) % 3) if spec else 0,
-        "POINT_SPECULAR_MASK": mask(np_, t % 3) if spec else 0,
-        "SPOT_SPECULAR_MASK": mask(ns, (t + 1) % 3) if spec else 0,
-        "POINT_ATTENUATION_MASK": mask(np_, (t >> 2) % 3), "SPOT_ATTENUATION_MASK": mask(ns, (t + 2) % 3),
-        "SPOT_CONE_MASK": mask(ns, (t >> 1) % 3),
-    }
-
-
-def all_variant_defines() -> list[dict[str, int]]:
-    """A covering set of BasicEffect define combinations (for the compile-everything test).
-
-    The product of the older switches (3312 combinations) is listed in full;
-    the four later ones (TEXTURE_ENABLED, TWO_SIDED, SRGB_OUTPUT,
-    PREMULTIPLY_ALPHA) are not multiplied in (16x the compile time) but cycled
-    through all 16 of their patterns plus all-off, a period of 17 that is
-    coprime with every loop length above, so each of their values meets each
-    value of every older switch (and each other) many times.  TWO_SIDED is
-    cleared where lighting is off, as :meth:`BasicEffect.defines` does.
-    TEXTURE_PREMULTIPLIED (meaningful only with a texture) is set on the
-    textured patterns of every other period of 17.  The term switches
-    (:data:`TERM_SWITCHES`) cycle with a period of 13 (:func:`_term_pattern`).
-    """
-    out: list[dict[str, int]] = []
-    for lit in (0, 1):
-        for flat, ppl in ((0, 0), (1, 0), (0, 1)):
-            if ppl and not lit:
-                continue
-            for nd, np_, ns in ((0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (3, 2, 2), (MAX_LIGHTS_PER_TYPE,) * 3):
-                if not lit and (nd or np_ or ns):
-                    continue
-                for spec, blinn, local in ((0, 0, 0), (1, 1, 1), (1, 0, 1), (1, 1, 0), (1, 0, 0)):
-                    if spec and not lit:
-                        continue
-                    for vc in (0, 1, 2):
-                        for fog in (0, 1, 2, 3):
-                            for clamp, half in ((0, 0), (1, 0), (0, 1)):
-                                pattern = len(out) % 17
-                                bits = {name: (pattern >> i) & 1 if pattern < 16 else 0
-                                        for i, name in enumerate(_EXTRA_SWITCHES)}
-                                bits["TWO_SIDED"] &= lit
-                                # premultiplied texels ride on TEXTURE_ENABLED, on every other period
-                                bits["TEXTURE_PREMULTIPLIED"] = bits["TEXTURE_ENABLED"] & ((len(out) // 17) & 1)
-                                out.append({
-                                    "LIGHTING_ENABLED": lit, "FLAT_SHADING": flat, "PER_PIXEL_LIGHTING": ppl,
-                                    "NUM_DIR_LIGHTS": nd, "NUM_POINT_LIGHTS": np_, "NUM_SPOT_LIGHTS": ns,
-                                    "SPECULAR_ENABLED": spec, "SPECULAR_BLINN": blinn, "LOCAL_VIEWER": local,
-                                    "VERTEX_COLOR_ENABLED": vc, "FOG_MODE": fog,
-                                    "CLAMP_VERTEX_COLOR": clamp, "HALF_FLOAT_OUTPUT": half,
-                                    **bits,
-                                    **_term_pattern(len(out) % 13, lit, spec, nd, np_, ns),
-                                })
-    return out

@@ -9,16 +9,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import color3, finite_float, flag, unknown_attribute, vec3
+from ._resources import register_generated_shader
+from ._validate import F32_MAX, as_f4, color3, finite_float, flag, unknown_attribute, vec3
 from .errors import InvalidArgumentError
 
-__all__ = ["DirectionalLight", "PointLight", "SpotLight", "Material", "ViewDirectionalLight", "ViewPointLight",
-           "ViewSpotLight", "LightingState", "view_direction", "view_position"]
+__all__ = ["DirectionalLight", "PointLight", "SpotLight", "Material", "ViewDirectionalLight",
+           "ViewPointLight", "ViewSpotLight", "LightingState", "view_direction",
+           "view_position", "LIGHT_TYPES", "register_light_type", "light_type", "MAX_LIGHTS_PER_TYPE"]
+
+#: Lights of each type one BasicEffect draw may use.  Each light costs up to 21
+#: uniform components (:attr:`Light.uniform_components`); 8 of each type stays
+#: far below the GL 3.3 minimum of 1024 components per stage.
+MAX_LIGHTS_PER_TYPE = 8
 
 
 class _Versioned:
@@ -87,7 +94,230 @@ class _Versioned:
         return f"{type(self).__name__}({args})"
 
 
-class DirectionalLight(_Versioned):
+class Light(_Versioned):
+    """A light type: everything BasicEffect, the reference and the scene files ask of one.
+
+    Each subclass registered with :func:`register_light_type` owns
+
+    - its float64 view-space form: :meth:`placed` returns a frozen record (``View*Light``)
+      whose ``add_to`` is the light's term of the reference's ``shade`` (its reference twin);
+    - its uniforms: :meth:`pack_colors` (what does not move with the view, multiplied by the
+      material's colours in float64 when the variant is premultiplied) and :meth:`pack_view`;
+    - its shader chunk :attr:`glsl_chunk` (the uniform array ``glsl_array[count_define]`` and
+      ``void glsl_function(inout vec3 acc, vec3 P, vec3 N, vec3 V, Material m)``) and its
+      term switches (:meth:`term_defines`);
+    - its scene-file form: the ``type`` :attr:`type_name` and the validated fields of ``_fields``.
+    """
+
+    #: registry key and the scene file's ``type`` of an entry of ``lights``
+    type_name: str = ""
+    #: the GLSL uniform array, its length define and the chunk declaring both (under ``shaders/``)
+    glsl_array: str = ""
+    count_define: str = ""
+    glsl_chunk: str = ""
+    glsl_function: str = ""
+    #: uniform components one light of this type costs (for the GL limit check)
+    uniform_components: int = 0
+    #: the term switches :meth:`term_defines` emits (0 where lighting is off)
+    term_switches: tuple[str, ...] = ()
+    #: the view-space record class :meth:`placed` returns
+    view_class: type = object
+
+    def placed(self, view: Any, view_key: Any = None, kind: type | None = None) -> Any:
+        """This light in view space (float64), the record the reference shades with.
+
+        Parameters
+        ----------
+        view : ndarray
+            The frame's float64 (4, 4) view matrix (row-vector convention).
+        view_key : hashable, optional
+            An identity of ``view`` (its bytes): the record is then computed once per
+            frame and light state, however many draws use the light.
+        kind : type, optional
+            The light type whose form to take (an effect's slot type: a SpotLight in
+            ``point_lights`` shines as a point light); default ``type(self)``.
+
+        Returns
+        -------
+        object
+            An instance of :attr:`view_class`.
+        """
+        cls = type(self) if kind is None else kind
+        if view_key is None:
+            return cls._place(self, view)
+        key = (cls, view_key, self.version)
+        hit = self.__dict__.get("_placed")
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        rec = cls._place(self, view)
+        object.__setattr__(self, "_placed", (key, rec))
+        return rec
+
+    def _place(self, view: Any) -> Any:
+        raise NotImplementedError
+
+    def takes_part(self, m_amb: bool) -> bool:
+        """Whether this (enabled) light is in the variant at all; ``m_amb``: the lit materials' M_a is not black."""
+        return True
+
+    def shows_specular(self) -> bool:
+        """Whether the light has a specular term that is not black.
+
+        Returns
+        -------
+        bool
+            ``any(specular_color)``.
+        """
+        return any(self.specular_color)
+
+    def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:
+        """Write the uniforms that do not move with the view into ``u``.
+
+        Parameters
+        ----------
+        u : dict
+            Uniform name -> float32 bytes.
+        prefix : str
+            ``"<glsl_array>[i]."``.
+        ma, md, ms : array_like
+            The material's ambient, diffuse and specular colours the light colours are
+            multiplied by in float64 (ones when the variant is not premultiplied).
+        """
+        u[prefix + "ambient_color"] = as_f4(np.multiply(self.ambient_color, ma))
+        u[prefix + "diffuse_color"] = as_f4(np.multiply(self.diffuse_color, md))
+        u[prefix + "specular_color"] = as_f4(np.multiply(self.specular_color, ms))
+
+    def pack_view(self, u: dict, prefix: str, record: Any) -> None:
+        """Write the uniforms that move with the view (``record``: :meth:`placed`) into ``u``.
+
+        Parameters
+        ----------
+        u : dict
+            Uniform name -> float32 bytes.
+        prefix : str
+            ``"<glsl_array>[i]."``.
+        record : object
+            This light's view-space record.
+        """
+
+    @classmethod
+    def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:
+        """The term switches of the variant for ``lights`` (this type's, in slot order).
+
+        Parameters
+        ----------
+        lights : sequence of Light
+            The enabled lights of this type that take part.
+        m_amb : bool
+            The lit materials' ambient colour is not black.
+        spec : bool
+            The variant computes specular at all.
+
+        Returns
+        -------
+        dict
+            Define name -> value, for each of :attr:`term_switches`.
+        """
+        return {}
+
+
+#: The light types, in the order the shader and the reference add their terms.
+LIGHT_TYPES: dict[str, type[Light]] = {}
+
+
+def register_light_type(cls: type[Light]) -> type[Light]:
+    """Add the light class ``cls`` to :data:`LIGHT_TYPES` (a class decorator).
+
+    Parameters
+    ----------
+    cls : type
+        A :class:`Light` subclass with its class attributes set.
+
+    Returns
+    -------
+    type
+        ``cls``.
+
+    Raises
+    ------
+    ValueError
+        If its ``type_name`` is already registered to another class.
+    """
+    old = LIGHT_TYPES.get(cls.type_name)
+    if old is not None and old is not cls:
+        raise ValueError(f"light type {cls.type_name!r} is already registered to {old.__name__}")
+    LIGHT_TYPES[cls.type_name] = cls
+    return cls
+
+
+def light_type(name: Any) -> type[Light]:
+    """The registered light class named ``name`` (a scene file's ``type``).
+
+    Parameters
+    ----------
+    name : str
+        One of the keys of :data:`LIGHT_TYPES`.
+
+    Returns
+    -------
+    type
+        The :class:`Light` subclass.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If no light type has that name.
+    """
+    cls = LIGHT_TYPES.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise InvalidArgumentError(f"type: expected one of {sorted(LIGHT_TYPES)}, got {name!r}")
+    return cls
+
+
+def light_chunk_source() -> str:
+    """The generated ``chunks/lights/all.glsl``: every registered type's chunk and ``add_lights()``.
+
+    Returns
+    -------
+    str
+        GLSL text: one ``#include`` per type of :data:`LIGHT_TYPES`, then
+        ``add_lights(acc, P, N, V, m)`` calling each type's function where the
+        variant has lights of that type (its count define > 0).
+    """
+    out = ["// Generated from shadelab.lights.LIGHT_TYPES (shadelab/lights.py: light_chunk_source)."]
+    types = list(LIGHT_TYPES.values())
+    out += [f'#include "{t.glsl_chunk}"' for t in types]
+    out.append("void add_lights(inout vec3 acc, vec3 P, vec3 N, vec3 V, Material m) {")
+    for t in types:
+        out += [f"#if {t.count_define} > 0", f"    {t.glsl_function}(acc, P, N, V, m);", "#endif"]
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+register_generated_shader("chunks/lights/all.glsl", light_chunk_source)
+
+
+def _mask(lights: Sequence[Any], test: Any) -> int:
+    """Bit i set where ``test(lights[i])``: one light slot of a type."""
+    return sum(1 << i for i, light in enumerate(lights) if test(light))
+
+
+def _add_terms(acc: Any, sp: Any, scale: Any, N: Any, L: Any, V: Any, rec: Any, m: Any, spec: bool,
+               blinn: bool) -> tuple[Any, Any]:
+    """The reference's ``add_light`` for one light: into ``acc`` (and the separate specular ``sp`` when given)."""
+    from . import reference as ref
+
+    la, ld, ls = rec.ambient_color, rec.diffuse_color, rec.specular_color
+    if sp is None:
+        return ref.add_light(acc, scale, N, L, V, la, ld, ls, m, spec, blinn), None
+    acc = ref.add_light(acc, scale, N, L, V, la, ld, ls, m, False, blinn)
+    if spec:
+        sp = sp + scale * (ref.specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular)
+    return acc, sp
+
+
+@register_light_type
+class DirectionalLight(Light):
     """An infinitely distant light (XNA's ``DirectionalLight``).
 
     ``direction`` is the way the light travels, from the light into the scene
@@ -103,12 +333,39 @@ class DirectionalLight(_Versioned):
         "enabled": True,
     }
 
+    type_name = "directional"
+    glsl_array, count_define = "dir_lights", "NUM_DIR_LIGHTS"
+    glsl_chunk, glsl_function = "chunks/lights/directional.glsl", "add_dir_lights"
+    uniform_components = 12
+    term_switches = ("DIR_AMBIENT_MASK", "DIR_SPECULAR_MASK")
+
     def _validate(self, name: str, value: Any) -> Any:
         if name == "direction":
             return vec3(f"{type(self).__name__}.direction", value, nonzero=True)
         if name == "enabled":
             return flag(f"{type(self).__name__}.enabled", value)
         return color3(f"{type(self).__name__}.{name}", value)
+
+    def _place(self, view: Any) -> "ViewDirectionalLight":
+        return ViewDirectionalLight.of(self, view)
+
+    def pack_view(self, u: dict, prefix: str, record: Any) -> None:  # noqa: D102 - Light's
+        u[prefix + "direction"] = as_f4(record.direction)
+
+    @classmethod
+    def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:  # noqa: D102
+        return {"DIR_AMBIENT_MASK": _mask(lights, lambda l: m_amb and any(l.ambient_color)),
+                "DIR_SPECULAR_MASK": _mask(lights, lambda l: spec and any(l.specular_color))}
+
+
+def _view_position_f4(prefix: str, pos: Any) -> bytes:
+    """A view-space light position as float32 bytes; an error naming the light where it does not fit a float32."""
+    m = float(abs(pos).max())
+    if not m <= F32_MAX:
+        raise InvalidArgumentError(f"{prefix}position: in view space (position @ view) it lies beyond the float32 "
+                                   f"range the GPU computes in; move the light or the camera nearer "
+                                   f"(|v| up to {m:.4g} > {F32_MAX:.4g})")
+    return as_f4(pos)
 
 
 def _attenuation(name: str, value: Any) -> tuple[float, float, float]:
@@ -120,7 +377,8 @@ def _attenuation(name: str, value: Any) -> tuple[float, float, float]:
     return k
 
 
-class PointLight(_Versioned):
+@register_light_type
+class PointLight(Light):
     """A positional light with attenuation ``1 / (k0 + k1 d + k2 d^2)``.
 
     ``attenuation`` = (k0, k1, k2), default (1, 0, 0) (no fall-off); all must
@@ -146,10 +404,33 @@ class PointLight(_Versioned):
             return _attenuation(f"{cls}.attenuation", value)
         return self._validate_extra(name, value)
 
+    type_name = "point"
+    glsl_array, count_define = "point_lights", "NUM_POINT_LIGHTS"
+    glsl_chunk, glsl_function = "chunks/lights/point.glsl", "add_point_lights"
+    uniform_components = 15
+    term_switches = ("POINT_AMBIENT_MASK", "POINT_SPECULAR_MASK", "POINT_ATTENUATION_MASK")
+
     def _validate_extra(self, name: str, value: Any) -> Any:
         return color3(f"{type(self).__name__}.{name}", value)
 
+    def _place(self, view: Any) -> "ViewPointLight":
+        return ViewPointLight.of(self, view)
 
+    def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:  # noqa: D102 - Light's
+        Light.pack_colors(self, u, prefix, ma, md, ms)
+        u[prefix + "attenuation"] = as_f4(self.attenuation)
+
+    def pack_view(self, u: dict, prefix: str, record: Any) -> None:  # noqa: D102 - Light's
+        u[prefix + "position"] = _view_position_f4(prefix, record.position)
+
+    @classmethod
+    def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:  # noqa: D102
+        return {"POINT_AMBIENT_MASK": _mask(lights, lambda l: m_amb and any(l.ambient_color)),
+                "POINT_SPECULAR_MASK": _mask(lights, lambda l: spec and any(l.specular_color)),
+                "POINT_ATTENUATION_MASK": _mask(lights, lambda l: tuple(l.attenuation) != (1.0, 0.0, 0.0))}
+
+
+@register_light_type
 class SpotLight(PointLight):
     """A point light restricted to a cone (OpenGL spot semantics).
 
@@ -167,6 +448,32 @@ class SpotLight(PointLight):
         "exponent": 0.0,
         "inner_cutoff": None,
     }
+
+    type_name = "spot"
+    glsl_array, count_define = "spot_lights", "NUM_SPOT_LIGHTS"
+    glsl_chunk, glsl_function = "chunks/lights/spot.glsl", "add_spot_lights"
+    uniform_components = 21
+    term_switches = ("SPOT_AMBIENT_MASK", "SPOT_SPECULAR_MASK", "SPOT_ATTENUATION_MASK", "SPOT_CONE_MASK")
+
+    def _place(self, view: Any) -> "ViewSpotLight":
+        return ViewSpotLight.of(self, view)
+
+    def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:  # noqa: D102 - Light's
+        PointLight.pack_colors(self, u, prefix, ma, md, ms)
+        u[prefix + "cos_cutoff"] = as_f4([self.cos_cutoff])
+        u[prefix + "cos_inner"] = as_f4([self.cos_inner])
+        u[prefix + "exponent"] = as_f4([self.exponent])
+
+    def pack_view(self, u: dict, prefix: str, record: Any) -> None:  # noqa: D102 - Light's
+        u[prefix + "position"] = _view_position_f4(prefix, record.position)
+        u[prefix + "direction"] = as_f4(record.direction)
+
+    @classmethod
+    def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:  # noqa: D102
+        return {"SPOT_AMBIENT_MASK": _mask(lights, lambda l: m_amb and any(l.ambient_color)),
+                "SPOT_SPECULAR_MASK": _mask(lights, lambda l: spec and any(l.specular_color)),
+                "SPOT_ATTENUATION_MASK": _mask(lights, lambda l: tuple(l.attenuation) != (1.0, 0.0, 0.0)),
+                "SPOT_CONE_MASK": _mask(lights, lambda l: l.cos_cutoff > -1.0)}
 
     def _validate_extra(self, name: str, value: Any) -> Any:
         if name == "direction":
@@ -277,6 +584,30 @@ class ViewDirectionalLight:
         """``light`` with its view-space ``direction`` (:func:`view_direction`) already computed."""
         return cls(direction, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color))
 
+    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
+        """This light's term of the reference's ``shade`` (``add_light`` with L = -direction).
+
+        Parameters
+        ----------
+        acc : ndarray
+            The colour so far, (n, 3).
+        sp : ndarray or None
+            The separate specular so far (``shade_parts``), or None to add specular into ``acc``.
+        P, N, V : ndarray
+            View-space points, unit normals and view vectors, (n, 3).
+        m : ShadeMaterial
+            The material at the points.
+        spec, blinn : bool
+            Specular computed at all; Blinn (else Phong) specular.
+
+        Returns
+        -------
+        tuple
+            The new ``(acc, sp)``.
+        """
+        one = np.ones(P.shape[:-1] + (1,))
+        return _add_terms(acc, sp, one, N, np.broadcast_to(-self.direction, P.shape), V, self, m, spec, blinn)
+
 
 @dataclass(frozen=True)
 class ViewPointLight:
@@ -295,6 +626,19 @@ class ViewPointLight:
         """``light`` with its view-space ``position`` (:func:`view_position`) already computed."""
         return cls(position, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color),
                    _a3(light.attenuation))
+
+    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
+        """This light's term of the reference's ``shade``: ``add_light`` scaled by the attenuation.
+
+        Parameters and returns as :meth:`ViewDirectionalLight.add_to`.
+        """
+        from . import reference as ref
+
+        L, d = ref.light_vector(self.position, P, N)
+        return _add_terms(acc, sp, self._scale(ref, L, d), N, L, V, self, m, spec, blinn)
+
+    def _scale(self, ref: Any, L: _F, d: _F) -> _F:
+        return ref.attenuation_factor(self.attenuation, d)
 
 
 @dataclass(frozen=True)
@@ -316,15 +660,35 @@ class ViewSpotLight(ViewPointLight):
                    _a3(light.attenuation), direction, float(light.cos_cutoff), float(light.cos_inner),
                    float(light.exponent))
 
+    def _scale(self, ref: Any, L: _F, d: _F) -> _F:
+        return ref.attenuation_factor(self.attenuation, d) * ref.spot_factor(self, L)
+
 
 @dataclass(frozen=True)
 class LightingState:
-    """Everything ``shade`` needs besides the material: view-space lights and switches."""
+    """Everything ``shade`` needs besides the material: view-space lights and switches.
+
+    ``lights`` holds the view-space records of every light, grouped by type in the
+    order of :data:`LIGHT_TYPES` (the order the shader adds their terms in).
+    """
 
     ambient_light_color: _F
-    dir_lights: tuple[ViewDirectionalLight, ...] = ()
-    point_lights: tuple[ViewPointLight, ...] = ()
-    spot_lights: tuple[ViewSpotLight, ...] = ()
+    lights: tuple = ()
     specular_enabled: bool = True
     specular_blinn: bool = True
     local_viewer: bool = True
+
+    @property
+    def dir_lights(self) -> tuple:
+        """The directional lights' records."""
+        return tuple(r for r in self.lights if type(r) is ViewDirectionalLight)
+
+    @property
+    def point_lights(self) -> tuple:
+        """The point lights' records."""
+        return tuple(r for r in self.lights if type(r) is ViewPointLight)
+
+    @property
+    def spot_lights(self) -> tuple:
+        """The spot lights' records."""
+        return tuple(r for r in self.lights if type(r) is ViewSpotLight)

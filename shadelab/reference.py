@@ -292,24 +292,15 @@ def shade(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState"
 
     colour = M_e + A (x) M_a + sum_i att_i spot_i (L_a,i M_a + max(N.L_i, 0) L_d,i M_d
                                                    + [N.L_i > 0] s_i(p) L_s,i M_s)
+             + sum_h mix(G_h, S_h, 0.5 + 0.5 N.up_h) (x) M_a     (hemisphere lights)
     """
     P = np.asarray(P, dtype=np.float64)
     N = np.asarray(N, dtype=np.float64)
-    one = np.ones(P.shape[:-1] + (1,))
     acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
     V = view_vector(P, N, state.local_viewer)
     spec, blinn = state.specular_enabled, state.specular_blinn
-    for l in state.dir_lights:
-        acc = add_light(acc, one, N, np.broadcast_to(-l.direction, P.shape), V,
-                        l.ambient_color, l.diffuse_color, l.specular_color, m, spec, blinn)
-    for pl in state.point_lights:
-        L, d = light_vector(pl.position, P, N)
-        acc = add_light(acc, attenuation_factor(pl.attenuation, d), N, L, V,
-                        pl.ambient_color, pl.diffuse_color, pl.specular_color, m, spec, blinn)
-    for sl in state.spot_lights:
-        L, d = light_vector(sl.position, P, N)
-        scale = attenuation_factor(sl.attenuation, d) * spot_factor(sl, L)
-        acc = add_light(acc, scale, N, L, V, sl.ambient_color, sl.diffuse_color, sl.specular_color, m, spec, blinn)
+    for rec in state.lights:   # each light type's term (its view record's add_to: shadelab/lights.py)
+        acc, _ = rec.add_to(acc, None, P, N, V, m, spec, blinn)
     return acc
 
 
@@ -323,27 +314,11 @@ def shade_parts(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "Lighting
     """
     P = np.asarray(P, dtype=np.float64)
     N = np.asarray(N, dtype=np.float64)
-    one = np.ones(P.shape[:-1] + (1,))
     acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
     spec = np.zeros_like(P)
     V = view_vector(P, N, state.local_viewer)
-    blinn = state.specular_blinn
-
-    def one_light(scale, L, l):
-        nonlocal acc, spec
-        acc = add_light(acc, scale, N, L, V, l.ambient_color, l.diffuse_color, l.specular_color, m, False, blinn)
-        if state.specular_enabled:
-            s_ = specular_term(N, L, V, m.specular_power, blinn) * np.asarray(l.specular_color) * m.specular
-            spec = spec + scale * s_
-
-    for l in state.dir_lights:
-        one_light(one, np.broadcast_to(-l.direction, P.shape), l)
-    for pl in state.point_lights:
-        L, d = light_vector(pl.position, P, N)
-        one_light(attenuation_factor(pl.attenuation, d), L, pl)
-    for sl in state.spot_lights:
-        L, d = light_vector(sl.position, P, N)
-        one_light(attenuation_factor(sl.attenuation, d) * spot_factor(sl, L), L, sl)
+    for rec in state.lights:
+        acc, spec = rec.add_to(acc, spec, P, N, V, m, state.specular_enabled, state.specular_blinn)
     return acc, spec
 
 

@@ -578,14 +578,16 @@ def test_unchanged_effect_uploads_nothing_and_one_change_uploads_one(renderer):
 
 def test_folded_ambient_follows_a_changed_diffuse(renderer):
     # With ambient_color None, M_a = M_d (BasicEffect's folding), so a new diffuse colour
-    # changes two uniforms: material.diffuse and material.ambient.
+    # changes two uniforms: the light's L_d (x) M_d and the constant M_e + A (x) M_a
+    # (the premultiplied products; material.diffuse and material.ambient before them).
     cam = s.Camera()
-    e = s.BasicEffect(lighting_enabled=True)
+    e = s.BasicEffect(lighting_enabled=True, ambient_light_color=(0.1, 0.1, 0.1))
     entry = renderer.programs.get(renderer.render(PLANE, e, camera=cam).variants[0])
     before = entry.uploads
     e.diffuse_color = (0.5, 0.5, 0.5)
     renderer.render(PLANE, e, camera=cam)
     assert entry.uploads == before + 2
+    assert entry.last["material.emissive"] == np.float32([0.05, 0.05, 0.05]).tobytes()
 
 
 def test_new_effect_never_inherits_a_dead_effects_uniforms(make_renderer):

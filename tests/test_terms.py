@@ -80,14 +80,20 @@ def f4(make_renderer):
 
 def test_bench_scene_reads_only_its_terms(renderer, f4, sphere):
     u, v = introspect(renderer, sphere, bench_scene())
-    assert {"ambient_light_color", "material.ambient", "material.diffuse", "material.specular",
-            "material.specular_power", "dir_lights[0].direction", "dir_lights[0].diffuse_color",
-            "dir_lights[0].specular_color"} <= u
+    assert {"material.emissive", "material.specular_power", "dir_lights[0].direction",
+            "dir_lights[0].diffuse_color", "dir_lights[0].specular_color"} <= u
+    # premultiplied: A_global (x) M_a is folded into the constant material.emissive, L (x) M into the
+    # light's colours, so the material's colours and the global ambient are not read per pixel
+    assert "ambient_light_color" not in u
+    assert poisoned(f4, sphere, bench_scene(), ["material.diffuse", "material.ambient", "material.specular"]) == 0
     assert v == {"v_position", "v_normal"}                 # no v_color (no vertex colours), no v_depth (no fog)
-    # black emissive, black per-light ambient: not computed
-    assert poisoned(f4, sphere, bench_scene(), ["material.emissive", "dir_lights[0].ambient_color"]) == 0
+    # black per-light ambient: not computed
+    assert poisoned(f4, sphere, bench_scene(), ["dir_lights[0].ambient_color"]) == 0
     # the poison does show where a term is computed
-    assert poisoned(f4, sphere, bench_scene(), ["material.specular"]) > 0
+    assert poisoned(f4, sphere, bench_scene(), ["dir_lights[0].specular_color"]) > 0
+    assert poisoned(f4, sphere, bench_scene(), ["material.emissive"]) > 0      # M_e + A_global (x) M_a
+    # black emissive and black global ambient: no constant at all
+    assert poisoned(f4, sphere, bench_scene(ambient_light_color=(0, 0, 0)), ["material.emissive"]) == 0
     assert poisoned(f4, sphere, bench_scene(emissive_color=(0.1, 0, 0)), ["material.emissive"]) > 0
 
 

@@ -101,15 +101,10 @@ vec3 view_vector(vec3 P, vec3 N) {
 #endif
 }
 
-#if NUM_DIR_LIGHTS > 0
-uniform DirectionalLight dir_lights[NUM_DIR_LIGHTS];
-#endif
-#if NUM_POINT_LIGHTS > 0
-uniform PointLight point_lights[NUM_POINT_LIGHTS];
-#endif
-#if NUM_SPOT_LIGHTS > 0
-uniform SpotLight spot_lights[NUM_SPOT_LIGHTS];
-#endif
+// Each light type's uniforms and its term, one chunk per type under chunks/lights/, put
+// together from shadelab.lights.LIGHT_TYPES (a generated file: add_lights() calls each type's
+// function where the variant has lights of that type).
+#include "chunks/lights/all.glsl"
 
 #if GLOBAL_AMBIENT
 uniform vec3 ambient_light_color;   // A_global
@@ -132,33 +127,6 @@ vec3 shade(vec3 P, vec3 N, Material m) {
     vec3 acc = vec3(0.0);
 #endif
     vec3 V = view_vector(P, N);
-#if NUM_DIR_LIGHTS > 0
-    for (int i = 0; i < NUM_DIR_LIGHTS; ++i) {
-        add_light(acc, 1.0, N, -dir_lights[i].direction, V, dir_lights[i].ambient_color,
-                  dir_lights[i].diffuse_color, dir_lights[i].specular_color, m,
-                  LIGHT_BIT(DIR_AMBIENT_MASK, i), LIGHT_BIT(DIR_SPECULAR_MASK, i));
-    }
-#endif
-#if NUM_POINT_LIGHTS > 0
-    for (int i = 0; i < NUM_POINT_LIGHTS; ++i) {
-        float d;
-        vec3 L = light_vector(point_lights[i].position, P, N, d);
-        float scale = LIGHT_BIT(POINT_ATTENUATION_MASK, i) ? attenuation_factor(point_lights[i].attenuation, d) : 1.0;
-        add_light(acc, scale, N, L, V, point_lights[i].ambient_color, point_lights[i].diffuse_color,
-                  point_lights[i].specular_color, m,
-                  LIGHT_BIT(POINT_AMBIENT_MASK, i), LIGHT_BIT(POINT_SPECULAR_MASK, i));
-    }
-#endif
-#if NUM_SPOT_LIGHTS > 0
-    for (int i = 0; i < NUM_SPOT_LIGHTS; ++i) {
-        float d;
-        vec3 L = light_vector(spot_lights[i].position, P, N, d);
-        float scale = LIGHT_BIT(SPOT_ATTENUATION_MASK, i) ? attenuation_factor(spot_lights[i].attenuation, d) : 1.0;
-        if (LIGHT_BIT(SPOT_CONE_MASK, i)) scale *= spot_factor(spot_lights[i], L);
-        add_light(acc, scale, N, L, V, spot_lights[i].ambient_color, spot_lights[i].diffuse_color,
-                  spot_lights[i].specular_color, m,
-                  LIGHT_BIT(SPOT_AMBIENT_MASK, i), LIGHT_BIT(SPOT_SPECULAR_MASK, i));
-    }
-#endif
+    add_lights(acc, P, N, V, m);
     return acc;
 }

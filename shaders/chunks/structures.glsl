@@ -149,10 +149,42 @@ struct Material {
     float alpha;
 };
 
+// Premultiplied variants (lit, one-sided): the light uniforms hold the light colour times
+// the material colour (L_a (x) M_a, L_d (x) M_d, L_s (x) M_s, multiplied in float64 by
+// shadelab/effects.py), material.emissive holds M_e + A_global (x) M_a (VERTEX_COLOR_ENABLED
+// != 1; with 1, ambient_light_color holds A_global (x) M_a), and the material that
+// shade() sees carries only what varies per vertex: its colours are 1, or the vertex colour
+// where it replaces M_d (and M_a).  The uniform-only products are not recomputed per pixel.
+#if LIGHTING_ENABLED && !TWO_SIDED
+#define PREMULTIPLIED 1
+#else
+#define PREMULTIPLIED 0
+#endif
+
 // The material at a vertex or pixel: a vertex colour (VERTEX_COLOR_ENABLED)
 // multiplies diffuse and alpha, and replaces M_a too when the material has no
 // ambient colour of its own (VERTEX_COLOR_ENABLED == 1; == 2 keeps M_a).
 Material material_with_color(Material m, vec4 vc) {
+#if PREMULTIPLIED
+    Material r;
+    r.emissive = m.emissive;
+    r.specular = vec3(1.0);
+    r.specular_power = m.specular_power;
+#if VERTEX_COLOR_ENABLED
+    r.diffuse = vc.rgb;
+    r.alpha = m.alpha * vc.a;
+#if VERTEX_COLOR_ENABLED == 1
+    r.ambient = vc.rgb;
+#else
+    r.ambient = vec3(1.0);
+#endif
+#else
+    r.diffuse = vec3(1.0);
+    r.ambient = vec3(1.0);
+    r.alpha = m.alpha;
+#endif
+    return r;
+#else
 #if VERTEX_COLOR_ENABLED
     m.diffuse *= vc.rgb;
     m.alpha *= vc.a;
@@ -161,4 +193,5 @@ Material material_with_color(Material m, vec4 vc) {
 #endif
 #endif
     return m;
+#endif
 }
