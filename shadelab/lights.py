@@ -18,8 +18,8 @@ from ._resources import register_generated_shader
 from ._validate import F32_MAX, as_f4, color3, finite_float, flag, unknown_attribute, vec3
 from .errors import InvalidArgumentError
 
-__all__ = ["DirectionalLight", "PointLight", "SpotLight", "Material", "ViewDirectionalLight",
-           "ViewPointLight", "ViewSpotLight", "LightingState", "view_direction",
+__all__ = ["DirectionalLight", "PointLight", "SpotLight", "HemisphereLight", "Material", "ViewDirectionalLight",
+           "ViewPointLight", "ViewSpotLight", "ViewHemisphereLight", "LightingState", "view_direction",
            "view_position", "LIGHT_TYPES", "register_light_type", "light_type", "MAX_LIGHTS_PER_TYPE"]
 
 #: Lights of each type one BasicEffect draw may use.  Each light costs up to 21
@@ -662,6 +662,87 @@ class ViewSpotLight(ViewPointLight):
 
     def _scale(self, ref: Any, L: _F, d: _F) -> _F:
         return ref.attenuation_factor(self.attenuation, d) * ref.spot_factor(self, L)
+
+
+@register_light_type
+class HemisphereLight(Light):
+    """A sky / ground light (three.js's ``HemisphereLight``): an ambient term that depends on the normal.
+
+    colour += mix(ground_color, sky_color, 0.5 + 0.5 N.up) (x) M_a, with ``up`` (normalised,
+    finite and non-zero) the world direction towards the sky, placed in view space like a
+    directional light's direction.  No diffuse or specular term; attenuation and cone do
+    not apply.  shadelab's defaults: white sky, black ground, up (0, 1, 0).
+    """
+
+    _fields = {
+        "sky_color": (1.0, 1.0, 1.0),
+        "ground_color": (0.0, 0.0, 0.0),
+        "up": (0.0, 1.0, 0.0),
+        "enabled": True,
+    }
+    type_name = "hemisphere"
+    glsl_array, count_define = "hemisphere_lights", "NUM_HEMISPHERE_LIGHTS"
+    glsl_chunk, glsl_function = "chunks/lights/hemisphere.glsl", "add_hemisphere_lights"
+    uniform_components = 9
+
+    def _validate(self, name: str, value: Any) -> Any:
+        if name == "up":
+            return vec3("HemisphereLight.up", value, nonzero=True)
+        if name == "enabled":
+            return flag("HemisphereLight.enabled", value)
+        return color3(f"HemisphereLight.{name}", value)
+
+    def takes_part(self, m_amb: bool) -> bool:
+        """Only where the term can show: M_a and one of the two colours not black.
+
+        Parameters
+        ----------
+        m_amb : bool
+            The lit materials' ambient colour is not black.
+
+        Returns
+        -------
+        bool
+            Whether the light is in the variant.
+        """
+        return m_amb and (any(self.sky_color) or any(self.ground_color))
+
+    def shows_specular(self) -> bool:
+        """A hemisphere light has no specular term.
+
+        Returns
+        -------
+        bool
+            False.
+        """
+        return False
+
+    def _place(self, view: Any) -> "ViewHemisphereLight":
+        return ViewHemisphereLight(view_direction(self.up, view), _a3(self.sky_color), _a3(self.ground_color))
+
+    def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:  # noqa: D102 - Light's
+        u[prefix + "sky_color"] = as_f4(np.multiply(self.sky_color, ma))
+        u[prefix + "ground_color"] = as_f4(np.multiply(self.ground_color, ma))
+
+    def pack_view(self, u: dict, prefix: str, record: Any) -> None:  # noqa: D102 - Light's
+        u[prefix + "up"] = as_f4(record.up)
+
+
+@dataclass(frozen=True)
+class ViewHemisphereLight:
+    """A :class:`HemisphereLight` in view space (float64)."""
+
+    up: _F                 # unit, view space
+    sky_color: _F
+    ground_color: _F
+
+    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
+        """The reference term: ``acc + mix(ground, sky, 0.5 + 0.5 N.up) (x) M_a`` (GLSL's ``mix``).
+
+        Parameters and returns as :meth:`ViewDirectionalLight.add_to`; ``sp`` is returned unchanged.
+        """
+        t = 0.5 + 0.5 * (np.asarray(N, dtype=np.float64) * self.up).sum(axis=-1, keepdims=True)
+        return acc + (self.ground_color * (1.0 - t) + self.sky_color * t) * m.ambient, sp
 
 
 @dataclass(frozen=True)
