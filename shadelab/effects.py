@@ -24,23 +24,23 @@ Dirty flags (as XNA's EffectDirtyFlags)::
 
 from __future__ import annotations
 
-import enum
 import functools
-import math
-from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from ._validate import F32_MAX, StrictAttributes, as_f4, choice, color3, finite_float, flag
+from ._validate import StrictAttributes, as_f4
 from .camera import as_matrix
 from .errors import InvalidArgumentError, LimitExceededError
-from .formats import U1, PixelFormat, pixel_format
+from .formats import pixel_format
 from .glsl import ProgramKey
 from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, DirectionalLight, Light, LightingState, Material, PointLight, SpotLight
 from .texture import Texture
-from .variants import _EXTRA_SWITCHES, ALWAYS_DEFINED as _ALWAYS_DEFINED, TERM_SWITCHES, all_variant_defines, premultiplied, term_defines  # noqa: F401
+from .effect_properties import (BLEND_MODES, CULL_MODES, DEPTH_SORTS, FOG_MODES, SHADING_MODES,  # noqa: F401
+                                SPECULAR_MODELS, EffectProperties)
+from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, _StaticDraw, derive_matrices, frame_matrix  # noqa: F401
+from .variants import _EXTRA_SWITCHES, ALWAYS_DEFINED as _ALWAYS_DEFINED, TERM_SWITCHES, all_variant_defines  # noqa: F401
+from .variants import light_colour_uniforms, material_uniforms, term_defines
 
 __all__ = [
     "Effect",
@@ -49,6 +49,7 @@ __all__ = [
     "PreparedDraw",
     "TargetFormat",
     "MAX_LIGHTS_PER_TYPE",
+    "LIGHT_LISTS",
     "SHADING_MODES",
     "SPECULAR_MODELS",
     "FOG_MODES",
@@ -56,150 +57,18 @@ __all__ = [
     "BLEND_MODES",
 ]
 
-SHADING_MODES = ("flat", "gouraud", "phong")
-SPECULAR_MODELS = ("blinn", "phong")
-FOG_MODES = ("linear", "exp", "exp2")
-#: Face culling: "none" (default; every face drawn), "back" or "front" faces removed.
-CULL_MODES = ("none", "back", "front")
-#: "opaque" (no blending), "alpha" (straight alpha: rgb SRC_ALPHA, ONE_MINUS_SRC_ALPHA),
-#: "premultiplied" (XNA 4's BlendState.AlphaBlend: the shader outputs rgb*alpha,
-#: blended ONE, ONE_MINUS_SRC_ALPHA).  Alpha itself always blends ONE, ONE_MINUS_SRC_ALPHA.
-BLEND_MODES = ("opaque", "alpha", "premultiplied")
-#: How a blended draw is ordered: "object" (default: the draw as a whole, by the view depth of
-#: its bounding-box centre; its triangles in index order) or "triangles" (its triangles too,
-#: back to front by the view depth of their centroids, re-sorted every frame).
-DEPTH_SORTS = ("object", "triangles")
 _IDENTITY = np.eye(4)
-
-
-class EffectDirtyFlags(enum.Flag):
-    NONE = 0
-    WORLD_VIEW = enum.auto()
-    PROJECTION = enum.auto()
-    MATERIAL = enum.auto()
-    LIGHTS = enum.auto()
-    FOG = enum.auto()
-    ALL = WORLD_VIEW | PROJECTION | MATERIAL | LIGHTS | FOG
-
-
-@dataclass(frozen=True)
-class TargetFormat:
-    """What the effect needs to know of the target it draws into."""
-
-    dtype: str = U1.name
-    hdr: bool = False
-    srgb: bool = False  # encode the output with the sRGB curve (SRGB_OUTPUT)
-
-    @property
-    def format(self) -> PixelFormat:
-        """The :class:`~shadelab.formats.PixelFormat` of ``dtype``."""
-        return pixel_format(self.dtype)
-
-
-@dataclass
-class PreparedDraw:
-    """Everything a renderer needs for one draw, computed before any GL call."""
-
-    key: ProgramKey
-    attributes: tuple[str, ...]  # mesh attributes the variant reads, e.g. ("position", "normal")
-    uniforms: dict[str, bytes]
-    flat: bool  # draw the de-indexed mesh with face normals
-    state: tuple  # changes whenever any uniform may have changed
-    textures: tuple = ()  # (unit, Texture) pairs to bind for this draw
-    cull: str = "none"  # one of CULL_MODES
-    blend: str = "opaque"  # one of BLEND_MODES
-    depth_sort: str = "object"  # one of DEPTH_SORTS (blended draws only)
-    mirrored: bool = False  # det(world @ view) < 0: the front faces wind clockwise on screen
-    world_view: Any = None  # float64 4x4 (row-vector), for sorting blended draws by depth
-    defines: dict | None = None  # the variant's switches (BasicEffect), for the reference
-    _lighting: Any = field(default=None, repr=False)  # a LightingState, or a callable making it on first use
-    normal_matrix: Any = None  # float64 inv(world_view[:3, :3]).T of a lit BasicEffect draw (unscaled)
-
-    @property
-    def lighting(self) -> Any:
-        """The float64 view-space lights (:class:`~shadelab.lights.LightingState`) of a lit
-        BasicEffect draw; None otherwise."""
-        lt = self._lighting
-        if callable(lt):
-            lt = self._lighting = lt()
-        return lt
-
-
-def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
-    """A frame's view or projection for :meth:`Effect.prepare`: a float64 (4, 4) array as is
-    (the camera's), anything else through :func:`~shadelab.camera.as_matrix`."""
-    if type(m) is np.ndarray and m.dtype == np.float64 and m.shape == (4, 4):
-        return m
-    return as_matrix(name, m)
-
-
 _ALL = EffectDirtyFlags.ALL.value
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
 _LIGHTS = EffectDirtyFlags.LIGHTS.value
+#: BasicEffect's light lists and the type of their entries (``lights``: any registered type); the
+#: directional lights are the three slots ``directional_light0..2``.
+LIGHT_LISTS: tuple[tuple[str, type[Light]], ...] = (("point_lights", PointLight), ("spot_lights", SpotLight),
+                                                     ("lights", Light))
 
 
-def _det3(a: NDArray[np.float64]) -> float:
-    """The determinant of a 3x3 (cofactor expansion in Python floats: only its sign and its size
-    against the matrix's scale are used, and numpy's LU costs ~10x more on a 3x3)."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
-    return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
-
-
-@dataclass(eq=False)
-class _StaticDraw:
-    """What :meth:`BasicEffect.prepare` keeps between frames whose only change is the matrices."""
-
-    key: tuple                 # BasicEffect._static_key
-    defines: dict[str, int]
-    lights: tuple              # the variant's (light type, lights) groups: light_groups()
-    lit: bool
-    uniforms: dict[str, bytes]  # material, fog, texture unit, light colours
-    textures: tuple
-    state: tuple               # the upload state without the matrix counter
-    program_key: ProgramKey
-    attributes: tuple[str, ...]
-    flat: bool
-    limit_ok: int | None = None  # the uniform limit check_uniform_limits last passed for this state
-
-
-class Effect:
-    """Base class: an effect names its shader files and derives defines and uniforms."""
-
-    #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
-    shader_name: str = ""
-
-    #: 4x4 view and projection matrices (row-vector); every effect has them.  A frame's
-    #: camera (``Renderer.render(camera=...)``) overrides them for that frame only
-    #: (:meth:`prepare`'s ``view`` / ``projection``).  Declared here for typing only.
-    view: Any
-    projection: Any
-
-    def prepare(self, target: TargetFormat, glsl_version: int = 330, *, view: Any = None,
-                projection: Any = None) -> PreparedDraw:
-        """Everything one draw needs, without GL; ``view`` / ``projection`` (float64 4x4), when
-        given, replace the effect's own for this draw and leave its properties untouched."""
-        raise NotImplementedError
-
-    def fold_origin(self, p: PreparedDraw, origin: NDArray[np.float64]) -> PreparedDraw:
-        """``p`` for a mesh stored relative to the float64 ``origin`` (``Mesh.origin``).
-
-        ``world_view`` becomes ``translation(origin) @ world @ view``, composed in
-        float64 (the translations of a mesh and a camera both far from 0 cancel
-        there, not in float32 on the GPU).  The 3x3, so the normal matrix, is unchanged.
-        """
-        if p.world_view is None or "world_view" not in p.uniforms:
-            raise InvalidArgumentError(
-                f"mesh: it is stored relative to an origin (Mesh.recentered) and {type(self).__name__} "
-                "cannot fold one into its matrices; build the mesh with recenter=False")
-        wv = np.array(p.world_view, dtype=np.float64)
-        wv[3, :3] = np.asarray(origin, dtype=np.float64) @ wv[:3, :3] + wv[3, :3]
-        u = dict(p.uniforms)
-        u["world_view"] = as_f4(wv)
-        return replace(p, uniforms=u, world_view=wv, state=(p.state, np.asarray(origin).tobytes()))
-
-
-class BasicEffect(StrictAttributes, Effect):
+class BasicEffect(StrictAttributes, EffectProperties, Effect):
     """XNA's BasicEffect in GLSL, extended with point/spot lights and shading modes.
 
     Parameters are the properties below, all settable as keyword arguments.
@@ -287,54 +156,6 @@ class BasicEffect(StrictAttributes, Effect):
                 raise InvalidArgumentError(f"BasicEffect: unknown property {k!r}")
             setattr(self, k, v)
 
-    # -- dirty-flag plumbing -------------------------------------------------
-    def _set(self, attr: str, value: Any, bit: EffectDirtyFlags) -> None:
-        old = getattr(self, attr)
-        same = np.array_equal(old, value) if isinstance(old, np.ndarray) else old == value
-        if not same:
-            object.__setattr__(self, attr, value)
-            self._dirty |= bit.value
-            self._version += 1
-
-    def _set_matrix(self, attr: str, value: NDArray[np.float64], bits: int) -> None:
-        """A matrix property: its change moves only the matrix state (the variant and the other
-        uniforms stay as prepared); ``bits``: EffectDirtyFlags values."""
-        old = getattr(self, attr)
-        if not bool((old == value).all()):
-            object.__setattr__(self, attr, value)
-            self._dirty |= bits
-            self._matrix_version += 1
-
-    @property
-    def dirty(self) -> EffectDirtyFlags:
-        """Bits raised since the last :meth:`prepare` (for tests and curious users)."""
-        return EffectDirtyFlags(self._dirty)
-
-    # -- matrices ------------------------------------------------------------
-    @property
-    def world(self) -> NDArray[np.float64]:
-        return self._world.copy()
-
-    @world.setter
-    def world(self, m: Any) -> None:
-        self._set_matrix("_world", as_matrix("world", m), _WORLD_VIEW)
-
-    @property
-    def view(self) -> NDArray[np.float64]:
-        return self._view.copy()
-
-    @view.setter
-    def view(self, m: Any) -> None:
-        self._set_matrix("_view", as_matrix("view", m), _WORLD_VIEW | _LIGHTS)
-
-    @property
-    def projection(self) -> NDArray[np.float64]:
-        return self._projection.copy()
-
-    @projection.setter
-    def projection(self, m: Any) -> None:
-        self._set_matrix("_projection", as_matrix("projection", m), _PROJECTION)
-
     def copy(self) -> "BasicEffect":
         """An independent copy (materials and lights copied, the texture shared) with fresh upload state."""
         import copy as _copy
@@ -344,95 +165,6 @@ class BasicEffect(StrictAttributes, Effect):
         dup._token = object()  # a new identity: programs must not take it for this effect
         dup._cache, dup._last_state, dup._dirty = {}, None, _ALL
         return dup
-
-    @property
-    def material(self) -> Material:
-        """The front :class:`Material`; the BasicEffect colour properties are views of it."""
-        return self._material
-
-    @material.setter
-    def material(self, m: Material) -> None:
-        if not isinstance(m, Material):
-            raise InvalidArgumentError(f"material: expected a shadelab.Material, got {type(m).__name__}")
-        self._material = m
-
-    # -- material views (BasicEffect's colour properties) --------------------
-    def _mat_prop(name: str, doc: str):  # type: ignore[misc]
-        def get(self):
-            return getattr(self.material, name)
-
-        def set_(self, v):
-            setattr(self.material, name, v)
-
-        return property(get, set_, doc=doc)
-
-    diffuse_color = _mat_prop("diffuse_color", "M_d (view of material.diffuse_color); default (1, 1, 1).")
-    emissive_color = _mat_prop("emissive_color", "M_e (view of material.emissive_color); default (0, 0, 0).")
-    specular_color = _mat_prop("specular_color", "M_s (view of material.specular_color); default (1, 1, 1).")
-    specular_power = _mat_prop("specular_power", "p (view of material.specular_power); default 16.")
-    alpha = _mat_prop("alpha", "Opacity in [0, 1] (view of material.alpha); default 1.")
-    ambient_color = _mat_prop("ambient_color", "M_a (None: follows diffuse_color, BasicEffect's folding).")
-    del _mat_prop
-
-    @property
-    def ambient_light_color(self) -> tuple[float, float, float]:
-        return self._ambient_light_color
-
-    @ambient_light_color.setter
-    def ambient_light_color(self, v: Any) -> None:
-        self._set("_ambient_light_color", color3("ambient_light_color", v), EffectDirtyFlags.MATERIAL)
-
-    # -- switches ----------------------------------------------------------------
-    def _switch(attr: str, validate, bit=EffectDirtyFlags.NONE, doc: str = ""):  # type: ignore[misc]
-        def get(self):
-            return getattr(self, attr)
-
-        def set_(self, v):
-            self._set(attr, validate(v), bit)
-
-        return property(get, set_, doc=doc)
-
-    lighting_enabled = _switch("_lighting_enabled", lambda v: flag("lighting_enabled", v),
-                               EffectDirtyFlags.MATERIAL, "Light with materials and lights (default False).")
-    prefer_per_pixel_lighting = _switch("_prefer_per_pixel_lighting", lambda v: flag("prefer_per_pixel_lighting", v),
-                                        doc="True means Phong shading when `shading` is None.")
-    vertex_color_enabled = _switch("_vertex_color_enabled", lambda v: flag("vertex_color_enabled", v),
-                                   doc="Multiply the diffuse (and alpha) by the mesh's vertex colours.")
-    specular_model = _switch("_specular_model", lambda v: choice("specular_model", v, SPECULAR_MODELS),
-                             doc="'blinn' (half vector; BasicEffect/OpenGL) or 'phong' (reflection vector).")
-    local_viewer = _switch("_local_viewer", lambda v: flag("local_viewer", v),
-                           doc="True: V towards the eye per point (BasicEffect); False: V = +Z in view space.")
-    fog_enabled = _switch("_fog_enabled", lambda v: flag("fog_enabled", v), EffectDirtyFlags.FOG)
-    fog_mode = _switch("_fog_mode", lambda v: choice("fog_mode", v, FOG_MODES), EffectDirtyFlags.FOG)
-    fog_start = _switch("_fog_start", lambda v: finite_float("fog_start", v), EffectDirtyFlags.FOG)
-    fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.FOG)
-    fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.FOG)
-    fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.FOG)
-    texture_enabled = _switch("_texture_enabled", lambda v: flag("texture_enabled", v),
-                              doc="Multiply by `texture` sampled at the mesh's texcoords (default False).")
-    texture = _switch("_texture", lambda v: _texture_arg(v), doc="A shadelab.Texture (or None).")
-    two_sided = _switch("_two_sided", lambda v: flag("two_sided", v), EffectDirtyFlags.MATERIAL,
-                        "Light back faces with the flipped normal and `back_material` (default False).")
-    back_material = _switch("_back_material", lambda v: _material_arg("back_material", v), EffectDirtyFlags.MATERIAL,
-                            "Material of back faces when two_sided (None: the front material).")
-    cull = _switch("_cull", lambda v: choice("cull", v, CULL_MODES),
-                   doc="'none' (default), 'back' or 'front': faces to remove (CCW is front, flipped when mirrored).")
-    blend = _switch("_blend", lambda v: choice("blend", v, BLEND_MODES),
-                    doc="'opaque' (default), 'alpha' (straight) or 'premultiplied' (XNA 4's AlphaBlend).")
-    depth_sort = _switch("_depth_sort", lambda v: choice("depth_sort", v, DEPTH_SORTS),
-                         doc="'object' (default) or 'triangles': also sort a blended draw's triangles back to front.")
-    del _switch
-
-    @property
-    def shading(self) -> str:
-        """'flat', 'gouraud' or 'phong' (derived from prefer_per_pixel_lighting until set)."""
-        if self._shading is not None:
-            return self._shading
-        return "phong" if self._prefer_per_pixel_lighting else "gouraud"
-
-    @shading.setter
-    def shading(self, v: str | None) -> None:
-        self._set("_shading", None if v is None else choice("shading", v, SHADING_MODES), EffectDirtyFlags.NONE)
 
     def enable_default_lighting(self) -> None:
         """XNA's key / fill / back three-light rig and its ambient colour."""
@@ -489,11 +221,8 @@ class BasicEffect(StrictAttributes, Effect):
         groups: dict[type[Light], list[Light]] = {cls: [] for cls in LIGHT_TYPES.values()}
         if not self._lighting_enabled:
             return tuple(groups.items())
-        slots: tuple[tuple[str, Sequence[Any], type[Light]], ...] = (
-            ("point_lights", self.point_lights, PointLight), ("spot_lights", self.spot_lights, SpotLight),
-            ("lights", self.lights, Light))
-        for kind, lst, cls in slots:
-            for i, light in enumerate(lst):
+        for kind, cls in LIGHT_LISTS:
+            for i, light in enumerate(getattr(self, kind)):
                 if not isinstance(light, cls) or type(light).type_name not in LIGHT_TYPES:
                     what = cls.__name__ if cls is not Light else f"light of a registered type {sorted(LIGHT_TYPES)}"
                     raise InvalidArgumentError(f"{kind}[{i}]: expected a {what}, got {type(light).__name__}")
@@ -620,37 +349,7 @@ class BasicEffect(StrictAttributes, Effect):
             self._matrix_version += 1
 
     def _derived(self) -> dict[str, Any]:
-        c = self._cache
-        dirty = self._dirty
-        if dirty & _WORLD_VIEW or "world_view" not in c:
-            wv = self._world @ c["view"]
-            _check_f32(wv, "world: world @ view (the world matrix and the camera's view) has entries beyond "
-                       "the float32 range the GPU computes in; scale the world down or move the camera eye nearer")
-            c["world_view"] = wv
-            c["world_view_bytes"] = as_f4(wv)
-            c["normal_error"] = None
-            c["normal_matrix"] = None
-            a = wv[:3, :3]
-            det = _det3(a)
-            c["mirrored"] = bool(det < 0.0)
-            scale = float(abs(a).max()) ** 3
-            if not math.isfinite(det) or scale == 0.0 or abs(det) <= 1e-12 * scale:
-                c["normal_bytes"] = None
-                c["normal_error"] = (
-                    "world: the world matrix is singular (det of world*view's 3x3 = "
-                    f"{det:.3g}), so normals cannot be transformed; lighting needs an invertible world matrix"
-                )
-            else:
-                nm = np.linalg.inv(a).T
-                c["normal_matrix"] = nm
-                # scale to a largest entry of 1: directions are unchanged and the
-                # shader's normalize never sees tiny or huge vectors
-                c["normal_bytes"] = as_f4(nm / abs(nm).max())
-        if dirty & _PROJECTION or "projection" not in c:
-            _check_f32(c["projection_matrix"], "projection: the projection matrix (camera fov_y, near, far, "
-                       "aspect or ortho_height) has entries beyond the float32 range the GPU computes in")
-            c["projection"] = as_f4(c["projection_matrix"])
-        return c
+        return derive_matrices(self._cache, self._world, self._dirty)
 
     def view_lighting(self, target: TargetFormat = TargetFormat(), view: Any = None) -> LightingState:
         """The float64 view-space lights and specular switches this effect draws with.
@@ -672,51 +371,6 @@ class BasicEffect(StrictAttributes, Effect):
         return LightingState(np.asarray(self._ambient_light_color, dtype=np.float64), records,
                              bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]),
                              bool(defines["LOCAL_VIEWER"]))
-
-    def _material_uniforms(self, u: dict[str, bytes], lit: bool, two_sided: bool, defines: dict[str, int]) -> None:
-        m = self.material
-        if premultiplied(lit, two_sided):
-            # the light uniforms hold L (x) M (_light_colour_uniforms); M_e + A_global (x) M_a is one
-            # constant unless a vertex colour replaces M_a (VERTEX_COLOR_ENABLED 1: A (x) M_a apart)
-            ga = np.multiply(self._ambient_light_color, m.effective_ambient)
-            if defines["VERTEX_COLOR_ENABLED"] == 1:
-                u["material.emissive"] = as_f4(m.emissive_color)
-                u["ambient_light_color"] = as_f4(ga)
-            else:
-                u["material.emissive"] = as_f4(np.add(m.emissive_color, ga))
-            u["material.specular_power"] = as_f4([m.specular_power])
-        elif lit:
-            u["material.diffuse"] = as_f4(m.diffuse_color)
-            u["material.ambient"] = as_f4(m.effective_ambient)
-            u["material.emissive"] = as_f4(m.emissive_color)
-            u["material.specular"] = as_f4(m.specular_color)
-            u["material.specular_power"] = as_f4([m.specular_power])
-            u["ambient_light_color"] = as_f4(self._ambient_light_color)
-        else:
-            # XNA: with lighting off the emissive colour is added to the diffuse.
-            u["material.diffuse"] = as_f4(np.add(m.diffuse_color, m.emissive_color))
-        u["material.alpha"] = as_f4([m.alpha])
-        if two_sided:
-            back = self._back_material
-            b = m if back is None else back
-            u["back_material.diffuse"] = as_f4(b.diffuse_color)
-            u["back_material.ambient"] = as_f4(b.effective_ambient)
-            u["back_material.emissive"] = as_f4(b.emissive_color)
-            u["back_material.specular"] = as_f4(b.specular_color)
-            u["back_material.specular_power"] = as_f4([b.specular_power])
-            u["back_material.alpha"] = as_f4([b.alpha])
-
-    def _light_colour_uniforms(self, u: dict[str, bytes], groups: tuple, two_sided: bool) -> None:
-        """The light uniforms that do not move with the view (:meth:`Light.pack_colors`): times the
-        material's colours in float64 where the variant is premultiplied."""
-        if premultiplied(True, two_sided):
-            m = self.material
-            ma, md, ms = m.effective_ambient, m.diffuse_color, m.specular_color
-        else:
-            ma = md = ms = (1.0, 1.0, 1.0)
-        for cls, lst in groups:
-            for i, light in enumerate(lst):
-                cls.pack_colors(light, u, f"{cls.glsl_array}[{i}].", ma, md, ms)
 
     def _fog_uniforms(self, u: dict[str, bytes]) -> None:
         u["fog_color"] = as_f4(self._fog_color)
@@ -754,13 +408,14 @@ class BasicEffect(StrictAttributes, Effect):
         groups = tuple((cls, tuple(lst)) for cls, lst in self._variant_groups() if lst)
         lit = bool(defines["LIGHTING_ENABLED"])
         u: dict[str, bytes] = {}
-        self._material_uniforms(u, lit, bool(defines["TWO_SIDED"]), defines)
+        material_uniforms(u, self._material, self._back_material, self._ambient_light_color, lit,
+                          bool(defines["TWO_SIDED"]), defines)
         textures: tuple = ()
         if defines["TEXTURE_ENABLED"]:
             u["texture_sampler"] = np.int32(0).tobytes()
             textures = ((0, self._texture),)
         if lit:
-            self._light_colour_uniforms(u, groups, bool(defines["TWO_SIDED"]))
+            light_colour_uniforms(u, self._material, groups, bool(defines["TWO_SIDED"]))
         if defines["FOG_MODE"]:
             self._fog_uniforms(u)
         back = self._back_material
@@ -832,26 +487,3 @@ class BasicEffect(StrictAttributes, Effect):
 
     def __repr__(self) -> str:
         return f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r}, variant={self.variant})"
-
-
-def _check_f32(a: Any, message: str) -> None:
-    """Raise ``message`` unless every entry of the float64 array ``a`` fits a float32 (no inf on the GPU)."""
-    m = float(abs(a).max())
-    if not m <= F32_MAX:
-        raise InvalidArgumentError(f"{message} (|v| up to {m:.4g} > {F32_MAX:.4g})")
-
-
-def _texture_arg(v: Any) -> Texture | None:
-    if v is None or isinstance(v, Texture):
-        return v
-    raise InvalidArgumentError(
-        f"texture: expected a shadelab.Texture or None, got {type(v).__name__} "
-        "(wrap images, arrays and paths with shadelab.Texture(...))")
-
-
-def _material_arg(name: str, v: Any) -> Material | None:
-    if v is None or isinstance(v, Material):
-        return v
-    raise InvalidArgumentError(f"{name}: expected a shadelab.Material or None, got {type(v).__name__}")
-
-

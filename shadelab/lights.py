@@ -8,15 +8,15 @@ change; effects compare versions to know what to re-upload.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ._resources import register_generated_shader
 from ._validate import F32_MAX, as_f4, color3, finite_float, flag, unknown_attribute, vec3
 from .errors import InvalidArgumentError
+from .light_views import (LightingState, ViewDirectionalLight, ViewHemisphereLight, ViewPointLight,  # noqa: F401
+                          ViewSpotLight, _a3, view_direction, view_position)
 
 __all__ = ["DirectionalLight", "PointLight", "SpotLight", "HemisphereLight", "Material", "ViewDirectionalLight",
            "ViewPointLight", "ViewSpotLight", "ViewHemisphereLight", "LightingState", "view_direction",
@@ -302,20 +302,6 @@ def _mask(lights: Sequence[Any], test: Any) -> int:
     return sum(1 << i for i, light in enumerate(lights) if test(light))
 
 
-def _add_terms(acc: Any, sp: Any, scale: Any, N: Any, L: Any, V: Any, rec: Any, m: Any, spec: bool,
-               blinn: bool) -> tuple[Any, Any]:
-    """The reference's ``add_light`` for one light: into ``acc`` (and the separate specular ``sp`` when given)."""
-    from . import reference as ref
-
-    la, ld, ls = rec.ambient_color, rec.diffuse_color, rec.specular_color
-    if sp is None:
-        return ref.add_light(acc, scale, N, L, V, la, ld, ls, m, spec, blinn), None
-    acc = ref.add_light(acc, scale, N, L, V, la, ld, ls, m, False, blinn)
-    if spec:
-        sp = sp + scale * (ref.specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular)
-    return acc, sp
-
-
 @register_light_type
 class DirectionalLight(Light):
     """An infinitely distant light (XNA's ``DirectionalLight``).
@@ -541,129 +527,6 @@ class Material(_Versioned):
         return self.diffuse_color if self.ambient_color is None else self.ambient_color
 
 
-# =============================================================================
-# Lights in view space, float64: what BasicEffect uploads and the reference shades with
-# =============================================================================
-
-_F = NDArray[np.float64]
-
-
-def view_direction(direction: Any, view: _F) -> _F:
-    """A world direction in view space, unit length: ``normalize(d @ view[:3, :3])`` (float64)."""
-    d = direction
-    m = max(abs(float(x)) for x in d)
-    if m > 0.0 and not 1e-30 < m < 1e30:  # a direction of 1e300 would overflow the norm (1e-300 underflow it)
-        d = [float(x) / m for x in d]
-    v = np.asarray(d, dtype=np.float64) @ view[:3, :3]
-    n = math.sqrt(v.dot(v))   # what np.linalg.norm computes for a float64 vector, without its overhead
-    return v / n if n > 0 else v
-
-
-def view_position(position: Any, view: _F) -> _F:
-    """A world point in view space: ``([p, 1] @ view)[:3]`` (float64)."""
-    return (np.append(np.asarray(position, dtype=np.float64), 1.0) @ view)[:3]
-
-
-def _a3(v: Any) -> _F:
-    return np.asarray(v, dtype=np.float64).reshape(3)
-
-
-@dataclass(frozen=True)
-class ViewDirectionalLight:
-    direction: _F          # unit, view space, the way the light travels
-    ambient_color: _F
-    diffuse_color: _F
-    specular_color: _F
-
-    @classmethod
-    def of(cls, light: DirectionalLight, view: _F) -> "ViewDirectionalLight":
-        return cls.placed(light, view_direction(light.direction, view))
-
-    @classmethod
-    def placed(cls, light: DirectionalLight, direction: _F) -> "ViewDirectionalLight":
-        """``light`` with its view-space ``direction`` (:func:`view_direction`) already computed."""
-        return cls(direction, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color))
-
-    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
-        """This light's term of the reference's ``shade`` (``add_light`` with L = -direction).
-
-        Parameters
-        ----------
-        acc : ndarray
-            The colour so far, (n, 3).
-        sp : ndarray or None
-            The separate specular so far (``shade_parts``), or None to add specular into ``acc``.
-        P, N, V : ndarray
-            View-space points, unit normals and view vectors, (n, 3).
-        m : ShadeMaterial
-            The material at the points.
-        spec, blinn : bool
-            Specular computed at all; Blinn (else Phong) specular.
-
-        Returns
-        -------
-        tuple
-            The new ``(acc, sp)``.
-        """
-        one = np.ones(P.shape[:-1] + (1,))
-        return _add_terms(acc, sp, one, N, np.broadcast_to(-self.direction, P.shape), V, self, m, spec, blinn)
-
-
-@dataclass(frozen=True)
-class ViewPointLight:
-    position: _F           # view space
-    ambient_color: _F
-    diffuse_color: _F
-    specular_color: _F
-    attenuation: _F        # (k0, k1, k2)
-
-    @classmethod
-    def of(cls, light: PointLight, view: _F) -> "ViewPointLight":
-        return cls.placed(light, view_position(light.position, view))
-
-    @classmethod
-    def placed(cls, light: PointLight, position: _F) -> "ViewPointLight":
-        """``light`` with its view-space ``position`` (:func:`view_position`) already computed."""
-        return cls(position, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color),
-                   _a3(light.attenuation))
-
-    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
-        """This light's term of the reference's ``shade``: ``add_light`` scaled by the attenuation.
-
-        Parameters and returns as :meth:`ViewDirectionalLight.add_to`.
-        """
-        from . import reference as ref
-
-        L, d = ref.light_vector(self.position, P, N)
-        return _add_terms(acc, sp, self._scale(ref, L, d), N, L, V, self, m, spec, blinn)
-
-    def _scale(self, ref: Any, L: _F, d: _F) -> _F:
-        return ref.attenuation_factor(self.attenuation, d)
-
-
-@dataclass(frozen=True)
-class ViewSpotLight(ViewPointLight):
-    direction: _F = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
-    cos_cutoff: float = -1.0
-    cos_inner: float = -2.0
-    exponent: float = 0.0
-
-    @classmethod
-    def of(cls, light: PointLight, view: _F) -> "ViewSpotLight":
-        assert isinstance(light, SpotLight)
-        return cls.placed_spot(light, view_position(light.position, view), view_direction(light.direction, view))
-
-    @classmethod
-    def placed_spot(cls, light: SpotLight, position: _F, direction: _F) -> "ViewSpotLight":
-        """``light`` with its view-space position and direction already computed."""
-        return cls(position, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color),
-                   _a3(light.attenuation), direction, float(light.cos_cutoff), float(light.cos_inner),
-                   float(light.exponent))
-
-    def _scale(self, ref: Any, L: _F, d: _F) -> _F:
-        return ref.attenuation_factor(self.attenuation, d) * ref.spot_factor(self, L)
-
-
 @register_light_type
 class HemisphereLight(Light):
     """A sky / ground light (three.js's ``HemisphereLight``): an ambient term that depends on the normal.
@@ -726,50 +589,3 @@ class HemisphereLight(Light):
 
     def pack_view(self, u: dict, prefix: str, record: Any) -> None:  # noqa: D102 - Light's
         u[prefix + "up"] = as_f4(record.up)
-
-
-@dataclass(frozen=True)
-class ViewHemisphereLight:
-    """A :class:`HemisphereLight` in view space (float64)."""
-
-    up: _F                 # unit, view space
-    sky_color: _F
-    ground_color: _F
-
-    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
-        """The reference term: ``acc + mix(ground, sky, 0.5 + 0.5 N.up) (x) M_a`` (GLSL's ``mix``).
-
-        Parameters and returns as :meth:`ViewDirectionalLight.add_to`; ``sp`` is returned unchanged.
-        """
-        t = 0.5 + 0.5 * (np.asarray(N, dtype=np.float64) * self.up).sum(axis=-1, keepdims=True)
-        return acc + (self.ground_color * (1.0 - t) + self.sky_color * t) * m.ambient, sp
-
-
-@dataclass(frozen=True)
-class LightingState:
-    """Everything ``shade`` needs besides the material: view-space lights and switches.
-
-    ``lights`` holds the view-space records of every light, grouped by type in the
-    order of :data:`LIGHT_TYPES` (the order the shader adds their terms in).
-    """
-
-    ambient_light_color: _F
-    lights: tuple = ()
-    specular_enabled: bool = True
-    specular_blinn: bool = True
-    local_viewer: bool = True
-
-    @property
-    def dir_lights(self) -> tuple:
-        """The directional lights' records."""
-        return tuple(r for r in self.lights if type(r) is ViewDirectionalLight)
-
-    @property
-    def point_lights(self) -> tuple:
-        """The point lights' records."""
-        return tuple(r for r in self.lights if type(r) is ViewPointLight)
-
-    @property
-    def spot_lights(self) -> tuple:
-        """The spot lights' records."""
-        return tuple(r for r in self.lights if type(r) is ViewSpotLight)

@@ -40,10 +40,10 @@ from . import primitives as _primitives
 from ._validate import MAX_COLOR, argument_path, finite_float, flag, show, vec3
 from .camera import Camera, as_matrix
 from .color import Color
-from .effects import BasicEffect
+from .effects import LIGHT_LISTS, BasicEffect
 from .errors import InvalidArgumentError, ShadelabError
 from .formats import DTYPES
-from .lights import DirectionalLight, Material, PointLight, SpotLight, _Versioned
+from .lights import LIGHT_TYPES, DirectionalLight, Light, Material, _Versioned, light_type
 from .mesh import WEIGHTINGS, Mesh
 from .target import check_samples, check_size
 from .texture import Texture
@@ -84,14 +84,13 @@ EFFECT_PROPERTIES = (
     "alpha", "ambient_light_color", "fog_enabled", "fog_mode", "fog_start", "fog_end", "fog_density",
     "fog_color", "texture_enabled", "two_sided", "cull", "blend", "depth_sort",
 )
-_EFFECT_LIGHT_KEYS = ("directional_light0", "directional_light1", "directional_light2", "point_lights",
-                      "spot_lights")
+_EFFECT_LIGHT_KEYS = ("directional_light0", "directional_light1", "directional_light2",
+                      *(k for k, _ in LIGHT_LISTS))
 _EFFECT_KEYS = ("default_lighting", "material", "back_material", "texture", *EFFECT_PROPERTIES,
                 *_EFFECT_LIGHT_KEYS)
 _TEXTURE_KEYS = ("file", "filter", "mipmaps", "wrap", "srgb", "premultiplied")
 _SET_BY_SCENE = {"world": "transform", "view": "camera", "projection": "camera"}
 _MATERIAL_KEYS = tuple(Material._fields)
-_LIGHT_CLASSES = {"directional": DirectionalLight, "point_lights": PointLight, "spot_lights": SpotLight}
 
 
 # ----------------------------------------------------------------------------- errors
@@ -242,6 +241,19 @@ def _light_from_dict(cls: type[_Versioned], d: Any, path: str, base: Any = None)
     return light
 
 
+def _typed_light_from_dict(cls: type[Light], d: Any, path: str) -> Any:
+    """An entry of an effect's light list: of ``cls``, or (``lights``) of the registered ``type`` it names."""
+    if cls is not Light:
+        return _light_from_dict(cls, d, path)
+    if not isinstance(d, Mapping) or "type" not in d:
+        raise _err(path, f"expected a table with a 'type' (one of {sorted(LIGHT_TYPES)}), got {d!r}")
+    try:
+        kind = light_type(d["type"])
+    except InvalidArgumentError as exc:
+        raise _reprefix(_join(path, "type"), exc) from None
+    return _light_from_dict(kind, {k: v for k, v in d.items() if k != "type"}, path)
+
+
 def _light_to_dict(light: Any, default: Any, full: bool) -> dict[str, Any]:
     out = {}
     for k in type(light)._fields:
@@ -381,12 +393,12 @@ def effect_from_dict(d: Any, path: str = "effect", base_dir: str | os.PathLike |
         k = f"directional_light{i}"
         if k in d:
             _light_from_dict(DirectionalLight, d[k], _join(path, k), base=getattr(e, k))
-    for k in ("point_lights", "spot_lights"):
+    for k, cls in LIGHT_LISTS:
         if k in d:
             lst = d[k]
             if not isinstance(lst, (list, tuple)):
                 raise _err(_join(path, k), f"expected a list of tables, got {type(lst).__name__}")
-            setattr(e, k, [_light_from_dict(_LIGHT_CLASSES[k], item, f"{_join(path, k)}[{j}]")
+            setattr(e, k, [_typed_light_from_dict(cls, item, f"{_join(path, k)}[{j}]")
                            for j, item in enumerate(lst)])
     try:
         e.active_lights()  # light-count limits, before any draw
@@ -427,11 +439,11 @@ def effect_to_dict(e: BasicEffect, full: bool = False, base_dir: str | None = No
         dl = _light_to_dict(getattr(e, k), getattr(ref, k), full)
         if dl:
             out[k] = dl
-    for k in ("point_lights", "spot_lights"):
+    for k, cls in LIGHT_LISTS:
         lst = getattr(e, k)
         if lst or full:
-            cls = _LIGHT_CLASSES[k]
-            out[k] = [_light_to_dict(l, cls(), full) for l in lst]
+            out[k] = [_light_to_dict(l, type(l)(), full) if cls is not Light
+                      else {"type": type(l).type_name, **_light_to_dict(l, type(l)(), full)} for l in lst]
     return out
 
 

@@ -18,9 +18,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ._validate import as_f4
 from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, Material
 
-__all__ = ["TERM_SWITCHES", "term_defines", "premultiplied", "all_variant_defines"]
+__all__ = ["TERM_SWITCHES", "term_defines", "premultiplied", "all_variant_defines", "material_uniforms",
+           "light_colour_uniforms"]
 
 #: Light types whose count and term switches every variant names (0 when absent); a type
 #: added later is named only where the state has one (no such light: the variant is as before).
@@ -91,15 +93,94 @@ def term_defines(lit: bool, mats: Sequence[Material], m_amb: bool, spec: bool, a
     return out
 
 
+def material_uniforms(u: dict[str, bytes], m: Material, back: Material | None, ambient_light: Any, lit: bool,
+                      two_sided: bool, defines: dict[str, int]) -> None:
+    """Write the material's uniforms (and the back material's, two-sided) into ``u``.
+
+    Premultiplied variants (:func:`premultiplied`): ``material.emissive`` holds
+    ``M_e + A_global (x) M_a`` (VERTEX_COLOR_ENABLED 1: M_e, and ``ambient_light_color``
+    holds ``A_global (x) M_a``), multiplied in float64; unlit: ``M_d + M_e`` (XNA's fold).
+
+    Parameters
+    ----------
+    u : dict
+        Uniform name -> float32 bytes.
+    m, back : Material
+        The front material; the back one (None: the front one).
+    ambient_light : array_like
+        A_global.
+    lit, two_sided : bool
+        Lighting on; two-sided lighting.
+    defines : dict
+        The variant's switches.
+    """
+    if premultiplied(lit, two_sided):
+        # the light uniforms hold L (x) M (_light_colour_uniforms); M_e + A_global (x) M_a is one
+        # constant unless a vertex colour replaces M_a (VERTEX_COLOR_ENABLED 1: A (x) M_a apart)
+        ga = np.multiply(ambient_light, m.effective_ambient)
+        if defines["VERTEX_COLOR_ENABLED"] == 1:
+            u["material.emissive"] = as_f4(m.emissive_color)
+            u["ambient_light_color"] = as_f4(ga)
+        else:
+            u["material.emissive"] = as_f4(np.add(m.emissive_color, ga))
+        u["material.specular_power"] = as_f4([m.specular_power])
+    elif lit:
+        u["material.diffuse"] = as_f4(m.diffuse_color)
+        u["material.ambient"] = as_f4(m.effective_ambient)
+        u["material.emissive"] = as_f4(m.emissive_color)
+        u["material.specular"] = as_f4(m.specular_color)
+        u["material.specular_power"] = as_f4([m.specular_power])
+        u["ambient_light_color"] = as_f4(ambient_light)
+    else:
+        # XNA: with lighting off the emissive colour is added to the diffuse.
+        u["material.diffuse"] = as_f4(np.add(m.diffuse_color, m.emissive_color))
+    u["material.alpha"] = as_f4([m.alpha])
+    if two_sided:
+        b = m if back is None else back
+        u["back_material.diffuse"] = as_f4(b.diffuse_color)
+        u["back_material.ambient"] = as_f4(b.effective_ambient)
+        u["back_material.emissive"] = as_f4(b.emissive_color)
+        u["back_material.specular"] = as_f4(b.specular_color)
+        u["back_material.specular_power"] = as_f4([b.specular_power])
+        u["back_material.alpha"] = as_f4([b.alpha])
+
+def light_colour_uniforms(u: dict[str, bytes], m: Material, groups: Any, two_sided: bool) -> None:
+    """Write the light uniforms that do not move with the view (:meth:`~shadelab.lights.Light.pack_colors`).
+
+    They are multiplied by the material's colours in float64 where the variant is premultiplied.
+
+    Parameters
+    ----------
+    u : dict
+        Uniform name -> float32 bytes.
+    m : Material
+        The front material.
+    groups : sequence of (type, sequence)
+        Each light type with its lights in the variant.
+    two_sided : bool
+        Two-sided lighting (then not premultiplied).
+    """
+    if premultiplied(True, two_sided):
+        ma, md, ms = m.effective_ambient, m.diffuse_color, m.specular_color
+    else:
+        ma = md = ms = (1.0, 1.0, 1.0)
+    for cls, lst in groups:
+        for i, light in enumerate(lst):
+            cls.pack_colors(light, u, f"{cls.glsl_array}[{i}].", ma, md, ms)
+
+
 #: The switches added with textures, two-sided lighting, sRGB output and
 #: premultiplied alpha, in the bit order all_variant_defines() cycles them.
 _EXTRA_SWITCHES = ("TEXTURE_ENABLED", "TWO_SIDED", "SRGB_OUTPUT", "PREMULTIPLY_ALPHA")
 
 
 def _term_pattern(t: int, lit: int, spec: int, nd: int, np_: int, ns: int) -> dict[str, int]:
-    """The term switches of covering-list entry pattern ``t`` (0..12, a period of 13, prime and so
-    coprime with every loop length and with the 17 of the extra switches): each switch off, on for
-    every light, and on for every other light, as :func:`term_defines` can emit them."""
+    """The term switches of covering-list entry pattern ``t``.
+
+    ``t`` is 0..12, a period of 13, prime and so coprime with every loop length and with
+    the 17 of the extra switches: each switch off, on for every light, and on for every
+    other light, as :func:`term_defines` can emit them.
+    """
     if not lit:
         return dict.fromkeys(TERM_SWITCHES, 0)
 
@@ -132,6 +213,11 @@ def all_variant_defines() -> list[dict[str, int]]:
     TEXTURE_PREMULTIPLIED (meaningful only with a texture) is set on the
     textured patterns of every other period of 17.  The term switches
     (:data:`TERM_SWITCHES`) cycle with a period of 13 (:func:`_term_pattern`).
+
+    Returns
+    -------
+    list of dict
+        Define name -> value, one dict per variant to compile.
     """
     out: list[dict[str, int]] = []
     for lit in (0, 1):

@@ -1,0 +1,245 @@
+"""What an effect hands a renderer: the draw it prepared, the target it draws into, its dirty bits.
+
+GL-free: :class:`PreparedDraw` is computed by :meth:`Effect.prepare` before any GL call and
+read by both the GL renderer and the float64 reference.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validate import F32_MAX, as_f4
+from .errors import InvalidArgumentError
+from .camera import as_matrix
+from .formats import U1, PixelFormat, pixel_format
+from .glsl import ProgramKey
+
+__all__ = ["EffectDirtyFlags", "TargetFormat", "PreparedDraw", "Effect", "frame_matrix", "derive_matrices"]
+
+
+class EffectDirtyFlags(enum.Flag):
+    """What changed since an effect's last prepare (XNA's EffectDirtyFlags)."""
+
+    NONE = 0
+    WORLD_VIEW = enum.auto()
+    PROJECTION = enum.auto()
+    MATERIAL = enum.auto()
+    LIGHTS = enum.auto()
+    FOG = enum.auto()
+    ALL = WORLD_VIEW | PROJECTION | MATERIAL | LIGHTS | FOG
+
+
+@dataclass(frozen=True)
+class TargetFormat:
+    """What the effect needs to know of the target it draws into."""
+
+    dtype: str = U1.name
+    hdr: bool = False
+    srgb: bool = False  # encode the output with the sRGB curve (SRGB_OUTPUT)
+
+    @property
+    def format(self) -> PixelFormat:
+        """The :class:`~shadelab.formats.PixelFormat` of ``dtype``."""
+        return pixel_format(self.dtype)
+
+
+@dataclass
+class PreparedDraw:
+    """Everything a renderer needs for one draw, computed before any GL call."""
+
+    key: ProgramKey
+    attributes: tuple[str, ...]  # mesh attributes the variant reads, e.g. ("position", "normal")
+    uniforms: dict[str, bytes]
+    flat: bool  # draw the de-indexed mesh with face normals
+    state: tuple  # changes whenever any uniform may have changed
+    textures: tuple = ()  # (unit, Texture) pairs to bind for this draw
+    cull: str = "none"  # one of CULL_MODES
+    blend: str = "opaque"  # one of BLEND_MODES
+    depth_sort: str = "object"  # one of DEPTH_SORTS (blended draws only)
+    mirrored: bool = False  # det(world @ view) < 0: the front faces wind clockwise on screen
+    world_view: Any = None  # float64 4x4 (row-vector), for sorting blended draws by depth
+    defines: dict | None = None  # the variant's switches (BasicEffect), for the reference
+    _lighting: Any = field(default=None, repr=False)  # a LightingState, or a callable making it on first use
+    normal_matrix: Any = None  # float64 inv(world_view[:3, :3]).T of a lit BasicEffect draw (unscaled)
+
+    @property
+    def lighting(self) -> Any:
+        """The float64 view-space lights (:class:`~shadelab.lights.LightingState`) of a lit draw.
+
+        None for other draws.
+        """
+        lt = self._lighting
+        if callable(lt):
+            lt = self._lighting = lt()
+        return lt
+
+
+def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
+    """A frame's view or projection for :meth:`Effect.prepare`.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for errors.
+    m : array_like
+        A float64 (4, 4) array (the camera's, taken as is) or anything
+        :func:`~shadelab.camera.as_matrix` accepts.
+
+    Returns
+    -------
+    ndarray
+        The float64 (4, 4) matrix.
+    """
+    if type(m) is np.ndarray and m.dtype == np.float64 and m.shape == (4, 4):
+        return m
+    return as_matrix(name, m)
+
+
+_ALL = EffectDirtyFlags.ALL.value
+_WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
+_PROJECTION = EffectDirtyFlags.PROJECTION.value
+_LIGHTS = EffectDirtyFlags.LIGHTS.value
+
+
+def _det3(a: NDArray[np.float64]) -> float:
+    """The determinant of a 3x3 (cofactor expansion in Python floats).
+
+    Only its sign and its size against the matrix's scale are used, and numpy's LU costs
+    ~10x more on a 3x3.
+    """
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+
+
+@dataclass(eq=False)
+class _StaticDraw:
+    """What :meth:`BasicEffect.prepare` keeps between frames whose only change is the matrices."""
+
+    key: tuple                 # BasicEffect._static_key
+    defines: dict[str, int]
+    lights: tuple              # the variant's (light type, lights) groups: light_groups()
+    lit: bool
+    uniforms: dict[str, bytes]  # material, fog, texture unit, light colours
+    textures: tuple
+    state: tuple               # the upload state without the matrix counter
+    program_key: ProgramKey
+    attributes: tuple[str, ...]
+    flat: bool
+    limit_ok: int | None = None  # the uniform limit check_uniform_limits last passed for this state
+
+
+class Effect:
+    """Base class: an effect names its shader files and derives defines and uniforms."""
+
+    #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
+    shader_name: str = ""
+
+    #: 4x4 view and projection matrices (row-vector); every effect has them.  A frame's
+    #: camera (``Renderer.render(camera=...)``) overrides them for that frame only
+    #: (:meth:`prepare`'s ``view`` / ``projection``).  Declared here for typing only.
+    view: Any
+    projection: Any
+
+    def prepare(self, target: TargetFormat, glsl_version: int = 330, *, view: Any = None,
+                projection: Any = None) -> PreparedDraw:
+        """Everything one draw needs, without GL.
+
+        Parameters
+        ----------
+        target : TargetFormat
+            The target the draw renders into.
+        glsl_version : int
+            The GLSL version to compile for.
+        view, projection : ndarray, optional
+            Float64 (4, 4) matrices replacing the effect's own for this draw (its
+            properties are left untouched).
+
+        Returns
+        -------
+        PreparedDraw
+            The draw.
+
+        Raises
+        ------
+        NotImplementedError
+            Always: each effect class implements it.
+        """
+        raise NotImplementedError
+
+    def fold_origin(self, p: PreparedDraw, origin: NDArray[np.float64]) -> PreparedDraw:
+        """``p`` for a mesh stored relative to the float64 ``origin`` (``Mesh.origin``).
+
+        ``world_view`` becomes ``translation(origin) @ world @ view``, composed in
+        float64 (the translations of a mesh and a camera both far from 0 cancel
+        there, not in float32 on the GPU).  The 3x3, so the normal matrix, is unchanged.
+        """
+        if p.world_view is None or "world_view" not in p.uniforms:
+            raise InvalidArgumentError(
+                f"mesh: it is stored relative to an origin (Mesh.recentered) and {type(self).__name__} "
+                "cannot fold one into its matrices; build the mesh with recenter=False")
+        wv = np.array(p.world_view, dtype=np.float64)
+        wv[3, :3] = np.asarray(origin, dtype=np.float64) @ wv[:3, :3] + wv[3, :3]
+        u = dict(p.uniforms)
+        u["world_view"] = as_f4(wv)
+        return replace(p, uniforms=u, world_view=wv, state=(p.state, np.asarray(origin).tobytes()))
+
+
+def derive_matrices(c: dict[str, Any], world: NDArray[np.float64], dirty: int) -> dict[str, Any]:
+    """Refresh the cached world-view, normal matrix and projection bytes where ``dirty`` says.
+
+    Parameters
+    ----------
+    c : dict
+        The effect's cache: ``view`` and ``projection_matrix`` (float64) in, the derived entries out.
+    world : ndarray
+        The effect's float64 (4, 4) world matrix.
+    dirty : int
+        :class:`EffectDirtyFlags` bits raised since the last prepare.
+
+    Returns
+    -------
+    dict
+        ``c``.
+    """
+    if dirty & _WORLD_VIEW or "world_view" not in c:
+        wv = world @ c["view"]
+        _check_f32(wv, "world: world @ view (the world matrix and the camera's view) has entries beyond "
+                   "the float32 range the GPU computes in; scale the world down or move the camera eye nearer")
+        c["world_view"] = wv
+        c["world_view_bytes"] = as_f4(wv)
+        c["normal_error"] = None
+        c["normal_matrix"] = None
+        a = wv[:3, :3]
+        det = _det3(a)
+        c["mirrored"] = bool(det < 0.0)
+        scale = float(abs(a).max()) ** 3
+        if not math.isfinite(det) or scale == 0.0 or abs(det) <= 1e-12 * scale:
+            c["normal_bytes"] = None
+            c["normal_error"] = (
+                "world: the world matrix is singular (det of world*view's 3x3 = "
+                f"{det:.3g}), so normals cannot be transformed; lighting needs an invertible world matrix"
+            )
+        else:
+            nm = np.linalg.inv(a).T
+            c["normal_matrix"] = nm
+            # scale to a largest entry of 1: directions are unchanged and the
+            # shader's normalize never sees tiny or huge vectors
+            c["normal_bytes"] = as_f4(nm / abs(nm).max())
+    if dirty & _PROJECTION or "projection" not in c:
+        _check_f32(c["projection_matrix"], "projection: the projection matrix (camera fov_y, near, far, "
+                   "aspect or ortho_height) has entries beyond the float32 range the GPU computes in")
+        c["projection"] = as_f4(c["projection_matrix"])
+    return c
+
+
+def _check_f32(a: Any, message: str) -> None:
+    """Raise ``message`` unless every entry of the float64 array ``a`` fits a float32 (no inf on the GPU)."""
+    m = float(abs(a).max())
+    if not m <= F32_MAX:
+        raise InvalidArgumentError(f"{message} (|v| up to {m:.4g} > {F32_MAX:.4g})")
