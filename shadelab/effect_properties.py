@@ -46,6 +46,13 @@ class EffectProperties:
     _dirty: int
     _version: int
     _matrix_version: int
+    _world: NDArray[np.float64]
+    _view: NDArray[np.float64]
+    _projection: NDArray[np.float64]
+    _material: Material
+    _ambient_light_color: tuple[float, float, float]
+    _shading: str | None
+    _prefer_per_pixel_lighting: bool
 
     # -- dirty-flag plumbing -------------------------------------------------
     def _set(self, attr: str, value: Any, bit: EffectDirtyFlags) -> None:

@@ -197,7 +197,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         InvalidArgumentError, LimitExceededError
             As :meth:`light_groups`.
         """
-        groups = dict(self.light_groups())
+        groups: dict[type[Light], Any] = dict(self.light_groups())
         return groups[DirectionalLight], groups[PointLight], groups[SpotLight]
 
     def light_groups(self) -> tuple[tuple[type[Light], list[Light]], ...]:

@@ -264,7 +264,7 @@ class ViewSpotLight(ViewPointLight):
         object
             The record.
         """
-        return cls.placed_spot(light, view_position(light.position, view), view_direction(light.direction, view))
+        return cls.placed_spot(light, view_position(light.position, view), view_direction(light.direction, view))  # type: ignore[arg-type]
 
     @classmethod
     def placed_spot(cls, light: SpotLight, position: _F, direction: _F) -> "ViewSpotLight":

@@ -123,7 +123,7 @@ class Light(_Versioned):
     #: the view-space record class :meth:`placed` returns
     view_class: type = object
 
-    def placed(self, view: Any, view_key: Any = None, kind: type | None = None) -> Any:
+    def placed(self, view: Any, view_key: Any = None, kind: "type[Light] | None" = None) -> Any:
         """This light in view space (float64), the record the reference shades with.
 
         Parameters
@@ -394,7 +394,7 @@ class PointLight(Light):
     glsl_array, count_define = "point_lights", "NUM_POINT_LIGHTS"
     glsl_chunk, glsl_function = "chunks/lights/point.glsl", "add_point_lights"
     uniform_components = 15
-    term_switches = ("POINT_AMBIENT_MASK", "POINT_SPECULAR_MASK", "POINT_ATTENUATION_MASK")
+    term_switches: tuple[str, ...] = ("POINT_AMBIENT_MASK", "POINT_SPECULAR_MASK", "POINT_ATTENUATION_MASK")
 
     def _validate_extra(self, name: str, value: Any) -> Any:
         return color3(f"{type(self).__name__}.{name}", value)
@@ -439,7 +439,7 @@ class SpotLight(PointLight):
     glsl_array, count_define = "spot_lights", "NUM_SPOT_LIGHTS"
     glsl_chunk, glsl_function = "chunks/lights/spot.glsl", "add_spot_lights"
     uniform_components = 21
-    term_switches = ("SPOT_AMBIENT_MASK", "SPOT_SPECULAR_MASK", "SPOT_ATTENUATION_MASK", "SPOT_CONE_MASK")
+    term_switches: tuple[str, ...] = ("SPOT_AMBIENT_MASK", "SPOT_SPECULAR_MASK", "SPOT_ATTENUATION_MASK", "SPOT_CONE_MASK")
 
     def _place(self, view: Any) -> "ViewSpotLight":
         return ViewSpotLight.of(self, view)

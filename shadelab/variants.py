@@ -19,7 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._validate import as_f4
-from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, Material
+from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, Light, Material
 
 __all__ = ["TERM_SWITCHES", "term_defines", "premultiplied", "all_variant_defines", "material_uniforms",
            "light_colour_uniforms"]
@@ -50,7 +50,7 @@ def premultiplied(lit: bool, two_sided: bool) -> bool:
 
 
 def term_defines(lit: bool, mats: Sequence[Material], m_amb: bool, spec: bool, ambient_light: Any,
-                 groups: Sequence[tuple[type, Sequence[Any]]], vertex_color: int = 0) -> dict[str, int]:
+                 groups: Sequence[tuple[type[Light], Sequence[Any]]], vertex_color: int = 0) -> dict[str, int]:
     """Which terms of the equation the variant computes: each one whose inputs are not all zero.
 
     A term left out is exactly zero in this state (a black colour times anything finite,
