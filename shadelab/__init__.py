@@ -22,7 +22,7 @@ from .errors import (
 )
 from .frame import Frame, to_pil, to_uint8
 from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
-from .lights import DirectionalLight, Material, PointLight, SpotLight
+from .lights import DirectionalLight, HemisphereLight, Material, PointLight, SpotLight
 from .mesh import Mesh
 from .montage import montage
 from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
@@ -45,6 +45,7 @@ __all__ = [
     "ContextInfo",
     "ContextUnavailable",
     "DirectionalLight",
+    "HemisphereLight",
     "Effect",
     "Frame",
     "InvalidArgumentError",
