@@ -15,8 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._validate import F32_MAX, as_f4
-from .errors import InvalidArgumentError
 from .camera import as_matrix
+from .errors import InvalidArgumentError
 from .formats import U1, PixelFormat, pixel_format
 from .glsl import ProgramKey
 
