@@ -178,6 +178,23 @@ class Effect:
         ``world_view`` becomes ``translation(origin) @ world @ view``, composed in
         float64 (the translations of a mesh and a camera both far from 0 cancel
         there, not in float32 on the GPU).  The 3x3, so the normal matrix, is unchanged.
+
+        Parameters
+        ----------
+        p : PreparedDraw
+            The draw this effect prepared.
+        origin : ndarray
+            The mesh's float64 origin.
+
+        Returns
+        -------
+        PreparedDraw
+            A copy of ``p`` with the folded ``world_view``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            If the effect's draw has no ``world_view`` to fold the origin into.
         """
         if p.world_view is None or "world_view" not in p.uniforms:
             raise InvalidArgumentError(
