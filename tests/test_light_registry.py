@@ -87,14 +87,15 @@ def test_vertex_coloured_premultiplied_draw_matches_the_reference(make_renderer)
     m = s.Mesh(m.positions, m.indices, normals=m.normals,
                colors=np.c_[rng.uniform(0.2, 1.0, (len(m.positions), 3)), rng.uniform(0.5, 1.0, len(m.positions))])
     cam = s.Camera(eye=(0.3, 0.8, 3.0))
-    # (Gouraud is held without specular here: Gouraud + vertex colours + this specular light differs from
-    # the reference by up to 1.7e-3 on main before this change too -- reported, not part of this test)
-    for shading, spec in (("flat", 0.6), ("gouraud", 0.0), ("phong", 0.6)):
+    for shading in ("flat", "gouraud", "phong"):
         e = s.BasicEffect(lighting_enabled=True, vertex_color_enabled=True, shading=shading,
                           diffuse_color=(0.7, 0.5, 0.9), emissive_color=(0.05, 0.0, 0.02),
                           ambient_light_color=(0.2, 0.1, 0.3), specular_power=9.0)
         e.directional_light0.ambient_color = (0.1, 0.2, 0.1)
-        e.directional_light0.specular_color = (spec, spec, spec)
+        e.directional_light0.specular_color = (0.6, 0.6, 0.6)
+        # not the default (0, -1, 0): the sphere's equator vertices would sit on the terminator
+        # (N.L = 6e-17), a knife edge of the specular gate between float32 and float64
+        e.directional_light0.direction = (0.3, -1.0, -0.5)
         f = r.render(m, e, camera=cam, with_depth=True)
         ref = render_reference(m, e, (64, 64), camera=cam, dtype="f4")
         inner = interior_mask(ref.fragment_ids()) & ref.coverage & (np.asarray(f.depth) < 1.0)
