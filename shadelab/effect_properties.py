@@ -165,12 +165,18 @@ class EffectProperties:
                              doc="'blinn' (half vector; BasicEffect/OpenGL) or 'phong' (reflection vector).")
     local_viewer = _switch("_local_viewer", lambda v: flag("local_viewer", v),
                            doc="True: V towards the eye per point (BasicEffect); False: V = +Z in view space.")
-    fog_enabled = _switch("_fog_enabled", lambda v: flag("fog_enabled", v), EffectDirtyFlags.FOG)
-    fog_mode = _switch("_fog_mode", lambda v: choice("fog_mode", v, FOG_MODES), EffectDirtyFlags.FOG)
-    fog_start = _switch("_fog_start", lambda v: finite_float("fog_start", v), EffectDirtyFlags.FOG)
-    fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.FOG)
-    fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.FOG)
-    fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.FOG)
+    fog_enabled = _switch("_fog_enabled", lambda v: flag("fog_enabled", v), EffectDirtyFlags.FOG,
+                          doc="Blend towards ``fog_color`` with the view depth (default False).")
+    fog_mode = _switch("_fog_mode", lambda v: choice("fog_mode", v, FOG_MODES), EffectDirtyFlags.FOG,
+                       doc="'linear' (default, BasicEffect's), 'exp' or 'exp2'.")
+    fog_start = _switch("_fog_start", lambda v: finite_float("fog_start", v), EffectDirtyFlags.FOG,
+                        doc="View depth where the linear fog starts (default 0).")
+    fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.FOG,
+                      doc="View depth where the linear fog is complete (default 1).")
+    fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.FOG,
+                          doc="Density of the 'exp' and 'exp2' fogs, >= 0 (default 1).")
+    fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.FOG,
+                        doc="The fog's linear RGB (default (0, 0, 0)).")
     texture_enabled = _switch("_texture_enabled", lambda v: flag("texture_enabled", v),
                               doc="Multiply by `texture` sampled at the mesh's texcoords (default False).")
     texture = _switch("_texture", lambda v: _texture_arg(v), doc="A shadelab.Texture (or None).")

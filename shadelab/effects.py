@@ -31,16 +31,39 @@ import numpy as np
 
 from ._validate import StrictAttributes, as_f4
 from .camera import as_matrix
+from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, _StaticDraw, derive_matrices, frame_matrix  # noqa: F401
+from .effect_properties import (  # noqa: F401
+    BLEND_MODES,
+    CULL_MODES,
+    DEPTH_SORTS,
+    FOG_MODES,
+    SHADING_MODES,
+    SPECULAR_MODELS,
+    EffectProperties,
+)
 from .errors import InvalidArgumentError, LimitExceededError
 from .formats import pixel_format
 from .glsl import ProgramKey
-from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, DirectionalLight, Light, LightingState, Material, PointLight, SpotLight
+from .lights import (
+    LIGHT_TYPES,
+    MAX_LIGHTS_PER_TYPE,
+    DirectionalLight,
+    Light,
+    LightingState,
+    Material,
+    PointLight,
+    SpotLight,
+)
 from .texture import Texture
-from .effect_properties import (BLEND_MODES, CULL_MODES, DEPTH_SORTS, FOG_MODES, SHADING_MODES,  # noqa: F401
-                                SPECULAR_MODELS, EffectProperties)
-from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, _StaticDraw, derive_matrices, frame_matrix  # noqa: F401
-from .variants import _EXTRA_SWITCHES, ALWAYS_DEFINED as _ALWAYS_DEFINED, TERM_SWITCHES, all_variant_defines  # noqa: F401
-from .variants import light_colour_uniforms, material_uniforms, term_defines
+from .variants import (  # noqa: F401
+    _EXTRA_SWITCHES,
+    TERM_SWITCHES,
+    all_variant_defines,
+    light_colour_uniforms,
+    material_uniforms,
+    term_defines,
+)
+from .variants import ALWAYS_DEFINED as _ALWAYS_DEFINED
 
 __all__ = [
     "Effect",
@@ -71,10 +94,20 @@ LIGHT_LISTS: tuple[tuple[str, type[Light]], ...] = (("point_lights", PointLight)
 class BasicEffect(StrictAttributes, EffectProperties, Effect):
     """XNA's BasicEffect in GLSL, extended with point/spot lights and shading modes.
 
-    Parameters are the properties below, all settable as keyword arguments.
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the properties listed in the notes, by name (an unknown name is refused).
 
-    Properties (XNA default)
-    ------------------------
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no property or its value is not valid for it.
+
+    Notes
+    -----
+    Properties, with XNA's defaults:
+
     world, view, projection : 4x4, row-vector convention (identity)
     diffuse_color (1,1,1), emissive_color (0,0,0), specular_color (1,1,1),
     specular_power 16, alpha 1 : views of :attr:`material`
@@ -85,8 +118,8 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
     texture_enabled False, texture None : a :class:`~shadelab.Texture`; the texel
         multiplies emissive + ambient + diffuse (and alpha), specular is added after
 
-    Extensions
-    ----------
+    Extensions of XNA's:
+
     point_lights, spot_lights : lists of :class:`PointLight` / :class:`SpotLight`
     shading : "flat" | "gouraud" | "phong" (None: "phong" when
         prefer_per_pixel_lighting, else "gouraud")
@@ -157,7 +190,13 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             setattr(self, k, v)
 
     def copy(self) -> "BasicEffect":
-        """An independent copy (materials and lights copied, the texture shared) with fresh upload state."""
+        """An independent copy (materials and lights copied, the texture shared) with fresh upload state.
+
+        Returns
+        -------
+        BasicEffect
+            The copy.
+        """
         import copy as _copy
 
         tex = self._texture
@@ -175,13 +214,14 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             ((0.7198464, 0.3420201, 0.6040227), (0.9647059, 0.7607844, 0.4078432), (0.0, 0.0, 0.0)),
             ((0.4545195, -0.7660444, 0.4545195), (0.3231373, 0.3607844, 0.3937255), (0.3231373, 0.3607844, 0.3937255)),
         )
-        for light, (d, diff, spec) in zip(self.directional_lights, rig):
+        for light, (d, diff, spec) in zip(self.directional_lights, rig, strict=True):
             light.direction, light.diffuse_color, light.specular_color = d, diff, spec
             light.ambient_color = (0.0, 0.0, 0.0)
             light.enabled = True
 
     @property
     def directional_lights(self) -> tuple[DirectionalLight, DirectionalLight, DirectionalLight]:
+        """``(directional_light0, directional_light1, directional_light2)``."""
         return (self.directional_light0, self.directional_light1, self.directional_light2)
 
     def active_lights(self) -> tuple[list[DirectionalLight], list[PointLight], list[SpotLight]]:
@@ -189,13 +229,19 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
 
         Returns
         -------
-        tuple of list
-            The enabled lights of the three slot types (empty where lighting is off).
+        directional : list of DirectionalLight
+            The enabled directional lights.
+        point : list of PointLight
+            The enabled point lights.
+        spot : list of SpotLight
+            The enabled spot lights.
 
         Raises
         ------
-        InvalidArgumentError, LimitExceededError
-            As :meth:`light_groups`.
+        InvalidArgumentError
+            When a light list holds something that is not a light of its type.
+        LimitExceededError
+            When more than :data:`MAX_LIGHTS_PER_TYPE` lights of a type are enabled.
         """
         groups: dict[type[Light], Any] = dict(self.light_groups())
         return groups[DirectionalLight], groups[PointLight], groups[SpotLight]
@@ -226,9 +272,9 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
                 if not isinstance(light, cls) or type(light).type_name not in LIGHT_TYPES:
                     what = cls.__name__ if cls is not Light else f"light of a registered type {sorted(LIGHT_TYPES)}"
                     raise InvalidArgumentError(f"{kind}[{i}]: expected a {what}, got {type(light).__name__}")
-        groups[DirectionalLight] += [l for l in self.directional_lights if l.enabled]
-        groups[PointLight] += [l for l in self.point_lights if l.enabled]
-        groups[SpotLight] += [l for l in self.spot_lights if l.enabled]
+        groups[DirectionalLight] += [light for light in self.directional_lights if light.enabled]
+        groups[PointLight] += [light for light in self.point_lights if light.enabled]
+        groups[SpotLight] += [light for light in self.spot_lights if light.enabled]
         for light in self.lights:
             if light.enabled:
                 groups[LIGHT_TYPES[type(light).type_name]].append(light)
@@ -248,7 +294,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
     def _variant_groups(self) -> tuple[tuple[type[Light], list[Light]], ...]:
         """:meth:`light_groups` less the lights whose terms cannot show (``Light.takes_part``)."""
         m_amb = self._lit_materials()[1]
-        return tuple((cls, [l for l in lst if l.takes_part(m_amb)]) for cls, lst in self.light_groups())
+        return tuple((cls, [light for light in lst if light.takes_part(m_amb)]) for cls, lst in self.light_groups())
 
     # -- variant -------------------------------------------------------------
     def defines(self, target: TargetFormat = TargetFormat()) -> dict[str, int]:
@@ -256,18 +302,18 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
 
         Parameters
         ----------
-        target : TargetFormat
-            The target the draw renders into.
+        target : TargetFormat, optional
+            The target format (its defines are included).
 
         Returns
         -------
-        dict
-            Define name -> value.
+        dict of str to int
+            ``#define`` name -> value.
 
         Raises
         ------
         InvalidArgumentError
-            ``texture_enabled`` without a texture, or a bad light list entry.
+            When the state cannot be drawn (e.g. texture_enabled without a texture).
         """
         groups = self._variant_groups()
         lit = self._lighting_enabled
@@ -275,7 +321,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         m = self.material
         mats, m_amb = self._lit_materials()
         m_spec = any(any(x.specular_color) for x in mats)
-        spec = lit and m_spec and any(l.shows_specular() for _, lst in groups for l in lst)
+        spec = lit and m_spec and any(light.shows_specular() for _, lst in groups for light in lst)
         vc = 0
         if self._vertex_color_enabled:
             vc = 2 if (lit and m.ambient_color is not None) else 1
@@ -313,7 +359,20 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         return ProgramKey.make(self.shader_name, self.defines())
 
     def check_uniform_limits(self, max_vertex_components: int, max_fragment_components: int) -> None:
-        """Raise :class:`LimitExceededError` if the active lights exceed the GL uniform limits."""
+        """Raise :class:`LimitExceededError` if the active lights exceed the GL uniform limits.
+
+        Parameters
+        ----------
+        max_vertex_components : int
+            GL_MAX_VERTEX_UNIFORM_COMPONENTS of the context.
+        max_fragment_components : int
+            GL_MAX_FRAGMENT_UNIFORM_COMPONENTS of the context.
+
+        Raises
+        ------
+        LimitExceededError
+            When the variant's uniforms would not fit.
+        """
         limit = min(max_vertex_components, max_fragment_components)
         static = self._cache.get("static")
         if static is not None and static.key[0] == self._version and static.limit_ok == limit \
@@ -331,9 +390,11 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
 
     # -- uniforms ----------------------------------------------------------------
     def _frame_matrices(self, view: Any, projection: Any) -> None:
-        """Use ``view`` / ``projection`` for this draw (None: the effect's own), leaving the
-        effect's properties untouched; a change from the matrices last used raises the bits
-        (and bumps the upload state) as setting the property would."""
+        """Use ``view`` / ``projection`` for this draw (None: the effect's own).
+
+        The effect's properties are left untouched; a change from the matrices last used raises the bits
+        (and bumps the upload state) as setting the property would.
+        """
         c = self._cache
         v = self._view if view is None else frame_matrix("view", view)
         p = self._projection if projection is None else frame_matrix("projection", projection)
@@ -359,6 +420,23 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         (:func:`~shadelab.lights.view_direction`, :func:`~shadelab.lights.view_position`).
         The switches come from :meth:`defines` (SPECULAR_ENABLED, SPECULAR_BLINN,
         LOCAL_VIEWER), so specular that cannot show is skipped as the variant skips it.
+
+        Parameters
+        ----------
+        target : TargetFormat, optional
+            The target format (decides the specular switches through the defines).
+        view : array_like, optional
+            The 4x4 view matrix that places the lights; None: the effect's own.
+
+        Returns
+        -------
+        LightingState
+            The float64 view-space lights, global ambient and switches.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When ``view`` is not a finite 4x4 matrix or the state cannot be drawn.
         """
         return self._lighting(self.defines(target), self._view if view is None else as_matrix("view", view))
 
@@ -390,10 +468,12 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         return tuple(attrs)
 
     def _static_key(self, target: TargetFormat, glsl_version: int) -> tuple:
-        """Everything but the matrices that the variant and its uniforms depend on: the effect's
-        change counter, the material and every light slot (objects and their counters), the target."""
-        lights = tuple((l, getattr(l, "version", None))
-                       for l in (*self.directional_lights, *self.point_lights, *self.spot_lights, *self.lights))
+        """Everything but the matrices that the variant and its uniforms depend on.
+
+        The effect's change counter, the material and every light slot (objects and their counters), the target.
+        """
+        lights = tuple((light, getattr(light, "version", None))
+                       for light in (*self.directional_lights, *self.point_lights, *self.spot_lights, *self.lights))
         m, back = self._material, self._back_material
         return (self._version, m, m.version, lights, back, None if back is None else back.version,
                 target, glsl_version)
@@ -419,12 +499,13 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         if defines["FOG_MODE"]:
             self._fog_uniforms(u)
         back = self._back_material
-        light_state = tuple((l, l.version) for _, lst in groups for l in lst)
+        light_state = tuple((light, light.version) for _, lst in groups for light in lst)
         state = (self._token, self._version, self.material, self.material.version, light_state,
                  defines["VERTEX_COLOR_ENABLED"], back, None if back is None else back.version)
         old = self._cache.get("key")
         pkey = old if (old is not None and self._cache.get("defines") == defines
-                       and old.glsl_version == glsl_version) else ProgramKey.make(self.shader_name, defines, glsl_version)
+                       and old.glsl_version == glsl_version) \
+            else ProgramKey.make(self.shader_name, defines, glsl_version)
         st = _StaticDraw(key, defines, groups, lit, u, textures, state, pkey, self._attributes(defines),
                          bool(lit and defines["FLAT_SHADING"]))
         self._cache.update(static=st, key=pkey, defines=defines)
@@ -441,6 +522,27 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         Two parts, each rebuilt only when its inputs change: :meth:`_static` (the
         variant, the material, fog and light-colour uniforms) and the matrices
         (world-view, normal matrix, projection, the lights in view space).
+
+        Parameters
+        ----------
+        target : TargetFormat, optional
+            The target format the variant is built for (its shader defines).
+        glsl_version : int, optional
+            The ``#version`` of the shaders.
+        view, projection : array_like, optional
+            float64 4x4 row-vector matrices for this draw (a frame's camera); None: the effect's own.
+
+        Returns
+        -------
+        PreparedDraw
+            The program key, uniforms, textures, attributes and view-space lighting of the draw.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the state cannot be drawn (a singular world matrix with lighting, a texture missing ...).
+        LimitExceededError
+            When more lights of a type are enabled than a variant holds.
         """
         self._frame_matrices(view, projection)
         st = self._static(target, glsl_version)
@@ -473,8 +575,10 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         return u
 
     def _light_view_uniforms(self, u: dict[str, bytes], st: "_StaticDraw", c: dict[str, Any]) -> Any:
-        """Step of :meth:`prepare`: each light's view-space uniforms (:meth:`Light.pack_view`), its record
-        placed once per frame and light state; returns the maker of the float64 LightingState."""
+        """Step of :meth:`prepare`: each light's view-space uniforms (:meth:`Light.pack_view`).
+
+        Its record is placed once per frame and light state; returns the maker of the float64 LightingState.
+        """
         view, key = c["view"], c["view_bytes"]
         records = []
         for cls, lst in st.lights:
@@ -486,4 +590,5 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         return functools.partial(self._lighting_state, st.defines, tuple(records))
 
     def __repr__(self) -> str:
-        return f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r}, variant={self.variant})"
+        return (f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r},"
+                f" variant={self.variant})")

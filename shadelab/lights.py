@@ -15,8 +15,16 @@ import numpy as np
 from ._resources import register_generated_shader
 from ._validate import F32_MAX, as_f4, color3, finite_float, flag, unknown_attribute, vec3
 from .errors import InvalidArgumentError
-from .light_views import (LightingState, ViewDirectionalLight, ViewHemisphereLight, ViewPointLight,  # noqa: F401
-                          ViewSpotLight, _a3, view_direction, view_position)
+from .light_views import (  # noqa: F401
+    LightingState,
+    ViewDirectionalLight,
+    ViewHemisphereLight,
+    ViewPointLight,
+    ViewSpotLight,
+    _a3,
+    view_direction,
+    view_position,
+)
 
 __all__ = ["DirectionalLight", "PointLight", "SpotLight", "HemisphereLight", "Material", "ViewDirectionalLight",
            "ViewPointLight", "ViewSpotLight", "ViewHemisphereLight", "LightingState", "view_direction",
@@ -124,7 +132,7 @@ class Light(_Versioned):
     view_class: type = object
 
     def placed(self, view: Any, view_key: Any = None, kind: "type[Light] | None" = None) -> Any:
-        """This light in view space (float64), the record the reference shades with.
+        """The light in view space (float64), the record the reference shades with.
 
         Parameters
         ----------
@@ -309,6 +317,17 @@ class DirectionalLight(Light):
     ``direction`` is the way the light travels, from the light into the scene
     (normalised when used; must be finite and non-zero).  shadelab's defaults:
     direction (0, -1, 0), white diffuse, black specular and ambient.
+
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the fields, by name; others keep their defaults.
+        The fields: ``direction``, ``diffuse_color``, ``specular_color``, ``ambient_color``, ``enabled``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no field or its value is not valid for it.
     """
 
     _fields = {
@@ -340,8 +359,8 @@ class DirectionalLight(Light):
 
     @classmethod
     def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:  # noqa: D102
-        return {"DIR_AMBIENT_MASK": _mask(lights, lambda l: m_amb and any(l.ambient_color)),
-                "DIR_SPECULAR_MASK": _mask(lights, lambda l: spec and any(l.specular_color))}
+        return {"DIR_AMBIENT_MASK": _mask(lights, lambda light: m_amb and any(light.ambient_color)),
+                "DIR_SPECULAR_MASK": _mask(lights, lambda light: spec and any(light.specular_color))}
 
 
 def _view_position_f4(prefix: str, pos: Any) -> bytes:
@@ -369,6 +388,17 @@ class PointLight(Light):
 
     ``attenuation`` = (k0, k1, k2), default (1, 0, 0) (no fall-off); all must
     be >= 0 and not all zero.
+
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the fields, by name; others keep their defaults.
+        The fields: ``position``, the colours, ``attenuation``, ``enabled``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no field or its value is not valid for it.
     """
 
     _fields = {
@@ -411,9 +441,9 @@ class PointLight(Light):
 
     @classmethod
     def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:  # noqa: D102
-        return {"POINT_AMBIENT_MASK": _mask(lights, lambda l: m_amb and any(l.ambient_color)),
-                "POINT_SPECULAR_MASK": _mask(lights, lambda l: spec and any(l.specular_color)),
-                "POINT_ATTENUATION_MASK": _mask(lights, lambda l: tuple(l.attenuation) != (1.0, 0.0, 0.0))}
+        return {"POINT_AMBIENT_MASK": _mask(lights, lambda light: m_amb and any(light.ambient_color)),
+                "POINT_SPECULAR_MASK": _mask(lights, lambda light: spec and any(light.specular_color)),
+                "POINT_ATTENUATION_MASK": _mask(lights, lambda light: tuple(light.attenuation) != (1.0, 0.0, 0.0))}
 
 
 @register_light_type
@@ -425,6 +455,19 @@ class SpotLight(PointLight):
     cone the light is scaled by ``cos(angle to the axis) ** exponent``.  An
     optional ``inner_cutoff`` (degrees, <= ``cutoff``) fades smoothly from
     the inner to the outer cone; ``None`` or equal to ``cutoff`` is a hard edge.
+
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the fields, by name; others keep their defaults.
+        The fields: those of :class:`PointLight`, ``direction``, ``cutoff``, ``inner_cutoff``,
+        ``exponent``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no field or its value is not valid for it.
+        Also when ``inner_cutoff`` exceeds ``cutoff``.
     """
 
     _fields = {
@@ -439,7 +482,8 @@ class SpotLight(PointLight):
     glsl_array, count_define = "spot_lights", "NUM_SPOT_LIGHTS"
     glsl_chunk, glsl_function = "chunks/lights/spot.glsl", "add_spot_lights"
     uniform_components = 21
-    term_switches: tuple[str, ...] = ("SPOT_AMBIENT_MASK", "SPOT_SPECULAR_MASK", "SPOT_ATTENUATION_MASK", "SPOT_CONE_MASK")
+    term_switches: tuple[str, ...] = ("SPOT_AMBIENT_MASK", "SPOT_SPECULAR_MASK", "SPOT_ATTENUATION_MASK",
+                                      "SPOT_CONE_MASK")
 
     def _place(self, view: Any) -> "ViewSpotLight":
         return ViewSpotLight.of(self, view)
@@ -456,10 +500,10 @@ class SpotLight(PointLight):
 
     @classmethod
     def term_defines(cls, lights: Sequence[Any], m_amb: bool, spec: bool) -> dict[str, int]:  # noqa: D102
-        return {"SPOT_AMBIENT_MASK": _mask(lights, lambda l: m_amb and any(l.ambient_color)),
-                "SPOT_SPECULAR_MASK": _mask(lights, lambda l: spec and any(l.specular_color)),
-                "SPOT_ATTENUATION_MASK": _mask(lights, lambda l: tuple(l.attenuation) != (1.0, 0.0, 0.0)),
-                "SPOT_CONE_MASK": _mask(lights, lambda l: l.cos_cutoff > -1.0)}
+        return {"SPOT_AMBIENT_MASK": _mask(lights, lambda light: m_amb and any(light.ambient_color)),
+                "SPOT_SPECULAR_MASK": _mask(lights, lambda light: spec and any(light.specular_color)),
+                "SPOT_ATTENUATION_MASK": _mask(lights, lambda light: tuple(light.attenuation) != (1.0, 0.0, 0.0)),
+                "SPOT_CONE_MASK": _mask(lights, lambda light: light.cos_cutoff > -1.0)}
 
     def _validate_extra(self, name: str, value: Any) -> Any:
         if name == "direction":
@@ -484,10 +528,12 @@ class SpotLight(PointLight):
 
     @property
     def cos_cutoff(self) -> float:
+        """``cos(cutoff)``, or -1 for ``cutoff`` 180 (no cone)."""
         return -1.0 if self.cutoff == 180.0 else math.cos(math.radians(self.cutoff))
 
     @property
     def cos_inner(self) -> float:
+        """``cos(inner_cutoff)``, or -2 (below any ``cos_cutoff``: a hard edge) without an inner cone."""
         if self.inner_cutoff is None or self.cutoff == 180.0:
             return -2.0  # <= cos_cutoff: hard edge
         return math.cos(math.radians(self.inner_cutoff))
@@ -501,6 +547,17 @@ class Material(_Versioned):
     (0 gives a constant specular of 1 on the lit side, OpenGL's limit).
     Defaults are BasicEffect's: white diffuse, black emissive, white specular,
     power 16, alpha 1.
+
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the fields, by name; others keep their defaults.
+        The fields: the four colours (``diffuse_color`` ...), ``specular_power``, ``alpha``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no field or its value is not valid for it.
     """
 
     _fields = {
@@ -535,6 +592,17 @@ class HemisphereLight(Light):
     finite and non-zero) the world direction towards the sky, placed in view space like a
     directional light's direction.  No diffuse or specular term; attenuation and cone do
     not apply.  shadelab's defaults: white sky, black ground, up (0, 1, 0).
+
+    Parameters
+    ----------
+    **kwargs
+        Initial values of the fields, by name; others keep their defaults.
+        The fields: ``sky_color``, ``ground_color``, ``up``, ``enabled``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a keyword names no field or its value is not valid for it.
     """
 
     _fields = {

@@ -28,7 +28,7 @@ MODULES = ("shadelab", "shadelab.reference", "shadelab.compare", "shadelab.pytes
 HELD = {"GL06", "GL07", "GL08", "SS01", "PR01", "PR02", "RT01", "YD01"}
 # TEMPORARY (issue 11 item 7): modules other engineers are changing tonight; their docstrings are
 # completed, and this set emptied, once that work has landed.
-PENDING = {"effects", "lights", "reference", "batch", "cli", "scene", "mesh"}
+PENDING = {"reference", "batch", "cli", "scene", "mesh"}
 
 
 def _pending(obj: object) -> bool:
@@ -40,12 +40,21 @@ def _pending(obj: object) -> bool:
     return path is not None and path.endswith(tuple(f"/shadelab/{m}.py" for m in PENDING))
 
 
+def _doc_of(value: object) -> str | None:
+    return getattr(value.fget if isinstance(value, property) else getattr(value, "__func__", value), "__doc__", None)
+
+
 def _members(cls: type, path: str) -> list[tuple[str, object]]:
     out = []
     for name, value in vars(cls).items():
         if name.startswith("_"):
             continue
         if inspect.isfunction(value) or isinstance(value, (property, classmethod, staticmethod)):
+            if _doc_of(value) is None:       # an override documented once, on the base class: check that one
+                base = next((b for b in cls.__mro__[1:] if name in vars(b) and _doc_of(vars(b)[name])), None)
+                if base is not None:
+                    out.append((f"{base.__module__}.{base.__qualname__}.{name}", vars(base)[name]))
+                    continue
             out.append((f"{path}.{name}", value))
     return out
 
@@ -71,7 +80,7 @@ def public_api() -> list[tuple[str, object]]:
             fixture = getattr(obj, "_get_wrapped_function", None)
             if fixture is not None and not name.startswith("_") and name not in mod.__all__:
                 out.append((f"{modname}.{name}", fixture()))
-    return out
+    return list(dict(out).items())               # a base-class method reached from several subclasses: once
 
 
 def _validate(name: str, obj: object) -> dict:
