@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import shadelab as sl  # noqa: E402
-from shadelab.batch import turntable_jobs  # noqa: E402
+from shadelab.scene.batch import turntable_jobs  # noqa: E402
 
 
 def main() -> None:

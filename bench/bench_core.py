@@ -58,7 +58,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import shadelab as sl  # noqa: E402
-from shadelab.target import RenderTarget  # noqa: E402
+from shadelab.gl.target import RenderTarget  # noqa: E402
 from shadelab.bench import SCENES, RawScene, interleave, machine_info, summarize, write_json  # noqa: E402
 from shadelab.effects import TargetFormat  # noqa: E402
 
@@ -198,7 +198,7 @@ def attribute_upload(r, rows, n):
     Uses the renderer's private _GpuMesh; "all" also uploads texcoords and white vertex colours
     (the VAO still binds only what the program declares).
     """
-    from shadelab.renderer import _GpuMesh
+    from shadelab.gl.renderer import _GpuMesh
 
     sc = SCENES["sphere"]
     base = sc.make_mesh((256, 512))
@@ -235,7 +235,7 @@ def current_context_check(r, rows, results, n=20000, frames=30):
     plus OSMesaGetCurrentContext per libOSMesa loaded; ``context._foreign_egl``: eglGetCurrentContext),
     times each in a loop of ``n``, and sets their sum against the median cube frame.
     """
-    import shadelab.context as slc
+    import shadelab.gl.context as slc
 
     mesh, e, _raw = cube_setup(r, r.size)
     _raw.release()

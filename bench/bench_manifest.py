@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from shadelab.batch import atomic_write  # noqa: E402
+from shadelab.scene.workers import atomic_write  # noqa: E402
 
 ENTRY = {"index": 0, "scene": "examples/torus.toml", "scene_sha256": "a" * 64,
          "overrides": {"camera.eye[0]": -1.2345, "size": [64, 64]}, "format": "png", "path": "00000.png",

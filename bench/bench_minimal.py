@@ -61,7 +61,8 @@ if str(ROOT) not in sys.path:
 import moderngl  # noqa: E402
 
 import shadelab as sl  # noqa: E402
-from shadelab.bench import _raw_fs, machine_info, summarize, write_json  # noqa: E402
+from shadelab.bench import machine_info, summarize, write_json  # noqa: E402
+from shadelab.bench.raw import _raw_fs  # noqa: E402
 
 #: sphere name -> (stacks, slices): 2 * slices * (stacks - 1) triangles
 SPHERES = {"1k": (17, 32), "20k": (71, 142), "300k": (274, 548)}   # 1024, 19880, 299208

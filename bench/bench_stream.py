@@ -247,7 +247,7 @@ def phases(args):
     sc = SCENES["sphere"]
     mesh, e = sc.make_mesh(SPHERE_LEVEL), sc.effect("phong")
     cams = [sl.Camera(eye=tuple(eye), fov_y=40.0, near=0.5, far=20.0) for eye in orbit_eyes(args.frames)]
-    from shadelab._gl import gl_functions
+    from shadelab.gl.rawgl import gl_functions
 
     names = ("Python + GL calls + binning", "rasterise (flush + finish)", "resolve + readback copy")
     ms = {k: [] for k in names}

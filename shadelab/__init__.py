@@ -7,10 +7,8 @@ pyrr, linear colour, top-left readback) are written once in
 
 from __future__ import annotations
 
-from .batch import render_many
 from .camera import Camera, look_at, orthographic, perspective
 from .color import Color
-from .context import Context, ContextInfo, create_context
 from .effects import MAX_LIGHTS_PER_TYPE, BasicEffect, Effect
 from .errors import (
     ContextUnavailable,
@@ -21,14 +19,16 @@ from .errors import (
     ShaderCompileError,
 )
 from .frame import Frame, to_pil, to_uint8
+from .gl.context import Context, ContextInfo, create_context
+from .gl.renderer import Renderer
+from .gl.target import RenderTarget
 from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
 from .lights import DirectionalLight, HemisphereLight, Material, PointLight, SpotLight
 from .mesh import Mesh
 from .montage import montage
 from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
-from .renderer import Renderer
 from .scene import Scene
-from .target import RenderTarget
+from .scene.batch import render_many
 from .texture import Texture
 from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 

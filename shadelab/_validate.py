@@ -193,12 +193,18 @@ def bytes_to_unit(name: str, value: object) -> np.ndarray:
     return a.astype(np.float64) / 255.0
 
 
+def _in_package(filename: str, here: str) -> bool:
+    """Whether ``filename`` is a module of shadelab (its subpackages too; the installed demos are user code)."""
+    d = os.path.dirname(filename)
+    return d == here or (d.startswith(here + os.sep) and not d.startswith(os.path.join(here, "_demos")))
+
+
 def _user_stacklevel() -> int:
     """The stacklevel of the first frame outside shadelab (so a warning points at the user's line)."""
-    here = os.path.dirname(os.path.abspath(__file__))
+    here = os.path.dirname(os.path.abspath(__file__))  # the package folder, subpackages included
     f: FrameType | None = sys._getframe(1)
     level = 1
-    while f is not None and os.path.dirname(os.path.abspath(f.f_code.co_filename)) == here:
+    while f is not None and _in_package(os.path.abspath(f.f_code.co_filename), here):
         f, level = f.f_back, level + 1
     return level
 

@@ -14,15 +14,11 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, NoReturn, Sequence
+from typing import Any, Sequence
+
+from .cliparse import Parser as _Parser
 
 __all__ = ["main"]
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, exit 2
-        print(f"shadelab: error: {message}", file=sys.stderr)
-        raise SystemExit(2)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -150,11 +146,11 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["compare"]:
-        from .compare import main as compare_main
+        from .testing.compare import main as compare_main
 
         return compare_main(argv[1:])
     if argv[:1] == ["bench"]:
-        from .bench import main as bench_main
+        from .bench.run import main as bench_main
 
         return bench_main(argv[1:])
     args = _parser().parse_args(argv)
@@ -172,7 +168,7 @@ def _run(args: argparse.Namespace) -> int:
     import shadelab as sl
     from .demos import DEFAULT_SIZE, list_demos, render_demo
     from .frame import image_format, save_image
-    from .target import check_samples
+    from .gl.target import check_samples
 
     if args.command == "info":
         with sl.create_context(backend=args.backend) as ctx:
@@ -194,7 +190,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "turntable":
         return _turntable(args)
     if args.command == "verify":
-        return _verify(args)
+        from .testing.verify import verify_scene
+
+        return verify_scene(args.scene, size=args.size, backend=args.backend, threshold=args.threshold,
+                            out=args.out)
     if args.command == "render":
         if args.samples is None:
             args.samples = 0
@@ -224,7 +223,7 @@ def _run(args: argparse.Namespace) -> int:
 def _render_scene(args: argparse.Namespace) -> int:
     import shadelab as sl
     from .frame import image_format, save_image
-    from .target import check_samples
+    from .gl.target import check_samples
 
     scene = sl.Scene.load(args.demo)
     if args.size is not None:
@@ -380,8 +379,8 @@ def _render_many(args: argparse.Namespace) -> int:
     import time
 
     import shadelab as sl
-    from .batch import atomic_write
-    from .scene import _parse_path
+    from .scene.workers import atomic_write
+    from .scene.overrides import parse_path
 
     scenes = []
     for name in args.scenes:
@@ -389,7 +388,7 @@ def _render_many(args: argparse.Namespace) -> int:
             raise sl.InvalidArgumentError(f"SCENE: expected a .toml or .json file, got {name!r}")
         scenes.append((name, sl.Scene.load(name), _file_sha256(Path(name))))
     for param, _ in args.sweep:
-        _parse_path(param)
+        parse_path(param)
     if args.timeout is not None and args.scheduler is not None:
         raise sl.InvalidArgumentError("--timeout: only with local workers (a Dask job cannot be stopped)")
     _check_sweeps(scenes, args.sweep, args.size)
@@ -480,90 +479,6 @@ def _threshold(text: str) -> float:
     return t
 
 
-def _verify(args: argparse.Namespace) -> int:
-    """The scene on the GPU against shadelab.reference: exit 0 within ``--threshold``, 1 over it."""
-    import numpy as np
-
-    import shadelab as sl
-    from .compare import diff_image, neighborhood_compare
-    from .formats import pixel_format
-    from .reference import interior_mask, render_reference, texel_knife_edges, to_uint8
-
-    if not _is_scene_file(args.scene):
-        raise sl.InvalidArgumentError(f"scene: expected a .toml or .json file, got {args.scene!r}")
-    scene = sl.Scene.load(args.scene)
-    if args.size is not None:
-        scene.size = args.size
-    if scene.samples not in (0, 4):
-        raise sl.InvalidArgumentError(f"samples: the reference models 0 or 4 samples, the scene has {scene.samples}")
-    out = None if args.out is None else Path(args.out)
-    if out is not None:  # created as render-many and bench create theirs
-        if out.exists() and not out.is_dir():
-            raise sl.InvalidArgumentError(f"--out: expected a folder, got the file {args.out!r}")
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise sl.InvalidArgumentError(f"--out: cannot create the folder {args.out!r}: {_first_line(exc)}") from None
-    with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
-                     srgb=scene.srgb, reversed_z=scene.camera.reversed_z) as r:
-        gpu = scene.render(r).rgba
-        renderer = r.info.renderer
-    draws = scene.draws()
-    ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
-                           dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples,
-                           reversed_z=scene.camera.reversed_z, driver=renderer)
-    drv = ref.driver
-    assert drv is not None
-    # a driver the reference has not measured is held with its model's tolerance (docs/HARD_CASES.md)
-    threshold = args.threshold if drv.exact else max(args.threshold, drv.tolerance)
-    fmt = pixel_format(scene.dtype)
-    want = to_uint8(ref.rgba) if fmt.unorm8 else ref.rgba
-    if ref.layers is None:
-        # interior: the 3x3 neighbourhood is one draw (its shading is continuous across its
-        # triangles), or one triangle of a flat-shaded draw
-        flat = np.array([e.shading == "flat" for _, e in draws] + [False])
-        ids = np.where(flat[ref.draw_id], ref.triangle_id + 1, 0) * (len(draws) + 1) + ref.draw_id + 1
-    else:  # blended: pixels that saw the same sequence of triangles
-        ids = ref.fragment_ids()
-    inner = interior_mask(ids) & ref.coverage
-    if scene.samples:
-        inner &= ref.coverage_fraction == 1.0
-    # texel knife edges: float32 texcoords may pick the other texel there (or, under a threshold of
-    # 2/255, the other 8-bit bilinear weight: a one-code flip)
-    bilinear = threshold < 2 / 255 - 1e-12
-    knife = texel_knife_edges(ref, draws, bilinear)
-    opaque = [(m, e) for m, e in draws if e.blend == "opaque"]
-    if len(opaque) < len(draws):  # what blended draws cover: the opaque surface beneath is sampled too
-        under = render_reference(opaque, size=scene.size, camera=scene.camera, dtype=scene.dtype,
-                                 hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z, driver=drv)
-        knife |= texel_knife_edges(under, opaque, bilinear)
-    inner &= ~knife
-    scale = 255.0 if fmt.unorm8 else 1.0
-    d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
-    inner_bad = inner & (d > threshold + 1e-12)
-    nb = neighborhood_compare(gpu, want, threshold=threshold, mask=~inner & ~knife)
-    w, h = scene.size
-    print(f"renderer:  {renderer}")
-    print(f"reference: shadelab.reference (float64), {w}x{h}, dtype {scene.dtype}, samples {scene.samples}, "
-          f"driver model {drv.name}" + ("" if drv.exact else f" (not measured: threshold {threshold:.6g})"))
-    print(f"interior:  {int(inner.sum())} pixels, largest difference {d[inner].max(initial=0.0) * scale:.6g}"
-          f"{'/255' if scale == 255.0 else ''}, {int(inner_bad.sum())} over {threshold:.6g}")
-    print(f"edges:     {int((~inner & ~knife).sum())} pixels, {nb.n_failed} fail the 3x3 neighbourhood compare")
-    if knife.any():
-        print(f"left out:  {int(knife.sum())} texel knife-edge pixels (either texel or weight is right)")
-    if out is not None:
-        sl.to_pil(gpu).save(out / "gpu.png")
-        sl.to_pil(want).save(out / "reference.png")
-        sl.to_pil(diff_image(gpu, want)).save(out / "diff.png")
-        if fmt.is_float:
-            np.save(out / "gpu.npy", gpu)
-            np.save(out / "reference.npy", ref.rgba)
-        print(f"images:    {out}/gpu.png, reference.png, diff.png")
-    ok = not inner_bad.any() and nb.passed
-    print("PASS" if ok else "FAIL")
-    return 0 if ok else 1
-
-
 def _check_ffmpeg() -> None:
     """Refuse an .mp4 before any frame is rendered when imageio cannot find ffmpeg to write it."""
     import shadelab as sl
@@ -581,7 +496,7 @@ def _turntable(args: argparse.Namespace) -> int:
     import numpy as np
 
     import shadelab as sl
-    from .batch import turntable_jobs
+    from .scene.batch import turntable_jobs
 
     try:
         import imageio.v3 as iio

@@ -18,7 +18,7 @@ from ._validate import F32_MAX, as_f4
 from .camera import as_matrix
 from .errors import InvalidArgumentError
 from .formats import U1, PixelFormat, pixel_format
-from .glsl import ProgramKey
+from .gl.glsl import ProgramKey
 
 __all__ = ["EffectDirtyFlags", "TargetFormat", "PreparedDraw", "Effect", "frame_matrix", "derive_matrices"]
 
@@ -260,3 +260,7 @@ def _check_f32(a: Any, message: str) -> None:
     m = float(abs(a).max())
     if not m <= F32_MAX:
         raise InvalidArgumentError(f"{message} (|v| up to {m:.4g} > {F32_MAX:.4g})")
+
+
+#: The per-variant static part of a prepared draw, by its public name (effects.py builds it).
+StaticDraw = _StaticDraw

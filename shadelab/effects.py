@@ -31,7 +31,8 @@ import numpy as np
 
 from ._validate import StrictAttributes, as_f4
 from .camera import as_matrix
-from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, _StaticDraw, derive_matrices, frame_matrix  # noqa: F401
+from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, derive_matrices, frame_matrix  # noqa: F401
+from .draw import StaticDraw as _StaticDraw
 from .effect_properties import (  # noqa: F401
     BLEND_MODES,
     CULL_MODES,
@@ -43,7 +44,7 @@ from .effect_properties import (  # noqa: F401
 )
 from .errors import InvalidArgumentError, LimitExceededError
 from .formats import pixel_format
-from .glsl import ProgramKey
+from .gl.glsl import ProgramKey
 from .lights import (
     LIGHT_TYPES,
     MAX_LIGHTS_PER_TYPE,
@@ -55,15 +56,15 @@ from .lights import (
     SpotLight,
 )
 from .texture import Texture
+from .variants import ALWAYS_DEFINED as _ALWAYS_DEFINED
+from .variants import EXTRA_SWITCHES as _EXTRA_SWITCHES  # noqa: F401
 from .variants import (  # noqa: F401
-    _EXTRA_SWITCHES,
     TERM_SWITCHES,
     all_variant_defines,
     light_colour_uniforms,
     material_uniforms,
     term_defines,
 )
-from .variants import ALWAYS_DEFINED as _ALWAYS_DEFINED
 
 __all__ = [
     "Effect",

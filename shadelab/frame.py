@@ -218,3 +218,20 @@ class Frame:
         """Where the frame came from: renderer, backend, size, dtype, samples, Mesa's version (JSON-able)."""
         return {"renderer": self.renderer, "backend": self.backend, "size": list(self.size),
                 "dtype": self.dtype, "samples": self.samples, "mesa_version": self.mesa_version}
+
+
+def linear_depth(depth: np.ndarray, projection: Any, reversed_z: bool = False) -> np.ndarray:
+    """View-space distance from window depth, using the (first) draw's projection."""
+    out = np.full(depth.shape, np.inf, dtype=np.float32)
+    if projection is None:
+        return out
+    P = np.asarray(projection, dtype=np.float64)
+    hit = depth > 0.0 if reversed_z else depth < 1.0
+    z_ndc = depth.astype(np.float64) if reversed_z else depth.astype(np.float64) * 2.0 - 1.0
+    # Row-vector P: z_clip = z*P[2,2] + P[3,2], w_clip = z*P[2,3] + P[3,3]; solve z_ndc = z_clip / w_clip.
+    num = P[3, 2] - z_ndc * P[3, 3]
+    den = z_ndc * P[2, 3] - P[2, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = num / den
+    out[hit] = (-z[hit]).astype(np.float32)
+    return out

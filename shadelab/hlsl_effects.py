@@ -53,7 +53,7 @@ from .camera import as_matrix
 from .effects import Effect, PreparedDraw, TargetFormat, frame_matrix
 from .errors import InvalidArgumentError
 from .formats import pixel_format
-from .glsl import ProgramKey
+from .gl.glsl import ProgramKey
 
 __all__ = ["AmbientEffect", "DiffuseEffect", "SpecularEffect", "HlslDirtyFlags"]
 

@@ -342,3 +342,7 @@ class LightingState:
     def spot_lights(self) -> tuple:
         """The spot lights' records."""
         return tuple(r for r in self.lights if type(r) is ViewSpotLight)
+
+
+#: ``v`` as a float64 3-vector, by its public name (the light classes use it).
+a3 = _a3

@@ -12,19 +12,19 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._resources import register_generated_shader
 from ._validate import F32_MAX, as_f4, color3, finite_float, flag, unknown_attribute, vec3
 from .errors import InvalidArgumentError
+from .gl.resources import register_generated_shader
 from .light_views import (  # noqa: F401
     LightingState,
     ViewDirectionalLight,
     ViewHemisphereLight,
     ViewPointLight,
     ViewSpotLight,
-    _a3,
     view_direction,
     view_position,
 )
+from .light_views import a3 as _a3
 
 __all__ = ["DirectionalLight", "PointLight", "SpotLight", "HemisphereLight", "Material", "ViewDirectionalLight",
            "ViewPointLight", "ViewSpotLight", "ViewHemisphereLight", "LightingState", "view_direction",

@@ -127,7 +127,8 @@ def pair_draws(mesh: Any, effect: Any, executor: Executor = GL) -> list[tuple[An
     return draw_pairs(mesh, effect, single=executor.single, effect_hint=executor.effect_hint)
 
 
-def _check_pairs(pairs: Sequence[tuple[Any, Any]], executor: Executor) -> None:
+def check_pairs(pairs: Sequence[tuple[Any, Any]], executor: Executor) -> None:
+    """Check every (mesh, effect) pair of ``pairs`` for ``executor``; the first bad one raises, naming it."""
     for i, (m, e) in enumerate(pairs):
         if not isinstance(m, Mesh):
             raise InvalidArgumentError(f"draws[{i}] mesh: expected a shadelab.Mesh, got {type(m).__name__}")
@@ -320,7 +321,7 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
     LimitExceededError
         More lights than the uniform limits allow.
     """
-    _check_pairs(draws, executor)
+    check_pairs(draws, executor)
     view, projection, rz = camera_matrices(camera, size, reversed_z, executor)
     clear = encode_clear(clear_color, bool(getattr(target_format, "srgb", False)))
     given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits)

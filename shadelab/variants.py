@@ -249,3 +249,7 @@ def all_variant_defines() -> list[dict[str, int]]:
                                     **_term_pattern(len(out) % 13, lit, spec, nd, np_, ns),
                                 })
     return out
+
+
+#: The switches besides the light terms that a variant key spells out, by their public name.
+EXTRA_SWITCHES = _EXTRA_SWITCHES

@@ -32,6 +32,7 @@ uniform Material material;           // the unlit colour, constant over the draw
 #endif
 #include "chunks/fog.glsl"
 #include "chunks/srgb.glsl"
+#include "chunks/half_float.glsl"
 
 #if FLAT_SHADING
 #define SHADE_IN flat in
@@ -110,9 +111,7 @@ void main() {
 #if FOG_MODE > 0
     c.rgb = mix(fog_color, c.rgb, fog_visibility(v_depth));
 #endif
-#if HALF_FLOAT_OUTPUT
-    c = clamp(c, -65504.0, 65504.0);   // a float16 target saturates instead of overflowing to inf
-#endif
+    c = saturate_half(c);   // HALF_FLOAT_OUTPUT: a float16 target saturates instead of overflowing to inf
 #if SRGB_OUTPUT
     c.rgb = linear_to_srgb(c.rgb);
     c.a = clamp(c.a, 0.0, 1.0);

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import shadelab as sl
-from shadelab.glsl import ProgramKey
-from shadelab.renderer import ProgramCache
+from shadelab.gl.glsl import ProgramKey
+from shadelab.gl.renderer import ProgramCache
 
 TRI = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import shadelab as sl
-from shadelab.batch import lp_threads_for, turntable_jobs
 from shadelab.cli import main
+from shadelab.scene.batch import lp_threads_for, turntable_jobs
 
 ROOT = Path(__file__).resolve().parent.parent
 TORUS = ROOT / "examples" / "torus.toml"
@@ -240,7 +240,8 @@ def test_a_worker_uploads_a_scene_texture_once_across_its_jobs(gl_context):
     # what a process worker sees: each job pickled on its own; the texture must not be re-uploaded
     import pickle
 
-    import shadelab.batch as B
+    import shadelab.scene.batch as B
+    import shadelab.scene.workers as W
 
     sc = sl.Scene.load(Path(__file__).resolve().parent.parent / "examples" / "glass.toml")
     sc.size = (32, 24)
@@ -248,8 +249,8 @@ def test_a_worker_uploads_a_scene_texture_once_across_its_jobs(gl_context):
     for i, (scene, ov) in enumerate(turntable_jobs(sc, 4)):
         # with a sampler override too: the derived texture is one object per source and settings
         d, base = B._wire((scene, {**ov, "meshes[0].effect.texture.filter": "nearest"}))
-        r = B._run_job(i, pickle.loads(pickle.dumps(d)), base, None, None, "egl")
+        r = B.run_job(i, pickle.loads(pickle.dumps(d)), base, None, None, "egl")
         assert r.error is None, r.error
-        uploads = B._renderer(False, "egl")[0].texture_uploads
+        uploads = W._renderer(False, "egl")[0].texture_uploads
         before = uploads if before is None else before
         assert uploads == before, f"job {i} uploaded the texture again"

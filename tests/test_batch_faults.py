@@ -24,7 +24,7 @@ import pytest
 from PIL import Image
 
 import shadelab as sl
-import shadelab.batch as B
+import shadelab.scene.batch as B
 from shadelab.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,12 +65,12 @@ class Faults:
             real = sl.Frame.save
             sl.Frame.save = _enospc_save
             try:
-                return B._run_job(index, *args)
+                return B.run_job(index, *args)
             finally:
                 sl.Frame.save = real
         if self.full_disk_from is not None and index >= self.full_disk_from:
             sl.Frame.save = _enospc_save  # from now on, in this worker
-        return B._run_job(index, *args)
+        return B.run_job(index, *args)
 
 
 def _ran(log: Path) -> list[tuple[int, int]]:

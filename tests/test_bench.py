@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from shadelab import bench
+from shadelab.bench import report
+from shadelab.bench import run as bench
 
 
 def _rec(scene="sphere", shading="phong", tris=960, ms=1.0, rmse=0.001, size=(256, 256), samples=0, dtype="u1"):
@@ -27,15 +28,15 @@ def test_pareto_front_hand_made():
     pts = [(1.0, 0.5), (2.0, 0.1), (1.5, 0.6), (3.0, 0.1), (0.5, 0.9), (4.0, 0.01), (2.5, 0.2)]
     # sorted by time: 0.5/0.9 (front), 1.0/0.5 (front), 1.5/0.6 (dominated), 2.0/0.1 (front),
     # 2.5/0.2 (dominated), 3.0/0.1 (equal error, slower: dominated), 4.0/0.01 (front)
-    assert bench.pareto_front(pts) == [4, 0, 1, 5]
+    assert report.pareto_front(pts) == [4, 0, 1, 5]
 
 
 def test_pareto_front_edge_cases():
-    assert bench.pareto_front([]) == []
-    assert bench.pareto_front([(1.0, 1.0)]) == [0]
-    assert bench.pareto_front([(1.0, 1.0), (1.0, 1.0)]) == [0]          # duplicates: first kept
-    assert bench.pareto_front([(1.0, None), (2.0, 0.5), (float("nan"), 0.1)]) == [1]
-    assert bench.pareto_front([(1.0, 0.5), (1.0, 0.2)]) == [1]          # same time, better error wins
+    assert report.pareto_front([]) == []
+    assert report.pareto_front([(1.0, 1.0)]) == [0]
+    assert report.pareto_front([(1.0, 1.0), (1.0, 1.0)]) == [0]          # duplicates: first kept
+    assert report.pareto_front([(1.0, None), (2.0, 0.5), (float("nan"), 0.1)]) == [1]
+    assert report.pareto_front([(1.0, 0.5), (1.0, 0.2)]) == [1]          # same time, better error wins
 
 
 # -- advisor --------------------------------------------------------------------------
@@ -204,9 +205,9 @@ def test_flip_error_interior_only():
     u8 = (ref * 255).round().astype(np.uint8)
     assert bench.flip_error(u8, ref) == pytest.approx(0.0, abs=1e-3)
     edge = u8.copy()
-    edge[~bench._interior(inside)] = 255                   # only pixels outside the eroded disc change
+    edge[~report._interior(inside)] = 255                   # only pixels outside the eroded disc change
     far = u8.copy()
-    far[bench._interior(inside)] = 255                      # every interior pixel changes
+    far[report._interior(inside)] = 255                      # every interior pixel changes
     assert bench.flip_error(edge, ref) < bench.flip_error(far, ref)
     assert bench.flip_error(far, ref) > 0.1
     assert bench.flip_error(u8, np.zeros_like(ref)) is None  # nothing covered

@@ -138,7 +138,7 @@ def test_turntable_closes_its_batch_when_a_frame_fails(tmp_path, capsys, monkeyp
 
 def test_a_failed_frame_whose_error_has_no_message_still_exits_1(tmp_path, capsys, monkeypatch):
     import shadelab as sl
-    from shadelab.batch import Result
+    from shadelab.scene.batch import Result
 
     class Fake:
         def __iter__(self):

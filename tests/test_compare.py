@@ -1,4 +1,4 @@
-"""Tests for :mod:`shadelab.compare` (no GL needed).
+"""Tests for :mod:`shadelab.testing.compare` (no GL needed).
 
 Expected values are worked out by hand in the comments next to them, never
 computed with the code under test.
@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from shadelab import compare as cmp
 from shadelab.color import Color
 from shadelab.errors import InvalidArgumentError
 from shadelab.frame import Frame
+from shadelab.testing import compare as cmp
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -544,17 +544,17 @@ def test_cli_subprocess(pngs, tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     out = tmp_path / "d.png"
     proc = subprocess.run(
-        [sys.executable, "-m", "shadelab.compare", pngs["a"], pngs["b"], "--out", str(out),
+        [sys.executable, "-m", "shadelab.testing.compare", pngs["a"], pngs["b"], "--out", str(out),
          "--metric", "max_abs", "--metric", "mean_abs"],
         capture_output=True, text=True, env=env, timeout=120,
     )
     assert proc.returncode == 1, proc.stderr
     assert proc.stdout.splitlines()[0] == f"max_abs {3 / 255:.10g}"
     assert out.is_file()
-    ok = subprocess.run([sys.executable, "-m", "shadelab.compare", pngs["a"], pngs["a2"]],
+    ok = subprocess.run([sys.executable, "-m", "shadelab.testing.compare", pngs["a"], pngs["a2"]],
                         capture_output=True, text=True, env=env, timeout=120)
     assert ok.returncode == 0 and ok.stdout.splitlines() == ["max_abs 0", "rmse 0", "psnr inf"]
-    bad = subprocess.run([sys.executable, "-m", "shadelab.compare", pngs["a"], str(tmp_path / "x.png")],
+    bad = subprocess.run([sys.executable, "-m", "shadelab.testing.compare", pngs["a"], str(tmp_path / "x.png")],
                          capture_output=True, text=True, env=env, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
 

@@ -1,4 +1,4 @@
-"""Tests for :mod:`shadelab.context` (EGL and OSMesa contexts).
+"""Tests for :mod:`shadelab.gl.context` (EGL and OSMesa contexts).
 
 Both backends must work where these run (CI installs libegl1, libgl1-mesa-dri
 and libosmesa6), so nothing here is skipped in CI; elsewhere the tests marked
@@ -17,8 +17,8 @@ import moderngl
 import numpy as np
 import pytest
 
-from shadelab.context import Context, ContextInfo, create_context
 from shadelab.errors import ContextUnavailable, InvalidArgumentError, ShadelabError
+from shadelab.gl.context import Context, ContextInfo, create_context
 
 pytestmark = pytest.mark.gl
 

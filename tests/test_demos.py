@@ -50,8 +50,8 @@ def test_every_frame_of_every_demo_matches_the_float64_reference(name, demo_rend
     # renders, re-rendered by shadelab.reference from the same draws, camera and clear colour
     import numpy as np
 
-    from shadelab.compare import neighborhood_compare
     from shadelab.reference import interior_mask, render_reference, to_uint8
+    from shadelab.testing.compare import neighborhood_compare
 
     rec = _Recorder(demo_renderer)
     render_demo(name, rec)

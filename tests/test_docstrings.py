@@ -3,7 +3,7 @@ naming each exception the function raises itself.
 
 Checked with numpydoc's own validator (``numpydoc.validate``, from the ``test`` extra: without it this test
 fails, it does not skip) on everything in ``shadelab.__all__``, the public APIs of ``shadelab.reference`` and
-``shadelab.compare``, and the pytest plugin's names and fixtures; for a class, also each public method and
+``shadelab.testing.compare``, and the pytest plugin's names and fixtures; for a class, also each public method and
 property it defines. The codes held (numpydoc's ``ERROR_MSGS``): GL06/GL07 (unknown or misplaced section), GL08
 (no docstring), SS01 (no summary), PR01/PR02 (a parameter undocumented or unknown), RT01 (no Returns section),
 YD01 (no Yields section). Style-only codes (See Also, Examples, summary wording) are left to review.
@@ -24,11 +24,14 @@ except ImportError as exc:  # the failure says what to do instead of a bare Modu
     nv = None
     _MISSING = f"numpydoc is not installed ({exc}); pip install -e '.[test]'"
 
-MODULES = ("shadelab", "shadelab.reference", "shadelab.compare", "shadelab.pytest_plugin")
+MODULES = ("shadelab", "shadelab.reference", "shadelab.testing.compare", "shadelab.testing.pytest_plugin")
 HELD = {"GL06", "GL07", "GL08", "SS01", "PR01", "PR02", "RT01", "YD01"}
 # TEMPORARY (issue 11 item 7): modules other engineers are changing tonight; their docstrings are
 # completed, and this set emptied, once that work has landed.
-PENDING = {"reference", "batch", "cli", "scene", "mesh"}
+PENDING = {"cli", "mesh",
+           "reference/pipeline", "reference/lighting", "reference/textures", "reference/raster", "reference/shading",
+           "reference/output", "reference/analytic",
+           "scene/model", "scene/codec", "scene/overrides", "scene/batch", "scene/workers"}
 
 
 def _pending(obj: object) -> bool:
@@ -147,8 +150,9 @@ def test_public_api_is_found():
         pytest.fail(_MISSING)
     names = {name for name, _ in public_api()}
     for want in ("shadelab.Texture", "shadelab.Texture.with_sampler", "shadelab.Texture.width", "shadelab.uv_sphere",
-                 "shadelab.reference.to_half", "shadelab.compare.compare_images",
-                 "shadelab.pytest_plugin.image_regression", "shadelab.pytest_plugin.assert_image_matches"):
+                 "shadelab.reference.to_half", "shadelab.testing.compare.compare_images",
+                 "shadelab.testing.pytest_plugin.image_regression",
+                 "shadelab.testing.pytest_plugin.assert_image_matches"):
         assert want in names, want
     assert len(names) > 60
 

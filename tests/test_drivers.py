@@ -1,4 +1,4 @@
-"""Driver models (shadelab/drivers.py): llvmpipe's specifics are one DriverModel instance that
+"""Driver models (shadelab/reference/drivers.py): llvmpipe's specifics are one DriverModel instance that
 render_reference takes as ``driver=``; a custom instance reaches every site it describes."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import shadelab as sl
-import shadelab.reference as R
-from shadelab.drivers import GENERIC, LLVMPIPE, DriverModel, as_driver, detect_driver
+import shadelab.reference.raster as RP  # the module whose triangle set-up calls _clip_planes
 from shadelab.reference import render_reference
+from shadelab.reference.drivers import GENERIC, LLVMPIPE, DriverModel, as_driver, detect_driver
 
 SIZE = (48, 40)
 CAM = sl.Camera(eye=(0.5, -1.7, 2.1), target=(0.0, 0.1, 0.0))
@@ -45,7 +45,7 @@ def test_an_unknown_renderer_gets_the_generic_model_with_a_tolerance():
     assert not GENERIC.exact and GENERIC.tolerance > 0 and LLVMPIPE.exact
     ref = render_reference(sl.plane(), sl.BasicEffect(), size=(4, 4), driver="AMD Radeon RX 7900")
     assert ref.driver is GENERIC
-    with pytest.raises(sl.InvalidArgumentError, match=r"^driver: expected a shadelab.drivers.DriverModel"):
+    with pytest.raises(sl.InvalidArgumentError, match=r"^driver: expected a shadelab.reference.drivers.DriverModel"):
         render_reference(sl.plane(), sl.BasicEffect(), size=(4, 4), driver=3.5)
     with pytest.raises(sl.InvalidArgumentError, match=r"^subpixel_bits: expected an integer in 0..16 or None"):
         DriverModel("x", subpixel_bits=40)
@@ -107,13 +107,13 @@ def test_msaa_positions_of_a_custom_driver_reach_the_resolve():
 
 def test_clipping_without_guard_band_is_the_drivers_choice(monkeypatch):
     seen = []
-    real = R._clip_planes
+    real = RP._clip_planes
 
     def spy(reversed_z=False, clip_xy=True):
         seen.append(clip_xy)
         return real(reversed_z, clip_xy)
 
-    monkeypatch.setattr(R, "_clip_planes", spy)
+    monkeypatch.setattr(RP, "_clip_planes", spy)
     m, e = sl.uv_sphere(8, 16), sl.BasicEffect()
     render_reference(m, e, SIZE, camera=CAM)
     assert seen and all(seen)

@@ -2,9 +2,9 @@
 
 import pytest
 
-from shadelab._resources import read_shader_file, shader_exists
 from shadelab.errors import ShaderCompileError
-from shadelab.glsl import ProgramKey, assemble, define_header, format_compile_error
+from shadelab.gl.glsl import ProgramKey, assemble, define_header, format_compile_error
+from shadelab.gl.resources import read_shader_file, shader_exists
 
 
 def _loader(files):

@@ -503,7 +503,7 @@ def test_reversed_z_float_depth_removes_z_fighting(make_renderer, gl_context, ra
     r = make_renderer((64, 64), dtype="f4", reversed_z=True)
     assert r.target.depth_dtype == "f4"
     assert _two_surfaces(r, ratio, True) == 0
-    from shadelab._gl import GL_LOWER_LEFT, GL_NEGATIVE_ONE_TO_ONE, gl_functions
+    from shadelab.gl.rawgl import GL_LOWER_LEFT, GL_NEGATIVE_ONE_TO_ONE, gl_functions
 
     assert gl_functions(gl_context.ctx).clip_control() == (GL_LOWER_LEFT, GL_NEGATIVE_ONE_TO_ONE)
     assert gl_functions(gl_context.ctx).get_int(0x0B74) == 0x0201  # GL_DEPTH_FUNC == GL_LESS

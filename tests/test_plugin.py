@@ -1,4 +1,4 @@
-"""Tests for :mod:`shadelab.pytest_plugin`, run through pytest's ``pytester``.
+"""Tests for :mod:`shadelab.testing.pytest_plugin`, run through pytest's ``pytester``.
 
 Each test writes a small test module (and usually a baseline) into a fresh
 folder, runs pytest on it in-process, and checks the outcome and the files
@@ -17,7 +17,7 @@ from PIL import Image
 
 from shadelab.errors import InvalidArgumentError
 from shadelab.frame import Frame
-from shadelab.pytest_plugin import (
+from shadelab.testing.pytest_plugin import (
     DEFAULT_CROSS_RENDERER_THRESHOLD,
     ImageComparisonFailure,
     assert_image_matches,
@@ -39,7 +39,7 @@ def _no_plugin_autoload(monkeypatch):
 
 
 def _plugin_args() -> list[str]:
-    return ["-p", "shadelab.pytest_plugin"]
+    return ["-p", "shadelab.testing.pytest_plugin"]
 
 
 def scene(shift: int = 0, change: bool = False, size: int = 16) -> np.ndarray:

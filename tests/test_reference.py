@@ -1,4 +1,4 @@
-"""The float64 reference (shadelab/reference.py): against closed forms, against the GPU, and
+"""The float64 reference (shadelab/reference/): against closed forms, against the GPU, and
 as the exact surface that tessellation and shading modes converge to.
 
 Three kinds of test (docs/LIGHTING.md section 4):

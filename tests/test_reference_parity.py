@@ -212,8 +212,8 @@ SRGB_MIP_ATOL = 0.011   # one sRGB code at full scale (the levels are re-encoded
 @pytest.mark.parametrize("kind", ["u1", "f4", "srgb"])
 @pytest.mark.parametrize("size", [(16, 8), (13, 7), (37, 20)])
 def test_mip_chain_is_what_glGenerateMipmap_builds(gl_context, size, kind):
+    from shadelab.gl.renderer import _upload_texture
     from shadelab.reference import mip_chain
-    from shadelab.renderer import _upload_texture
 
     tex = random_texture(size[1], size[0], kind=kind, seed=21, mipmaps=True)
     gpu = _upload_texture(gl_context.ctx, tex)
@@ -560,7 +560,7 @@ def test_depth_sort_triangles_blends_a_self_overlapping_mesh_far_to_near(make_re
     np.testing.assert_allclose(r.render(panes, e, camera=back, clear_color=(0, 0, 0, 0)).rgba[16, 16],
                                [0.25, 0.0, 0.5, 0.75], atol=1e-6)
     # the same view again: the order held is reused, not sorted and uploaded again
-    import shadelab.renderer as R
+    import shadelab.gl.renderer as R
 
     calls = []
     real = R._triangle_order

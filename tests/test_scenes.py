@@ -116,7 +116,7 @@ def test_toml_is_written_by_tomli_w_and_read_by_tomllib_or_tomli_on_310():
     assert any(d.replace(" ", "").startswith("tomli-w") for d in deps), deps
     assert any(d.replace(" ", "").startswith("tomli>") and "python_version<'3.11'" in d.replace(" ", "")
                for d in deps), deps                      # requires-python >= 3.10 has no tomllib there
-    import shadelab.scene as S
+    import shadelab.scene.codec as S  # the module that writes TOML
     assert not hasattr(S, "_toml_value")                 # no hand-written writer left
 
 
@@ -440,8 +440,8 @@ def test_render_many_renders_a_textured_scene_file_in_its_workers(tmp_path, gl_c
 
 def test_the_glass_example_matches_the_reference(gl_context):
     # mipmapped texture, two-sided lighting, a depth-sorted blended sphere: the float64 reference
-    from shadelab.compare import neighborhood_compare
     from shadelab.reference import interior_mask, render_reference, to_uint8
+    from shadelab.testing.compare import neighborhood_compare
 
     scene = sl.Scene.load(EXAMPLES / "glass.toml")
     with sl.Renderer(scene.size, context=gl_context) as r:

@@ -20,7 +20,7 @@ import pytest
 
 import shadelab as sl
 from shadelab.effects import TargetFormat
-from shadelab.glsl import assemble
+from shadelab.gl.glsl import assemble
 
 pytestmark = pytest.mark.gl
 

@@ -25,9 +25,9 @@ import pytest
 import shadelab as s
 from shadelab.effects import MAX_LIGHTS_PER_TYPE, TargetFormat, all_variant_defines
 from shadelab.errors import ShaderCompileError
-from shadelab.glsl import ProgramKey, assemble
+from shadelab.gl.glsl import ProgramKey, assemble
+from shadelab.gl.renderer import ProgramCache
 from shadelab.hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
-from shadelab.renderer import ProgramCache
 
 pytestmark = pytest.mark.gl
 

@@ -1,14 +1,14 @@
 """pytest plugin: compare rendered images with baseline PNGs.
 
 Registered as the ``pytest11`` entry point ``shadelab``; before that (or
-where plugin autoloading is off) load it with ``-p shadelab.pytest_plugin``
-or ``pytest_plugins = ["shadelab.pytest_plugin"]`` in a conftest.
+where plugin autoloading is off) load it with ``-p shadelab.testing.pytest_plugin``
+or ``pytest_plugins = ["shadelab.testing.pytest_plugin"]`` in a conftest.
 
 Works with any renderer: a NumPy array, a Pillow image or a shadelab
 :class:`~shadelab.Frame` goes in, ``<test dir>/baseline_images/<module>/<name>.png``
 (plus a ``<name>.json`` sidecar naming the renderer that made it) is what it is
 compared with.  On the renderer that made the baseline the compare is exact;
-on another one it is :func:`shadelab.compare.neighborhood_compare` at
+on another one it is :func:`shadelab.testing.compare.neighborhood_compare` at
 :data:`DEFAULT_CROSS_RENDERER_THRESHOLD`.  Full user documentation:
 ``docs/TESTING_IMAGES.md``.
 
@@ -20,10 +20,8 @@ hands over (``renderer=``, ``actual.renderer``, or the
 from __future__ import annotations
 
 import inspect
-import json
 import math
 import re
-import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,8 +31,19 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from ..errors import InvalidArgumentError
 from . import compare as _cmp
-from .errors import InvalidArgumentError
+from . import images as _images
+from .baselines import (
+    clear_results,
+    images_equal,
+    load_baseline,
+    read_sidecar,
+    write_baseline,
+    write_image,
+    write_results,
+    write_sidecar,
+)
 
 __all__ = [
     "DEFAULT_CROSS_RENDERER_THRESHOLD",
@@ -327,7 +336,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     if fmt not in FORMATS:
         raise InvalidArgumentError(f"fmt: expected one of {FORMATS}; got {fmt!r}")
     if threshold is not None:
-        threshold = _cmp._check_threshold(threshold)
+        threshold = _cmp.check_threshold(threshold)
     config = request.config if request is not None else None
 
     if baseline_dir is None:
@@ -362,28 +371,28 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     session_written = config.stash.get(_session_written_key, set()) if config is not None else set()
     key = str(baseline.resolve())
 
-    _clear_results(result_dir, name)
+    clear_results(result_dir, name)
 
     if regen and key not in session_written:
         session_written.add(key)
         existed = baseline.is_file()
-        old = _load_baseline(baseline, fmt) if existed else None
-        if old is not None and old.dtype == image.dtype and _equal(old, image) \
-                and _read_sidecar(sidecar) == meta:
+        old = load_baseline(baseline, fmt) if existed else None
+        if old is not None and old.dtype == image.dtype and images_equal(old, image) \
+                and read_sidecar(sidecar) == meta:
             return ImageCheck("unchanged", baseline)
-        _write_baseline(baseline, sidecar, image, meta, fmt)
+        write_baseline(baseline, sidecar, image, meta, fmt)
         status = "regenerated" if existed else "added"
         _note_written(config, status, baseline)
         return ImageCheck(status, baseline)
 
     if not baseline.is_file():
         if add_missing:
-            _write_baseline(baseline, sidecar, image, meta, fmt)
+            write_baseline(baseline, sidecar, image, meta, fmt)
             session_written.add(key)
             _note_written(config, "added", baseline)
             return ImageCheck("added", baseline)
-        written = _write_image(result_dir / f"{name}{suffix}", image, fmt)
-        _write_json(result_dir / f"{name}.json", meta)
+        written = write_image(result_dir / f"{name}{suffix}", image, fmt)
+        write_sidecar(result_dir / f"{name}.json", meta)
         extra = [_display(p, here) for p in written]
         _fail(
             f"image {name!r} has no baseline {_display(baseline, here)}\n"
@@ -391,38 +400,38 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
             f"  look at it, then copy it (and the .json) there, or rerun with --shadelab-add-missing"
         )
 
-    expected = _load_baseline(baseline, fmt)
+    expected = load_baseline(baseline, fmt)
     if expected is None:
         _fail(f"image {name!r}: cannot read baseline {_display(baseline, here)}")
-    base_meta = _read_sidecar(sidecar)
+    base_meta = read_sidecar(sidecar)
     same = _same_renderer(info, base_meta)
 
     lines: list[str] = []
     if expected.shape != image.shape:
-        results = _write_results(result_dir, name, image, baseline, fmt, diff=None)
+        results = write_results(result_dir, name, image, baseline, fmt, diff=None)
         lines.append(f"  shape: actual {tuple(image.shape)}, baseline {tuple(expected.shape)}")
         _fail(_failure_message(name, baseline, here, info, base_meta, same, None, lines, results))
 
-    m = None if mask is None else _cmp._check_mask(mask, image.shape[:2])
-    ra, rb = _cmp._as_raw(image, "actual"), _cmp._as_raw(expected, "baseline")
+    m = None if mask is None else _cmp.check_mask(mask, image.shape[:2])
+    ra, rb = _cmp.as_raw(image, "actual"), _cmp.as_raw(expected, "baseline")
     if same and threshold is None:
         method, t = "exact", 0.0
-        ok = _equal(image, expected) if m is None else _equal(image[m], expected[m])
+        ok = images_equal(image, expected) if m is None else images_equal(image[m], expected[m])
     elif same:
         method, t = "threshold", cast(float, threshold)  # not None: the branch above took that
-        ok = _cmp._compare(ra, rb, ("fraction",), t, m)["fraction"] == 0.0
+        ok = _cmp.metric_values(ra, rb, ("fraction",), t, m)["fraction"] == 0.0
     else:
         method = "neighborhood"
         t = DEFAULT_CROSS_RENDERER_THRESHOLD if threshold is None else threshold
-        nb = _cmp._neighborhood(ra, rb, t, m)
+        nb = _cmp.neighborhood_result(ra, rb, t, m)
         ok = nb.passed
-    metrics = _cmp._compare(ra, rb, _REPORT_METRICS, t, m)
+    metrics = _cmp.metric_values(ra, rb, _REPORT_METRICS, t, m)
     if ok:
         return ImageCheck("matched", baseline, method, metrics)
 
-    d = _cmp._absdiff(ra, rb).max(axis=2)
+    d = _cmp.absdiff(ra, rb).max(axis=2)
     n_px = d.size if m is None else int(m.sum())
-    differing = _cmp._over(d, t) if method != "exact" else d > 0
+    differing = _cmp.over_threshold(d, t) if method != "exact" else d > 0
     if method == "neighborhood":
         differing = nb.failed_mask
     if m is not None:
@@ -430,7 +439,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     lines.append(f"  compare: {method}" + ("" if method == "exact" else f", threshold {_lsb(t)}"))
     lines.append("  " + "  ".join(f"{k} {_metric_str(k, v)}" for k, v in metrics.items()))
     lines.append(f"  failing pixels: {int(differing.sum())} of {n_px}{_bbox(differing)}")
-    results = _write_results(result_dir, name, image, baseline, fmt, diff=_cmp.diff_image(ra, rb))
+    results = write_results(result_dir, name, image, baseline, fmt, diff=_cmp.diff_image(ra, rb))
     _fail(_failure_message(name, baseline, here, info, base_meta, same, method, lines, results))
     raise AssertionError("unreachable")  # pragma: no cover
 
@@ -499,7 +508,7 @@ def _renderer_info(x: Any) -> tuple[str | None, str | None]:
         if isinstance(r, str):
             mv = getattr(x, "mesa_version", None)
             return r, (str(mv) if mv is not None else None)
-        if isinstance(x, np.ndarray) or _cmp._is_pil(x):
+        if isinstance(x, np.ndarray) or _images.is_pil(x):
             return None, None
         x = getattr(x, "info", None) or getattr(x, "context", None)
     return None, None
@@ -519,16 +528,16 @@ def _source_dtype(actual: Any) -> str:
         return str(np.asarray(actual.rgba).dtype)
     if isinstance(actual, np.ndarray):
         return str(actual.dtype)
-    if _cmp._is_pil(actual):
+    if _images.is_pil(actual):
         return f"PIL:{actual.mode}"
     return type(actual).__name__
 
 
 def _normalise(actual: Any, fmt: str) -> NDArray:
     """PNG: uint8 RGBA (H, W, 4).  npy: the array as given, (H, W, C)."""
-    from .frame import to_uint8
+    from ..frame import to_uint8
 
-    raw, scale = _cmp._as_raw(actual, "actual")
+    raw, scale = _cmp.as_raw(actual, "actual")
     if fmt == "npy":
         return raw.astype(np.float32) if scale == 1.0 else np.array(raw, copy=True)
     if scale is None:
@@ -552,102 +561,6 @@ def _normalise(actual: Any, fmt: str) -> NDArray:
     elif c == 3:
         u8 = np.concatenate([u8, opaque], axis=2)
     return np.ascontiguousarray(u8)
-
-
-def _equal(a: NDArray, b: NDArray) -> bool:
-    if a.shape != b.shape:
-        return False
-    if a.dtype.kind == "f" or b.dtype.kind == "f":
-        return bool(np.array_equal(a, b, equal_nan=True))
-    return bool(np.array_equal(a, b))
-
-
-def _load_baseline(path: Path, fmt: str) -> NDArray | None:
-    try:
-        if fmt == "npy":
-            arr = np.load(path, allow_pickle=False)
-            return arr[:, :, None] if arr.ndim == 2 else arr
-        from PIL import Image
-
-        with Image.open(path) as im:
-            return np.asarray(im.convert("RGBA"))
-    except Exception:  # noqa: BLE001 - reported as an unreadable baseline
-        return None
-
-
-def _read_sidecar(path: Path) -> dict | None:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
-
-
-def _write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-
-
-def _preview(image: NDArray) -> NDArray:
-    """uint8 picture of an image for PNG output."""
-    from .frame import to_uint8
-
-    raw, scale = _cmp._as_raw(image, "image")
-    u8 = to_uint8(raw) if scale is None else to_uint8(raw.astype(np.float64) / scale)
-    return u8[:, :, 0] if u8.shape[2] == 1 else (u8 if u8.shape[2] in (3, 4) else u8[:, :, 0])
-
-
-def _write_image(path: Path, image: NDArray, fmt: str) -> list[Path]:
-    """Write `image` at `path` (.png or .npy); for .npy also a .png preview."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if fmt == "npy":
-        np.save(path, image)
-        png = path.with_suffix(".png")
-        _cmp.save_png(_preview(image), png)
-        return [path, png]
-    _cmp.save_png(image, path)
-    return [path]
-
-
-def _write_baseline(baseline: Path, sidecar: Path, image: NDArray, meta: dict, fmt: str) -> None:
-    baseline.parent.mkdir(parents=True, exist_ok=True)
-    if fmt == "npy":
-        np.save(baseline, image)
-    else:
-        _cmp.save_png(image, baseline)
-    _write_json(sidecar, meta)
-
-
-def _result_paths(result_dir: Path, name: str) -> list[Path]:
-    stems = (name, f"{name}-expected")
-    return ([result_dir / f"{s}{ext}" for s in stems for ext in (".png", ".npy")]
-            + [result_dir / f"{name}-failed-diff.png", result_dir / f"{name}.json"])
-
-
-def _clear_results(result_dir: Path, name: str) -> None:
-    """Remove what an earlier failing run of this check left behind."""
-    for p in _result_paths(result_dir, name):
-        try:
-            p.unlink()
-        except FileNotFoundError:
-            pass
-
-
-def _write_results(result_dir: Path, name: str, image: NDArray, baseline: Path, fmt: str,
-                   diff: NDArray | None) -> list[Path]:
-    out = _write_image(result_dir / f"{name}.{fmt}", image, fmt)
-    expected = result_dir / f"{name}-expected.{fmt}"
-    shutil.copyfile(baseline, expected)
-    out.append(expected)
-    if fmt == "npy":
-        exp = _load_baseline(baseline, fmt)
-        if exp is not None:
-            png = expected.with_suffix(".png")
-            _cmp.save_png(_preview(exp), png)
-            out.append(png)
-    if diff is not None:
-        out.append(_cmp.save_png(diff, result_dir / f"{name}-failed-diff.png"))
-    return out
 
 
 def _note_written(config: pytest.Config | None, why: str, path: Path) -> None:

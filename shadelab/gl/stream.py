@@ -52,11 +52,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .camera import Camera
+from ..camera import Camera
+from ..errors import InvalidArgumentError, ShadelabError
+from ..frame import Frame
+from ..plan import GL, check_pairs, encode_clear, pair_draws
 from .context import keeps_foreign_context
-from .errors import InvalidArgumentError, ShadelabError
-from .frame import Frame
-from .plan import GL, _check_pairs, encode_clear, pair_draws
 from .target import RenderTarget
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -161,7 +161,7 @@ class _Jobs:
             raise InvalidArgumentError(f"{where} camera: expected a shadelab.Camera, got {type(cam).__name__}")
         try:
             kw["with_depth"] = _check_flag("with_depth", kw["with_depth"])
-            _check_pairs(pair_draws(kw["mesh"], kw["effect"], GL), GL)   # the rest: plan_frame, when drawn
+            check_pairs(pair_draws(kw["mesh"], kw["effect"], GL), GL)   # the rest: plan_frame, when drawn
         except ShadelabError as exc:
             raise _job_error(index, exc) from None
         return kw
@@ -203,7 +203,7 @@ def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, e
 
 
 def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int, mode: str) -> Iterator[Frame]:
-    from ._gl import gl_functions
+    from .rawgl import gl_functions
 
     context = renderer.context
     ctx = renderer.ctx
@@ -269,7 +269,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
 
     @keeps_foreign_context
     def collect(p: _Pending) -> Frame:
-        from .renderer import _linear_depth
+        from ..frame import linear_depth
 
         renderer._alive()
         context.ensure_current()
@@ -287,7 +287,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
             if depth is not None:
                 read_pixels(slot.target, depth, True)
         if depth is not None:
-            lin = _linear_depth(depth, p.projection, renderer.reversed_z)
+            lin = linear_depth(depth, p.projection, renderer.reversed_z)
         return replace(p.frame, rgba=rgba, _depth=depth, _linear_depth=lin)
 
     try:

@@ -49,7 +49,7 @@ GL_UNSIGNED_BYTE = 0x1401
 DEFAULT_SONAME = "libOSMesa.so.8"
 
 # ``OSMesaGetCurrentContext`` of every libOSMesa a loader has opened in this
-# process (library path -> function), for shadelab.context to see which
+# process (library path -> function), for shadelab.gl.context to see which
 # OSMesa context is actually current.
 GET_CURRENT: dict[str, Any] = {}
 

@@ -18,7 +18,7 @@ __all__ = ["read_shader_file", "shader_exists", "register_generated_shader"]
 #: Shader files made in Python (name -> a function returning the text), read like shipped ones.
 _GENERATED: dict[str, Callable[[], str]] = {}
 
-_SOURCE_TREE_SHADERS = Path(__file__).resolve().parent.parent / "shaders"
+_SOURCE_TREE_SHADERS = Path(__file__).resolve().parents[2] / "shaders"
 
 
 def _root():

@@ -18,98 +18,32 @@ from __future__ import annotations
 import threading
 import weakref
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Generic, Sequence, TypeVar, cast
 
 import moderngl
 import numpy as np
 
-from .camera import Camera
-from ._gl import gl_functions
+from ..camera import Camera
+from .rawgl import gl_functions
 from .context import Context, create_context, keeps_foreign_context
-from .effects import Effect, PreparedDraw, TargetFormat
-from ._validate import StrictAttributes, flag
-from .errors import InvalidArgumentError, ShaderCompileError, ShadelabError
-from .formats import pixel_format
-from .frame import Frame
-from .glsl import AssembledSource, ProgramKey, assemble, format_compile_error
-from .mesh import Mesh
-from .plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
-from .plan import triangle_order as _triangle_order
+from ..effects import Effect, PreparedDraw, TargetFormat
+from .._validate import StrictAttributes, flag
+from ..errors import InvalidArgumentError, ShadelabError
+from ..formats import pixel_format
+from ..frame import Frame, linear_depth
+from ..mesh import Mesh
+from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
+from ..plan import triangle_order as _triangle_order
 from .target import RenderTarget, check_size
-from .texture import Texture
+from ..texture import Texture
+
+from .programs import Program, ProgramCache
 
 __all__ = ["Renderer", "ProgramCache"]
 
 _ATTR = {"position": ("in_position", "3f"), "normal": ("in_normal", "3f"),
          "color": ("in_color", "4f"), "texcoord": ("in_texcoord", "2f")}
-
-
-@dataclass
-class _Program:
-    program: moderngl.Program
-    key: ProgramKey
-    last: dict[str, bytes] = field(default_factory=dict)   # uniform bytes last uploaded
-    last_state: tuple | None = None                         # effect state last applied
-    uploads: int = 0                                        # uniform writes (for tests/bench)
-    members: dict | None = None                             # name -> program member, looked up once
-
-
-class ProgramCache:
-    """Compiled programs of one context, keyed by :class:`ProgramKey`."""
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        self._ctx = ctx
-        self._programs: dict[ProgramKey, _Program] = {}
-        self.compiles = 0
-
-    def __len__(self) -> int:
-        return len(self._programs)
-
-    def __contains__(self, key: ProgramKey) -> bool:
-        return key in self._programs
-
-    def keys(self) -> list[ProgramKey]:
-        """The keys of the programs compiled so far."""
-        return list(self._programs)
-
-    def get(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> _Program:
-        """The program for ``key``, compiled from ``<effect>.vert/.frag`` on first use."""
-        entry = self._programs.get(key)
-        if entry is None:
-            entry = _Program(self.compile(key, vertex, fragment), key)
-            self._programs[key] = entry
-        return entry
-
-    def compile(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> moderngl.Program:
-        """Compile and link one program; :class:`ShaderCompileError` names the stage, key and line."""
-        header = key.defines
-        vs = assemble(f"{key.effect}.vert", header, source=vertex)
-        fs = assemble(f"{key.effect}.frag", header, source=fragment)
-        ctx = self._ctx
-        try:
-            prog = ctx.program(vertex_shader=vs.text, fragment_shader=fs.text)
-        except moderngl.Error as exc:
-            raise _compile_error(str(exc), key, vs, fs) from None
-        self.compiles += 1
-        return prog
-
-    def release(self) -> None:
-        """Release every compiled program."""
-        for entry in self._programs.values():
-            entry.program.release()
-        self._programs.clear()
-
-
-def _compile_error(log: str, key: ProgramKey, vs: AssembledSource, fs: AssembledSource) -> ShaderCompileError:
-    low = log.lower()
-    if "fragment_shader" in low or "fragment shader" in low:
-        stage, src = "fragment", fs
-    elif "vertex_shader" in low or "vertex shader" in low:
-        stage, src = "vertex", vs
-    else:
-        return ShaderCompileError(f"program {key} failed to link:\n{log.strip()}")
-    return ShaderCompileError(format_compile_error(stage, key, log, src))
 
 
 class _GpuMesh:
@@ -171,7 +105,7 @@ class _GpuMesh:
         self.sorted_ibo.write(np.ascontiguousarray(mesh.indices[order]).tobytes())
         self._sorted_for = key
 
-    def vao(self, entry: _Program, attrs: tuple[str, ...], sorted_: bool = False) -> moderngl.VertexArray:
+    def vao(self, entry: Program, attrs: tuple[str, ...], sorted_: bool = False) -> moderngl.VertexArray:
         k = (id(entry), attrs, sorted_)
         vao = self.vaos.get(k)
         if vao is None:
@@ -583,7 +517,7 @@ class Renderer(StrictAttributes):
         ctx.enable_only(moderngl.DEPTH_TEST)
         tgt.clear(clear_color, depth=0.0 if self.reversed_z else 1.0)
 
-    def _draw(self, tgt: RenderTarget, d: PlannedDraw, entry: _Program, raster: tuple | None) -> tuple | None:
+    def _draw(self, tgt: RenderTarget, d: PlannedDraw, entry: Program, raster: tuple | None) -> tuple | None:
         """One planned draw: its uniforms, raster state, textures and buffers; returns the raster state set."""
         p, m = d.prepared, d.mesh
         self._upload(entry, p)
@@ -615,7 +549,7 @@ class Renderer(StrictAttributes):
         depth = lin = None
         if with_depth:
             depth = tgt.read_depth()
-            lin = _linear_depth(depth, plan.given[0].projection if plan.given else None, self.reversed_z)
+            lin = linear_depth(depth, plan.given[0].projection if plan.given else None, self.reversed_z)
         info = self.context.info
         return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
                      tuple(d.prepared.key for d in plan.draws), info.mesa_version, depth, lin)
@@ -626,7 +560,7 @@ class Renderer(StrictAttributes):
                       readback: str = "auto") -> Iterator[Frame]:
         """Frames for many jobs, in order, each equal to what :meth:`render` gives for it.
 
-        The readback of one frame is overlapped with the drawing of the next ones (:mod:`shadelab.stream`).
+        The readback of one frame is overlapped with the drawing of the next ones (:mod:`shadelab.gl.stream`).
 
         A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``,
         ``camera``, ``clear_color``, ``with_depth``); ``mesh``, ``effect``, ``camera``, ``clear_color``
@@ -682,7 +616,7 @@ class Renderer(StrictAttributes):
         last = self.__dict__.get("_last_clear")
         if last is not None and type(clear_color) is tuple and last[0] == clear_color:
             return last[1]
-        from .color import Color
+        from ..color import Color
 
         try:
             cc = tuple(Color.from_any(clear_color, argname="clear_color"))
@@ -715,7 +649,7 @@ class Renderer(StrictAttributes):
             ctx.blend_func = _BLEND_FUNCS[blend]  # type: ignore[assignment]
             tgt.fbo.depth_mask = False
 
-    def _upload(self, entry: _Program, p: PreparedDraw) -> None:
+    def _upload(self, entry: Program, p: PreparedDraw) -> None:
         if entry.last_state == p.state:
             return
         members = entry.members
@@ -782,20 +716,3 @@ class Renderer(StrictAttributes):
 
 
 _IDENTITY4 = np.eye(4)
-
-
-def _linear_depth(depth: np.ndarray, projection: Any, reversed_z: bool = False) -> np.ndarray:
-    """View-space distance from window depth, using the (first) draw's projection."""
-    out = np.full(depth.shape, np.inf, dtype=np.float32)
-    if projection is None:
-        return out
-    P = np.asarray(projection, dtype=np.float64)
-    hit = depth > 0.0 if reversed_z else depth < 1.0
-    z_ndc = depth.astype(np.float64) if reversed_z else depth.astype(np.float64) * 2.0 - 1.0
-    # Row-vector P: z_clip = z*P[2,2] + P[3,2], w_clip = z*P[2,3] + P[3,3]; solve z_ndc = z_clip / w_clip.
-    num = P[3, 2] - z_ndc * P[3, 3]
-    den = z_ndc * P[2, 3] - P[2, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = num / den
-    out[hit] = (-z[hit]).astype(np.float32)
-    return out

@@ -16,9 +16,9 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import show
-from .errors import InvalidArgumentError, LimitExceededError, ShadelabError
-from .formats import DTYPES, pixel_format
+from .._validate import show
+from ..errors import InvalidArgumentError, LimitExceededError, ShadelabError
+from ..formats import DTYPES, pixel_format
 
 __all__ = ["RenderTarget", "DTYPES", "DEPTH_DTYPES", "check_size", "check_samples", "supported_samples"]
 
@@ -114,7 +114,7 @@ class RenderTarget:
         Attach a depth buffer.
     depth_dtype : {"u3", "f4"}
         ``"u3"``: 24-bit fixed point (moderngl's default); ``"f4"``:
-        GL_DEPTH_COMPONENT32F, created through raw GL (``shadelab._gl``), for
+        GL_DEPTH_COMPONENT32F, created through raw GL (``shadelab.gl.rawgl``), for
         reversed-Z (``Renderer(reversed_z=True)``).
     srgb : bool
         An sRGB output target: effects that draw into it encode their final
@@ -153,7 +153,7 @@ class RenderTarget:
         self._objects: list[Any] = []
         gl = None
         if depth and depth_dtype == "f4":
-            from ._gl import gl_functions
+            from .rawgl import gl_functions
 
             gl = gl_functions(ctx)
 
@@ -337,7 +337,7 @@ class RenderTarget:
         PIL.Image.Image
             The image.
         """
-        from .frame import to_pil
+        from ..frame import to_pil
 
         return to_pil(self.read_rgba())
 
@@ -354,7 +354,7 @@ class RenderTarget:
         InvalidArgumentError
             When the extension names no format Pillow writes.
         """
-        from .frame import save_image
+        from ..frame import save_image
 
         save_image(self.read_rgba(), path)
 

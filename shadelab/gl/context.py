@@ -8,7 +8,7 @@ one of two backends and wraps it in a :class:`Context`:
     (``libEGL.so.1``, Mesa or a vendor driver such as NVIDIA's).
 ``"osmesa"``
     Mesa's off-screen renderer (``libOSMesa.so.8``) through shadelab's own
-    ctypes loader, :mod:`shadelab._osmesa`.  Always software.
+    ctypes loader, :mod:`shadelab.gl.osmesa`.  Always software.
 ``"auto"``
     EGL, then OSMesa when EGL fails.  OSMesa is not tried when a
     ``device_index`` or ``require_gpu=True`` was asked for: it has no devices
@@ -61,9 +61,9 @@ from typing import Any
 
 import moderngl
 
-from shadelab import _osmesa
-from shadelab.drivers import note_renderer
-from shadelab.errors import ContextUnavailable, InvalidArgumentError, ShadelabError
+from ..errors import ContextUnavailable, InvalidArgumentError, ShadelabError
+from ..reference.drivers import note_renderer
+from . import osmesa as _osmesa
 
 __all__ = ["create_context", "Context", "ContextInfo"]
 
@@ -173,7 +173,7 @@ class ContextInfo:
         """
         info = ctx.info
         renderer = str(info["GL_RENDERER"])
-        note_renderer(renderer)   # the reference's default driver model (shadelab.drivers)
+        note_renderer(renderer)   # the reference's default driver model (shadelab.reference.drivers)
         version = str(info["GL_VERSION"])
         return cls(
             backend=backend,

@@ -19,7 +19,7 @@ from __future__ import annotations
 import ctypes
 from typing import Any
 
-from .errors import ShadelabError
+from ..errors import ShadelabError
 
 __all__ = ["GLFunctions", "gl_functions", "GL_DEPTH_COMPONENT32F"]
 
@@ -48,7 +48,7 @@ _SIGS: dict[str, tuple[Any, tuple[Any, ...]]] = {  # name -> (restype, argtypes)
     "glRenderbufferStorageMultisample": (None, (_u, _i, _u, _i, _i)),
     "glGetError": (_u, ()),
     "glTexParameteri": (None, (_u, _u, _i)),
-    # render_stream (shadelab/stream.py): a flush and a read that binds only the READ framebuffer
+    # render_stream (shadelab/gl/stream.py): a flush and a read that binds only the READ framebuffer
     "glFlush": (None, ()),
     "glBindFramebuffer": (None, (_u, _u)),
     "glReadBuffer": (None, (_u,)),
@@ -104,14 +104,17 @@ class GLFunctions:
         self._fn("glBindTexture")(GL_TEXTURE_2D, prev)
 
     def get_int(self, pname: int) -> int:
+        """The integer GL state ``pname`` (glGetIntegerv)."""
         v = _i(0)
         self._fn("glGetIntegerv")(pname, ctypes.byref(v))
         return v.value
 
     def clip_control(self) -> tuple[int, int]:
+        """The current (GL_CLIP_ORIGIN, GL_CLIP_DEPTH_MODE)."""
         return self.get_int(GL_CLIP_ORIGIN), self.get_int(GL_CLIP_DEPTH_MODE)
 
     def set_clip_control(self, origin: int, depth_mode: int) -> None:
+        """Set glClipControl(origin, depth_mode)."""
         self._fn("glClipControl")(origin, depth_mode)
 
     def make_depth32f_texture(self, glo: int, size: tuple[int, int]) -> None:
@@ -124,6 +127,7 @@ class GLFunctions:
         self._check("glTexImage2D(GL_DEPTH_COMPONENT32F)")
 
     def make_depth32f_renderbuffer(self, glo: int, size: tuple[int, int], samples: int) -> None:
+        """Re-specify the renderbuffer ``glo`` as GL_DEPTH_COMPONENT32F with ``samples`` samples."""
         prev = self.get_int(GL_RENDERBUFFER_BINDING)
         self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, glo)
         self._fn("glRenderbufferStorageMultisample")(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT32F, size[0], size[1])

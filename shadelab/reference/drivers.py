@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import InvalidArgumentError
+from ..errors import InvalidArgumentError
 
 __all__ = ["DriverModel", "LLVMPIPE", "GENERIC", "DRIVERS", "detect_driver", "as_driver", "MSAA4_STANDARD"]
 
@@ -96,6 +96,16 @@ def detect_driver(renderer: str | None) -> DriverModel:
     """The model for a ``GL_RENDERER`` string.
 
     The first of :data:`DRIVERS` whose ``renderer_match`` occurs in it, else :data:`GENERIC` (also for None).
+
+    Parameters
+    ----------
+    renderer : str or None
+        A ``GL_RENDERER`` string (case does not matter).
+
+    Returns
+    -------
+    DriverModel
+        The matching model, or :data:`GENERIC`.
     """
     low = (renderer or "").lower()
     for d in DRIVERS:
@@ -108,7 +118,7 @@ _last_renderer: str | None = None
 
 
 def note_renderer(renderer: str) -> None:
-    """Called by :mod:`shadelab.context` for every context created: the default of :func:`as_driver`."""
+    """Called by :mod:`shadelab.gl.context` for every context created: the default of :func:`as_driver`."""
     global _last_renderer
     _last_renderer = str(renderer)
 
@@ -120,6 +130,24 @@ def as_driver(driver: Any = None, name: str = "driver") -> DriverModel:
     :class:`~shadelab.ContextInfo`, a :class:`~shadelab.Frame`), through :func:`detect_driver`;
     None: the renderer of the last GL context shadelab created in this process, or
     :data:`LLVMPIPE` when none was (the reference is measured against it).
+
+    Parameters
+    ----------
+    driver : DriverModel, str, object or None
+        What to model: a model, a ``GL_RENDERER`` string, an object with ``.renderer`` or
+        ``.info.renderer``, or None.
+    name : str
+        The argument's name in the error message.
+
+    Returns
+    -------
+    DriverModel
+        The model.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If ``driver`` is none of those.
     """
     if isinstance(driver, DriverModel):
         return driver
@@ -134,5 +162,5 @@ def as_driver(driver: Any = None, name: str = "driver") -> DriverModel:
     if isinstance(r, str):
         return detect_driver(r)
     raise InvalidArgumentError(
-        f"{name}: expected a shadelab.drivers.DriverModel, a GL_RENDERER string or an object with "
+        f"{name}: expected a shadelab.reference.drivers.DriverModel, a GL_RENDERER string or an object with "
         f".renderer, got {type(driver).__name__}")

@@ -21,8 +21,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
-from ._resources import read_shader_file
-from .errors import ShaderCompileError
+from ..errors import ShaderCompileError
+from .resources import read_shader_file
 
 __all__ = [
     "ProgramKey",

@@ -1,0 +1,269 @@
+"""The float64 lighting twins: one function per GLSL function of ``shaders/chunks/*.glsl``, same names
+and guards, and the effect state in view space (materials, lighting state).
+
+The one-to-one table of GLSL functions and these is in ``docs/LIGHTING.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, TypeAlias
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..effects import BasicEffect, TargetFormat
+from ..lights import LightingState, ViewSpotLight
+
+
+__all__ = ["ATTENUATION_MIN_DENOM", "safe_normalize", "guarded_pow", "lambert", "specular_term", "attenuation_factor", "smoothstep", "spot_factor", "add_light", "light_vector", "view_vector", "shade", "shade_parts", "material_with_color", "fog_visibility", "apply_fog", "ShadeMaterial", "lighting_state", "effect_material"]
+
+_F: TypeAlias = NDArray[np.float64]
+
+
+#: Same constant as ``ATTENUATION_MIN_DENOM`` in ``shaders/chunks/lighting.glsl``.
+ATTENUATION_MIN_DENOM = 1e-6
+
+def _dot(a: _F, b: _F) -> _F:
+    """Row-wise dot product over the last axis, keeping it (..., 1)."""
+    return np.sum(a * b, axis=-1, keepdims=True)
+
+
+# =============================================================================
+# The lighting equation: one function per GLSL function, same names and guards.
+# All take arrays of points: vectors (..., 3), scalars (..., 1) or broadcastable.
+# =============================================================================
+
+def safe_normalize(v: ArrayLike) -> _F:
+    """``safe_normalize`` of lighting.glsl: v / |v|, robust to 1e-20 and 1e20, 0 for a zero vector.
+
+    Divides by the largest component first (so |v|^2 neither under- nor
+    overflows) and returns 0 -- not NaN -- where that component is 0, NaN or
+    infinite.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    m = np.max(np.abs(v), axis=-1, keepdims=True)
+    bad = ~(m > 0.0) | np.isinf(m)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = v / np.where(bad, 1.0, m)
+        out = u / np.sqrt(_dot(u, u))
+    return np.where(bad, 0.0, out)
+
+
+def guarded_pow(x: ArrayLike, p: ArrayLike) -> _F:
+    """``guarded_pow``: max(x, 0)^p with p = 0 giving 1 (OpenGL's limit; pow(0, 0) is undefined in GLSL)."""
+    x = np.asarray(x, dtype=np.float64)
+    p = np.asarray(p, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r = np.power(np.maximum(x, 0.0), p)
+    return np.where(p == 0.0, 1.0, r)
+
+
+def lambert(N: _F, L: _F) -> _F:
+    """``lambert``: max(N.L, 0)."""
+    return np.maximum(_dot(N, L), 0.0)
+
+
+def specular_term(N: _F, L: _F, V: _F, p: ArrayLike, blinn: bool = True) -> _F:
+    """``specular_term``: s(p) on the lit side only ([N.L > 0]), else 0.
+
+    Blinn (SPECULAR_BLINN): H = (L + V) / |L + V|, s = max(N.H, 0)^p; a zero
+    half vector (L = -V) gives 0.  Phong: R = reflect(-L, N) = 2 (N.L) N - L,
+    s = max(R.V, 0)^p.  p = 0 gives 1 (guarded_pow).
+    """
+    nl = _dot(N, L)
+    lit = nl > 0.0
+    if blinn:
+        h = L + V
+        hh = _dot(h, h)
+        ok = hh > 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hn = h / np.sqrt(np.where(ok, hh, 1.0))
+        s = np.where(ok, guarded_pow(_dot(N, hn), p), 0.0)
+    else:
+        I = -L
+        R = I - 2.0 * _dot(N, I) * N  # GLSL reflect(I, N) = I - 2 dot(N, I) N
+        s = guarded_pow(_dot(R, V), p)
+    return np.where(lit, s, 0.0)
+
+
+def attenuation_factor(k: ArrayLike, d: ArrayLike) -> _F:
+    """``attenuation_factor``: 1 / max(k0 + k1 d + k2 d^2, ATTENUATION_MIN_DENOM)."""
+    k = np.asarray(k, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    return 1.0 / np.maximum(k[0] + k[1] * d + k[2] * d * d, ATTENUATION_MIN_DENOM)
+
+
+def smoothstep(e0: float, e1: float, x: ArrayLike) -> _F:
+    """GLSL ``smoothstep``: t = clamp((x - e0) / (e1 - e0), 0, 1), t^2 (3 - 2 t)."""
+    x = np.asarray(x, dtype=np.float64)
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def spot_factor(s: "ViewSpotLight", L: _F) -> _F:
+    """``spot_factor``: OpenGL's spot cone with an optional smooth inner cone.
+
+    1 for cutoff 180 (cos_cutoff <= -1); 0 outside the cone (c = -L.axis <
+    cos_cutoff); inside max(c, 0)^exponent, times smoothstep(cos_cutoff,
+    cos_inner, c) when an inner cone is set (cos_inner > cos_cutoff).
+    """
+    shape = L.shape[:-1] + (1,)
+    if s.cos_cutoff <= -1.0:
+        return np.ones(shape)
+    c = _dot(-L, s.direction)
+    f = guarded_pow(c, s.exponent)
+    if s.cos_inner > s.cos_cutoff:
+        f = f * smoothstep(s.cos_cutoff, s.cos_inner, c)
+    return np.where(c < s.cos_cutoff, 0.0, f)
+
+
+def add_light(acc: _F, scale: _F, N: _F, L: _F, V: _F, la: _F, ld: _F, ls: _F,
+              m: "ShadeMaterial", specular_enabled: bool, blinn: bool) -> _F:
+    """``add_light``: acc + scale (L_a M_a + lambert L_d M_d [+ s(p) L_s M_s]); returns the new acc."""
+    c = np.asarray(la) * m.ambient + lambert(N, L) * np.asarray(ld) * m.diffuse
+    if specular_enabled:
+        c = c + specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular
+    return acc + scale * c
+
+
+def light_vector(light_pos: ArrayLike, P: _F, N: _F) -> tuple[_F, _F]:
+    """``light_vector``: (L, d) towards a positional light; a light on the surface (d = 0) gives L = N."""
+    toL = np.asarray(light_pos, dtype=np.float64) - P
+    d = np.sqrt(_dot(toL, toL))
+    L = safe_normalize(toL)
+    return np.where(_dot(L, L) > 0.0, L, N), d
+
+
+def view_vector(P: _F, N: _F, local_viewer: bool = True) -> _F:
+    """``view_vector``: towards the eye (LOCAL_VIEWER; N when P is the eye) or +Z (infinite viewer)."""
+    if local_viewer:
+        V = safe_normalize(-P)
+        return np.where(_dot(V, V) > 0.0, V, N)
+    return np.broadcast_to(np.array([0.0, 0.0, 1.0]), np.shape(P)).copy()
+
+
+def shade(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState") -> _F:
+    """``shade``: the full equation at view-space points P (n, 3) with unit (or zero) normals N.
+
+    colour = M_e + A (x) M_a + sum_i att_i spot_i (L_a,i M_a + max(N.L_i, 0) L_d,i M_d
+                                                   + [N.L_i > 0] s_i(p) L_s,i M_s)
+             + sum_h mix(G_h, S_h, 0.5 + 0.5 N.up_h) (x) M_a     (hemisphere lights)
+    """
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
+    acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
+    V = view_vector(P, N, state.local_viewer)
+    spec, blinn = state.specular_enabled, state.specular_blinn
+    for rec in state.lights:   # each light type's term (its view record's add_to: shadelab/lights.py)
+        acc, _ = rec.add_to(acc, None, P, N, V, m, spec, blinn)
+    return acc
+
+
+def shade_parts(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState") -> tuple[_F, _F]:
+    """``shade`` under SEPARATE_SPECULAR (TEXTURE_ENABLED with specular): (primary, specular).
+
+    primary = M_e + A (x) M_a + sum_i att_i spot_i (L_a,i M_a + max(N.L_i, 0) L_d,i M_d)
+    specular = sum_i att_i spot_i [N.L_i > 0] s_i(p) L_s,i M_s   (``shade_specular`` in lighting.glsl)
+
+    The texel multiplies the primary colour only; the specular is added after it.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
+    acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
+    spec = np.zeros_like(P)
+    V = view_vector(P, N, state.local_viewer)
+    for rec in state.lights:
+        acc, spec = rec.add_to(acc, spec, P, N, V, m, state.specular_enabled, state.specular_blinn)
+    return acc, spec
+
+
+def material_with_color(m: "ShadeMaterial", vc: ArrayLike | None, mode: int) -> "ShadeMaterial":
+    """``material_with_color`` of structures.glsl for VERTEX_COLOR_ENABLED = ``mode``.
+
+    mode 0: the material as is.  mode >= 1: diffuse *= vc.rgb, alpha *= vc.a;
+    mode 1 also sets ambient := diffuse (the material has no ambient colour of
+    its own, BasicEffect's folding), mode 2 keeps the material's ambient.
+    """
+    if not mode or vc is None:
+        return m
+    vc = np.asarray(vc, dtype=np.float64)
+    diffuse = m.diffuse * vc[..., :3]
+    alpha = m.alpha * vc[..., 3:4]
+    ambient = diffuse if mode == 1 else m.ambient
+    return ShadeMaterial(m.emissive, ambient, diffuse, m.specular, m.specular_power, alpha)
+
+
+def fog_visibility(z: ArrayLike, mode: int, start: float, end: float, density: float) -> _F:
+    """``fog_visibility`` of fog.glsl: f in [0, 1] at view depth z = -P.z (mode 1 linear, 2 exp, 3 exp2)."""
+    z = np.asarray(z, dtype=np.float64)
+    if mode == 1:
+        if end == start:
+            return np.where(z < start, 1.0, 0.0)
+        return np.clip((end - z) / (end - start), 0.0, 1.0)
+    if mode == 2:
+        with np.errstate(over="ignore"):
+            return np.clip(np.exp(-density * z), 0.0, 1.0)
+    if mode == 3:
+        t = density * z
+        return np.clip(np.exp(-t * t), 0.0, 1.0)
+    return np.ones_like(z)
+
+
+def apply_fog(rgb: _F, z: _F, mode: int, color: ArrayLike, start: float, end: float, density: float) -> _F:
+    """``mix(fog_color, rgb, f)`` = fog_color (1 - f) + rgb f (the fragment stage, FOG_MODE > 0)."""
+    if not mode:
+        return rgb
+    f = fog_visibility(z, mode, start, end, density)
+    return np.asarray(color, dtype=np.float64) * (1.0 - f) + rgb * f
+
+
+# =============================================================================
+# Effect state in view space (what effects.py uploads, kept in float64)
+# =============================================================================
+
+@dataclass(frozen=True)
+class ShadeMaterial:
+    """The GLSL ``Material`` struct; fields broadcast against the points ((n, 3) / (n, 1) or constants)."""
+
+    emissive: Any
+    ambient: Any
+    diffuse: Any
+    specular: Any
+    specular_power: Any
+    alpha: Any
+
+
+def _a3(v: Any) -> _F:
+    return np.asarray(v, dtype=np.float64).reshape(3)
+
+
+#: ``v`` as a float64 3-vector (the shading and analytic passes use it too).
+a3 = _a3
+
+
+def lighting_state(effect: BasicEffect, target: TargetFormat = TargetFormat()) -> LightingState:
+    """The view-space lights and specular switches of ``effect`` with its own ``view`` (float64, as
+    effects.py uploads them: :meth:`BasicEffect.view_lighting`).
+
+    Directions: ``normalize(d @ view[:3, :3])``; positions: ``[p, 1] @ view``.
+    The switches come from :meth:`BasicEffect.defines` (SPECULAR_ENABLED,
+    SPECULAR_BLINN, LOCAL_VIEWER), so specular that cannot show is skipped
+    exactly as the GPU variant skips it.
+    """
+    return effect.view_lighting(target)
+
+
+def effect_material(effect: BasicEffect, back: bool = False) -> ShadeMaterial:
+    """The ``material`` uniform of a lit variant: M_a is the effective ambient (M_d when unset).
+
+    ``back=True``: the ``back_material`` uniform of a two-sided variant (the
+    effect's ``back_material``, or the front material when that is None).
+    """
+    m = effect.material
+    if back and effect.back_material is not None:
+        m = effect.back_material
+    return ShadeMaterial(_a3(m.emissive_color), _a3(m.effective_ambient), _a3(m.diffuse_color),
+                         _a3(m.specular_color), float(m.specular_power), float(m.alpha))
+
+
