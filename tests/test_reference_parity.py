@@ -560,7 +560,7 @@ def test_depth_sort_triangles_blends_a_self_overlapping_mesh_far_to_near(make_re
     np.testing.assert_allclose(r.render(panes, e, camera=back, clear_color=(0, 0, 0, 0)).rgba[16, 16],
                                [0.25, 0.0, 0.5, 0.75], atol=1e-6)
     # the same view again: the order held is reused, not sorted and uploaded again
-    import shadelab.gl.renderer as R
+    import shadelab.gl.uploads as R  # the GPU mesh sorts its triangles there
 
     calls = []
     real = R._triangle_order
