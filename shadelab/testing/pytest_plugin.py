@@ -20,7 +20,6 @@ hands over (``renderer=``, ``actual.renderer``, or the
 from __future__ import annotations
 
 import inspect
-import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -44,6 +43,7 @@ from .baselines import (
     write_results,
     write_sidecar,
 )
+from .failures import bbox, display_path, failure_message, lsb, metric_str
 
 __all__ = [
     "DEFAULT_CROSS_RENDERER_THRESHOLD",
@@ -122,7 +122,7 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pyte
         return
     terminalreporter.section("shadelab baselines written")
     for why, path in written:
-        terminalreporter.write_line(f"{why}: {_display(path, config.invocation_params.dir)}")
+        terminalreporter.write_line(f"{why}: {display_path(path, config.invocation_params.dir)}")
 
 
 # --------------------------------------------------------------------------- #
@@ -338,20 +338,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     if threshold is not None:
         threshold = _cmp.check_threshold(threshold)
     config = request.config if request is not None else None
-
-    if baseline_dir is None:
-        test_file = Path(str(request.path)) if request is not None else _caller_file()
-        baseline_dir = _default_baseline_dir(test_file)
-    baseline_dir = Path(baseline_dir)
-    module = baseline_dir.name
-    if result_dir is None:
-        if config is not None:
-            opt = config.getoption("shadelab_result_dir")
-            root = (config.invocation_params.dir / opt) if opt else (config.rootpath / RESULT_DIRNAME)
-        else:
-            root = Path.cwd() / RESULT_DIRNAME
-        result_dir = root / module
-    result_dir = Path(result_dir)
+    baseline_dir, result_dir = _folders(request, baseline_dir, result_dir)
     if regen is None:
         regen = bool(config.getoption("shadelab_regen")) if config is not None else False
     if add_missing is None:
@@ -393,16 +380,43 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
             return ImageCheck("added", baseline)
         written = write_image(result_dir / f"{name}{suffix}", image, fmt)
         write_sidecar(result_dir / f"{name}.json", meta)
-        extra = [_display(p, here) for p in written]
+        extra = [display_path(p, here) for p in written]
         _fail(
-            f"image {name!r} has no baseline {_display(baseline, here)}\n"
+            f"image {name!r} has no baseline {display_path(baseline, here)}\n"
             f"  actual written to: {', '.join(extra)} (with {name}.json)\n"
             f"  look at it, then copy it (and the .json) there, or rerun with --shadelab-add-missing"
         )
 
+    return _compare_with_baseline(image, name, baseline, sidecar, result_dir, fmt, info, threshold, mask, here)
+
+
+def _folders(request: pytest.FixtureRequest | None, baseline_dir: str | Path | None,
+             result_dir: str | Path | None) -> tuple[Path, Path]:
+    """The baseline and result folders of a check: as given, or the defaults of :func:`assert_image_matches`."""
+    config = request.config if request is not None else None
+    if baseline_dir is None:
+        test_file = Path(str(request.path)) if request is not None else _caller_file()
+        baseline_dir = _default_baseline_dir(test_file)
+    baseline_dir = Path(baseline_dir)
+    module = baseline_dir.name
+    if result_dir is None:
+        if config is not None:
+            opt = config.getoption("shadelab_result_dir")
+            root = (config.invocation_params.dir / opt) if opt else (config.rootpath / RESULT_DIRNAME)
+        else:
+            root = Path.cwd() / RESULT_DIRNAME
+        result_dir = root / module
+    return baseline_dir, Path(result_dir)
+
+
+def _compare_with_baseline(image: NDArray, name: str, baseline: Path, sidecar: Path, result_dir: Path, fmt: str,
+                           info: tuple[str | None, str | None], threshold: float | None, mask: Any,
+                           here: Path) -> ImageCheck:
+    """The comparison step of :func:`assert_image_matches`: exact, threshold or neighbourhood; a failure raises."""
+    __tracebackhide__ = True
     expected = load_baseline(baseline, fmt)
     if expected is None:
-        _fail(f"image {name!r}: cannot read baseline {_display(baseline, here)}")
+        _fail(f"image {name!r}: cannot read baseline {display_path(baseline, here)}")
     base_meta = read_sidecar(sidecar)
     same = _same_renderer(info, base_meta)
 
@@ -410,7 +424,7 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
     if expected.shape != image.shape:
         results = write_results(result_dir, name, image, baseline, fmt, diff=None)
         lines.append(f"  shape: actual {tuple(image.shape)}, baseline {tuple(expected.shape)}")
-        _fail(_failure_message(name, baseline, here, info, base_meta, same, None, lines, results))
+        _fail(failure_message(name, baseline, here, info, base_meta, same, None, lines, results))
 
     m = None if mask is None else _cmp.check_mask(mask, image.shape[:2])
     ra, rb = _cmp.as_raw(image, "actual"), _cmp.as_raw(expected, "baseline")
@@ -436,11 +450,11 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
         differing = nb.failed_mask
     if m is not None:
         differing = differing & m
-    lines.append(f"  compare: {method}" + ("" if method == "exact" else f", threshold {_lsb(t)}"))
-    lines.append("  " + "  ".join(f"{k} {_metric_str(k, v)}" for k, v in metrics.items()))
-    lines.append(f"  failing pixels: {int(differing.sum())} of {n_px}{_bbox(differing)}")
+    lines.append(f"  compare: {method}" + ("" if method == "exact" else f", threshold {lsb(t)}"))
+    lines.append("  " + "  ".join(f"{k} {metric_str(k, v)}" for k, v in metrics.items()))
+    lines.append(f"  failing pixels: {int(differing.sum())} of {n_px}{bbox(differing)}")
     results = write_results(result_dir, name, image, baseline, fmt, diff=_cmp.diff_image(ra, rb))
-    _fail(_failure_message(name, baseline, here, info, base_meta, same, method, lines, results))
+    _fail(failure_message(name, baseline, here, info, base_meta, same, method, lines, results))
     raise AssertionError("unreachable")  # pragma: no cover
 
 
@@ -450,13 +464,6 @@ def assert_image_matches(actual: Any, name: str, *, baseline_dir: str | Path | N
 def _fail(msg: str) -> NoReturn:
     __tracebackhide__ = True
     raise ImageComparisonFailure(msg)
-
-
-def _display(path: Path, here: Path) -> str:
-    try:
-        return str(Path(path).resolve().relative_to(Path(here).resolve()))
-    except ValueError:
-        return str(path)
 
 
 def _default_baseline_dir(test_file: Path) -> Path:
@@ -566,34 +573,3 @@ def _normalise(actual: Any, fmt: str) -> NDArray:
 def _note_written(config: pytest.Config | None, why: str, path: Path) -> None:
     if config is not None:
         config.stash.get(_written_key, []).append((why, path))
-
-
-def _lsb(v: float) -> str:
-    return f"{v:.6g} ({v * 255:.3g}/255)"
-
-
-def _metric_str(k: str, v: float) -> str:
-    if k == "psnr":
-        return "inf dB" if math.isinf(v) else f"{v:.2f} dB"
-    return _lsb(v) if k == "max_abs" else f"{v:.6g}"
-
-
-def _bbox(mask: NDArray) -> str:
-    if not mask.any():
-        return ""
-    rows, cols = np.nonzero(mask)
-    return f", in rows {rows.min()}..{rows.max()}, columns {cols.min()}..{cols.max()}"
-
-
-def _failure_message(name: str, baseline: Path, here: Path, info: tuple, base_meta: dict | None,
-                     same: bool, method: str | None, lines: list[str], results: list[Path]) -> str:
-    base_r = None if base_meta is None else base_meta.get("renderer")
-    side = "" if base_meta is not None else " (baseline has no .json sidecar)"
-    head = [
-        f"image {name!r} does not match its baseline {_display(baseline, here)}",
-        f"  renderer: actual {info[0]!r}, baseline {base_r!r}{side} -> "
-        + ("same renderer" if same else "different renderer"),
-    ]
-    tail = [f"  written: {', '.join(_display(p, here) for p in results)}",
-            "  if the new image is right, rerun with --shadelab-regen to replace the baseline"]
-    return "\n".join(head + lines + tail)
