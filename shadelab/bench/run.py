@@ -228,17 +228,7 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES),
     if not have_flip:
         results["notes"].append(FLIP_MISSING_NOTE if flip is None else "FLIP mean not computed (--no-flip)")
     clear = (0.0, 0.0, 0.0, 0.0)
-    plan = []
-    for sname in scenes:
-        sc = SCENES[sname]
-        lv = list(range(len(sc.levels))) if levels is None else [i for i in levels if i < len(sc.levels)] or [0]
-        for size in sizes:
-            for ns in samples:
-                for dt in dtypes:
-                    for li in lv:
-                        for sh in shadings:
-                            if sh in sc.shadings:
-                                plan.append((sname, cast("tuple[int, int]", tuple(size)), ns, dt, li, sh))
+    plan = _configurations(scenes, sizes, shadings, levels, samples, dtypes)
     bar = _progress(len(plan), progress)
     # keys: (scene, size) for the exact surface, (scene, size, "proxy") for the proxy reference
     refs: dict[tuple[str, tuple[int, int]] | tuple[str, tuple[int, int], str], tuple[np.ndarray | None, str]] = {}
@@ -291,26 +281,7 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES),
             if raw:
                 rec["raw_ms"] = summarize(times["raw"])
                 rec["ratio"] = rec["ms"]["median"] / rec["raw_ms"]["median"]
-            # error against the exact surface
-            if (sname, size) not in refs:
-                refs[(sname, size)] = reference_image(sc, size)
-            ref, src = refs[(sname, size)]
-            if ref is not None:
-                rec["error"] = image_error(frame.rgba, ref)
-                if have_flip and rec["error"] is not None:
-                    rec["error"]["flip"] = flip_error(frame.rgba, ref)
-                rec["error_source"] = src
-            elif proxy_error and sc.lit:
-                pkey = (sname, size, "proxy")
-                if pkey not in refs:
-                    refs[pkey] = (_proxy_reference(r, sc, size), "proxy: finest per-pixel f4 render, 4x MSAA")
-                    r.resize(size, samples=ns, dtype=dt)
-                pref, psrc = refs[pkey]  # _proxy_reference always returns an image
-                rec["error"] = image_error(frame.rgba, cast(np.ndarray, pref))
-                if have_flip and rec["error"] is not None:
-                    rec["error"]["flip"] = flip_error(frame.rgba, cast(np.ndarray, pref))
-                rec["error_source"] = src = psrc
-            sources.add(src)
+            sources.add(_error_figures(rec, frame.rgba, r, sname, size, ns, dt, refs, have_flip, proxy_error))
             results["configs"].append(rec)
             bar.update(1)
     finally:
@@ -322,6 +293,49 @@ def run_bench(scenes: Sequence[str] = tuple(SCENES),
     if not any(c["error"] for c in results["configs"]):
         results["notes"].append("no error figures: " + results["error_source"])
     return results
+
+
+def _configurations(scenes: Sequence[str], sizes: Sequence[tuple[int, int]], shadings: Sequence[str],
+                    levels: Sequence[int] | None, samples: Sequence[int], dtypes: Sequence[str]) -> list[tuple]:
+    """Every configuration :func:`run_bench` measures, in the order it measures them."""
+    plan = []
+    for sname in scenes:
+        sc = SCENES[sname]
+        lv = list(range(len(sc.levels))) if levels is None else [i for i in levels if i < len(sc.levels)] or [0]
+        for size in sizes:
+            for ns in samples:
+                for dt in dtypes:
+                    for li in lv:
+                        for sh in shadings:
+                            if sh in sc.shadings:
+                                plan.append((sname, cast("tuple[int, int]", tuple(size)), ns, dt, li, sh))
+    return plan
+
+
+def _error_figures(rec: dict[str, Any], rgba: np.ndarray, r: Any, sname: str, size: tuple[int, int], ns: int,
+                   dt: str, refs: dict, have_flip: bool, proxy_error: bool) -> str:
+    """Put one configuration's error figures in ``rec``; the source of its reference (``refs`` caches them)."""
+    sc = SCENES[sname]
+    # error against the exact surface
+    if (sname, size) not in refs:
+        refs[(sname, size)] = reference_image(sc, size)
+    ref, src = refs[(sname, size)]
+    if ref is not None:
+        rec["error"] = image_error(rgba, ref)
+        if have_flip and rec["error"] is not None:
+            rec["error"]["flip"] = flip_error(rgba, ref)
+        rec["error_source"] = src
+    elif proxy_error and sc.lit:
+        pkey = (sname, size, "proxy")
+        if pkey not in refs:
+            refs[pkey] = (_proxy_reference(r, sc, size), "proxy: finest per-pixel f4 render, 4x MSAA")
+            r.resize(size, samples=ns, dtype=dt)
+        pref, psrc = refs[pkey]  # _proxy_reference always returns an image
+        rec["error"] = image_error(rgba, cast(np.ndarray, pref))
+        if have_flip and rec["error"] is not None:
+            rec["error"]["flip"] = flip_error(rgba, cast(np.ndarray, pref))
+        rec["error_source"] = src = psrc
+    return src
 
 
 def _proxy_reference(r: Any, sc: Scene, size: tuple[int, int]) -> np.ndarray:
