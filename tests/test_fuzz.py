@@ -727,7 +727,7 @@ def test_fuzz_leaves_nothing_behind(rig):
     r, rz, ctx = rig["r"], rig["rz"], rig["ctx"]
     for rr in (r, rz):
         rr.forget(_TEXTURE)            # the one texture the module itself holds
-    sl.scene._MESH_CACHE.clear()       # scenes keep their last 32 primitives alive on purpose (an LRU)
+    sl.scene.codec.MESH_CACHE.clear()  # scenes keep their last 32 primitives alive on purpose (an LRU)
     gc.collect()
     ctx.gc()
     assert r.n_cached_meshes == rz.n_cached_meshes == r.n_cached_textures == rz.n_cached_textures == 0
