@@ -50,7 +50,7 @@ def compare(frame, ref, dtype: str, label: str) -> int:
 def test_registered_with_its_chunk_and_type_name():
     assert LIGHT_TYPES["hemisphere"] is HemisphereLight
     assert light_type("hemisphere") is HemisphereLight
-    src = s.glsl.assemble("basic_effect.frag", {"LIGHTING_ENABLED": 1, "PER_PIXEL_LIGHTING": 1,
+    src = s.gl.glsl.assemble("basic_effect.frag", {"LIGHTING_ENABLED": 1, "PER_PIXEL_LIGHTING": 1,
                                                 "NUM_HEMISPHERE_LIGHTS": 1}).text
     assert "uniform HemisphereLight hemisphere_lights[NUM_HEMISPHERE_LIGHTS];" in src
     with pytest.raises(InvalidArgumentError, match=r"type: expected one of \['directional', 'hemisphere'"):
@@ -189,7 +189,7 @@ up = [0.0, 1.0, 0.0]
     scene = s.Scene.load(p)
     e = scene.meshes[0].effect
     assert type(e.lights[0]) is HemisphereLight and e.lights[0].ground_color == (0.1, 0.3, 0.8)
-    out = s.scene.effect_to_dict(e)
+    out = s.scene.codec.effect_to_dict(e)
     assert out["lights"] == [{"type": "hemisphere", "sky_color": [0.9, 0.6, 0.2], "ground_color": [0.1, 0.3, 0.8]}]
     bad = text.replace('type = "hemisphere"', 'type = "sky"')
     p.write_text(bad)

@@ -212,7 +212,7 @@ SRGB_MIP_ATOL = 0.011   # one sRGB code at full scale (the levels are re-encoded
 @pytest.mark.parametrize("kind", ["u1", "f4", "srgb"])
 @pytest.mark.parametrize("size", [(16, 8), (13, 7), (37, 20)])
 def test_mip_chain_is_what_glGenerateMipmap_builds(gl_context, size, kind):
-    from shadelab.gl.renderer import _upload_texture
+    from shadelab.gl.uploads import upload_texture as _upload_texture
     from shadelab.reference import mip_chain
 
     tex = random_texture(size[1], size[0], kind=kind, seed=21, mipmaps=True)
