@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 import shadelab as s
-from shadelab._resources import read_shader_file
+from shadelab.gl.resources import read_shader_file
 from shadelab.lights import LIGHT_TYPES
 
 
