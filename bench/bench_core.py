@@ -58,9 +58,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import shadelab as sl  # noqa: E402
-from shadelab.gl.target import RenderTarget  # noqa: E402
 from shadelab.bench import SCENES, RawScene, interleave, machine_info, summarize, write_json  # noqa: E402
 from shadelab.effects import TargetFormat  # noqa: E402
+from shadelab.gl.target import RenderTarget  # noqa: E402
 
 CLEAR = (0.0, 0.0, 0.0, 1.0)
 SPHERE_LEVEL = (71, 142)   # 2 * 142 * 70 = 19880 triangles
@@ -182,7 +182,8 @@ def cold_cli(n=5):
     with tempfile.TemporaryDirectory() as d:
         for label, cmd in (("python -c pass", [py, "-c", "pass"]),
                            ("import shadelab", [py, "-c", "import shadelab"]),
-                           ("shadelab render colorcube", [py, "-m", "shadelab", "render", "colorcube", "-o", f"{d}/x.png"])):
+                           ("shadelab render colorcube",
+                            [py, "-m", "shadelab", "render", "colorcube", "-o", f"{d}/x.png"])):
             ts = []
             for _ in range(n):
                 t0 = time.perf_counter()
@@ -267,7 +268,8 @@ def current_context_check(r, rows, results, n=20000, frames=30):
             best = min(best, (time.perf_counter() - t0) / n * 1e6)
         per_call[name] = best
     check_us = sum(per_call[k] * calls[k] for k in calls)
-    frame = summarize(interleave({"cube": lambda: r.render(mesh, e, clear_color=CLEAR)}, frames=frames, warmup=3)["cube"])
+    frame = summarize(interleave({"cube": lambda: r.render(mesh, e, clear_color=CLEAR)},
+                                 frames=frames, warmup=3)["cube"])
     share = check_us / (frame["median"] * 1e3)
     w, h = r.size
     results["current_context_check"] = {"calls_per_frame": calls, "us_per_call": per_call,
@@ -429,7 +431,8 @@ def feature_costs(r, size, frames, warmup, rows, results):
                  ("linear target", lambda: r.render(mesh, base, clear_color=CLEAR))),
                 ("mipmapped", ("textured, mipmapped (trilinear)", lambda: r.render(mesh, mipmapped, clear_color=CLEAR)),
                  ("textured, bilinear", lambda: r.render(mesh, textured, clear_color=CLEAR))),
-                ("depth-sorted", ("blended, depth_sort='triangles'", lambda: r.render(mesh, sorted_, clear_color=CLEAR)),
+                ("depth-sorted",
+                 ("blended, depth_sort='triangles'", lambda: r.render(mesh, sorted_, clear_color=CLEAR)),
                  ("blended, depth_sort='object'", lambda: r.render(mesh, blended, clear_color=CLEAR)))):
             compare(f"feature {name} {tag}", dict((a, b)), frames, warmup, rows, results)
     finally:
@@ -530,12 +533,14 @@ def main(argv=None):
 
             compare(f"uniform upload only, maximal variant {tag}",
                     {"upload everything": forced_upload,
-                     "dirty flags": lambda: r._upload(emax_entry, esmall.prepare(TargetFormat(r.target.dtype, r.hdr), 330))},
+                     "dirty flags": lambda: r._upload(emax_entry,
+                                                      esmall.prepare(TargetFormat(r.target.dtype, r.hdr), 330))},
                     F, W, rows, res)
             # camera= per frame (recomputes view/projection) vs preset matrices
             cam = SCENES["sphere"].camera()
-            compare(f"camera arg {tag}", {"camera= each frame": lambda: r.render(mesh, e, camera=cam, clear_color=CLEAR),
-                                          "preset view/projection": lambda: r.render(mesh, e, clear_color=CLEAR)},
+            compare(f"camera arg {tag}",
+                    {"camera= each frame": lambda: r.render(mesh, e, camera=cam, clear_color=CLEAR),
+                     "preset view/projection": lambda: r.render(mesh, e, clear_color=CLEAR)},
                     F, W, rows, res)
             # readback: fresh vs reused buffer vs memcpy of the same bytes
             r.render(mesh, e, clear_color=CLEAR, read=False)
@@ -546,7 +551,8 @@ def main(argv=None):
             # "no flip": a straight read into the output, what a y-flipped projection would allow
             compare(f"readback {tag}", {"read_rgba (fresh array)": tgt.read_rgba,
                                         "read_into (reused)": lambda: tgt.read_into(out),
-                                        "fbo.read_into, no flip": lambda: tgt.resolve_fbo.read_into(out, components=4, dtype="f1"),
+                                        "fbo.read_into, no flip":
+                                            lambda: tgt.resolve_fbo.read_into(out, components=4, dtype="f1"),
                                         "numpy memcpy same bytes": lambda: np.copyto(out, src)},
                     F, W, rows, res, base="read_into (reused)")
             # optional features against the same frame without them
@@ -572,7 +578,8 @@ def main(argv=None):
         if "max diff" in k or ("variant" in k and not isinstance(v, dict)):
             print(f"* {k}: {v}")
         if k.startswith("batch "):
-            print(f"* {k}: readback {v['readback_ms']:.3f} ms/frame = {100 * v['readback_share']:.1f} % of a reused-buffer "
+            print(f"* {k}: readback {v['readback_ms']:.3f} ms/frame = {100 * v['readback_share']:.1f} %"
+                  " of a reused-buffer "
                   f"frame; max diff shadelab vs raw at frame 0 (1/255): {v['max diff vs raw (1/255)']}")
     print("\nTargets: shadelab/raw <= 1.05 per frame; cold CLI < 400 ms; memcpy/readback >= 0.8.")
     path = write_json(res, Path(args.out) / f"core-{time.strftime('%Y%m%d-%H%M%S')}.json")

@@ -34,8 +34,8 @@ Contenders, all on ONE context (the Renderer's), interleaved frame by frame
 Before anything is timed, the images of the three contenders at the same
 frame state are compared (:func:`check_images`): within 1/255 on every pixel
 without MSAA but for rasteriser ties on the silhouette (a pixel centre exactly
-on a silhouette edge: a handful at 300k triangles, counted); with MSAA on interior pixels only (shadelab negates clip-space y,
-which mirrors the sample pattern, so silhouette pixels may legitimately
+on a silhouette edge: a handful at 300k triangles, counted); with MSAA on interior pixels only
+(shadelab negates clip-space y, which mirrors the sample pattern, so silhouette pixels may legitimately
 differ).  The same check runs again after the timed frames.  A mismatch stops
 the bench with :class:`ImageMismatch`.
 

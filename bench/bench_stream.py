@@ -59,9 +59,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+from bench_core import CLEAR, SPHERE_LEVEL, orbit_eyes, raw_frame_uniforms  # noqa: E402
+
 import shadelab as sl  # noqa: E402
 from shadelab.bench import SCENES, interleave, machine_info, write_json  # noqa: E402
-from bench_core import CLEAR, SPHERE_LEVEL, orbit_eyes, raw_frame_uniforms  # noqa: E402
 
 _GL_READ_FRAMEBUFFER = 0x8CA8
 
@@ -190,12 +191,12 @@ def run(args):
             for mode in ("deferred", "pbo"):
                 got = [f.rgba for f in r.render_stream(cams, mesh, e, clear_color=CLEAR, in_flight=args.in_flight,
                                                        readback=mode)]
-                same = len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
+                same = len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
                 if not same:
                     raise SystemExit(f"render_stream(readback={mode!r}) frames differ from render()'s")
             raw_img = rawl.sync(views[:1])[0][::-1]          # raw draws bottom-up
             rp = rawl.pipelined(views)
-            if not all(np.array_equal(a, b) for a, b in zip(rp, rawl.sync(views))):
+            if not all(np.array_equal(a, b) for a, b in zip(rp, rawl.sync(views), strict=True)):
                 raise SystemExit("raw pipelined frames differ from raw sync frames")
             results["max diff raw vs shadelab"] = float(np.abs(raw_img.astype(np.float64) - want[0]).max())
             results["frames identical to render()"] = True
@@ -241,7 +242,8 @@ def phases(args):
 
     if os.environ.get("LP_NUM_THREADS") != "0":
         env = dict(os.environ, LP_NUM_THREADS="0")
-        cmd = [sys.executable, __file__, "--phases", "--frames", str(args.frames), "--size", f"{args.size[0]}x{args.size[1]}",
+        cmd = [sys.executable, __file__, "--phases", "--frames", str(args.frames),
+               "--size", f"{args.size[0]}x{args.size[1]}",
                "--samples", str(args.samples), "--dtype", args.dtype, "--cores", str(args.cores)]
         return subprocess.run(cmd, env=env, check=True).returncode
     sc = SCENES["sphere"]
@@ -266,7 +268,7 @@ def phases(args):
                 r.target.read_into(out)
                 t3 = tt()
                 if rep:
-                    for k, v in zip(names, (t1 - t0, t2 - t1, t3 - t2)):
+                    for k, v in zip(names, (t1 - t0, t2 - t1, t3 - t2), strict=True):
                         ms[k].append(v * 1e3)
     med = {k: float(np.median(v)) for k, v in ms.items()}
     b, ra, c = med[names[0]], med[names[1]], med[names[2]]

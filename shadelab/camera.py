@@ -322,9 +322,7 @@ class Camera(StrictAttributes):
         Raises
         ------
         InvalidArgumentError
-            When the camera's fields give no valid projection.  Fields set after
-            construction are checked here (as :meth:`validate` checks them), so a bad
-            one is an error naming it, not a TypeError.
+            When the camera's fields give no valid projection.
         """
         a = aspect
         if self.aspect is not None:

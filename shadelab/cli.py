@@ -38,7 +38,8 @@ def _sweep(text: str) -> tuple[str, list[float]]:
         start, stop, n = rng.split(":")
         a, b, k = float(start), float(stop), int(n)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected PARAM=START:STOP:N such as camera.eye[0]=-3:3:10, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected PARAM=START:STOP:N such as camera.eye[0]=-3:3:10, got {text!r}") from None
     if k < 1:
         raise argparse.ArgumentTypeError(f"expected N >= 1 in {text!r}")
     if not param:
@@ -70,7 +71,8 @@ def _save(path: Path, save) -> None:
     try:
         save(path)
     except (ValueError, OSError) as exc:
-        raise sl.InvalidArgumentError(f"-o: cannot write {str(path)!r} (use .png or .npy): {_first_line(exc)}") from None
+        raise sl.InvalidArgumentError(
+            f"-o: cannot write {str(path)!r} (use .png or .npy): {_first_line(exc)}") from None
 
 
 def _is_scene_file(name: str) -> bool:
@@ -136,7 +138,8 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default=None, metavar="DIR",
                    help="write gpu, reference and diff images here (created if missing)")
     v.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
-    c = sub.add_parser("compare", help="compare two images (PNG or .npy); see `shadelab compare --help`", add_help=False)
+    c = sub.add_parser("compare", help="compare two images (PNG or .npy); see `shadelab compare --help`",
+                       add_help=False)
     c.add_argument("args", nargs=argparse.REMAINDER)
     b = sub.add_parser("bench", help="speed against error report; see `shadelab bench --help`", add_help=False)
     b.add_argument("args", nargs=argparse.REMAINDER)
@@ -144,6 +147,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``shadelab`` command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["compare"]:
         from .testing.compare import main as compare_main
@@ -166,6 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
 
     import shadelab as sl
+
     from .demos import DEFAULT_SIZE, list_demos, render_demo
     from .frame import image_format, save_image
     from .gl.target import check_samples
@@ -199,7 +204,8 @@ def _run(args: argparse.Namespace) -> int:
             args.samples = 0
         names = list(list_demos()) if args.demo == "all" else [args.demo]
         if args.demo != "all" and args.demo not in list_demos():
-            raise sl.InvalidArgumentError(f"demo: expected one of {', '.join(list_demos())} or 'all', got {args.demo!r}")
+            raise sl.InvalidArgumentError(
+                f"demo: expected one of {', '.join(list_demos())} or 'all', got {args.demo!r}")
         if args.samples < 0:
             raise sl.InvalidArgumentError(f"--samples: expected >= 0, got {args.samples}")
         check_samples(args.samples, name="--samples")
@@ -214,7 +220,7 @@ def _run(args: argparse.Namespace) -> int:
             for name in names:
                 path = out / f"{name}.png" if args.demo == "all" else out
                 img = render_demo(name, r)
-                _save(path, lambda p: save_image(img, p, "-o"))
+                _save(path, lambda p, img=img: save_image(img, p, "-o"))
                 print(path)
         return 0
     raise AssertionError(args.command)  # pragma: no cover
@@ -222,6 +228,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _render_scene(args: argparse.Namespace) -> int:
     import shadelab as sl
+
     from .frame import image_format, save_image
     from .gl.target import check_samples
 
@@ -303,8 +310,10 @@ _MANIFEST_SPACING = 20.0
 
 
 def _remove_stale_temporaries(out: Path) -> None:
-    """Temporary files of writers that are gone (``.NAME.PID.tmp.SUFFIX``, see batch.atomic_write): a
-    process killed mid-write, or a folder moved away under a write, can leave one behind."""
+    """Remove temporary files of writers that are gone (``.NAME.PID.tmp.SUFFIX``, see batch.atomic_write).
+
+    A process killed mid-write, or a folder moved away under a write, can leave one behind.
+    """
     import re
 
     for p in out.glob(".*.tmp.*"):
@@ -379,8 +388,9 @@ def _render_many(args: argparse.Namespace) -> int:
     import time
 
     import shadelab as sl
-    from .scene.workers import atomic_write
+
     from .scene.overrides import parse_path
+    from .scene.workers import atomic_write
 
     scenes = []
     for name in args.scenes:
@@ -450,7 +460,8 @@ def _render_many(args: argparse.Namespace) -> int:
             entries[r.index] = json.dumps(entry)
             if r.error is not None:
                 failed += 1
-                msg = f"shadelab: job {r.index} ({meta[r.index]['scene']} {meta[r.index]['overrides']}): {entry['error']}"
+                job = meta[r.index]
+                msg = f"shadelab: job {r.index} ({job['scene']} {job['overrides']}): {entry['error']}"
                 (bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr))
             write_manifest(force=False)
     finally:
@@ -496,6 +507,7 @@ def _turntable(args: argparse.Namespace) -> int:
     import numpy as np
 
     import shadelab as sl
+
     from .scene.batch import turntable_jobs
 
     try:

@@ -371,6 +371,7 @@ class DiffuseEffect(AmbientEffect):
     InvalidArgumentError
         On :meth:`prepare` when ``world`` is singular (normals cannot be transformed).
         Also when a keyword names no property or its value is not valid for it.
+        Also when a keyword names no property or its value is not valid for it.
 
     Notes
     -----
@@ -459,6 +460,7 @@ class SpecularEffect(DiffuseEffect):
     InvalidArgumentError
         On :meth:`prepare` for a singular ``world``, or a singular ``view`` while
         ``eye_position`` is derived from it.
+        Also when a keyword names no property or its value is not valid for it.
         Also when a keyword names no property or its value is not valid for it.
 
     Notes

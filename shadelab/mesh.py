@@ -567,7 +567,7 @@ class Mesh:
         always first.
         """
         present = (True, self.has_normals, self.has_colors, self.has_texcoords)
-        return tuple(a for a, p in zip(ATTRIBUTES, present) if p)
+        return tuple(a for a, p in zip(ATTRIBUTES, present, strict=True) if p)
 
     @property
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -631,6 +631,16 @@ class Mesh:
         with ``L_max`` its longest edge, i.e. its height over the longest edge
         is at most ``rtol`` times that edge (collinear or repeated vertices,
         slivers).  See :data:`DEGENERATE_RTOL`.
+
+        Parameters
+        ----------
+        rtol : float, optional
+            The relative height below which a triangle is degenerate.
+
+        Returns
+        -------
+        numpy.ndarray
+            (M,) bool, True for a degenerate triangle.
         """
         return self._cross_and_degenerate(_check_rtol(rtol))[1]
 
@@ -649,6 +659,11 @@ class Mesh:
         rtol : float
             Degeneracy threshold (see :meth:`degenerate_faces`).  Degenerate
             faces get a zero normal in both modes.
+
+        Returns
+        -------
+        numpy.ndarray
+            (M, 3) float64 (zero for degenerate faces).
         """
         cross, degenerate, _, _ = self._cross_and_degenerate(_check_rtol(rtol))
         out = _normalize_rows(cross) if normalize else cross
@@ -656,7 +671,13 @@ class Mesh:
         return out
 
     def face_areas(self) -> NDArray[np.float64]:
-        """Triangle areas (M,), float64: ``|(p1 - p0) x (p2 - p0)| / 2``."""
+        """Triangle areas (M,), float64: ``|(p1 - p0) x (p2 - p0)| / 2``.
+
+        Returns
+        -------
+        numpy.ndarray
+            (M,) float64.
+        """
         _, e1, e2 = self._corners()
         return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
 
@@ -792,6 +813,11 @@ class Mesh:
             FIRST vertex -- the course's flat shading ("fills the polygon with
             the first vertex colour") without relying on the GL provoking
             vertex (OpenGL's default is the last one).
+
+        Returns
+        -------
+        Mesh
+            The de-indexed copy.
         """
         flat_idx = self._indices.reshape(-1)
         m = self.n_triangles
@@ -834,6 +860,11 @@ class Mesh:
             turns counter-clockwise faces clockwise, and flipping keeps the
             winding front side and the (outward) normals agreeing.
 
+        Returns
+        -------
+        Mesh
+            The transformed copy.
+
         Raises
         ------
         InvalidArgumentError
@@ -874,15 +905,63 @@ class Mesh:
         return self._replace(positions=positions, normals=normals, indices=indices, origin=origin)
 
     def with_colors(self, colors: ArrayLike) -> "Mesh":
-        """Return a copy with these vertex colours ((N, 3), (N, 4) or one colour)."""
+        """Return a copy with these vertex colours ((N, 3), (N, 4) or one colour).
+
+        Parameters
+        ----------
+        colors : array_like
+            (N, 3) or (N, 4) linear colours, or one colour for every vertex.
+
+        Returns
+        -------
+        Mesh
+            The copy.
+
+        Raises
+        ------
+        InvalidMeshError
+            When the colours do not fit the vertices or are not finite.
+        """
         return self._replace(colors=_validate_colors(colors, self.n_vertices))
 
     def with_normals(self, normals: ArrayLike) -> "Mesh":
-        """Return a copy with these (N, 3) vertex normals (used as given)."""
+        """Return a copy with these (N, 3) vertex normals (used as given).
+
+        Parameters
+        ----------
+        normals : array_like
+            (N, 3) finite normals.
+
+        Returns
+        -------
+        Mesh
+            The copy.
+
+        Raises
+        ------
+        InvalidMeshError
+            When the normals do not fit the vertices or are not finite.
+        """
         return self._replace(normals=_validate_vectors("normals", normals, self.n_vertices, 3))
 
     def with_texcoords(self, texcoords: ArrayLike) -> "Mesh":
-        """Return a copy with these (N, 2) texture coordinates."""
+        """Return a copy with these (N, 2) texture coordinates.
+
+        Parameters
+        ----------
+        texcoords : array_like
+            (N, 2) finite texture coordinates.
+
+        Returns
+        -------
+        Mesh
+            The copy.
+
+        Raises
+        ------
+        InvalidMeshError
+            When the coordinates do not fit the vertices or are not finite.
+        """
         return self._replace(texcoords=_validate_texcoords(texcoords, self.n_vertices))
 
     def without(self, *attrs: str) -> "Mesh":
@@ -891,6 +970,21 @@ class Mesh:
         Names are ``"normal"``, ``"color"``, ``"texcoord"`` (plurals accepted);
         an attribute that is absent is ignored.  ``"position"`` cannot be
         removed.
+
+        Parameters
+        ----------
+        *attrs : str
+            ``"normal"``, ``"color"`` or ``"texcoord"`` (or their plurals).
+
+        Returns
+        -------
+        Mesh
+            The copy.
+
+        Raises
+        ------
+        InvalidArgumentError
+            For another name, or ``"position"``.
         """
         changes: dict[str, Any] = {}
         for attr in attrs:
@@ -901,7 +995,23 @@ class Mesh:
         return self._replace(**changes)
 
     def merged(self, other: "Mesh") -> "Mesh":
-        """Return this mesh and *other* as one mesh (see :meth:`concatenate`)."""
+        """Return this mesh and *other* as one mesh (see :meth:`concatenate`).
+
+        Parameters
+        ----------
+        other : Mesh
+            The mesh appended to this one.
+
+        Returns
+        -------
+        Mesh
+            The joined mesh.
+
+        Raises
+        ------
+        InvalidMeshError
+            When the two carry different optional attributes.
+        """
         return Mesh.concatenate([self, other], name=self._name)
 
     @classmethod
@@ -912,6 +1022,25 @@ class Mesh:
         texture coordinates); a mismatch raises :class:`InvalidMeshError`
         rather than silently dropping or inventing data.  No meshes give an
         empty mesh.
+
+        Parameters
+        ----------
+        meshes : iterable of Mesh
+            The meshes, in order.
+        name : str, optional
+            The joined mesh's name.
+
+        Returns
+        -------
+        Mesh
+            The joined mesh.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When an item is not a Mesh.
+        InvalidMeshError
+            When the meshes carry different optional attributes.
         """
         items: Sequence[Mesh] = list(meshes)
         for i, mesh in enumerate(items):
@@ -935,7 +1064,7 @@ class Mesh:
             )
         offsets = np.cumsum([0] + [m.n_vertices for m in items[:-1]])
         indices = np.concatenate(
-            [m.indices.astype(np.int64) + off for m, off in zip(items, offsets)]
+            [m.indices.astype(np.int64) + off for m, off in zip(items, offsets, strict=True)]
         ).astype(np.uint32)
 
         def cat(attr: str) -> NDArray[np.float32] | None:
@@ -967,6 +1096,22 @@ class Mesh:
         :meth:`compute_vertex_normals` for those.  Vertex colours (trimesh's
         uint8 RGBA) become ``byte / 255`` (no sRGB decoding); texture
         coordinates are taken from a texture visual when present.
+
+        Parameters
+        ----------
+        tm : trimesh.Trimesh
+            The triangle mesh.
+        include_normals : bool, optional
+            Take the vertex normals the trimesh holds.
+        name : str, optional
+            The mesh's name.
+        recenter : bool or None, optional
+            As for :class:`Mesh`: store the positions relative to a float64 origin (None: when far from 0).
+
+        Returns
+        -------
+        Mesh
+            The mesh.
 
         Raises
         ------
@@ -1027,6 +1172,20 @@ class Mesh:
         and clean-up).  Vertices are read in float64; ``recenter`` is the
         constructor's (far from the origin they are stored relative to a
         float64 :attr:`origin`).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The mesh file.
+        recenter : bool or None, optional
+            As for :class:`Mesh`: store the positions relative to a float64 origin (None: when far from 0).
+        **kw
+            Passed to ``trimesh.load`` (``process`` defaults to False).
+
+        Returns
+        -------
+        Mesh
+            The file's meshes joined into one.
 
         Raises
         ------

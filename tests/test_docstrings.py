@@ -26,21 +26,6 @@ except ImportError as exc:  # the failure says what to do instead of a bare Modu
 
 MODULES = ("shadelab", "shadelab.reference", "shadelab.testing.compare", "shadelab.testing.pytest_plugin")
 HELD = {"GL06", "GL07", "GL08", "SS01", "PR01", "PR02", "RT01", "YD01"}
-# TEMPORARY (issue 11 item 7): modules other engineers are changing tonight; their docstrings are
-# completed, and this set emptied, once that work has landed.
-PENDING = {"cli", "mesh",
-           "reference/pipeline", "reference/lighting", "reference/textures", "reference/raster", "reference/shading",
-           "reference/output", "reference/analytic",
-           "scene/model", "scene/codec", "scene/overrides", "scene/batch", "scene/workers"}
-
-
-def _pending(obj: object) -> bool:
-    func = obj.fget if isinstance(obj, property) else getattr(obj, "__func__", obj)
-    try:
-        path = inspect.getsourcefile(func)
-    except TypeError:
-        return False
-    return path is not None and path.endswith(tuple(f"/shadelab/{m}.py" for m in PENDING))
 
 
 def _doc_of(value: object) -> str | None:
@@ -73,12 +58,12 @@ def public_api() -> list[tuple[str, object]]:
             fixture = getattr(obj, "_get_wrapped_function", None)
             if fixture is not None:          # a pytest fixture: the function it wraps
                 obj = fixture()
-            if not (inspect.isclass(obj) or inspect.isfunction(obj)) or id(obj) in seen or _pending(obj):
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)) or id(obj) in seen:
                 continue                     # constants; a name re-exported by a later module
             seen[id(obj)] = f"{modname}.{name}"
             out.append((f"{modname}.{name}", obj))
             if inspect.isclass(obj):
-                out.extend(m for m in _members(obj, f"{modname}.{name}") if not _pending(m[1]))
+                out.extend(_members(obj, f"{modname}.{name}"))
         for name, obj in vars(mod).items():  # fixtures need not be in __all__
             fixture = getattr(obj, "_get_wrapped_function", None)
             if fixture is not None and not name.startswith("_") and name not in mod.__all__:
@@ -149,12 +134,12 @@ def test_public_api_is_found():
     if nv is None:
         pytest.fail(_MISSING)
     names = {name for name, _ in public_api()}
-    for want in ("shadelab.Texture", "shadelab.Texture.with_sampler", "shadelab.Texture.width", "shadelab.uv_sphere",
-                 "shadelab.reference.to_half", "shadelab.testing.compare.compare_images",
-                 "shadelab.testing.pytest_plugin.image_regression",
-                 "shadelab.testing.pytest_plugin.assert_image_matches"):
+    for want in ("shadelab.Renderer", "shadelab.Renderer.render", "shadelab.Texture.width", "shadelab.uv_sphere",
+                 "shadelab.BasicEffect.prepare", "shadelab.reference.render_reference",
+                 "shadelab.reference.to_half", f"{MODULES[-1]}.image_regression",
+                 f"{MODULES[-1]}.assert_image_matches"):
         assert want in names, want
-    assert len(names) > 60
+    assert len(names) > 250
 
 
 def test_public_api_has_numpydoc_docstrings():

@@ -22,20 +22,18 @@ from typing import Any, Sequence, cast
 import moderngl
 import numpy as np
 
-from ..camera import Camera
-from .rawgl import gl_functions
-from .context import Context, create_context, keeps_foreign_context
-from ..effects import Effect, PreparedDraw, TargetFormat
 from .._validate import StrictAttributes, flag
+from ..camera import Camera
+from ..effects import Effect, PreparedDraw, TargetFormat
 from ..errors import InvalidArgumentError, ShadelabError
 from ..frame import Frame, linear_depth
 from ..mesh import Mesh
 from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
-from .target import RenderTarget, check_size
 from ..texture import Texture
-
+from .context import Context, create_context, keeps_foreign_context
 from .programs import Program, ProgramCache
-
+from .rawgl import gl_functions
+from .target import RenderTarget, check_size
 from .uploads import BLEND_FUNCS, GpuMesh, MeshRecord, WeakGLCache, upload_texture
 
 __all__ = ["Renderer", "ProgramCache"]
@@ -68,6 +66,10 @@ class Renderer(StrictAttributes):
         to 0, depth test ``>``, and ``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``
         during this renderer's draws (restored after).  Use with
         ``Camera(reversed_z=True)``.
+    device_index : int, optional
+        The EGL device to open (passed to :func:`shadelab.create_context`; ignored with ``context``).
+    require_gpu : bool
+        Refuse a software renderer (llvmpipe) (passed to :func:`shadelab.create_context`).
     device_index : int, optional
         The EGL device to open (passed to :func:`shadelab.create_context`; ignored with ``context``).
     require_gpu : bool

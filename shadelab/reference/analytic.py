@@ -1,5 +1,7 @@
-"""Analytic surfaces (sphere, ellipsoid, plane, box) ray-cast in float64 and lit per pixel with the very
-same :func:`~shadelab.reference.lighting.shade`: the exact surface the model error is measured against.
+"""Analytic surfaces (sphere, ellipsoid, plane, box) ray-cast in float64 and lit per pixel.
+
+They are lit with the very same :func:`~shadelab.reference.lighting.shade`: the exact surface the model
+error is measured against.
 """
 
 from __future__ import annotations
@@ -15,13 +17,13 @@ from ..camera import Camera
 from ..effects import BasicEffect, TargetFormat
 from ..errors import InvalidArgumentError
 from ..plan import REFERENCE, camera_matrices, encode_clear
-
 from .lighting import a3, effect_material, safe_normalize, shade
 from .output import ReferenceFrame, output_clamp
 from .raster import check_common
 from .shading import fragment_tail
 
-__all__ = ["AnalyticSurface", "analytic_sphere", "analytic_ellipsoid", "analytic_plane", "analytic_box", "render_analytic"]
+__all__ = ["AnalyticSurface", "analytic_sphere", "analytic_ellipsoid", "analytic_plane", "analytic_box",
+           "render_analytic"]
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -51,6 +53,21 @@ class AnalyticSurface:
     ``v_axis``), "box" (``center``, ``half_extents``, axis-aligned).  Normals
     point outwards (plane: along ``normal``) and are never flipped towards the
     viewer, like the GPU path (no two-sided lighting).
+
+    Attributes
+    ----------
+    kind : {"ellipsoid", "plane", "box"}
+        The surface's kind.
+    center : numpy.ndarray
+        The centre (ellipsoid, box) or a point of the plane, (3,).
+    radii : numpy.ndarray or None
+        The ellipsoid's radii, (3,).
+    normal : numpy.ndarray or None
+        The plane's unit normal, (3,).
+    half_extents : numpy.ndarray or None
+        The box's half sizes (3,), or the plane rectangle's (2,) (None: an infinite plane).
+    u_axis, v_axis : numpy.ndarray or None
+        The plane's in-plane unit axes, (3,).
     """
 
     kind: str
@@ -62,7 +79,29 @@ class AnalyticSurface:
     v_axis: _F | None = None
 
     def intersect(self, o: _F, d: _F, t_min: float = 0.0, t_max: float = 1.0) -> tuple[_F, _F]:
-        """First hit of rays o + t d (object space) with t in [t_min, t_max]: (t (n,) inf where none, normal (n, 3))."""
+        """First hit of rays o + t d (object space) with t in [t_min, t_max].
+
+        Parameters
+        ----------
+        o : numpy.ndarray
+            Ray origins, (n, 3), object space.
+        d : numpy.ndarray
+            Ray directions, (n, 3) (not necessarily unit).
+        t_min, t_max : float, optional
+            The range of ``t`` a hit may have.
+
+        Returns
+        -------
+        t : numpy.ndarray
+            (n,) ray parameters of the hits, inf where none.
+        normal : numpy.ndarray
+            (n, 3) outward normals at the hits (not normalised).
+
+        Raises
+        ------
+        InvalidArgumentError
+            When ``kind`` is none of the three.
+        """
         n = len(o)
         # each kind's fields are set (by the analytic_* constructors): the casts below only say so
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -135,7 +174,25 @@ def _vec(name: str, v: Any, positive: bool = False, nonzero: bool = False) -> _F
 
 
 def analytic_sphere(center: ArrayLike = (0.0, 0.0, 0.0), radius: float = 1.0) -> AnalyticSurface:
-    """The exact sphere |x - center| = radius (the limit of :func:`shadelab.uv_sphere`)."""
+    """The exact sphere |x - center| = radius (the limit of :func:`shadelab.uv_sphere`).
+
+    Parameters
+    ----------
+    center : array_like, optional
+        The centre, 3 finite numbers.
+    radius : float, optional
+        The radius, finite and > 0.
+
+    Returns
+    -------
+    AnalyticSurface
+        An ellipsoid of equal radii.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``center`` or ``radius`` is not as above.
+    """
     r = float(radius)
     if not (math.isfinite(r) and r > 0):
         raise InvalidArgumentError(f"radius: expected a finite number > 0, got {radius!r}")
@@ -147,6 +204,23 @@ def analytic_ellipsoid(center: ArrayLike, radii: ArrayLike) -> AnalyticSurface:
 
     Equivalent to a unit sphere under the world scale ``diag(radii)``; either
     way the normals are exact (the GPU path uses the inverse transpose).
+
+    Parameters
+    ----------
+    center : array_like
+        The centre, 3 finite numbers.
+    radii : array_like
+        The radii along X, Y, Z, finite and > 0 (one number: all three).
+
+    Returns
+    -------
+    AnalyticSurface
+        The ellipsoid.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``center`` or ``radii`` is not as above.
     """
     return AnalyticSurface("ellipsoid", _vec("center", center), radii=_vec("radii", radii, positive=True))
 
@@ -159,6 +233,25 @@ def analytic_plane(point: ArrayLike = (0.0, 0.0, 0.0), normal: ArrayLike = (0.0,
     v = n x u; for n = +Z that is u = +X, v = +Y, so
     ``analytic_plane((0, 0, 0), (0, 0, 1), (1, 1))`` is the exact
     :func:`shadelab.plane` of size 2.
+
+    Parameters
+    ----------
+    point : array_like, optional
+        A point of the plane, 3 finite numbers.
+    normal : array_like, optional
+        The normal, finite and non-zero (normalised here).
+    half_extents : (float, float), optional
+        The rectangle's half sizes along u and v, finite and > 0; None: the infinite plane.
+
+    Returns
+    -------
+    AnalyticSurface
+        The plane.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When an argument is not as above.
     """
     p = _vec("point", point)
     n = _vec("normal", normal, nonzero=True)
@@ -178,8 +271,27 @@ def analytic_plane(point: ArrayLike = (0.0, 0.0, 0.0), normal: ArrayLike = (0.0,
 
 
 def analytic_box(center: ArrayLike = (0.0, 0.0, 0.0), half_extents: ArrayLike = (1.0, 1.0, 1.0)) -> AnalyticSurface:
-    """The axis-aligned box |x - c|_i <= h_i (the exact :func:`shadelab.cube` for h = 1 if it spans +-1)."""
-    return AnalyticSurface("box", _vec("center", center), half_extents=_vec("half_extents", half_extents, positive=True))
+    """The axis-aligned box |x - c|_i <= h_i (the exact :func:`shadelab.cube` for h = 1 if it spans +-1).
+
+    Parameters
+    ----------
+    center : array_like, optional
+        The centre, 3 finite numbers.
+    half_extents : array_like, optional
+        The half sizes along X, Y, Z, finite and > 0 (one number: all three).
+
+    Returns
+    -------
+    AnalyticSurface
+        The box.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``center`` or ``half_extents`` is not as above.
+    """
+    return AnalyticSurface("box", _vec("center", center),
+                           half_extents=_vec("half_extents", half_extents, positive=True))
 
 
 def _pixel_rays(proj: _F, W: int, H: int, sx: _F, sy: _F) -> tuple[_F, _F]:
@@ -198,8 +310,10 @@ def _pixel_rays(proj: _F, W: int, H: int, sx: _F, sy: _F) -> tuple[_F, _F]:
 def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: _F, sy: _F,
           target: TargetFormat, clear: _F, dtype: str, view: _F | None = None,
           projection: _F | None = None) -> dict[str, _F]:
-    """Ray-cast the surfaces at window points (sx, sy); ``view`` / ``projection``: the frame's
-    camera (None: each effect's own)."""
+    """Ray-cast the surfaces at window points (sx, sy).
+
+    ``view`` / ``projection``: the frame's camera (None: each effect's own).
+    """
     n = len(sx)
     best_z = np.full(n, np.inf)
     out = {"rgba": np.broadcast_to(clear, (n, 4)).copy(), "depth": np.ones(n), "id": np.full(n, -1, np.int64),
@@ -271,6 +385,35 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
     normal points along the ray (a back face) is lit with the flipped normal
     and the back material, as the GPU does; culling, textures and blending are
     not modelled here (:func:`render_reference` has them, on meshes).
+
+    Parameters
+    ----------
+    surface : AnalyticSurface or sequence of (AnalyticSurface, BasicEffect)
+        One surface (with ``effect``) or a list of pairs (``effect=None``).
+    effect : BasicEffect, optional
+        The effect of a single surface: material, lights, ``world`` and two-sidedness.
+    size : (int, int)
+        (width, height) in pixels, required.
+    camera : Camera, optional
+        Sets view and projection; None: the effects' own.
+    clear_color : colour, optional
+        Where no surface is hit (linear, encoded like the renderer's).
+    dtype : {"u1", "f2", "f4"}, optional
+        The target format the colours are stored as.
+    hdr : bool, optional
+        Keep values above 1 on a float target.
+    supersample : int, optional
+        Rays per pixel along each axis for ``rgba``, >= 1.
+
+    Returns
+    -------
+    ReferenceFrame
+        The frame (``barycentrics`` and ``layers`` are None).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a surface, effect, ``size``, ``dtype`` or ``supersample`` is not valid.
     """
     W, H = check_common(size, dtype)
     if isinstance(surface, AnalyticSurface):

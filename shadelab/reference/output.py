@@ -1,5 +1,7 @@
-"""The reference's output side: blending, draw order, the target's clamp and storage, :class:`ReferenceFrame`,
-the interior mask and the texel knife edges.
+"""The reference's output side.
+
+Blending, draw order, the target's clamp and storage, :class:`ReferenceFrame`, the interior mask and the
+texel knife edges.
 """
 
 from __future__ import annotations
@@ -12,15 +14,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError
+from ..formats import pixel_format, quantize_u8
 from ..mesh import Mesh
 from ..plan import blend_depth, fold_origin
 from ..plan import draw_order as _plan_order
 from ..plan import triangle_order as _triangle_order
 from .drivers import DriverModel
-from ..formats import pixel_format, quantize_u8
 
-
-__all__ = ["ReferenceFrame", "to_uint8", "output_clamp", "interior_mask", "draw_order", "blend_over", "texel_knife_edges", "triangle_order"]
+__all__ = ["ReferenceFrame", "to_uint8", "output_clamp", "interior_mask", "draw_order", "blend_over",
+           "texel_knife_edges", "triangle_order"]
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -42,6 +44,27 @@ def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> 
     product ``x y / 255`` rounded, a saturating sum (llvmpipe's unorm8 blend);
     f2 saturates at +-65504 and stores the result as float16 rounded toward zero
     (:func:`to_half`; the destination should hold such values); f4 is as is.
+
+    Parameters
+    ----------
+    dst : array_like
+        What the target holds, (..., 4).
+    src : array_like
+        The shader's output, (..., 4).
+    mode : {"alpha", "premultiplied"}
+        The blend mode.
+    dtype : {"u1", "f2", "f4"}, optional
+        The target's format.
+
+    Returns
+    -------
+    numpy.ndarray
+        What the target holds after the blend, (..., 4) float64.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``mode`` is neither blend mode, or ``dtype`` no target format.
     """
     fmt = pixel_format(dtype)
     dst = np.asarray(dst, dtype=np.float64)
@@ -72,10 +95,24 @@ def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> 
 
 
 def triangle_order(mesh: Mesh, effect: BasicEffect) -> NDArray[np.int64]:
-    """The order a ``depth_sort="triangles"`` blended draw draws its triangles in: farthest
-    first by the view depth ``-z`` of the centroid ``(p0 + p1 + p2) / 3`` transformed by
+    """The order a ``depth_sort="triangles"`` blended draw draws its triangles in.
+
+    Farthest first by the view depth ``-z`` of the centroid ``(p0 + p1 + p2) / 3`` transformed by
     ``world @ view`` (float64), ties in index order (:func:`shadelab.plan.triangle_order`
-    with the effect's own view)."""
+    with the effect's own view).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh.
+    effect : BasicEffect
+        Its effect (``world`` and ``view``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The triangle indices, int64, in drawing order.
+    """
     return _triangle_order(mesh, fold_origin(mesh, np.asarray(effect.world, dtype=np.float64)
                                              @ np.asarray(effect.view, dtype=np.float64)))
 
@@ -87,10 +124,21 @@ def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
     front (farthest first) by the view depth ``-z`` of their mesh's
     bounding-box centre ``(min + max) / 2`` transformed by ``world @ view``
     (float64), ties in the order given (:mod:`shadelab.plan`, which orders every frame).
+
+    Parameters
+    ----------
+    pairs : sequence of (Mesh, BasicEffect)
+        The draws, as given to :func:`render_reference`.
+
+    Returns
+    -------
+    list of int
+        Indices into ``pairs``, in drawing order.
     """
     def depth(i: int) -> float:
         m, e = pairs[i]
-        return blend_depth(m, fold_origin(m, np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)))
+        world_view = np.asarray(e.world, dtype=np.float64) @ np.asarray(e.view, dtype=np.float64)
+        return blend_depth(m, fold_origin(m, world_view))
 
     return _plan_order([e.blend for _, e in pairs], depth)
 
@@ -100,13 +148,43 @@ def draw_order(pairs: Sequence[tuple[Mesh, BasicEffect]]) -> list[int]:
 # =============================================================================
 
 def output_clamp(rgba: ArrayLike, dtype: str) -> _F:
-    """What the target stores (before quantisation): [0, 1] for u1, +-65504 for f2, as is for f4
-    (:meth:`shadelab.formats.PixelFormat.clamp_output`)."""
+    """What the target stores (before quantisation): [0, 1] for u1, +-65504 for f2, as is for f4.
+
+    See :meth:`shadelab.formats.PixelFormat.clamp_output`.
+
+    Parameters
+    ----------
+    rgba : array_like
+        Colours.
+    dtype : {"u1", "f2", "f4"}
+        The target's format.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, the shape of ``rgba``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``dtype`` is no target format.
+    """
     return pixel_format(dtype).clamp_output(rgba)
 
 
 def to_uint8(rgba: Any) -> NDArray[np.uint8]:
-    """Quantise to RGBA8: clamp to [0, 1], ``floor(x * 255 + 0.5)`` (NaN -> 0).  Accepts a ReferenceFrame."""
+    """Quantise to RGBA8: clamp to [0, 1], ``floor(x * 255 + 0.5)`` (NaN -> 0).  Accepts a ReferenceFrame.
+
+    Parameters
+    ----------
+    rgba : array_like or ReferenceFrame
+        Colours (uint8 passes through).
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8, the shape of ``rgba``.
+    """
     if isinstance(rgba, ReferenceFrame):
         rgba = rgba.rgba
     a = np.asarray(rgba)
@@ -154,6 +232,8 @@ class ReferenceFrame:
         depth buffer (blended draws do not write it: 1.0 where only they drew).
     driver : DriverModel or None
         The driver model :func:`render_reference` used (None: :func:`render_analytic`).
+    dtype : str
+        The target format the colours were stored as ("u1", "f2" or "f4").
     """
 
     rgba: _F
@@ -172,17 +252,31 @@ class ReferenceFrame:
 
     @property
     def size(self) -> tuple[int, int]:
+        """(width, height) in pixels."""
         h, w = self.depth.shape
         return (w, h)
 
     def to_uint8(self) -> NDArray[np.uint8]:
-        """The RGBA8 image the GPU would store (``floor(x * 255 + 0.5)``)."""
+        """The RGBA8 image the GPU would store (``floor(x * 255 + 0.5)``).
+
+        Returns
+        -------
+        numpy.ndarray
+            (H, W, 4) uint8.
+        """
         return to_uint8(self.rgba)
 
     def fragment_ids(self) -> NDArray[np.int64]:
-        """(H, W) ids equal exactly where pixels saw the same fragments: ``triangle_id`` without
-        blending, else one id per distinct sequence of blended triangles (``layers``); -1: none.
-        :func:`interior_mask` of it selects pixels whose whole neighbourhood did."""
+        """(H, W) ids equal exactly where pixels saw the same fragments.
+
+        ``triangle_id`` without blending, else one id per distinct sequence of blended triangles
+        (``layers``); -1: none.  :func:`interior_mask` of it selects pixels whose whole neighbourhood did.
+
+        Returns
+        -------
+        numpy.ndarray
+            (H, W) int64.
+        """
         if self.layers is None:
             return self.triangle_id
         h, w, k = self.layers.shape
@@ -200,13 +294,29 @@ FIXED_KNIFE_STEPS = 0.05
 
 def texel_knife_edges(frame: "ReferenceFrame", pairs: Sequence[tuple[Mesh, BasicEffect]],
                       bilinear: bool = True) -> NDArray[np.bool_]:
-    """(H, W) pixels whose visible textured surface samples at a knife edge, where float32 texture
-    coordinates on the GPU may legitimately pick the other texel (nearest: within
+    """(H, W) pixels whose visible textured surface samples at a knife edge.
+
+    There float32 texture coordinates on the GPU may legitimately pick the other texel (nearest: within
     :data:`NEAREST_KNIFE_TEXELS` of a texel boundary) or the other 8-bit weight (unorm8 bilinear:
     within :data:`FIXED_KNIFE_STEPS` of a rounding boundary of ``s * 256``; with mipmaps at every
     level, the margin halving per level; ``bilinear=False`` leaves these out: such a flip moves the
     result by at most one code).  ``pairs``: the draws as given to :func:`render_reference`.
-    Only the visible (last written) fragment is looked at."""
+    Only the visible (last written) fragment is looked at.
+
+    Parameters
+    ----------
+    frame : ReferenceFrame
+        The reference frame of ``pairs``.
+    pairs : sequence of (Mesh, BasicEffect)
+        The draws, as given to :func:`render_reference`.
+    bilinear : bool, optional
+        Also the unorm8 bilinear weights' rounding boundaries.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W) bool.
+    """
     out = np.zeros(frame.triangle_id.shape, dtype=bool)
     if frame.barycentrics is None:  # an analytic frame: no textures
         return out
@@ -245,6 +355,20 @@ def interior_mask(triangle_id: NDArray[np.integer], depth: NDArray | None = None
     With ``depth`` and ``depth_jump`` also drops pixels whose 3x3 neighbourhood
     spans more than ``depth_jump`` of window depth (depth discontinuities,
     e.g. in analytic scenes where the id is constant).  Border pixels are never interior.
+
+    Parameters
+    ----------
+    triangle_id : numpy.ndarray
+        (H, W) ids, -1 where empty (e.g. :meth:`ReferenceFrame.fragment_ids`).
+    depth : numpy.ndarray, optional
+        (H, W) window depth.
+    depth_jump : float, optional
+        The largest depth range a neighbourhood may span (with ``depth``).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W) bool.
     """
     t = np.asarray(triangle_id)
     h, w = t.shape

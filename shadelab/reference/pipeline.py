@@ -87,11 +87,10 @@ from numpy.typing import NDArray
 from ..camera import Camera
 from ..effects import BasicEffect, TargetFormat
 from ..errors import InvalidArgumentError
+from ..formats import pixel_format
 from ..mesh import Mesh
 from ..plan import REFERENCE, FramePlan, pair_draws, plan_frame
 from .drivers import LLVMPIPE, DriverModel, as_driver
-from ..formats import pixel_format
-
 from .output import ReferenceFrame, blend_over, output_clamp
 from .raster import Tris, check_common, fragments, rasterize, screen_bary, setup_triangles, subset, window_area
 from .shading import prepare_draw, shade_pixels
@@ -171,6 +170,11 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     -------
     ReferenceFrame
         ``driver`` is the model used.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a mesh, effect, ``size``, ``dtype``, ``samples`` or a driver setting is not valid (before any work).
     """
     W, H = check_common(size, dtype)
     drv = as_driver(driver)
@@ -301,9 +305,11 @@ class _ReferenceRun:
         return pixel_format(self.dtype).store(buf)
 
     def blend_pass(self, buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> NDArray[np.bool_]:
-        """Blend every blended draw onto ``buf`` at the sample point ``offset`` (fragments shaded at
-        the pixel centre), depth-tested against ``dbuf`` without writes; ``lay``: record layers.
-        Returns the pixels some fragment blended onto."""
+        """Blend every blended draw onto ``buf`` at the sample point ``offset``.
+
+        Fragments are shaded at the pixel centre, depth-tested against ``dbuf`` without writes;
+        ``lay``: record layers.  Returns the pixels some fragment blended onto.
+        """
         touched = np.zeros(self.npx, dtype=bool)
         for i in self.blended:
             tris, front = self.triangles([i])
@@ -354,9 +360,11 @@ class _ReferenceRun:
                 lay.append(col)
 
     def blended_pass(self) -> NDArray[np.int64]:
-        """2. The blended draws, back to front; every fragment that passes the depth test against the
-        opaque depth (no depth writes) blends, in triangle order, onto what the target holds.
-        Returns the fragment layers."""
+        """2. The blended draws, back to front.
+
+        Every fragment that passes the depth test against the opaque depth (no depth writes) blends,
+        in triangle order, onto what the target holds.  Returns the fragment layers.
+        """
         self.rgba = self.stored(self.rgba)
         lay = [np.where(self.best_t >= 0, self.tri_id, -1)[:, None]]
         self.blend_pass(self.rgba, self.depth, (0.5, 0.5), lay)
@@ -366,9 +374,11 @@ class _ReferenceRun:
         return layers[:, keep]
 
     def multisample(self) -> _F:
-        """3. Multisampling: each sample its own coverage, depth test and blending, the fragments
-        shaded at the pixel centre, stored as the target stores them; the resolve averages them
-        (into ``rgba``).  Returns the covered fraction per pixel."""
+        """3. Multisampling: each sample its own coverage, depth test and blending.
+
+        The fragments are shaded at the pixel centre, stored as the target stores them; the resolve
+        averages them (into ``rgba``).  Returns the covered fraction per pixel.
+        """
         fmt, npx = pixel_format(self.dtype), self.npx
         acc = np.zeros((npx, 4))
         hits = np.zeros(npx)

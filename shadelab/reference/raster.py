@@ -1,5 +1,7 @@
-"""Rasterisation in float64 as GL (and llvmpipe) specify it: homogeneous clipping, triangle set-up with
-sub-pixel snapping, the fill rule, fragments and screen / perspective-correct interpolation.
+"""Rasterisation in float64 as GL (and llvmpipe) specify it.
+
+Homogeneous clipping, triangle set-up with sub-pixel snapping, the fill rule, fragments and screen /
+perspective-correct interpolation.
 """
 
 from __future__ import annotations
@@ -11,11 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidArgumentError
-from .drivers import LLVMPIPE
 from ..formats import pixel_format
 from ..gl.target import check_size
-
-
+from .drivers import LLVMPIPE
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -29,6 +29,9 @@ SUBPIXEL_BITS = LLVMPIPE.subpixel_bits
 # =============================================================================
 
 def check_common(size: Any, dtype: str) -> tuple[int, int]:
+    """Check a reference render's ``size`` and ``dtype``; returns (width, height)."""
+    """Check a reference render's ``size`` and ``dtype``; returns (width, height)."""
+    """Check a reference render's ``size`` and ``dtype``; returns (width, height)."""
     if size is None:
         raise InvalidArgumentError("size: expected (width, height), got None")
     w, h = check_size(size)
@@ -75,7 +78,7 @@ def _clip_polygon(clip3: _F, planes: _F) -> list[_F]:
     for k in range(planes.shape[0] + 1):
         if not poly:
             break
-        def f(wt: _F) -> float:
+        def f(wt: _F, k: int = k) -> float:
             c = wt @ clip3
             return float(c @ planes[k]) if k < planes.shape[0] else float(c[3] - _W_EPS)
         vals = [f(p) for p in poly]
@@ -108,8 +111,11 @@ class Tris:
 
 def setup_triangles(clip: _F, tri: NDArray[np.int64], src: NDArray[np.int64], W: int, H: int,
                      reversed_z: bool = False, clip_xy: bool = True) -> Tris:
-    """Clip in homogeneous space and map to the viewport.  ``z`` is the depth the test compares,
-    smaller nearer: z_ndc / 2 + 1/2, or with reversed-Z (window depth = z_ndc, test GREATER) 1 - z_ndc."""
+    """Clip in homogeneous space and map to the viewport.
+
+    ``z`` is the depth the test compares, smaller nearer: z_ndc / 2 + 1/2, or with reversed-Z
+    (window depth = z_ndc, test GREATER) 1 - z_ndc.
+    """
     planes = _clip_planes(reversed_z, clip_xy)
     vals = _plane_values(planes, clip)                      # (V, P+1)
     tv = vals[tri]                                          # (T, 3, P+1)
@@ -229,8 +235,10 @@ def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixel
 
 def rasterize(tris: Tris, W: int, H: int, subpixel_bits: int | None,
                chunk_pixels: int = 1 << 21, offset: tuple[float, float] = (0.5, 0.5)) -> tuple[NDArray[np.int64], _F]:
-    """Depth-tested coverage: per pixel (flat framebuffer index) the winning triangle (-1) and its depth,
-    at the sample point ``offset`` within each pixel (the centre by default)."""
+    """Depth-tested coverage: per pixel (flat framebuffer index) the winning triangle (-1) and its depth.
+
+    At the sample point ``offset`` within each pixel (the centre by default).
+    """
     npx = W * H
     best_t = np.full(npx, -1, dtype=np.int64)
     best_z = np.full(npx, np.inf)
@@ -256,6 +264,9 @@ def window_area(tris: Tris, subpixel_bits: int | None) -> _F:
 
 
 def subset(tris: Tris, keep: NDArray[np.bool_]) -> Tris:
+    """The triangles of ``tris`` where ``keep`` is True."""
+    """The triangles of ``tris`` where ``keep`` is True."""
+    """The triangles of ``tris`` where ``keep`` is True."""
     return Tris(tris.src[keep], tris.weights[keep], tris.xy[keep], tris.z[keep], tris.w[keep])
 
 

@@ -1,5 +1,7 @@
-"""Per-draw preparation and per-fragment shading of the reference: vertex lighting, the fragment colour
-of every shading mode and the fragment tail (fog, clamps, sRGB, premultiplication).
+"""Per-draw preparation and per-fragment shading of the reference.
+
+Vertex lighting, the fragment colour of every shading mode and the fragment tail (fog, clamps, sRGB,
+premultiplication).
 """
 
 from __future__ import annotations
@@ -240,9 +242,11 @@ def shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B:
 
 
 def fragment_tail(c: _F, z: _F, e: BasicEffect, defs: dict) -> _F:
-    """basic_effect.frag after texturing: fog on the view depth, the half-float saturation,
-    the sRGB encode (rgb = encode(clamp(rgb)), alpha clamped, never encoded), then the
-    premultiplication (rgb *= alpha) -- in this order."""
+    """The tail of basic_effect.frag after texturing, in this order.
+
+    Fog on the view depth, the half-float saturation, the sRGB encode (rgb = encode(clamp(rgb)),
+    alpha clamped, never encoded), then the premultiplication (rgb *= alpha).
+    """
     mode = int(defs["FOG_MODE"])
     if mode:
         c = c.copy()

@@ -1,5 +1,7 @@
-"""Texture sampling in float64, as ``basic_effect.frag``'s sampler and llvmpipe do it: texels, wrap modes,
-nearest / bilinear (with llvmpipe's 8-bit filter), the mip chain and the per-quad level of detail.
+"""Texture sampling in float64, as ``basic_effect.frag``'s sampler and llvmpipe do it.
+
+Texels, wrap modes, nearest / bilinear (with llvmpipe's 8-bit filter), the mip chain and the per-quad
+level of detail.
 """
 
 from __future__ import annotations
@@ -10,12 +12,12 @@ from typing import TypeAlias, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .drivers import LLVMPIPE
 from ..formats import pixel_format
 from ..texture import Texture
+from .drivers import LLVMPIPE
 
-
-__all__ = ["TEXTURE_FILTER_BITS", "texture_texels", "sample_texture", "sample_texture_mipmapped", "mip_chain", "fast_log2", "unpremultiply"]
+__all__ = ["TEXTURE_FILTER_BITS", "texture_texels", "sample_texture", "sample_texture_mipmapped", "mip_chain",
+           "fast_log2", "unpremultiply"]
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -36,6 +38,16 @@ def texture_texels(texture: Texture) -> _F:
     Bytes are ``b / 255``; with ``srgb=True`` the colour channels are decoded
     with the exact sRGB curve (alpha is linear), before any filtering, as a
     ``GL_SRGB8_ALPHA8`` texture is; float texels are used as given.
+
+    Parameters
+    ----------
+    texture : Texture
+        The texture.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 4) float64, row 0 = v 0.
     """
     from ..colorspace import srgb_to_linear
 
@@ -59,7 +71,18 @@ def _wrap_index(i: NDArray[np.int64], n: int, mode: str) -> NDArray[np.int64]:
 
 
 def unpremultiply(texel: ArrayLike) -> _F:
-    """Premultiplied texels (n, 4) made straight: rgb / a where a > 0, else rgb = 0 (basic_effect.frag)."""
+    """Premultiplied texels (n, 4) made straight: rgb / a where a > 0, else rgb = 0 (basic_effect.frag).
+
+    Parameters
+    ----------
+    texel : array_like
+        Premultiplied texels, (n, 4).
+
+    Returns
+    -------
+    numpy.ndarray
+        A new (n, 4) float64 array of straight texels.
+    """
     t = np.array(texel, dtype=np.float64)
     a = t[:, 3:4]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -80,6 +103,20 @@ def sample_texture(texture: Texture, uv: ArrayLike, filter_bits: int | None = TE
     ``filter_bits=None`` filters in float64 (sRGB and float textures always do,
     and so does llvmpipe for them and for GL_MIRRORED_REPEAT).
     Level 0 only: :func:`sample_texture_mipmapped` samples through the mipmaps.
+
+    Parameters
+    ----------
+    texture : Texture
+        The texture (its filter and wrap modes).
+    uv : array_like
+        Texture coordinates, (n, 2).
+    filter_bits : int or None, optional
+        The fixed-point bits of the unorm8 bilinear filter (llvmpipe's 8 by default); None filters in float64.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 4) float64 texels (premultiplied ones as stored).
     """
     uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
     W, H = texture.size
@@ -134,6 +171,16 @@ def mip_chain(texture: Texture) -> list[Texture]:
     in llvmpipe's 8-bit fixed point (bit-exact), float texels in float64 (stored
     float32), sRGB texels decoded, filtered and encoded again (exact curve; llvmpipe's
     approximate one differs by up to a code).  Cached per texture.
+
+    Parameters
+    ----------
+    texture : Texture
+        The level-0 texture.
+
+    Returns
+    -------
+    list of Texture
+        Every level down to 1x1, ``texture`` itself first.
     """
     levels = _MIP_CHAINS.get(texture)         # levels 1.. only: the key must not be kept alive
     if levels is not None:
@@ -162,8 +209,21 @@ def mip_chain(texture: Texture) -> list[Texture]:
 
 
 def fast_log2(x: ArrayLike) -> _F:
-    """llvmpipe's log2 for the level of detail: exponent + (mantissa - 1), exact at powers of two
-    and linear between them (measured: matches llvmpipe's trilinear weights to float32 rounding)."""
+    """Llvmpipe's log2 for the level of detail: exponent + (mantissa - 1).
+
+    Exact at powers of two and linear between them (measured: matches llvmpipe's trilinear weights
+    to float32 rounding).
+
+    Parameters
+    ----------
+    x : array_like
+        Positive values.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, the shape of ``x``.
+    """
     m, e = np.frexp(np.asarray(x, dtype=np.float64))
     return (e - 1).astype(np.float64) + (2.0 * m - 1.0)
 
@@ -171,8 +231,10 @@ def fast_log2(x: ArrayLike) -> _F:
 def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike,
                              filter_bits: int | None = TEXTURE_FILTER_BITS, *, fast_lod_log2: bool = True,
                              level_mix_bits: int | None = 8) -> _F:
-    """``texture(texture_sampler, uv)`` through the mipmaps, given the texcoord differences to the
-    right and lower neighbours of the pixel's 2x2 quad (one level of detail per quad).
+    """``texture(texture_sampler, uv)`` through the mipmaps.
+
+    Given the texcoord differences to the right and lower neighbours of the pixel's 2x2 quad
+    (one level of detail per quad).
 
     rho^2 = max(|du/dx W, dv/dx H|^2, |du/dy W, dv/dy H|^2) (the Euclidean lengths GL
     describes); magnified (rho^2 <= 1) the magnification filter reads level 0.
@@ -184,6 +246,26 @@ def sample_texture_mipmapped(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike,
     for float texels and within one code for bytes (float32 derivatives at knife edges).
     ``fast_lod_log2=False`` takes the exact log2; ``level_mix_bits`` = b mixes bytes in b bits
     (None: float64) -- a :class:`~shadelab.reference.drivers.DriverModel`'s choices, llvmpipe's by default.
+
+    Parameters
+    ----------
+    texture : Texture
+        The texture (its filter, wrap modes and size).
+    uv : array_like
+        Texture coordinates, (n, 2).
+    duv_dx, duv_dy : array_like
+        Their differences to the quad's right and lower neighbours, (n, 2).
+    filter_bits : int or None, optional
+        The unorm8 bilinear filter's fixed-point bits (None: float64).
+    fast_lod_log2 : bool, optional
+        llvmpipe's piecewise-linear log2 (:func:`fast_log2`) rather than the exact one.
+    level_mix_bits : int or None, optional
+        The bits the two levels' bytes are mixed in (None: float64).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 4) float64 texels.
     """
     uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
     size = np.array(texture.size, dtype=np.float64)

@@ -45,8 +45,18 @@ from typing import Any, Callable, Collection, Iterable, Iterator, Mapping
 from ..errors import InvalidArgumentError
 from .model import Scene
 from .overrides import apply_overrides
-
-from .workers import FORMATS, JobError, JobTimeout, OutputError, ProcessPool, Result, WorkerDied, lp_env, lp_threads_for, run_job
+from .workers import (
+    FORMATS,
+    JobError,
+    JobTimeout,
+    OutputError,
+    ProcessPool,
+    Result,
+    WorkerDied,
+    lp_env,
+    lp_threads_for,
+    run_job,
+)
 
 __all__ = ["render_many", "Result", "BatchResults", "JobError", "WorkerDied", "JobTimeout", "OutputError",
            "lp_threads_for", "turntable_jobs"]
@@ -61,7 +71,8 @@ def _wire(job: Any) -> tuple[dict, str | None]:
             raise InvalidArgumentError(f"expected a Scene or (Scene, overrides), got a {len(job)}-tuple")
         job, overrides = job
         if overrides is not None and not isinstance(overrides, Mapping):
-            raise InvalidArgumentError(f"overrides: expected a dict of key path -> value, got {type(overrides).__name__}")
+            raise InvalidArgumentError(
+                f"overrides: expected a dict of key path -> value, got {type(overrides).__name__}")
     if isinstance(job, Scene):
         d = job._to_dict(full=bool(overrides), arrays="numpy")  # noqa: SLF001
         base = job.base_dir
@@ -102,7 +113,8 @@ class BatchResults(Iterator[Result]):
         try:
             distinct = name.format(index=0) != name.format(index=1)
         except (KeyError, IndexError, ValueError, AttributeError) as exc:
-            raise InvalidArgumentError(f"name: expected a format string using {{index}}, got {name!r} ({exc})") from None
+            raise InvalidArgumentError(
+                f"name: expected a format string using {{index}}, got {name!r} ({exc})") from None
         if not distinct:  # every job would write (and race on) the same file
             raise InvalidArgumentError(f"name: expected a format string using {{index}}, got {name!r}")
         for arg, v in (("max_in_flight", max_in_flight), ("lp_threads", lp_threads)):
@@ -286,12 +298,18 @@ def render_many(jobs: Iterable[Any], executor: cf.Executor | None = None, *, wor
         (default: the number of cores), shut down when the results are
         exhausted or :meth:`BatchResults.close` is called.  Dask:
         ``distributed.Client(address).get_executor()``.
+    workers : int, optional
+        The local pool's processes (default: the number of cores).
     ordered : bool
         True: results in job order; False: as they complete.
     output_dir : path, optional
         Write each frame there from the worker (``name.format(index=i)`` +
         ``.png`` or ``.npy`` by ``fmt``) and return only its ``path``; the
         folder must be reachable from the workers.
+    fmt : {"png", "npy"}
+        The format of the written frames.
+    name : str
+        The file stem of frame ``i``: ``name.format(index=i)``.
     max_in_flight : int
         Jobs submitted but not yet yielded (default 4 per worker, 64 for an
         executor of unknown size).
@@ -300,9 +318,12 @@ def render_many(jobs: Iterable[Any], executor: cf.Executor | None = None, *, wor
         already in the environment, else ``cores // workers``.  With a
         foreign executor it is only set when ``workers`` is given (and only
         in workers whose environment has none).
-    backend : passed to each worker's Renderer.
-    mp_context : "spawn" (default) or "forkserver"; never "fork" (unsafe after GL init).
-    progress : show a tqdm progress bar (the ``progress`` extra).
+    backend : str
+        Passed to each worker's Renderer.
+    mp_context : {"spawn", "forkserver"}
+        How the local pool starts its workers; never "fork" (unsafe after GL init).
+    progress : bool
+        Show a tqdm progress bar (the ``progress`` extra).
     timeout : float, optional
         Seconds a job may run in its worker (local pool only).  Past it the
         worker process is killed, the job comes back with a :class:`JobTimeout`
@@ -311,7 +332,24 @@ def render_many(jobs: Iterable[Any], executor: cf.Executor | None = None, *, wor
         Indices of jobs not to run (already done, e.g. by an earlier run); they
         are neither rendered nor yielded, and the others keep their indices
         (and so their file names).
+    _job : callable, optional
+        Tests only: replaces the function a worker runs for each job, a picklable
+        ``f(index, *args) -> Result`` that may wrap ``_run_job``.
 
+    Returns
+    -------
+    BatchResults
+        An iterator of :class:`Result`, one per job not skipped (a failed job's carries its error).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When a setting is not valid (before any worker starts); a bad job fails only its own result.
+    ImportError
+        With ``progress=True`` when tqdm is not installed.
+
+    Notes
+    -----
     With the local pool, a worker process that dies fails only the job it was
     running (:class:`WorkerDied`, naming the signal or exit code) and is
     replaced; a frame that cannot be written fails its job

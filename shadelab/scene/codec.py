@@ -1,5 +1,7 @@
-"""The scene file codec: the dict form of effects, lights, textures and cameras, key checks with
-did-you-mean errors, the mesh / texture caches, and reading / writing TOML (tomllib / tomli-w) and JSON.
+"""The scene file codec.
+
+The dict form of effects, lights, textures and cameras, key checks with did-you-mean errors, the mesh /
+texture caches, and reading / writing TOML (tomllib / tomli-w) and JSON.
 """
 
 from __future__ import annotations
@@ -119,7 +121,7 @@ def as_int(path: str, v: Any, lo: int = 0) -> int:
 
 
 def plain_value(v: Any) -> Any:
-    """numpy scalars/arrays and tuples -> plain Python lists, floats and ints."""
+    """Numpy scalars/arrays and tuples -> plain Python lists, floats and ints."""
     if isinstance(v, np.ndarray):
         return v.tolist()
     if isinstance(v, (np.floating,)):
@@ -201,8 +203,10 @@ def texture_table(t: Texture) -> dict[str, Any]:
 
 
 def _texture_from_source(src: Texture, d: Mapping[str, Any], path: str) -> Texture:
-    """``d`` (from :func:`texture_table`, perhaps overridden) applied to the texture it holds:
-    the same pixels, path and name (one derived texture per settings, see Texture.derived)."""
+    """``d`` (from :func:`texture_table`, perhaps overridden) applied to the texture it holds.
+
+    The same pixels, path and name (one derived texture per settings, see Texture.derived).
+    """
     t = check_keys(path, {k: v for k, v in d.items() if k != "source"}, _TEXTURE_KEYS[1:])
     try:
         return src.derived(**_texture_kw(t))
@@ -342,7 +346,8 @@ def effect_to_dict(e: BasicEffect, full: bool = False, base_dir: str | None = No
                                 if getattr(e.back_material, k) is not None
                                 and (full or getattr(e.back_material, k) != getattr(base, k))}
     if e.texture is not None:
-        out["texture"] = e.texture if texture_objects else _texture_to_dict(e.texture, base_dir, join_path(path, "texture"))
+        out["texture"] = (e.texture if texture_objects
+                          else _texture_to_dict(e.texture, base_dir, join_path(path, "texture")))
     for i in range(3):
         k = f"directional_light{i}"
         dl = _light_to_dict(getattr(e, k), getattr(ref, k), full)
@@ -351,8 +356,9 @@ def effect_to_dict(e: BasicEffect, full: bool = False, base_dir: str | None = No
     for k, cls in LIGHT_LISTS:
         lst = getattr(e, k)
         if lst or full:
-            out[k] = [_light_to_dict(l, type(l)(), full) if cls is not Light
-                      else {"type": type(l).type_name, **_light_to_dict(l, type(l)(), full)} for l in lst]
+            out[k] = [_light_to_dict(light, type(light)(), full) if cls is not Light
+                      else {"type": type(light).type_name, **_light_to_dict(light, type(light)(), full)}
+                      for light in lst]
     return out
 
 

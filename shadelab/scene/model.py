@@ -38,8 +38,8 @@ from ..color import Color
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError, ShadelabError
 from ..formats import DTYPES
-from ..mesh import WEIGHTINGS, Mesh
 from ..gl.target import check_samples, check_size
+from ..mesh import WEIGHTINGS, Mesh
 from ..transforms import rotation_x, rotation_y, rotation_z, scaling, translation
 
 if sys.version_info >= (3, 11):
@@ -47,7 +47,30 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10 reads TOML with tomli (a dependency there)
     import tomli as tomllib
 
-from .codec import INLINE, MESH_CACHE, MESH_KEYS, PRIMITIVES, SCENE_FORMAT_VERSION, SCENE_KEYS, TRANSFORM_KEYS, as_int, cached, camera_from_dict, camera_to_dict, check_keys, dumps_scene, effect_from_dict, effect_to_dict, file_format, frozen, join_path, key_error, plain_value, relative, reprefix
+from .codec import (
+    INLINE,
+    MESH_CACHE,
+    MESH_KEYS,
+    PRIMITIVES,
+    SCENE_FORMAT_VERSION,
+    SCENE_KEYS,
+    TRANSFORM_KEYS,
+    as_int,
+    cached,
+    camera_from_dict,
+    camera_to_dict,
+    check_keys,
+    dumps_scene,
+    effect_from_dict,
+    effect_to_dict,
+    file_format,
+    frozen,
+    join_path,
+    key_error,
+    plain_value,
+    relative,
+    reprefix,
+)
 from .overrides import apply_overrides
 
 __all__ = ["Scene", "SceneMesh", "Transform"]
@@ -95,16 +118,19 @@ class Transform:
         return scaling(self.scale) @ rotation_x(rx) @ rotation_y(ry) @ rotation_z(rz) @ translation(self.translate)
 
     def to_dict(self) -> dict[str, Any]:
+        """The file form: ``{"matrix": ...}`` or the translate/rotate/scale that are set."""
         if self.matrix is not None:
             return {"matrix": self.matrix.tolist()}
         return {"translate": list(self.translate), "rotate": list(self.rotate), "scale": list(self.scale)}
 
     @classmethod
     def from_dict(cls, d: Any, path: str = "transform") -> "Transform":
+        """Validate and build a transform from its file form; errors name ``path``."""
         d = check_keys(path, d, TRANSFORM_KEYS)
         if "matrix" in d and len(d) > 1:
             others = sorted(set(d) - {"matrix"})
-            raise key_error(join_path(path, "matrix"), f"give either matrix or translate/rotate/scale, not both (also got {others})")
+            raise key_error(join_path(path, "matrix"),
+                            f"give either matrix or translate/rotate/scale, not both (also got {others})")
         kw: dict[str, Any] = {}
         for k in d:
             try:
@@ -163,7 +189,8 @@ class SceneMesh:
             if self.primitive not in PRIMITIVES:
                 close = difflib.get_close_matches(str(self.primitive), PRIMITIVES, n=1)
                 dym = f"; did you mean {close[0]!r}?" if close else ""
-                raise key_error("primitive", f"unknown primitive {self.primitive!r}{dym} (expected one of {', '.join(PRIMITIVES)})")
+                raise key_error("primitive",
+                                f"unknown primitive {self.primitive!r}{dym} (expected one of {', '.join(PRIMITIVES)})")
             self.params = dict(self.params)
             names = [p for p in inspect.signature(PRIMITIVES[self.primitive]).parameters]
             check_keys("params", self.params, names, what=f"a table of {self.primitive} arguments")
@@ -223,8 +250,11 @@ class SceneMesh:
 
     def to_dict(self, full: bool = False, arrays: str = "list", base_dir: str | None = None,
                 path: str = "mesh", rel_to: str | None = None) -> dict[str, Any]:
-        """The file form.  ``base_dir``: where a relative ``file`` is read from; ``rel_to``: the
-        folder file paths are written relative to (default: as given / ``base_dir``)."""
+        """The file form.
+
+        ``base_dir``: where a relative ``file`` is read from; ``rel_to``: the
+        folder file paths are written relative to (default: as given / ``base_dir``).
+        """
         out: dict[str, Any] = {}
         if self.name is not None:
             out["name"] = self.name
@@ -252,6 +282,7 @@ class SceneMesh:
 
     @classmethod
     def from_dict(cls, d: Any, path: str = "mesh", base_dir: str | os.PathLike | None = None) -> "SceneMesh":
+        """Validate and build a scene mesh from its file form; errors name ``path``."""
         d = check_keys(path, d, MESH_KEYS)
         given = [k for k in ("primitive", "file") if k in d] + (["positions"] if "positions" in d else [])
         if len(given) != 1:
@@ -376,6 +407,16 @@ class Scene:
 
         ``full`` writes every effect setting, not only those that differ from
         BasicEffect's defaults (what :func:`apply_overrides` needs to index into).
+
+        Parameters
+        ----------
+        full : bool, optional
+            Write every effect setting, not only those that differ from the defaults.
+
+        Returns
+        -------
+        dict
+            The file form.
         """
         return self._to_dict(full=full)
 
@@ -395,7 +436,25 @@ class Scene:
 
     @classmethod
     def from_dict(cls, d: Any, base_dir: str | os.PathLike | None = None) -> "Scene":
-        """Validate and build a scene from its file form (raises :class:`InvalidArgumentError`)."""
+        """Validate and build a scene from its file form (raises :class:`InvalidArgumentError`).
+
+        Parameters
+        ----------
+        d : dict
+            The file form (as read from TOML or JSON).
+        base_dir : str or path-like, optional
+            The folder relative mesh and texture files are read from.
+
+        Returns
+        -------
+        Scene
+            The scene.
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming the key path of the first value that is not valid.
+        """
         d = check_keys("", d, SCENE_KEYS, what="a scene table")
         if "version" in d:
             if d["version"] != SCENE_FORMAT_VERSION:
@@ -433,7 +492,23 @@ class Scene:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Scene":
-        """Read a ``.toml`` or ``.json`` scene file (relative mesh files are read from its folder)."""
+        """Read a ``.toml`` or ``.json`` scene file (relative mesh files are read from its folder).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The ``.toml`` or ``.json`` file.
+
+        Returns
+        -------
+        Scene
+            The scene.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the file is missing, not UTF-8 text, not valid TOML/JSON, or a value is not valid.
+        """
         p = Path(path)
         if not p.is_file():
             raise InvalidArgumentError(f"scene: no such file: {str(p)!r}")
@@ -446,7 +521,29 @@ class Scene:
     @classmethod
     def loads(cls, text: str, fmt: str = "toml", *, base_dir: str | os.PathLike | None = None,
               source: str = "<string>") -> "Scene":
-        """Parse scene text in ``fmt`` ("toml" or "json")."""
+        """Parse scene text in ``fmt`` ("toml" or "json").
+
+        Parameters
+        ----------
+        text : str
+            The scene text.
+        fmt : {"toml", "json"}, optional
+            Its format.
+        base_dir : str or path-like, optional
+            The folder relative mesh and texture files are read from.
+        source : str, optional
+            What error messages call the text (a file name).
+
+        Returns
+        -------
+        Scene
+            The scene.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the text does not parse, ``fmt`` is neither format, or a value is not valid.
+        """
         if fmt == "toml":
             try:
                 d = tomllib.loads(text)
@@ -462,29 +559,96 @@ class Scene:
         return cls.from_dict(d, base_dir=base_dir)
 
     def dumps(self, fmt: str = "toml") -> str:
-        """The scene as TOML or JSON text (file paths relative to its ``base_dir``)."""
+        """The scene as TOML or JSON text (file paths relative to its ``base_dir``).
+
+        Parameters
+        ----------
+        fmt : {"toml", "json"}, optional
+            The format.
+
+        Returns
+        -------
+        str
+            The text.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When ``fmt`` is neither format.
+        """
         return dumps_scene(self.to_dict(), fmt)
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the scene as ``.toml`` or ``.json`` (by suffix); mesh and texture files are
-        written relative to the folder it is saved in, so the saved file loads from there."""
+        """Write the scene as ``.toml`` or ``.json`` (by suffix).
+
+        Mesh and texture files are written relative to the folder it is saved in, so the saved file
+        loads from there.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file to write, ending in ``.toml`` or ``.json``.
+
+        Returns
+        -------
+        Path
+            ``path``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When the suffix is neither format.
+        """
         p = Path(path)
         text = dumps_scene(self._to_dict(rel_to=str(p.parent.resolve())), file_format(p))
         p.write_text(text, encoding="utf-8")
         return p
 
     def copy(self) -> "Scene":
-        """An independent copy (effects and lights are copied, meshes shared: they are immutable)."""
+        """An independent copy (effects and lights are copied, meshes shared: they are immutable).
+
+        Returns
+        -------
+        Scene
+            The copy.
+        """
         return Scene.from_dict(self._to_dict(full=True, arrays="numpy"), base_dir=self.base_dir)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> "Scene":
-        """A new scene with values set by key path (see :func:`apply_overrides`)."""
+        """A new scene with values set by key path (see :func:`apply_overrides`).
+
+        Parameters
+        ----------
+        overrides : mapping of str to object
+            Key path (``"camera.eye[0]"``, ``"meshes[1].effect.alpha"``) -> value.
+
+        Returns
+        -------
+        Scene
+            The new scene (this one is unchanged).
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming the key path of the first value that is not valid.
+        """
         d = apply_overrides(self._to_dict(full=True, arrays="numpy"), overrides)
         return Scene.from_dict(d, base_dir=self.base_dir)
 
     # -- rendering ------------------------------------------------------------
     def draws(self) -> list[tuple[Mesh, BasicEffect]]:
-        """(mesh, effect) pairs with each effect's ``world`` set from its transform."""
+        """(mesh, effect) pairs with each effect's ``world`` set from its transform.
+
+        Returns
+        -------
+        list of (Mesh, BasicEffect)
+            One pair per scene mesh, in order.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a mesh file cannot be read.
+        """
         out = []
         seen: set[int] = set()
         for i, m in enumerate(self.meshes):
@@ -504,6 +668,25 @@ class Scene:
         is created (on the default backend) and released after.  A given
         renderer is resized to the scene's settings (it keeps its context,
         program cache and mesh buffers, which is what makes many frames fast).
+
+        Parameters
+        ----------
+        renderer : Renderer, optional
+            The renderer to draw with (resized to the scene); None: a new one, released after.
+        with_depth : bool, optional
+            Also read the depth buffer.
+
+        Returns
+        -------
+        Frame
+            The frame.
+
+        Raises
+        ------
+        InvalidArgumentError
+            When a mesh file cannot be read or a draw is not valid.
+        ContextUnavailable
+            When no renderer is given and no GL context can be created.
         """
         from ..gl.renderer import Renderer
 

@@ -1,5 +1,7 @@
-"""Overrides: key paths into a scene's dict form (``"camera.eye"``, ``"meshes[0].transform.rotate[1]"``)
-and :func:`apply_overrides`, which is how :func:`shadelab.render_many` varies a scene per job.
+"""Overrides: key paths into a scene's dict form, and :func:`apply_overrides`.
+
+Key paths such as ``"camera.eye"`` or ``"meshes[0].transform.rotate[1]"``; :func:`apply_overrides` is how
+:func:`shadelab.render_many` varies a scene per job.
 """
 
 from __future__ import annotations
@@ -106,7 +108,8 @@ def apply_overrides(d: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[
     :meth:`Scene.from_dict`, so a misspelt key fails there with a did-you-mean.
     """
     if not isinstance(overrides, Mapping):
-        raise InvalidArgumentError(f"overrides: expected a mapping of key path -> value, got {type(overrides).__name__}")
+        raise InvalidArgumentError(
+            f"overrides: expected a mapping of key path -> value, got {type(overrides).__name__}")
     out = copy.deepcopy(dict(d))
     for path, value in overrides.items():
         keys = parse_path(path)

@@ -1,5 +1,7 @@
-"""The worker side of :func:`shadelab.render_many`: job results and errors, one job run in a worker
-(its renderer, the atomic frame write) and the local process pool that survives a crashed or hung worker.
+"""The worker side of :func:`shadelab.render_many`.
+
+Job results and errors, one job run in a worker (its renderer, the atomic frame write) and the local
+process pool that survives a crashed or hung worker.
 """
 
 from __future__ import annotations
@@ -80,6 +82,7 @@ class Result:
 
     @property
     def ok(self) -> bool:
+        """Whether the job succeeded (``error`` is None)."""
         return self.error is None
 
 
@@ -89,7 +92,7 @@ _local = threading.local()
 
 
 def lp_threads_for(workers: int, cores: int | None = None) -> int:
-    """llvmpipe raster threads per worker: ``max(1, cores // workers)``."""
+    """Llvmpipe raster threads per worker: ``max(1, cores // workers)``."""
     if cores is None:
         try:
             cores = len(os.sched_getaffinity(0))
@@ -112,7 +115,7 @@ def _worker_init(lp_threads: int | None, backend: str) -> None:
 
 
 def _renderer(reversed_z: bool, backend: str):
-    """This thread's renderer (one per reversed-Z setting), created on first use and kept."""
+    """The renderer of this thread (one per reversed-Z setting), created on first use and kept."""
     rs = getattr(_local, "renderers", None)
     if rs is None:
         rs = _local.renderers = {}
