@@ -228,6 +228,9 @@ _EGL_APIS: dict[str, _EGL | None] = {}
 # Native handles (EGLContext) of the live EGL contexts shadelab made: any other
 # current EGL context is a foreign one.
 _OWN_EGL: set[int] = set()
+# The libEGL of the newest EGL context shadelab made: the per-frame foreign-context
+# check asks it without reading the environment (os.environ costs ~4 us a call here).
+_EGL_MADE: list[_EGL] = []
 
 
 def _egl_api() -> _EGL | None:
@@ -243,7 +246,7 @@ def _egl_api() -> _EGL | None:
 
 def _foreign_egl() -> tuple[int, int, int, int] | None:
     """``(display, draw, read, context)`` of the thread's current EGL context when shadelab did not make it."""
-    egl = _egl_api()
+    egl = _EGL_MADE[0] if _EGL_MADE else _egl_api()
     if egl is None:
         return None
     current = egl.get_current_context()
@@ -255,8 +258,10 @@ def _foreign_egl() -> tuple[int, int, int, int] | None:
 
 def _restore_egl(saved: tuple[int, int, int, int] | None) -> None:
     """Make the foreign EGL context that :func:`_foreign_egl` saw current again (no-op for None)."""
-    egl = _egl_api()
-    if saved is None or egl is None:
+    if saved is None:
+        return
+    egl = _EGL_MADE[0] if _EGL_MADE else _egl_api()
+    if egl is None:
         return
     display, draw, read, context = saved
     # Unbind first: after an OSMesa context took over Mesa's dispatch, EGL still
@@ -339,6 +344,7 @@ class Context:
             self._native = int(self._egl.get_current_context() or 0)
             if self._native:
                 _OWN_EGL.add(self._native)
+                _EGL_MADE[:] = [self._egl]
         self._bound_state = self._current_state()
         _CURRENT.binds = getattr(_CURRENT, "binds", 0) + 1
         self._finalizer = weakref.finalize(ctx, _release_native, ctx.mglo, self._native)

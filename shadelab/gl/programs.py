@@ -32,6 +32,7 @@ class ProgramCache:
         self._ctx = ctx
         self._programs: dict[ProgramKey, Program] = {}
         self.compiles = 0
+        self._last: tuple[ProgramKey, Program] | None = None  # the last key looked up (an effect keeps its key)
 
     def __len__(self) -> int:
         return len(self._programs)
@@ -45,10 +46,14 @@ class ProgramCache:
 
     def get(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> Program:
         """The program for ``key``, compiled from ``<effect>.vert/.frag`` on first use."""
+        last = self._last
+        if last is not None and last[0] is key:  # the same key object: no hash of its ~30 defines
+            return last[1]
         entry = self._programs.get(key)
         if entry is None:
             entry = Program(self.compile(key, vertex, fragment), key)
             self._programs[key] = entry
+        self._last = (key, entry)
         return entry
 
     def compile(self, key: ProgramKey, vertex: str | None = None, fragment: str | None = None) -> moderngl.Program:
@@ -69,6 +74,7 @@ class ProgramCache:
         for entry in self._programs.values():
             entry.program.release()
         self._programs.clear()
+        self._last = None
 
 
 def _compile_error(log: str, key: ProgramKey, vs: AssembledSource, fs: AssembledSource) -> ShaderCompileError:

@@ -5,7 +5,11 @@ Per frame the renderer does only what changed: a program is compiled once per
 the variant reads are bound; uniforms are written only when their bytes
 differ from what that program last received; the target and its readback
 buffer are reused while size, samples and dtype stay the same; a texture is
-uploaded once per context (held weakly, like a mesh) and only bound per draw.
+uploaded once per context (held weakly, like a mesh) and only bound per draw;
+culling, front face, blending and depth writes are set only where a draw needs
+other than what its frame has set so far (no GL state is trusted across frames:
+each starts from ``enable_only(DEPTH_TEST)`` and leaves culling and blending off,
+depth writes on and a clockwise front face).
 
 A frame is planned first (:mod:`shadelab.plan`: validation, the camera, the
 prepared effects, the draw order, the encoded clear colour) and the plan is
@@ -32,9 +36,10 @@ from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
 from ..texture import Texture
 from .context import Context, create_context, keeps_foreign_context
 from .programs import Program, ProgramCache
+from .raster import FrameRaster
 from .rawgl import gl_functions
 from .target import RenderTarget, check_size
-from .uploads import BLEND_FUNCS, GpuMesh, MeshRecord, WeakGLCache, upload_texture
+from .uploads import GpuMesh, MeshRecord, WeakGLCache, upload_texture
 
 __all__ = ["Renderer", "ProgramCache"]
 
@@ -124,6 +129,9 @@ class Renderer(StrictAttributes):
             self.release()
             raise
         self.ctx.provoking_vertex = moderngl.FIRST_VERTEX_CONVENTION
+        info = self.context.info
+        self._uniform_limits = (info.max_vertex_uniform_components, info.max_fragment_uniform_components)
+        self._format_of: tuple[RenderTarget, bool, TargetFormat] | None = None  # the default target's
         self._released = False
 
     # -- info ------------------------------------------------------------------
@@ -301,11 +309,15 @@ class Renderer(StrictAttributes):
             When a variant exceeds the context's uniform limits.
         """
         tgt = target if target is not None else self.target
-        info = self.context.info
-        fmt = TargetFormat(tgt.dtype, self.hdr, bool(getattr(tgt, "srgb", False)))
+        known = self._format_of  # the default target's format, while it and hdr stay the same
+        if known is not None and known[0] is tgt and known[1] == self.hdr:
+            fmt = known[2]
+        else:
+            fmt = TargetFormat(tgt.dtype, self.hdr, bool(getattr(tgt, "srgb", False)))
+            if tgt is self.target:
+                self._format_of = (tgt, self.hdr, fmt)
         return plan_frame(pair_draws(mesh, effect, GL), camera, fmt, size=tgt.size, clear_color=clear_color,
-                          reversed_z=self.reversed_z, glsl_version=330,
-                          uniform_limits=(info.max_vertex_uniform_components, info.max_fragment_uniform_components))
+                          reversed_z=self.reversed_z, glsl_version=330, uniform_limits=self._uniform_limits)
 
     def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
         """Draw a plan into ``tgt``.
@@ -313,42 +325,45 @@ class Renderer(StrictAttributes):
         Programs first (a compile error leaves the target untouched), then the clear and the draws
         in the plan's order.
         """
-        self.context.ensure_current()
-        self.context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
-        entries = [self.programs.get(d.prepared.key) for d in plan.draws]
+        context = self.context
+        context.ensure_current()
+        context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
+        programs = self.programs
+        entries = [programs.get(d.prepared.key) for d in plan.draws]
         self._begin(tgt, plan.clear_color)
-        raster = None  # (cull, mirrored, blend) last set
+        raster = FrameRaster(self.ctx, tgt.fbo)  # what _begin left; each draw sets only what differs
         if self.reversed_z:
             clip_before = self._gl.clip_control()
             self.ctx.depth_func = ">"
             self._gl.set_clip_control(0x8CA1, 0x935F)  # GL_LOWER_LEFT, GL_ZERO_TO_ONE
         try:
             for d, entry in zip(plan.draws, entries, strict=True):
-                raster = self._draw(tgt, d, entry, raster)
+                self._draw(tgt, d, entry, raster)
         finally:
-            if raster is not None and raster != ("none", False, "opaque"):
-                self._set_raster_state(tgt, "none", False, "opaque")
+            raster.restore()
             if self.reversed_z:
                 self._gl.set_clip_control(*clip_before)
                 self.ctx.depth_func = "<"
 
     def _begin(self, tgt: RenderTarget, clear_color: tuple[float, float, float, float]) -> None:
         ctx = self.ctx
-        tgt.use()
+        tgt._alive()
+        fbo = tgt.fbo
+        fbo.use()  # (the context was made current by _execute)
         ctx.viewport = (0, 0, *tgt.size)
         ctx.enable_only(moderngl.DEPTH_TEST)
-        tgt.clear(clear_color, depth=0.0 if self.reversed_z else 1.0)
+        # depth writes on before the clear: moderngl's clear applies the framebuffer's depth mask,
+        # so one a user left off would keep the last frame's depth (and hide this frame's draws)
+        fbo.depth_mask = True
+        fbo.clear(*clear_color, depth=0.0 if self.reversed_z else 1.0)
 
-    def _draw(self, tgt: RenderTarget, d: PlannedDraw, entry: Program, raster: tuple | None) -> tuple | None:
-        """One planned draw: its uniforms, raster state, textures and buffers; returns the raster state set."""
+    def _draw(self, tgt: RenderTarget, d: PlannedDraw, entry: Program, raster: FrameRaster) -> None:
+        """One planned draw: its uniforms, raster state, textures and buffers (``raster``: what is set)."""
         p, m = d.prepared, d.mesh
         self._upload(entry, p)
         if m.n_triangles == 0:
-            return raster
-        want = (getattr(p, "cull", "none"), bool(getattr(p, "mirrored", False)), d.blend)
-        if want != raster:
-            self._set_raster_state(tgt, *want)
-            raster = want
+            return
+        raster.set(getattr(p, "cull", "none"), bool(getattr(p, "mirrored", False)), d.blend)
         for unit, tex in getattr(p, "textures", ()):
             self._gpu_texture(tex).use(location=unit)
         gm = self._gpu_mesh(m, p.flat)
@@ -356,7 +371,6 @@ class Renderer(StrictAttributes):
         if by_triangle:
             gm.write_sorted(m, d.world_view)
         gm.vao(entry, p.attributes, by_triangle).render()
-        return raster
 
     def _frame(self, plan: FramePlan, tgt: RenderTarget, with_depth: bool, read: bool,
                out: np.ndarray | None) -> Frame:
@@ -372,9 +386,12 @@ class Renderer(StrictAttributes):
         if with_depth:
             depth = tgt.read_depth()
             lin = linear_depth(depth, plan.given[0].projection if plan.given else None, self.reversed_z)
-        info = self.context.info
-        return Frame(rgba, info.renderer, self.context.backend, (w, h), tgt.dtype, tgt.samples,
-                     tuple(d.prepared.key for d in plan.draws), info.mesa_version, depth, lin)
+        context = self.context
+        info = context.info
+        draws = plan.draws
+        keys = (draws[0].prepared.key,) if len(draws) == 1 else tuple(d.prepared.key for d in draws)
+        return Frame(rgba, info.renderer, context.backend, (w, h), tgt.dtype, tgt.samples, keys,
+                     info.mesa_version, depth, lin)
 
     def render_stream(self, jobs: Iterable[Any], mesh: Mesh | Sequence[tuple[Mesh, Effect]] | None = None,
                       effect: Effect | None = None, *, camera: Camera | None = None,
@@ -448,29 +465,6 @@ class Renderer(StrictAttributes):
             self._last_clear = (clear_color, cc)
         return cc  # type: ignore[return-value]
 
-    def _set_raster_state(self, tgt: RenderTarget, cull: str, mirrored: bool, blend: str) -> None:
-        ctx = self.ctx
-        # A mirroring world*view turns counter-clockwise front faces clockwise on
-        # screen: flip GL's front face so culling and gl_FrontFacing stay right.
-        # The shaders negate clip y (chunks/framebuffer.glsl: row 0 = image top), which
-        # also turns counter-clockwise faces clockwise in window space.
-        ctx.front_face = "ccw" if mirrored else "cw"
-        if cull == "none":
-            ctx.disable(moderngl.CULL_FACE)
-        else:
-            ctx.enable(moderngl.CULL_FACE)
-            ctx.cull_face = cull
-        if blend == "opaque":
-            ctx.disable(moderngl.BLEND)
-            tgt.fbo.depth_mask = True
-        else:
-            ctx.enable(moderngl.BLEND)
-            # moderngl's stubs type both as 2-tuples; a lone equation and a separate
-            # rgb/alpha 4-tuple are documented (and accepted) values
-            ctx.blend_equation = moderngl.FUNC_ADD  # type: ignore[assignment]
-            ctx.blend_func = BLEND_FUNCS[blend]  # type: ignore[assignment]
-            tgt.fbo.depth_mask = False
-
     def _upload(self, entry: Program, p: PreparedDraw) -> None:
         if entry.last_state == p.state:
             return
@@ -483,7 +477,7 @@ class Renderer(StrictAttributes):
             if last.get(name) != data:
                 u = members.get(name)
                 if u is not None:
-                    cast("moderngl.Uniform", u).write(data)  # p.uniforms names plain uniforms only
+                    u.write(data)  # a moderngl.Uniform: p.uniforms names plain uniforms only
                     last[name] = data
                     entry.uploads += 1
         entry.last_state = p.state

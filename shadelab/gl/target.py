@@ -306,7 +306,10 @@ class RenderTarget:
             The image, (H, W, 4).
         """
         w, h = self.size
-        return self.read_into(np.empty((h, w, 4), dtype=self._out_dtype))
+        out = np.empty((h, w, 4), dtype=self._out_dtype)  # made here to fit: read_into's checks not needed
+        self.resolve()
+        self.resolve_fbo.read_into(out, components=4, dtype=self.format.readback_gl_dtype)
+        return out
 
     def read_depth(self) -> NDArray[np.float32]:
         """Window-space depth ``(H, W)`` float32 in [0, 1], top-left origin.
