@@ -28,7 +28,7 @@ _F: TypeAlias = NDArray[np.float64]
 
 
 # =============================================================================
-# Blending and draw order (shadelab.plan orders, renderer.py's _set_raster_state blends)
+# Blending and draw order (shadelab.plan orders, gl/raster.py's FrameRaster.set blends)
 # =============================================================================
 
 def blend_over(dst: ArrayLike, src: ArrayLike, mode: str, dtype: str = "f4") -> _F:
