@@ -21,9 +21,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "shadelab"
 MAX_LINES = 600
-# TEMPORARY (issue 11): modules over MAX_LINES still to be split (the reshape's next step; lights.py and
-# scene/model.py grew past the limit with their numpydoc docstrings as these landed). Only ever shrinks.
-OVER_LIMIT = {"shadelab.mesh", "shadelab.color", "shadelab.gl.context", "shadelab.lights", "shadelab.scene.model"}
+# TEMPORARY (issue 11): modules over MAX_LINES still to be split (the reshape's next step; scene/model.py
+# grew past the limit with its numpydoc docstrings as it landed). Only ever shrinks.
+OVER_LIMIT = {"shadelab.mesh", "shadelab.color", "shadelab.gl.context", "shadelab.scene.model"}
 
 
 def _modules() -> dict[str, Path]:
