@@ -211,6 +211,27 @@ def run_pytest_without_osmesa(ci: bool) -> subprocess.CompletedProcess:
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
 
 
+_RELEASED_THEN_NEW = """
+import shadelab as sl
+a = sl.Renderer((16, 16))
+a.render(sl.uv_sphere(), sl.BasicEffect())
+a.release()
+b = sl.Renderer((16, 16))
+b.ctx.renderbuffer((8, 8), 4)  # raw moderngl on the new renderer's own context
+frame = b.render(sl.uv_sphere(), sl.BasicEffect(), camera=sl.Camera(eye=(0, 0, 3)))
+print("centre", *frame.rgba[8, 8])
+"""
+
+
+def test_a_released_renderer_is_not_restored_as_a_foreign_context():
+    """EGL keeps a released context current until something else is bound: it is not foreign."""
+    # A fresh interpreter: no other context of the session is current before the first Renderer.
+    out = subprocess.run([sys.executable, "-c", _RELEASED_THEN_NEW], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    centre = [int(v) for v in out.stdout.split("centre")[1].split()]
+    assert centre[3] == 255 and max(centre[:3]) > 0, centre  # the lit sphere, not a cleared or garbage pixel
+
+
 def test_without_libosmesa_the_osmesa_tests_skip_with_the_install_command():
     run = run_pytest_without_osmesa(ci=False)
     out = run.stdout + run.stderr

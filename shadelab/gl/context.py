@@ -228,6 +228,10 @@ _EGL_APIS: dict[str, _EGL | None] = {}
 # Native handles (EGLContext) of the live EGL contexts shadelab made: any other
 # current EGL context is a foreign one.
 _OWN_EGL: set[int] = set()
+# Native handles of shadelab contexts since released.  EGL defers destroying a
+# context that is still current, so after Renderer.release() the released one
+# may stay current on the thread: it is not a foreign context to restore.
+_RELEASED_EGL: set[int] = set()
 # The libEGL of the newest EGL context shadelab made: the per-frame foreign-context
 # check asks it without reading the environment (os.environ costs ~4 us a call here).
 _EGL_MADE: list[_EGL] = []
@@ -250,7 +254,7 @@ def _foreign_egl() -> tuple[int, int, int, int] | None:
     if egl is None:
         return None
     current = egl.get_current_context()
-    if not current or current in _OWN_EGL:
+    if not current or current in _OWN_EGL or current in _RELEASED_EGL:
         return None
     return (egl.get_current_display(), egl.get_current_surface(_EGL_DRAW),
             egl.get_current_surface(_EGL_READ), current)
@@ -344,6 +348,7 @@ class Context:
             self._native = int(self._egl.get_current_context() or 0)
             if self._native:
                 _OWN_EGL.add(self._native)
+                _RELEASED_EGL.discard(self._native)  # a handle may be reused
                 _EGL_MADE[:] = [self._egl]
         self._bound_state = self._current_state()
         _CURRENT.binds = getattr(_CURRENT, "binds", 0) + 1
@@ -476,6 +481,8 @@ class Context:
             _CURRENT.context = None
         self._finalizer.detach()
         _OWN_EGL.discard(self._native)
+        if self._native:
+            _RELEASED_EGL.add(self._native)
         ctx.release()
 
     def __enter__(self) -> Context:
@@ -502,6 +509,8 @@ def _release_native(mglo: Any, native: int = 0) -> None:
     # moderngl.Context.release() minus the Python-side bookkeeping: the
     # MGLContext releases the glcontext / OSMesa loader exactly once.
     _OWN_EGL.discard(native)
+    if native:
+        _RELEASED_EGL.add(native)
     try:
         mglo.release()
     except Exception:  # finalizers must not raise
