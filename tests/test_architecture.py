@@ -21,9 +21,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "shadelab"
 MAX_LINES = 600
-# TEMPORARY (issue 11): modules over MAX_LINES still to be split (the reshape's next step; scene/model.py
-# grew past the limit with its numpydoc docstrings as it landed). Only ever shrinks.
-OVER_LIMIT = {"shadelab.mesh", "shadelab.color", "shadelab.gl.context", "shadelab.scene.model"}
+# TEMPORARY (issue 11): modules over MAX_LINES still to be split (the reshape's next step). Only ever shrinks.
+OVER_LIMIT = {"shadelab.mesh", "shadelab.color", "shadelab.gl.context"}
 
 
 def _modules() -> dict[str, Path]:

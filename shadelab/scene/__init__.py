@@ -1,7 +1,7 @@
 """Scenes as data: the model, the file codec, key-path overrides and batch rendering.
 
-:mod:`.model` (Scene, SceneMesh, Transform), :mod:`.codec` (dict / TOML / JSON), :mod:`.overrides`
-(:func:`apply_overrides`), :mod:`.batch` (:func:`render_many`).
+:mod:`.model` (Scene), :mod:`.meshes` (SceneMesh, Transform), :mod:`.codec` (dict / TOML / JSON),
+:mod:`.overrides` (:func:`apply_overrides`), :mod:`.batch` (:func:`render_many`).
 
 The public names are re-exported here; ``shadelab.Scene`` and ``shadelab.render_many`` are the
 same objects.
