@@ -47,6 +47,7 @@ from .codec import (
     as_int,
     camera_from_dict,
     camera_to_dict,
+    check_keys,
     dumps_scene,
     file_format,
     key_error,
