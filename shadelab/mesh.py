@@ -40,33 +40,33 @@ faces get a zero normal and contribute nothing to vertex normals.
 
 from __future__ import annotations
 
-import math
-import os
-import warnings
-from typing import Any, Iterable, Literal, Sequence
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import MAX_COLOR, bytes_to_unit, integer_typed, is_number, not_a_number, number_array
-from .errors import InvalidArgumentError, InvalidMeshError
+from .errors import InvalidArgumentError
+from .mesh_io import MeshFiles
+from .mesh_ops import MeshDerived
+from .mesh_validate import (
+    DEGENERATE_RTOL,
+    MAX_TEXCOORD,
+    RECENTER_RATIO,
+    PrecisionWarning,
+    check_rtol,
+    normalize_rows,
+    readonly,
+    trusted_float32,
+    trusted_uint32,
+    validate_colors,
+    validate_mesh,
+    validate_texcoords,
+    validate_vectors,
+)
+from .normals import FALLBACK_NORMAL, cross_and_degenerate, face_corners, vertex_normals
 
-__all__ = [
-    "Mesh",
-    "DEGENERATE_RTOL",
-    "WEIGHTINGS",
-    "ATTRIBUTES",
-    "FALLBACK_NORMAL",
-    "RECENTER_RATIO",
-    "PrecisionWarning",
-]
-
-#: Relative degeneracy threshold: a face with ``|(p1-p0) x (p2-p0)| <=
-#: DEGENERATE_RTOL * L_max**2`` (its height below 1e-6 of its longest edge)
-#: is degenerate.  Positions are float32 (relative precision 2**-24 ~ 6e-8),
-#: so rounding the vertices of a face that thin can already tilt its normal
-#: by degrees: its normal carries no information and is not used.
-DEGENERATE_RTOL: float = 1e-6
+__all__ = ["Mesh", "DEGENERATE_RTOL", "WEIGHTINGS", "ATTRIBUTES", "FALLBACK_NORMAL", "RECENTER_RATIO",
+           "PrecisionWarning", "MAX_TEXCOORD"]
 
 #: The vertex-normal weightings :meth:`Mesh.compute_vertex_normals` accepts.
 WEIGHTINGS: tuple[str, ...] = ("mean", "area", "angle")
@@ -75,255 +75,7 @@ WEIGHTINGS: tuple[str, ...] = ("mean", "area", "angle")
 #: lists them.
 ATTRIBUTES: tuple[str, ...] = ("position", "normal", "color", "texcoord")
 
-#: The last-resort normal of :meth:`Mesh.compute_vertex_normals`.
-FALLBACK_NORMAL: tuple[float, float, float] = (0.0, 0.0, 1.0)
-
-#: A mesh whose bounding-box centre is more than ``RECENTER_RATIO`` times its
-#: extent (the largest side of the box) from ``(0, 0, 0)`` is stored relative to
-#: a float64 :attr:`Mesh.origin`: as float32 absolute coordinates it would keep
-#: fewer than 24 - log2(1024) = 14 bits across its own size.
-RECENTER_RATIO: float = 1024.0
-
-
-class PrecisionWarning(UserWarning):
-    """A mesh built with ``recenter=False`` whose float32 positions lose precision."""
-
-
 _PLURALS = {"positions": "position", "normals": "normal", "colors": "color", "texcoords": "texcoord"}
-_F32_MAX = float(np.finfo(np.float32).max)
-_MAX_VERTICES = 2**32  # indices are uint32
-
-
-# --------------------------------------------------------------------------
-# validation helpers
-# --------------------------------------------------------------------------
-
-def _as_numeric_array(name: str, value: ArrayLike) -> NDArray[Any]:
-    """``np.asarray`` that turns conversion failures into :class:`InvalidMeshError`."""
-    try:
-        arr = np.asarray(value)
-    except (ValueError, TypeError) as exc:  # ragged lists, odd objects
-        raise InvalidMeshError(f"{name}: could not convert to an array ({exc})") from None
-    if arr.dtype.kind not in "iuf":  # an empty array too: a complex one would warn when cast
-        kind = {"b": "booleans", "c": "complex numbers"}.get(arr.dtype.kind, str(arr.dtype))
-        raise InvalidMeshError(f"{name}: expected real numbers, got {kind} (dtype {arr.dtype})")
-    return arr
-
-
-def _first_row(mask: NDArray[np.bool_]) -> int:
-    return int(np.flatnonzero(mask.reshape(len(mask), -1).any(axis=1))[0])
-
-
-def _to_float32(name: str, arr: NDArray[Any]) -> NDArray[np.float32]:
-    """Cast to a fresh C-contiguous read-only float32 array, rejecting NaN/Inf.
-
-    The finiteness check happens on the original values (``non-finite``) and
-    again after the cast, so a finite float64 beyond the float32 range is
-    reported instead of turning into ``inf``.
-    """
-    if arr.dtype.kind == "f":
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            raise InvalidMeshError(
-                f"{name}: {int(bad.sum())} non-finite values (first at row {_first_row(bad)})"
-            )
-    with np.errstate(over="ignore", invalid="ignore"):
-        out = np.array(arr, dtype=np.float32, order="C", copy=True)
-    if out.size:
-        bad = ~np.isfinite(out)
-        if bad.any():
-            raise InvalidMeshError(
-                f"{name}: {int(bad.sum())} values exceed the float32 range "
-                f"(|v| > {_F32_MAX:.7g}) (first at row {_first_row(bad)})"
-            )
-    out.flags.writeable = False
-    return out
-
-
-def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
-    arr = np.ascontiguousarray(arr)
-    arr.flags.writeable = False
-    return arr
-
-
-def _check_rows(name: str, arr: NDArray[Any], n_vertices: int) -> None:
-    if arr.shape[0] != n_vertices:
-        raise InvalidMeshError(
-            f"{name}: expected {n_vertices} rows to match positions, got {arr.shape[0]}"
-        )
-
-
-def _validate_positions(value: ArrayLike) -> NDArray[Any]:
-    arr = _as_numeric_array("positions", value)
-    if arr.size == 0 and arr.ndim == 1:
-        arr = arr.reshape(0, 3)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidMeshError(f"positions: expected shape (N, 3), got {arr.shape}")
-    if arr.shape[0] > _MAX_VERTICES:
-        raise InvalidMeshError(
-            f"positions: at most {_MAX_VERTICES} vertices fit uint32 indices, got {arr.shape[0]}"
-        )
-    return arr
-
-
-def _needs_origin(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> bool:
-    """The rule of :data:`RECENTER_RATIO`: the centre far from 0 relative to the extent."""
-    centre = (lo + hi) * 0.5
-    return bool(np.max(np.abs(centre)) > RECENTER_RATIO * float(np.max(hi - lo)))
-
-
-def _place(arr: NDArray[Any], recenter: bool | None) -> tuple[NDArray[np.float64] | None, NDArray[np.float32]]:
-    """Split validated positions into a float64 origin (or None) and float32 offsets.
-
-    The origin is the bounding-box centre rounded to a multiple of the power of two at
-    or above the extent, so positions written out as ``origin + offsets`` (float64, exact)
-    and read back give the same origin and the same offsets.
-    """
-    if recenter is not None and not isinstance(recenter, (bool, np.bool_)):
-        raise InvalidArgumentError(f"recenter: expected True, False or None, got {recenter!r}")
-    if arr.shape[0] == 0:
-        return None, _to_float32("positions", arr)
-    if arr.dtype.kind == "f":
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            raise InvalidMeshError(
-                f"positions: {int(bad.sum())} non-finite values (first at row {_first_row(bad)})"
-            )
-    lo, hi = arr.min(axis=0).astype(np.float64), arr.max(axis=0).astype(np.float64)   # no float64 copy yet
-    far = _needs_origin(lo, hi)
-    if recenter is False:
-        if far:
-            warnings.warn(
-                "positions: the mesh's centre is more than RECENTER_RATIO times its extent from the "
-                "origin, so float32 positions lose precision; pass recenter=None (the default) or "
-                "True to store them relative to a float64 origin", PrecisionWarning, stacklevel=4)
-        return None, _to_float32("positions", arr)
-    if not (far or recenter):
-        return None, _to_float32("positions", arr)
-    centre = (lo + hi) * 0.5
-    extent = float(np.max(hi - lo))
-    if extent > 0.0:
-        step = 2.0 ** math.ceil(math.log2(extent))
-        origin = np.round(centre / step) * step
-    else:
-        origin = centre
-    if not np.any(origin):
-        return None, _to_float32("positions", arr)
-    origin = _readonly(origin.astype(np.float64))
-    return origin, _to_float32("positions", np.asarray(arr, dtype=np.float64) - origin)
-
-
-def _validate_vectors(name: str, value: ArrayLike, n_vertices: int, width: int) -> NDArray[np.float32]:
-    arr = _as_numeric_array(name, value)
-    if arr.size == 0 and arr.ndim == 1:
-        arr = arr.reshape(0, width)
-    if arr.ndim != 2 or arr.shape[1] != width:
-        raise InvalidMeshError(f"{name}: expected shape (N, {width}), got {arr.shape}")
-    _check_rows(name, arr, n_vertices)
-    return _to_float32(name, arr)
-
-
-#: The largest texture coordinate magnitude: beyond 2**24 a float32 coordinate has no fractional
-#: part left (a repeating texture cannot be sampled), and the GPU's texture-LOD derivatives of
-#: far larger ones overflow to NaN.
-MAX_TEXCOORD = float(2 ** 24)
-
-
-def _check_max(name: str, out: NDArray[np.float32], limit: float, what: str) -> None:
-    if out.size:
-        m = float(np.max(np.abs(out)))
-        if m > limit:
-            first = _first_row(np.abs(out) > limit)
-            raise InvalidMeshError(f"{name}: expected {what} with |v| <= {limit:g}, got {m:g} (first at row {first})")
-
-
-def _validate_colors(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
-    arr = _as_numeric_array("colors", value)
-    integer = integer_typed(value)
-    if arr.ndim == 1 and arr.shape[0] in (3, 4):  # one colour for every vertex
-        arr = np.broadcast_to(arr, (n_vertices, arr.shape[0]))
-    elif arr.size == 0 and arr.ndim == 1:
-        arr = arr.reshape(0, 4)
-    if arr.ndim != 2 or arr.shape[1] not in (3, 4):
-        raise InvalidMeshError(f"colors: expected shape (N, 3) or (N, 4), got {arr.shape}")
-    _check_rows("colors", arr, n_vertices)
-    if integer and arr.dtype.kind in "iu":  # byte colours (images, trimesh, XNA Color) -> 0..1
-        arr = bytes_to_unit("colors", arr)
-    out = _to_float32("colors", arr)
-    _check_max("colors", out, MAX_COLOR, "colour components")
-    if out.shape[1] == 3:
-        out = np.concatenate([out, np.ones((out.shape[0], 1), np.float32)], axis=1)
-        out.flags.writeable = False
-    return out
-
-
-def _validate_texcoords(value: ArrayLike, n_vertices: int) -> NDArray[np.float32]:
-    out = _validate_vectors("texcoords", value, n_vertices, 2)
-    _check_max("texcoords", out, MAX_TEXCOORD, "texture coordinates")
-    return out
-
-
-def _validate_indices(value: ArrayLike, n_vertices: int) -> NDArray[np.uint32]:
-    try:
-        arr = np.asarray(value)
-    except (ValueError, TypeError) as exc:
-        raise InvalidMeshError(f"indices: could not convert to an array ({exc})") from None
-    if arr.size == 0:
-        if arr.ndim == 1 or (arr.ndim == 2 and arr.shape[1] == 3):
-            return _readonly(np.zeros((0, 3), np.uint32))
-    if arr.size and arr.dtype.kind not in "iu":
-        raise InvalidMeshError(f"indices: expected integers, got {arr.dtype}")
-    if arr.ndim == 1:
-        if arr.shape[0] % 3:
-            raise InvalidMeshError(
-                f"indices: flat index count {arr.shape[0]} is not a multiple of 3"
-            )
-        arr = arr.reshape(-1, 3)
-    elif arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidMeshError(f"indices: expected shape (M, 3) or (3M,), got {arr.shape}")
-
-    # Range checks BEFORE the uint32 cast (which would wrap -1 to 4294967295).
-    if arr.dtype == np.uint64:
-        over = arr >= np.uint64(n_vertices)
-        neg = np.zeros(arr.shape, bool)
-    else:
-        wide = arr.astype(np.int64, copy=False)
-        neg = wide < 0
-        over = wide >= n_vertices
-    if neg.any():
-        first = int(np.flatnonzero(neg)[0])
-        tri, value_ = divmod(first, 3)[0], int(arr.flat[first])
-        more = int(neg.sum())
-        suffix = f" ({more} negative indices in all)" if more > 1 else ""
-        raise InvalidMeshError(f"indices: negative value {value_} at triangle {tri}{suffix}")
-    if over.any():
-        first = int(np.flatnonzero(over)[0])
-        tri, value_ = divmod(first, 3)[0], int(arr.flat[first])
-        more = int(over.sum())
-        suffix = f" ({more} out-of-range indices in all)" if more > 1 else ""
-        raise InvalidMeshError(
-            f"indices: value {value_} out of range [0, {n_vertices}) at triangle {tri}{suffix}"
-        )
-    out = np.array(arr, dtype=np.uint32, order="C", copy=True)
-    out.flags.writeable = False
-    return out
-
-
-def _check_rtol(rtol: float) -> float:
-    if not is_number(rtol):
-        raise not_a_number("rtol", "a finite number >= 0", rtol)
-    r = float(rtol)  # type: ignore[arg-type]
-    if not (math.isfinite(r) and r >= 0.0):
-        raise InvalidArgumentError(f"rtol: expected a finite number >= 0, got {r}")
-    return r
-
-
-def _normalize_rows(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit rows; rows of length zero stay zero."""
-    length = np.linalg.norm(v, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.where(length > 0.0, v / np.where(length > 0.0, length, 1.0), 0.0)
-    return out
 
 
 def _attr_name(attr: str) -> str:
@@ -335,11 +87,7 @@ def _attr_name(attr: str) -> str:
     return name
 
 
-# --------------------------------------------------------------------------
-# Mesh
-# --------------------------------------------------------------------------
-
-class Mesh:
+class Mesh(MeshFiles, MeshDerived):
     """An immutable, validated triangle mesh.
 
     Parameters
@@ -405,22 +153,7 @@ class Mesh:
         name: str | None = None,
         recenter: bool | None = None,
     ) -> None:
-        origin, pos = _place(_validate_positions(positions), recenter)
-        n = pos.shape[0]
-        if indices is None:
-            if n % 3:
-                raise InvalidMeshError(
-                    "positions: with indices=None the positions are a triangle list, "
-                    f"so their count must be a multiple of 3, got {n}"
-                )
-            idx = _readonly(np.arange(n, dtype=np.uint32).reshape(-1, 3))
-        else:
-            idx = _validate_indices(indices, n)
-        nrm = None if normals is None else _validate_vectors("normals", normals, n, 3)
-        col = None if colors is None else _validate_colors(colors, n)
-        tex = None if texcoords is None else _validate_texcoords(texcoords, n)
-        if name is not None and not isinstance(name, str):
-            raise InvalidArgumentError(f"name: expected a str or None, got {type(name).__name__}")
+        pos, idx, nrm, col, tex, origin = validate_mesh(positions, indices, normals, colors, texcoords, name, recenter)
         self._set(pos, idx, nrm, col, tex, name, origin)
 
     def _set(
@@ -453,19 +186,7 @@ class Mesh:
         origin: NDArray[np.float64] | None = None,
     ) -> "Mesh":
         """Build from arrays already known valid (shares read-only ones, no checks)."""
-
-        def f32(a: NDArray[Any] | None) -> NDArray[np.float32] | None:
-            if a is None:
-                return None
-            if a.dtype != np.float32 or not a.flags.c_contiguous or a.flags.writeable:
-                a = np.array(a, dtype=np.float32, order="C")
-                a.flags.writeable = False
-            return a
-
-        idx = indices
-        if idx.dtype != np.uint32 or not idx.flags.c_contiguous or idx.flags.writeable:
-            idx = np.array(idx, dtype=np.uint32, order="C")
-            idx.flags.writeable = False
+        f32, idx = trusted_float32, trusted_uint32(indices)
         mesh = cls.__new__(cls)
         mesh._set(f32(positions), idx, f32(normals), f32(colors), f32(texcoords), name, origin)  # type: ignore[arg-type]
         return mesh
@@ -602,27 +323,13 @@ class Mesh:
     # ---------------------------------------------------------------- face geometry
     def _corners(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Float64 corners ``p0`` and the edge vectors ``e1 = p1 - p0``, ``e2 = p2 - p0``."""
-        p = self._positions
-        i = self._indices
-        p0 = p[i[:, 0]].astype(np.float64)
-        e1 = p[i[:, 1]].astype(np.float64) - p0
-        e2 = p[i[:, 2]].astype(np.float64) - p0
-        return p0, e1, e2
+        return face_corners(self._positions, self._indices)
 
     def _cross_and_degenerate(
         self, rtol: float
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
         """Raw cross products, the degenerate mask, and the edges e1, e2 (float64)."""
-        _, e1, e2 = self._corners()
-        cross = np.cross(e1, e2)
-        c2 = np.einsum("ij,ij->i", cross, cross)
-        e3 = e2 - e1
-        lmax2 = np.maximum.reduce(
-            [np.einsum("ij,ij->i", e, e) for e in (e1, e2, e3)]
-        ) if len(e1) else np.zeros(0)
-        # |c| <= rtol * L^2  <=>  |c|^2 <= rtol^2 * L^4  (also catches |c| == 0)
-        degenerate = (c2 <= (rtol * lmax2) ** 2) | (c2 == 0.0)
-        return cross, degenerate, e1, e2
+        return cross_and_degenerate(self._positions, self._indices, rtol)
 
     def degenerate_faces(self, rtol: float = DEGENERATE_RTOL) -> NDArray[np.bool_]:
         """Boolean mask (M,) of degenerate triangles.
@@ -642,7 +349,7 @@ class Mesh:
         numpy.ndarray
             (M,) bool, True for a degenerate triangle.
         """
-        return self._cross_and_degenerate(_check_rtol(rtol))[1]
+        return self._cross_and_degenerate(check_rtol(rtol))[1]
 
     def face_normals(self, normalize: bool = True, rtol: float = DEGENERATE_RTOL) -> NDArray[np.float64]:
         """Face normals (M, 3), float64.
@@ -665,8 +372,8 @@ class Mesh:
         numpy.ndarray
             (M, 3) float64 (zero for degenerate faces).
         """
-        cross, degenerate, _, _ = self._cross_and_degenerate(_check_rtol(rtol))
-        out = _normalize_rows(cross) if normalize else cross
+        cross, degenerate, _, _ = self._cross_and_degenerate(check_rtol(rtol))
+        out = normalize_rows(cross) if normalize else cross
         out[degenerate] = 0.0
         return out
 
@@ -743,166 +450,9 @@ class Mesh:
             raise InvalidArgumentError(
                 f"weighting: expected one of {', '.join(repr(w) for w in WEIGHTINGS)}, got {weighting!r}"
             )
-        rtol = _check_rtol(rtol)
-        n = self.n_vertices
-        cross, degenerate, e1, e2 = self._cross_and_degenerate(rtol)
-        keep = ~degenerate
-        cross, e1, e2 = cross[keep], e1[keep], e2[keep]
-        tri = self._indices[keep]
-        unit = _normalize_rows(cross)
-
-        if weighting == "mean":
-            w3 = np.ones((len(tri), 3))
-            vec = unit
-        elif weighting == "area":
-            w3 = np.repeat(np.linalg.norm(cross, axis=1)[:, None], 3, axis=1)
-            vec = unit
-        else:  # angle
-            c = np.linalg.norm(cross, axis=1)
-            e3 = e2 - e1  # p2 - p1
-            dots = np.stack(
-                [
-                    np.einsum("ij,ij->i", e1, e2),     # at p0: (p1-p0).(p2-p0)
-                    -np.einsum("ij,ij->i", e1, e3),    # at p1: (p0-p1).(p2-p1)
-                    np.einsum("ij,ij->i", e2, e3),     # at p2: (p0-p2).(p1-p2)
-                ],
-                axis=1,
-            )
-            w3 = np.arctan2(c[:, None], dots)
-            vec = unit
-
-        flat_idx = tri.reshape(-1).astype(np.intp)
-        weights = w3.reshape(-1)  # per corner, same order as flat_idx
-        acc = np.empty((n, 3))
-        for k in range(3):
-            acc[:, k] = np.bincount(flat_idx, weights=weights * np.repeat(vec[:, k], 3), minlength=n)
-        total = np.bincount(flat_idx, weights=np.abs(weights), minlength=n)
-
-        length = np.linalg.norm(acc, axis=1)
-        ok = length > 1e-10 * total
-        normals = np.zeros((n, 3))
-        normals[ok] = acc[ok] / length[ok, None]
-        if not ok.all():
-            normals[~ok] = self._fallback_normals(~ok)
-        return self._replace(normals=_readonly(normals.astype(np.float32)))
-
-    def _fallback_normals(self, which: NDArray[np.bool_]) -> NDArray[np.float64]:
-        d = self._positions[which].astype(np.float64) - self._positions.mean(axis=0, dtype=np.float64)
-        length = np.linalg.norm(d, axis=1)
-        out = np.tile(np.asarray(FALLBACK_NORMAL, np.float64), (len(d), 1))
-        good = length > np.finfo(np.float64).tiny
-        out[good] = d[good] / length[good, None]
-        return out
-
-    # ---------------------------------------------------------------- derived meshes
-    def flat(self, rtol: float = DEGENERATE_RTOL, first_vertex_color: bool = False) -> "Mesh":
-        """Return a de-indexed copy for flat shading.
-
-        Every triangle gets its own three vertices (``3M`` vertices,
-        ``indices = arange(3M).reshape(M, 3)``); its normals are the
-        triangle's unit face normal (computed in float64, stored float32;
-        degenerate faces keep a zero normal).  Colours and texture
-        coordinates are de-indexed with the positions.
-
-        Parameters
-        ----------
-        rtol : float
-            Degeneracy threshold (see :meth:`degenerate_faces`).
-        first_vertex_color : bool
-            If ``True`` all three corners take the colour of the triangle's
-            FIRST vertex -- the course's flat shading ("fills the polygon with
-            the first vertex colour") without relying on the GL provoking
-            vertex (OpenGL's default is the last one).
-
-        Returns
-        -------
-        Mesh
-            The de-indexed copy.
-        """
-        flat_idx = self._indices.reshape(-1)
-        m = self.n_triangles
-        normals = np.repeat(self.face_normals(True, rtol), 3, axis=0).astype(np.float32)
-        colors = None
-        if self._colors is not None:
-            if first_vertex_color:
-                colors = np.repeat(self._colors[self._indices[:, 0]], 3, axis=0)
-            else:
-                colors = self._colors[flat_idx]
-        tex = None if self._texcoords is None else self._texcoords[flat_idx]
-        return Mesh._trusted(
-            positions=_readonly(self._positions[flat_idx]),
-            indices=_readonly(np.arange(3 * m, dtype=np.uint32).reshape(m, 3)),
-            normals=_readonly(normals),
-            colors=None if colors is None else _readonly(colors),
-            texcoords=None if tex is None else _readonly(tex),
-            name=self._name,
-            origin=self._origin,
-        )
-
-    def transformed(self, matrix: ArrayLike, flip_winding: bool | None = None) -> "Mesh":
-        """Return a copy transformed by an affine 4x4 matrix (row-vector convention).
-
-        Positions: ``p' = [p, 1] @ M`` (translation in ``M[3, :3]``), computed
-        in float64.  Normals: ``n' = normalize(n @ inv(M3).T)`` with ``M3 =
-        M[:3, :3]`` -- the inverse transpose, which keeps normals
-        perpendicular to the surface under non-uniform scale.  It is evaluated
-        as ``n @ cof(M3) / det(M3)`` (cofactor matrix), and for a singular
-        ``M3`` as ``n @ cof(M3)`` (the limit ``det -> 0+``); normals that
-        become zero stay zero.
-
-        Parameters
-        ----------
-        matrix : array_like, shape (4, 4) or (16,)
-            Affine transform; its last column must be ``(0, 0, 0, 1)``.
-        flip_winding : bool, optional
-            Reverse each triangle's winding (swap its 2nd and 3rd index).  The
-            default, ``None``, flips exactly when ``det(M3) < 0``: a mirror
-            turns counter-clockwise faces clockwise, and flipping keeps the
-            winding front side and the (outward) normals agreeing.
-
-        Returns
-        -------
-        Mesh
-            The transformed copy.
-
-        Raises
-        ------
-        InvalidArgumentError
-            For a wrong shape, non-finite or projective matrix.
-        InvalidMeshError
-            If transformed positions overflow float32.
-        """
-        m = number_array("matrix", matrix, "a 4x4 matrix of numbers")
-        if m.shape == (16,):
-            m = m.reshape(4, 4)
-        if m.shape != (4, 4):
-            raise InvalidArgumentError(f"matrix: expected a 4x4 matrix, got shape {m.shape}")
-        if not np.all(np.isfinite(m)):
-            raise InvalidArgumentError("matrix: expected finite values, got NaN/Inf")
-        if not (np.all(m[:3, 3] == 0.0) and m[3, 3] == 1.0):
-            raise InvalidArgumentError(
-                "matrix: expected an affine matrix in the row-vector convention "
-                f"(last column (0, 0, 0, 1)), got last column {m[:, 3].tolist()}"
-            )
-        m3 = m[:3, :3]
-        pos = self.absolute_positions @ m3 + m[3, :3]
-        origin, positions = _place(pos, None)   # far from the origin or not, by the result
-
-        det = float(np.linalg.det(m3))
-        normals = None
-        if self._normals is not None:
-            cof = np.stack(
-                [np.cross(m3[1], m3[2]), np.cross(m3[2], m3[0]), np.cross(m3[0], m3[1])]
-            )  # cof(M3) = det(M3) * inv(M3).T
-            scale = np.sign(det) if det != 0.0 else 1.0
-            nn = _normalize_rows(self._normals.astype(np.float64) @ (cof * scale))
-            normals = _readonly(nn.astype(np.float32))
-
-        flip = (det < 0.0) if flip_winding is None else bool(flip_winding)
-        indices = self._indices
-        if flip:
-            indices = _readonly(indices[:, [0, 2, 1]])
-        return self._replace(positions=positions, normals=normals, indices=indices, origin=origin)
+        cross, degenerate, e1, e2 = self._cross_and_degenerate(check_rtol(rtol))
+        normals = vertex_normals(self._positions, self._indices, cross, degenerate, e1, e2, weighting)
+        return self._replace(normals=readonly(normals.astype(np.float32)))
 
     def with_colors(self, colors: ArrayLike) -> "Mesh":
         """Return a copy with these vertex colours ((N, 3), (N, 4) or one colour).
@@ -922,7 +472,7 @@ class Mesh:
         InvalidMeshError
             When the colours do not fit the vertices or are not finite.
         """
-        return self._replace(colors=_validate_colors(colors, self.n_vertices))
+        return self._replace(colors=validate_colors(colors, self.n_vertices))
 
     def with_normals(self, normals: ArrayLike) -> "Mesh":
         """Return a copy with these (N, 3) vertex normals (used as given).
@@ -942,7 +492,7 @@ class Mesh:
         InvalidMeshError
             When the normals do not fit the vertices or are not finite.
         """
-        return self._replace(normals=_validate_vectors("normals", normals, self.n_vertices, 3))
+        return self._replace(normals=validate_vectors("normals", normals, self.n_vertices, 3))
 
     def with_texcoords(self, texcoords: ArrayLike) -> "Mesh":
         """Return a copy with these (N, 2) texture coordinates.
@@ -962,7 +512,7 @@ class Mesh:
         InvalidMeshError
             When the coordinates do not fit the vertices or are not finite.
         """
-        return self._replace(texcoords=_validate_texcoords(texcoords, self.n_vertices))
+        return self._replace(texcoords=validate_texcoords(texcoords, self.n_vertices))
 
     def without(self, *attrs: str) -> "Mesh":
         """Return a copy without the named attributes.
@@ -993,244 +543,3 @@ class Mesh:
                 raise InvalidArgumentError("attr: 'position' cannot be removed from a mesh")
             changes[name + "s"] = None
         return self._replace(**changes)
-
-    def merged(self, other: "Mesh") -> "Mesh":
-        """Return this mesh and *other* as one mesh (see :meth:`concatenate`).
-
-        Parameters
-        ----------
-        other : Mesh
-            The mesh appended to this one.
-
-        Returns
-        -------
-        Mesh
-            The joined mesh.
-
-        Raises
-        ------
-        InvalidMeshError
-            When the two carry different optional attributes.
-        """
-        return Mesh.concatenate([self, other], name=self._name)
-
-    @classmethod
-    def concatenate(cls, meshes: Iterable["Mesh"], name: str | None = None) -> "Mesh":
-        """Join meshes into one: vertices appended, indices offset.
-
-        All meshes must carry the same optional attributes (normals, colours,
-        texture coordinates); a mismatch raises :class:`InvalidMeshError`
-        rather than silently dropping or inventing data.  No meshes give an
-        empty mesh.
-
-        Parameters
-        ----------
-        meshes : iterable of Mesh
-            The meshes, in order.
-        name : str, optional
-            The joined mesh's name.
-
-        Returns
-        -------
-        Mesh
-            The joined mesh.
-
-        Raises
-        ------
-        InvalidArgumentError
-            When an item is not a Mesh.
-        InvalidMeshError
-            When the meshes carry different optional attributes.
-        """
-        items: Sequence[Mesh] = list(meshes)
-        for i, mesh in enumerate(items):
-            if not isinstance(mesh, Mesh):
-                raise InvalidArgumentError(f"meshes: item {i} is a {type(mesh).__name__}, not a Mesh")
-        if not items:
-            return cls(np.zeros((0, 3)), np.zeros((0, 3), np.uint32), name=name)
-        first = items[0]
-        for i, mesh in enumerate(items[1:], start=1):
-            if mesh.attributes != first.attributes:
-                missing = set(first.attributes) ^ set(mesh.attributes)
-                raise InvalidMeshError(
-                    f"meshes: mesh {i} has attributes {mesh.attributes} but mesh 0 has "
-                    f"{first.attributes} (differing: {sorted(missing)}); add or drop them "
-                    "first (compute_vertex_normals(), with_colors(), without(...))"
-                )
-        total = sum(m.n_vertices for m in items)
-        if total > _MAX_VERTICES:
-            raise InvalidMeshError(
-                f"meshes: at most {_MAX_VERTICES} vertices fit uint32 indices, got {total}"
-            )
-        offsets = np.cumsum([0] + [m.n_vertices for m in items[:-1]])
-        indices = np.concatenate(
-            [m.indices.astype(np.int64) + off for m, off in zip(items, offsets, strict=True)]
-        ).astype(np.uint32)
-
-        def cat(attr: str) -> NDArray[np.float32] | None:
-            arrays = [getattr(m, attr) for m in items]
-            return None if arrays[0] is None else _readonly(np.concatenate(arrays))
-
-        origin, positions = None, cat("positions")
-        if any(m._origin is not None for m in items):   # one origin for all, in float64
-            origin, positions = _place(np.concatenate([m.absolute_positions for m in items]), None)
-        return cls._trusted(
-            origin=origin,
-            positions=positions,  # type: ignore[arg-type]
-            indices=_readonly(indices),
-            normals=cat("normals"),
-            colors=cat("colors"),
-            texcoords=cat("texcoords"),
-            name=name,
-        )
-
-    # ---------------------------------------------------------------- I/O (trimesh)
-    @classmethod
-    def from_trimesh(cls, tm: Any, include_normals: bool = True, name: str | None = None,
-                     recenter: bool | None = None) -> "Mesh":
-        """Convert a ``trimesh.Trimesh``.
-
-        Positions and faces are taken as they are.  Vertex normals are taken
-        only if the trimesh *holds* them (loaded from the file or assigned);
-        trimesh's lazily computed normals are never triggered -- use
-        :meth:`compute_vertex_normals` for those.  Vertex colours (trimesh's
-        uint8 RGBA) become ``byte / 255`` (no sRGB decoding); texture
-        coordinates are taken from a texture visual when present.
-
-        Parameters
-        ----------
-        tm : trimesh.Trimesh
-            The triangle mesh.
-        include_normals : bool, optional
-            Take the vertex normals the trimesh holds.
-        name : str, optional
-            The mesh's name.
-        recenter : bool or None, optional
-            As for :class:`Mesh`: store the positions relative to a float64 origin (None: when far from 0).
-
-        Returns
-        -------
-        Mesh
-            The mesh.
-
-        Raises
-        ------
-        InvalidArgumentError
-            If *tm* is not a triangle mesh.
-        InvalidMeshError
-            If its arrays do not validate (NaN, bad indices, ...).
-        """
-        if not (hasattr(tm, "vertices") and hasattr(tm, "faces")):
-            raise InvalidArgumentError(
-                f"tm: expected a trimesh.Trimesh, got {type(tm).__name__}"
-            )
-        normals = None
-        if include_normals:
-            cache = getattr(tm, "_cache", None)
-            try:
-                stored = cache["vertex_normals"] if cache is not None and "vertex_normals" in cache else None
-            except Exception:  # pragma: no cover - trimesh internals changed
-                stored = None
-            if stored is not None and np.shape(stored) == np.shape(tm.vertices):
-                normals = np.asarray(stored)
-        colors = texcoords = None
-        visual: Any = getattr(tm, "visual", None)
-        kind = getattr(visual, "kind", None)
-        if kind == "vertex":
-            colors = np.asarray(visual.vertex_colors)
-        elif kind == "texture":
-            uv = getattr(visual, "uv", None)
-            if uv is not None and len(uv) == len(tm.vertices):
-                texcoords = np.asarray(uv)
-        if name is None:
-            meta = getattr(tm, "metadata", None) or {}
-            label = meta.get("name") or meta.get("file_name")
-            name = str(label) if label else None
-        faces = np.asarray(tm.faces)
-        return cls(
-            np.asarray(tm.vertices),
-            faces.reshape(0, 3) if faces.size == 0 else faces,
-            normals=normals,
-            colors=colors,
-            texcoords=texcoords,
-            name=name,
-            recenter=recenter,
-        )
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str], recenter: bool | None = None, **kw: Any) -> "Mesh":
-        """Load a mesh file (OBJ, PLY, STL, glTF, OFF, ...) with trimesh.
-
-        Needs the optional ``mesh`` extra (``pip install 'shadelab[mesh]'``).
-        The file is read as a scene and every mesh instance in it is
-        converted with :meth:`from_trimesh`, moved by its node transform
-        (:meth:`transformed`, so normals use the inverse transpose) and joined
-        into one mesh; an attribute that not every part has is dropped.
-        Keyword arguments go to trimesh's loader; ``process`` defaults to
-        ``False`` so that vertices, normals and texture coordinates arrive as
-        written in the file (pass ``process=True`` for trimesh's vertex merging
-        and clean-up).  Vertices are read in float64; ``recenter`` is the
-        constructor's (far from the origin they are stored relative to a
-        float64 :attr:`origin`).
-
-        Parameters
-        ----------
-        path : str or path-like
-            The mesh file.
-        recenter : bool or None, optional
-            As for :class:`Mesh`: store the positions relative to a float64 origin (None: when far from 0).
-        **kw
-            Passed to ``trimesh.load`` (``process`` defaults to False).
-
-        Returns
-        -------
-        Mesh
-            The file's meshes joined into one.
-
-        Raises
-        ------
-        ImportError
-            If trimesh is not installed.
-        FileNotFoundError
-            If *path* is not a file.
-        InvalidMeshError
-            If the file holds no triangle mesh or its data do not validate.
-        """
-        try:
-            import trimesh
-        except ImportError:
-            raise ImportError(
-                "Mesh.load needs the optional 'mesh' extra: pip install 'shadelab[mesh]'"
-            ) from None
-        fspath = os.fspath(path)
-        if not os.path.isfile(fspath):
-            raise FileNotFoundError(f"path: no such file: {fspath!r}")
-        kw.setdefault("process", False)
-        load_scene = getattr(trimesh, "load_scene", None)
-        loaded: Any = load_scene(fspath, **kw) if load_scene else trimesh.load(fspath, force="scene", **kw)
-
-        parts: list[Mesh] = []
-        if isinstance(loaded, trimesh.Trimesh):
-            parts.append(cls.from_trimesh(loaded))
-        else:
-            for node in loaded.graph.nodes_geometry:
-                transform, geometry_name = loaded.graph[node]
-                geometry = loaded.geometry[geometry_name]
-                if not isinstance(geometry, trimesh.Trimesh):
-                    continue  # paths, point clouds
-                part = cls.from_trimesh(geometry)
-                t = np.asarray(transform, np.float64)
-                if not np.array_equal(t, np.eye(4)):
-                    part = part.transformed(t.T)  # trimesh is column-vector: M = T.T
-                parts.append(part)
-        if not parts:
-            raise InvalidMeshError(f"path: {fspath!r} holds no triangle mesh")
-        common = set.intersection(*(set(p.attributes) for p in parts))
-        drop = sorted({a for p in parts for a in p.attributes} - common)
-        if drop:
-            parts = [p.without(*drop) for p in parts]
-        mesh = cls.concatenate(parts, name=os.path.basename(fspath))
-        if recenter is not None and recenter != mesh.recentered:
-            origin, positions = _place(mesh.absolute_positions, recenter)
-            mesh = mesh._replace(positions=positions, origin=origin)
-        return mesh

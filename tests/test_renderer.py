@@ -291,3 +291,33 @@ def test_resize_replaces_the_target_only_on_change(renderer):
     assert renderer.target is not t and renderer.size == (32, 16) and renderer.target.dtype == "f4"
     img = renderer.render(sl.color_cube(), _unlit(vertex_color_enabled=True)).rgba
     assert img.shape == (16, 32, 4) and img.dtype == np.float32
+
+
+_EXIT_WITHOUT_RELEASE = """
+import shadelab as sl
+renderer = sl.Renderer((16, 16))
+{meshes}
+for mesh in meshes:
+    renderer.render(mesh, sl.BasicEffect(vertex_color_enabled=True))
+print("rendered", len(meshes))
+"""
+
+
+@pytest.mark.parametrize("meshes", [
+    "meshes = [sl.color_cube()]",                                                # one, a module global
+    "meshes = [sl.color_cube().transformed(sl.translation((i, 0, 0))) for i in range(4)]",  # several
+])
+def test_exiting_without_releasing_a_renderer_is_silent(meshes):
+    # At interpreter shutdown the cache's weakref callbacks drop GPU meshes after module globals were cleared:
+    # the release path must neither raise nor print "Exception ignored" (it did: a TypeError from
+    # keeps_foreign_context calling a global that was already None).
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = _EXIT_WITHOUT_RELEASE.format(meshes=meshes)
+    r = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parent.parent,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "rendered" in r.stdout
+    assert "Exception ignored" not in r.stderr and "Traceback" not in r.stderr, r.stderr

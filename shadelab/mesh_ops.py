@@ -1,0 +1,141 @@
+"""Derived meshes: :class:`MeshDerived`, a base of :class:`~shadelab.mesh.Mesh` with ``flat`` and ``transformed``.
+
+Split out of ``shadelab/mesh.py`` (issue 11); each returns a new mesh sharing the arrays it does
+not change.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validate import number_array
+from .errors import InvalidArgumentError
+from .mesh_validate import DEGENERATE_RTOL, normalize_rows, place_positions, readonly
+
+if TYPE_CHECKING:
+    from .mesh import Mesh
+
+__all__ = ["MeshDerived"]
+
+
+class MeshDerived:
+    """The :class:`~shadelab.mesh.Mesh` methods that derive a new mesh: :meth:`flat` and :meth:`transformed`.
+
+    A base of :class:`~shadelab.mesh.Mesh` (split out of ``shadelab/mesh.py``, issue 11).
+    """
+
+    __slots__ = ()
+
+    def flat(self, rtol: float = DEGENERATE_RTOL, first_vertex_color: bool = False) -> "Mesh":
+        """Return a de-indexed copy for flat shading.
+
+        Every triangle gets its own three vertices (``3M`` vertices,
+        ``indices = arange(3M).reshape(M, 3)``); its normals are the
+        triangle's unit face normal (computed in float64, stored float32;
+        degenerate faces keep a zero normal).  Colours and texture
+        coordinates are de-indexed with the positions.
+
+        Parameters
+        ----------
+        rtol : float
+            Degeneracy threshold (see :meth:`degenerate_faces`).
+        first_vertex_color : bool
+            If ``True`` all three corners take the colour of the triangle's
+            FIRST vertex -- the course's flat shading ("fills the polygon with
+            the first vertex colour") without relying on the GL provoking
+            vertex (OpenGL's default is the last one).
+
+        Returns
+        -------
+        Mesh
+            The de-indexed copy.
+        """
+        from .mesh import Mesh
+
+        flat_idx = self.indices.reshape(-1)
+        m = self.n_triangles
+        normals = np.repeat(self.face_normals(True, rtol), 3, axis=0).astype(np.float32)
+        colors = None
+        if self.colors is not None:
+            if first_vertex_color:
+                colors = np.repeat(self.colors[self.indices[:, 0]], 3, axis=0)
+            else:
+                colors = self.colors[flat_idx]
+        tex = None if self.texcoords is None else self.texcoords[flat_idx]
+        return Mesh._trusted(
+            positions=readonly(self.positions[flat_idx]),
+            indices=readonly(np.arange(3 * m, dtype=np.uint32).reshape(m, 3)),
+            normals=readonly(normals),
+            colors=None if colors is None else readonly(colors),
+            texcoords=None if tex is None else readonly(tex),
+            name=self.name,
+            origin=readonly(self.origin) if self.recentered else None,
+        )
+
+    def transformed(self, matrix: ArrayLike, flip_winding: bool | None = None) -> "Mesh":
+        """Return a copy transformed by an affine 4x4 matrix (row-vector convention).
+
+        Positions: ``p' = [p, 1] @ M`` (translation in ``M[3, :3]``), computed
+        in float64.  Normals: ``n' = normalize(n @ inv(M3).T)`` with ``M3 =
+        M[:3, :3]`` -- the inverse transpose, which keeps normals
+        perpendicular to the surface under non-uniform scale.  It is evaluated
+        as ``n @ cof(M3) / det(M3)`` (cofactor matrix), and for a singular
+        ``M3`` as ``n @ cof(M3)`` (the limit ``det -> 0+``); normals that
+        become zero stay zero.
+
+        Parameters
+        ----------
+        matrix : array_like, shape (4, 4) or (16,)
+            Affine transform; its last column must be ``(0, 0, 0, 1)``.
+        flip_winding : bool, optional
+            Reverse each triangle's winding (swap its 2nd and 3rd index).  The
+            default, ``None``, flips exactly when ``det(M3) < 0``: a mirror
+            turns counter-clockwise faces clockwise, and flipping keeps the
+            winding front side and the (outward) normals agreeing.
+
+        Returns
+        -------
+        Mesh
+            The transformed copy.
+
+        Raises
+        ------
+        InvalidArgumentError
+            For a wrong shape, non-finite or projective matrix.
+        InvalidMeshError
+            If transformed positions overflow float32.
+        """
+        m = number_array("matrix", matrix, "a 4x4 matrix of numbers")
+        if m.shape == (16,):
+            m = m.reshape(4, 4)
+        if m.shape != (4, 4):
+            raise InvalidArgumentError(f"matrix: expected a 4x4 matrix, got shape {m.shape}")
+        if not np.all(np.isfinite(m)):
+            raise InvalidArgumentError("matrix: expected finite values, got NaN/Inf")
+        if not (np.all(m[:3, 3] == 0.0) and m[3, 3] == 1.0):
+            raise InvalidArgumentError(
+                "matrix: expected an affine matrix in the row-vector convention "
+                f"(last column (0, 0, 0, 1)), got last column {m[:, 3].tolist()}"
+            )
+        m3 = m[:3, :3]
+        pos = self.absolute_positions @ m3 + m[3, :3]
+        origin, positions = place_positions(pos, None)   # far from the origin or not, by the result
+
+        det = float(np.linalg.det(m3))
+        normals = None
+        if self.normals is not None:
+            cof = np.stack(
+                [np.cross(m3[1], m3[2]), np.cross(m3[2], m3[0]), np.cross(m3[0], m3[1])]
+            )  # cof(M3) = det(M3) * inv(M3).T
+            scale = np.sign(det) if det != 0.0 else 1.0
+            nn = normalize_rows(self.normals.astype(np.float64) @ (cof * scale))
+            normals = readonly(nn.astype(np.float32))
+
+        flip = (det < 0.0) if flip_winding is None else bool(flip_winding)
+        indices = self.indices
+        if flip:
+            indices = readonly(indices[:, [0, 2, 1]])
+        return self._replace(positions=positions, normals=normals, indices=indices, origin=origin)
