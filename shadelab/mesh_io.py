@@ -10,7 +10,7 @@ trimesh (the ``mesh`` extra) is imported only when a file is loaded.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Sequence, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,9 +51,10 @@ class MeshFiles:
         InvalidMeshError
             When the two carry different optional attributes.
         """
+        mesh = cast("Mesh", self)
         from .mesh import Mesh
 
-        return Mesh.concatenate([self, other], name=self.name)
+        return Mesh.concatenate([mesh, other], name=mesh.name)
 
     @classmethod
     def concatenate(cls, meshes: Iterable["Mesh"], name: str | None = None) -> "Mesh":
@@ -83,6 +84,7 @@ class MeshFiles:
         InvalidMeshError
             When the meshes carry different optional attributes.
         """
+        klass = cast("type[Mesh]", cls)
         from .mesh import Mesh
 
         items: Sequence[Mesh] = list(meshes)
@@ -90,7 +92,7 @@ class MeshFiles:
             if not isinstance(mesh, Mesh):
                 raise InvalidArgumentError(f"meshes: item {i} is a {type(mesh).__name__}, not a Mesh")
         if not items:
-            return cls(np.zeros((0, 3)), np.zeros((0, 3), np.uint32), name=name)
+            return klass(np.zeros((0, 3)), np.zeros((0, 3), np.uint32), name=name)
         first = items[0]
         for i, mesh in enumerate(items[1:], start=1):
             if mesh.attributes != first.attributes:
@@ -117,7 +119,7 @@ class MeshFiles:
         origin, positions = None, cat("positions")
         if any(m.recentered for m in items):   # one origin for all, in float64
             origin, positions = place_positions(np.concatenate([m.absolute_positions for m in items]), None)
-        return cls._trusted(
+        return klass._trusted(
             origin=origin,
             positions=positions,  # type: ignore[arg-type]
             indices=readonly(indices),
@@ -162,6 +164,7 @@ class MeshFiles:
         InvalidMeshError
             If its arrays do not validate (NaN, bad indices, ...).
         """
+        klass = cast("type[Mesh]", cls)
         if not (hasattr(tm, "vertices") and hasattr(tm, "faces")):
             raise InvalidArgumentError(
                 f"tm: expected a trimesh.Trimesh, got {type(tm).__name__}"
@@ -189,7 +192,7 @@ class MeshFiles:
             label = meta.get("name") or meta.get("file_name")
             name = str(label) if label else None
         faces = np.asarray(tm.faces)
-        return cls(
+        return klass(
             np.asarray(tm.vertices),
             faces.reshape(0, 3) if faces.size == 0 else faces,
             normals=normals,
@@ -238,6 +241,7 @@ class MeshFiles:
         InvalidMeshError
             If the file holds no triangle mesh or its data do not validate.
         """
+        klass = cast("type[Mesh]", cls)
         try:
             import trimesh
         except ImportError:
@@ -253,14 +257,14 @@ class MeshFiles:
 
         parts: list[Mesh] = []
         if isinstance(loaded, trimesh.Trimesh):
-            parts.append(cls.from_trimesh(loaded))
+            parts.append(klass.from_trimesh(loaded))
         else:
             for node in loaded.graph.nodes_geometry:
                 transform, geometry_name = loaded.graph[node]
                 geometry = loaded.geometry[geometry_name]
                 if not isinstance(geometry, trimesh.Trimesh):
                     continue  # paths, point clouds
-                part = cls.from_trimesh(geometry)
+                part = klass.from_trimesh(geometry)
                 t = np.asarray(transform, np.float64)
                 if not np.array_equal(t, np.eye(4)):
                     part = part.transformed(t.T)  # trimesh is column-vector: M = T.T
@@ -271,7 +275,7 @@ class MeshFiles:
         drop = sorted({a for p in parts for a in p.attributes} - common)
         if drop:
             parts = [p.without(*drop) for p in parts]
-        mesh = cls.concatenate(parts, name=os.path.basename(fspath))
+        mesh = klass.concatenate(parts, name=os.path.basename(fspath))
         if recenter is not None and recenter != mesh.recentered:
             origin, positions = place_positions(mesh.absolute_positions, recenter)
             mesh = mesh._replace(positions=positions, origin=origin)

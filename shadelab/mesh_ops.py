@@ -6,7 +6,7 @@ not change.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -53,26 +53,27 @@ class MeshDerived:
         Mesh
             The de-indexed copy.
         """
+        mesh = cast("Mesh", self)
         from .mesh import Mesh
 
-        flat_idx = self.indices.reshape(-1)
-        m = self.n_triangles
-        normals = np.repeat(self.face_normals(True, rtol), 3, axis=0).astype(np.float32)
+        flat_idx = mesh.indices.reshape(-1)
+        m = mesh.n_triangles
+        normals = np.repeat(mesh.face_normals(True, rtol), 3, axis=0).astype(np.float32)
         colors = None
-        if self.colors is not None:
+        if mesh.colors is not None:
             if first_vertex_color:
-                colors = np.repeat(self.colors[self.indices[:, 0]], 3, axis=0)
+                colors = np.repeat(mesh.colors[mesh.indices[:, 0]], 3, axis=0)
             else:
-                colors = self.colors[flat_idx]
-        tex = None if self.texcoords is None else self.texcoords[flat_idx]
+                colors = mesh.colors[flat_idx]
+        tex = None if mesh.texcoords is None else mesh.texcoords[flat_idx]
         return Mesh._trusted(
-            positions=readonly(self.positions[flat_idx]),
+            positions=readonly(mesh.positions[flat_idx]),
             indices=readonly(np.arange(3 * m, dtype=np.uint32).reshape(m, 3)),
             normals=readonly(normals),
             colors=None if colors is None else readonly(colors),
             texcoords=None if tex is None else readonly(tex),
-            name=self.name,
-            origin=readonly(self.origin) if self.recentered else None,
+            name=mesh.name,
+            origin=readonly(mesh.origin) if mesh.recentered else None,
         )
 
     def transformed(self, matrix: ArrayLike, flip_winding: bool | None = None) -> "Mesh":
@@ -108,6 +109,7 @@ class MeshDerived:
         InvalidMeshError
             If transformed positions overflow float32.
         """
+        mesh = cast("Mesh", self)
         m = number_array("matrix", matrix, "a 4x4 matrix of numbers")
         if m.shape == (16,):
             m = m.reshape(4, 4)
@@ -121,21 +123,21 @@ class MeshDerived:
                 f"(last column (0, 0, 0, 1)), got last column {m[:, 3].tolist()}"
             )
         m3 = m[:3, :3]
-        pos = self.absolute_positions @ m3 + m[3, :3]
+        pos = mesh.absolute_positions @ m3 + m[3, :3]
         origin, positions = place_positions(pos, None)   # far from the origin or not, by the result
 
         det = float(np.linalg.det(m3))
         normals = None
-        if self.normals is not None:
+        if mesh.normals is not None:
             cof = np.stack(
                 [np.cross(m3[1], m3[2]), np.cross(m3[2], m3[0]), np.cross(m3[0], m3[1])]
             )  # cof(M3) = det(M3) * inv(M3).T
             scale = np.sign(det) if det != 0.0 else 1.0
-            nn = normalize_rows(self.normals.astype(np.float64) @ (cof * scale))
+            nn = normalize_rows(mesh.normals.astype(np.float64) @ (cof * scale))
             normals = readonly(nn.astype(np.float32))
 
         flip = (det < 0.0) if flip_winding is None else bool(flip_winding)
-        indices = self.indices
+        indices = mesh.indices
         if flip:
             indices = readonly(indices[:, [0, 2, 1]])
-        return self._replace(positions=positions, normals=normals, indices=indices, origin=origin)
+        return mesh._replace(positions=positions, normals=normals, indices=indices, origin=origin)

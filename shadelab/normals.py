@@ -7,6 +7,8 @@ fallback for vertices with no usable direction (:func:`fallback_normals`).  Pure
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -115,7 +117,7 @@ def corner_weights(
 
 def accumulate_corners(
     tri: NDArray[np.uint32], unit: NDArray[np.float64], w3: NDArray[np.float64], n: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], NDArray[Any]]:
     """Sum the weighted unit face normals per vertex (``np.bincount``, no Python loop per vertex).
 
     Parameters

@@ -24,7 +24,10 @@ except ImportError as exc:  # the failure says what to do instead of a bare Modu
     nv = None
     _MISSING = f"numpydoc is not installed ({exc}); pip install -e '.[test]'"
 
-MODULES = ("shadelab", "shadelab.reference", "shadelab.testing.compare", "shadelab.testing.pytest_plugin")
+# shadelab.mesh_io and shadelab.mesh_ops hold the bases of Mesh (its file and derived-mesh methods, which a
+# check of the names Mesh itself defines would not see); shadelab.normals its vertex-normal steps.
+MODULES = ("shadelab", "shadelab.reference", "shadelab.testing.compare", "shadelab.mesh_io", "shadelab.mesh_ops",
+           "shadelab.normals", "shadelab.testing.pytest_plugin")
 HELD = {"GL06", "GL07", "GL08", "SS01", "PR01", "PR02", "RT01", "YD01"}
 
 
