@@ -293,24 +293,28 @@ def test_resize_replaces_the_target_only_on_change(renderer):
     assert img.shape == (16, 32, 4) and img.dtype == np.float32
 
 
+
 _EXIT_WITHOUT_RELEASE = """
-import shadelab as sl
-renderer = sl.Renderer((16, 16))
+import numpy as holder   # imported before shadelab.gl.context and alive to the end (as a user's cache or pytest's
+import shadelab as sl    # test modules): at shutdown its globals are cleared after shadelab.gl.context's
 {meshes}
-for mesh in meshes:
-    renderer.render(mesh, sl.BasicEffect(vertex_color_enabled=True))
-print("rendered", len(meshes))
+holder.shadelab_renderer = sl.Renderer((16, 16))   # after the meshes: at teardown they die first, the renderer alive
+for mesh in holder.shadelab_meshes:
+    holder.shadelab_renderer.render(mesh, sl.BasicEffect(vertex_color_enabled=True))
+del mesh
+print("rendered", len(holder.shadelab_meshes))
 """
 
 
 @pytest.mark.parametrize("meshes", [
-    "meshes = [sl.color_cube()]",                                                # one, a module global
-    "meshes = [sl.color_cube().transformed(sl.translation((i, 0, 0))) for i in range(4)]",  # several
+    "holder.shadelab_meshes = [sl.color_cube()]",
+    "holder.shadelab_meshes = [sl.color_cube().transformed(sl.translation((i, 0, 0))) for i in range(4)]",
 ])
 def test_exiting_without_releasing_a_renderer_is_silent(meshes):
-    # At interpreter shutdown the cache's weakref callbacks drop GPU meshes after module globals were cleared:
-    # the release path must neither raise nor print "Exception ignored" (it did: a TypeError from
-    # keeps_foreign_context calling a global that was already None).
+    # A renderer and its meshes kept to the end, never released: at interpreter shutdown module globals are
+    # cleared, shadelab.gl.context's before the holder's, and then the cache's weakref callbacks drop the GPU
+    # meshes. That path must neither raise nor print "Exception ignored" (it printed a TypeError:
+    # keeps_foreign_context called a module global that was already None).
     import subprocess
     import sys
     from pathlib import Path

@@ -54,6 +54,7 @@ import functools
 import numbers
 import os
 import re
+import sys
 import threading
 import weakref
 from types import TracebackType
@@ -276,9 +277,28 @@ def _restore_egl(saved: tuple[int, int, int, int] | None) -> None:
 
 
 def keeps_foreign_context(method: Any) -> Any:
-    """Decorate a method doing GL work so that a foreign EGL context current on entry is current on exit."""
+    """Decorate a method doing GL work so that a foreign EGL context current on entry is current on exit.
+
+    During interpreter shutdown (``sys.is_finalizing()``) the method is not run: the process exit frees
+    the GL objects, and this module's globals may already be None (a weak-reference callback dropping
+    a GPU mesh then ran into them and printed "Exception ignored ... TypeError").
+
+    Parameters
+    ----------
+    method : callable
+        The method doing GL work.
+
+    Returns
+    -------
+    callable
+        The wrapped method.
+    """
+    finalizing = sys.is_finalizing   # bound now: at shutdown the name ``sys`` may be None here
+
     @functools.wraps(method)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if finalizing():
+            return None
         saved = _foreign_egl()
         if saved is None:
             return method(*args, **kwargs)

@@ -5,6 +5,7 @@ Meshes (one VBO per attribute, VAOs per program, the triangle order of a depth-s
 
 from __future__ import annotations
 
+import sys
 import weakref
 from dataclasses import dataclass
 from typing import Any, Callable, Generic, TypeVar
@@ -170,7 +171,8 @@ class WeakGLCache(Generic[K, V]):
         if rec is None or rec[0]() is not obj:
             if rec is not None:
                 self.drop(key)
-            ref = weakref.ref(obj, lambda _r, k=key: self.drop(k))  # type: ignore[misc]
+            # At interpreter shutdown nothing is released (the process exit frees it; module globals may be None).
+            ref = weakref.ref(obj, lambda _r, k=key, fin=sys.is_finalizing: None if fin() else self.drop(k))  # type: ignore[misc]
             rec = (ref, make(obj))
             self._items[key] = rec
         return rec[1]
