@@ -16,10 +16,6 @@ name through :meth:`Color.named`.  Their components are exactly ``byte / 255``.
 
 from __future__ import annotations
 
-import difflib
-import math
-import numbers
-import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, overload
@@ -27,227 +23,30 @@ from typing import Any, ClassVar, overload
 import numpy as np
 import numpy.typing as npt
 
+from .color_names import NAME_KEYS, NAMED_HEX, name_key, snake_case
+from .color_parse import (
+    camel_name,
+    describe,
+    finite,
+    is_bare_hex,
+    is_integer,
+    is_real,
+    rgba_from_array,
+    rgba_from_bytes,
+    rgba_from_hex,
+    rgba_from_packed,
+    to_byte,
+    unknown_string,
+)
 from .errors import InvalidArgumentError
 
 __all__ = ["Color"]
 
-#: XNA 4.0's named colours, CamelCase name -> ``#rrggbb`` (or ``#rrggbbaa``).
-#: ``Transparent`` is XNA 4.0's premultiplied transparent black (packed 0).
-#: Values are XNA's (= .NET ``System.Drawing``), which differ from CSS in one
-#: place: ``DarkSeaGreen`` is (143, 188, 139), not CSS's (143, 188, 143).
-_NAMED_HEX: dict[str, str] = {
-    "Transparent": "#00000000",
-    "AliceBlue": "#f0f8ff",
-    "AntiqueWhite": "#faebd7",
-    "Aqua": "#00ffff",
-    "Aquamarine": "#7fffd4",
-    "Azure": "#f0ffff",
-    "Beige": "#f5f5dc",
-    "Bisque": "#ffe4c4",
-    "Black": "#000000",
-    "BlanchedAlmond": "#ffebcd",
-    "Blue": "#0000ff",
-    "BlueViolet": "#8a2be2",
-    "Brown": "#a52a2a",
-    "BurlyWood": "#deb887",
-    "CadetBlue": "#5f9ea0",
-    "Chartreuse": "#7fff00",
-    "Chocolate": "#d2691e",
-    "Coral": "#ff7f50",
-    "CornflowerBlue": "#6495ed",
-    "Cornsilk": "#fff8dc",
-    "Crimson": "#dc143c",
-    "Cyan": "#00ffff",
-    "DarkBlue": "#00008b",
-    "DarkCyan": "#008b8b",
-    "DarkGoldenrod": "#b8860b",
-    "DarkGray": "#a9a9a9",
-    "DarkGreen": "#006400",
-    "DarkKhaki": "#bdb76b",
-    "DarkMagenta": "#8b008b",
-    "DarkOliveGreen": "#556b2f",
-    "DarkOrange": "#ff8c00",
-    "DarkOrchid": "#9932cc",
-    "DarkRed": "#8b0000",
-    "DarkSalmon": "#e9967a",
-    "DarkSeaGreen": "#8fbc8b",
-    "DarkSlateBlue": "#483d8b",
-    "DarkSlateGray": "#2f4f4f",
-    "DarkTurquoise": "#00ced1",
-    "DarkViolet": "#9400d3",
-    "DeepPink": "#ff1493",
-    "DeepSkyBlue": "#00bfff",
-    "DimGray": "#696969",
-    "DodgerBlue": "#1e90ff",
-    "Firebrick": "#b22222",
-    "FloralWhite": "#fffaf0",
-    "ForestGreen": "#228b22",
-    "Fuchsia": "#ff00ff",
-    "Gainsboro": "#dcdcdc",
-    "GhostWhite": "#f8f8ff",
-    "Gold": "#ffd700",
-    "Goldenrod": "#daa520",
-    "Gray": "#808080",
-    "Green": "#008000",
-    "GreenYellow": "#adff2f",
-    "Honeydew": "#f0fff0",
-    "HotPink": "#ff69b4",
-    "IndianRed": "#cd5c5c",
-    "Indigo": "#4b0082",
-    "Ivory": "#fffff0",
-    "Khaki": "#f0e68c",
-    "Lavender": "#e6e6fa",
-    "LavenderBlush": "#fff0f5",
-    "LawnGreen": "#7cfc00",
-    "LemonChiffon": "#fffacd",
-    "LightBlue": "#add8e6",
-    "LightCoral": "#f08080",
-    "LightCyan": "#e0ffff",
-    "LightGoldenrodYellow": "#fafad2",
-    "LightGray": "#d3d3d3",
-    "LightGreen": "#90ee90",
-    "LightPink": "#ffb6c1",
-    "LightSalmon": "#ffa07a",
-    "LightSeaGreen": "#20b2aa",
-    "LightSkyBlue": "#87cefa",
-    "LightSlateGray": "#778899",
-    "LightSteelBlue": "#b0c4de",
-    "LightYellow": "#ffffe0",
-    "Lime": "#00ff00",
-    "LimeGreen": "#32cd32",
-    "Linen": "#faf0e6",
-    "Magenta": "#ff00ff",
-    "Maroon": "#800000",
-    "MediumAquamarine": "#66cdaa",
-    "MediumBlue": "#0000cd",
-    "MediumOrchid": "#ba55d3",
-    "MediumPurple": "#9370db",
-    "MediumSeaGreen": "#3cb371",
-    "MediumSlateBlue": "#7b68ee",
-    "MediumSpringGreen": "#00fa9a",
-    "MediumTurquoise": "#48d1cc",
-    "MediumVioletRed": "#c71585",
-    "MidnightBlue": "#191970",
-    "MintCream": "#f5fffa",
-    "MistyRose": "#ffe4e1",
-    "Moccasin": "#ffe4b5",
-    "NavajoWhite": "#ffdead",
-    "Navy": "#000080",
-    "OldLace": "#fdf5e6",
-    "Olive": "#808000",
-    "OliveDrab": "#6b8e23",
-    "Orange": "#ffa500",
-    "OrangeRed": "#ff4500",
-    "Orchid": "#da70d6",
-    "PaleGoldenrod": "#eee8aa",
-    "PaleGreen": "#98fb98",
-    "PaleTurquoise": "#afeeee",
-    "PaleVioletRed": "#db7093",
-    "PapayaWhip": "#ffefd5",
-    "PeachPuff": "#ffdab9",
-    "Peru": "#cd853f",
-    "Pink": "#ffc0cb",
-    "Plum": "#dda0dd",
-    "PowderBlue": "#b0e0e6",
-    "Purple": "#800080",
-    "Red": "#ff0000",
-    "RosyBrown": "#bc8f8f",
-    "RoyalBlue": "#4169e1",
-    "SaddleBrown": "#8b4513",
-    "Salmon": "#fa8072",
-    "SandyBrown": "#f4a460",
-    "SeaGreen": "#2e8b57",
-    "SeaShell": "#fff5ee",
-    "Sienna": "#a0522d",
-    "Silver": "#c0c0c0",
-    "SkyBlue": "#87ceeb",
-    "SlateBlue": "#6a5acd",
-    "SlateGray": "#708090",
-    "Snow": "#fffafa",
-    "SpringGreen": "#00ff7f",
-    "SteelBlue": "#4682b4",
-    "Tan": "#d2b48c",
-    "Teal": "#008080",
-    "Thistle": "#d8bfd8",
-    "Tomato": "#ff6347",
-    "Turquoise": "#40e0d0",
-    "Violet": "#ee82ee",
-    "Wheat": "#f5deb3",
-    "White": "#ffffff",
-    "WhiteSmoke": "#f5f5f5",
-    "Yellow": "#ffff00",
-    "YellowGreen": "#9acd32",
-}
-
-_HEX_DIGITS = frozenset("0123456789abcdefABCDEF")
-_CAMEL_BOUNDARY = re.compile(r"(?<!^)(?=[A-Z])")
-_UINT32_MAX = 0xFFFFFFFF
 
 _EXPECTED_ANY = (
     "a Color, a sequence of 3 or 4 floats, an array of shape (3,) or (4,), "
     "a '#rrggbb' / '#rrggbbaa' hex string, a colour name or a packed uint32 int"
 )
-
-
-def _snake(name: str) -> str:
-    """``"CornflowerBlue"`` -> ``"cornflower_blue"``."""
-    return _CAMEL_BOUNDARY.sub("_", name).lower()
-
-
-def _name_key(name: str) -> str:
-    """Lookup key: case-insensitive, ignoring ``_``, ``-`` and spaces."""
-    return re.sub(r"[\s_\-]", "", name).lower()
-
-
-#: lookup key (see :func:`_name_key`) -> CamelCase name
-_NAME_KEYS: dict[str, str] = {_name_key(n): n for n in _NAMED_HEX}
-
-
-def _describe(value: object) -> str:
-    """Short description of a rejected value for error messages."""
-    if isinstance(value, np.ndarray):
-        return f"array of shape {value.shape} and dtype {value.dtype}"
-    text = repr(value)
-    if len(text) > 60:
-        text = text[:57] + "..."
-    return f"{type(value).__name__} {text}"
-
-
-def _is_real(value: object) -> bool:
-    """True for real numbers (Python and NumPy), False for bools."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
-def _is_integer(value: object) -> bool:
-    """True for integers (Python and NumPy), False for bools."""
-    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
-
-
-def _finite(value: object, argname: str) -> float:
-    """Validate one float component and return it as a Python float."""
-    if not _is_real(value):
-        raise InvalidArgumentError(
-            f"{argname}: expected a finite real number, got {_describe(value)}"
-        )
-    result = float(value)  # type: ignore[arg-type]
-    if not math.isfinite(result):
-        raise InvalidArgumentError(f"{argname}: expected a finite real number, got {result!r}")
-    return result
-
-
-def _byte(value: object, argname: str) -> int:
-    """Validate one byte component (an int 0..255) and return it as an int."""
-    if not _is_integer(value):
-        raise InvalidArgumentError(f"{argname}: expected an int in 0..255, got {_describe(value)}")
-    result = int(value)  # type: ignore[call-overload]
-    if not 0 <= result <= 255:
-        raise InvalidArgumentError(f"{argname}: expected an int in 0..255, got {result}")
-    return result
-
-
-def _to_byte(x: float) -> int:
-    """Clamp to [0, 1] and round half up to a byte: ``floor(x * 255 + 0.5)``."""
-    return math.floor(min(max(x, 0.0), 1.0) * 255.0 + 0.5)
 
 
 @dataclass(frozen=True, slots=True, repr=False)
@@ -305,7 +104,7 @@ class Color:
 
     def __post_init__(self) -> None:
         for field in ("r", "g", "b", "a"):
-            object.__setattr__(self, field, _finite(getattr(self, field), field))
+            object.__setattr__(self, field, finite(getattr(self, field), field))
 
     # ------------------------------------------------------------------ #
     # Constructors
@@ -361,9 +160,9 @@ class Color:
             return cls._from_string(value, argname)
         if isinstance(value, (bool, np.bool_)):
             raise InvalidArgumentError(
-                f"{argname}: expected {_EXPECTED_ANY}, got {_describe(value)}"
+                f"{argname}: expected {_EXPECTED_ANY}, got {describe(value)}"
             )
-        if _is_integer(value):
+        if is_integer(value):
             return cls._from_packed(value, argname)
         if isinstance(value, (bytes, bytearray, memoryview)):
             data = bytes(value)
@@ -380,9 +179,9 @@ class Color:
                     f"{argname}: expected 3 or 4 components, got "
                     f"{type(value).__name__} of length {len(value)}"
                 )
-            comps = [_finite(v, f"{argname}[{i}]") for i, v in enumerate(value)]
+            comps = [finite(v, f"{argname}[{i}]") for i, v in enumerate(value)]
             return cls(*comps)
-        raise InvalidArgumentError(f"{argname}: expected {_EXPECTED_ANY}, got {_describe(value)}")
+        raise InvalidArgumentError(f"{argname}: expected {_EXPECTED_ANY}, got {describe(value)}")
 
     @classmethod
     def from_packed(cls, packed: int) -> Color:
@@ -489,7 +288,7 @@ class Color:
         if g is None and b is None:
             if isinstance(r, str):
                 raise InvalidArgumentError(
-                    f"r: expected an int or a sequence of 3 or 4 ints, got {_describe(r)}"
+                    f"r: expected an int or a sequence of 3 or 4 ints, got {describe(r)}"
                 )
             if isinstance(r, np.ndarray):
                 if r.ndim != 1 or r.shape[0] not in (3, 4):
@@ -507,7 +306,7 @@ class Color:
                 return cls._from_byte_seq(seq, "bytes")
             raise InvalidArgumentError(
                 "from_bytes: expected (r, g, b[, a]) ints or one sequence of 3 or 4 "
-                f"ints, got only r={_describe(r)}"
+                f"ints, got only r={describe(r)}"
             )
         if g is None or b is None:
             raise InvalidArgumentError(
@@ -552,7 +351,7 @@ class Color:
         tuple of str
             141 names (XNA 4.0's 140 web colours plus ``Transparent``).
         """
-        return tuple(_NAMED_HEX)
+        return tuple(NAMED_HEX)
 
     # ------------------------------------------------------------------ #
     # Conversions
@@ -568,7 +367,7 @@ class Color:
         tuple of 4 int
             Each in ``0..255``.
         """
-        return (_to_byte(self.r), _to_byte(self.g), _to_byte(self.b), _to_byte(self.a))
+        return (to_byte(self.r), to_byte(self.g), to_byte(self.b), to_byte(self.a))
 
     @property
     def packed_value(self) -> int:
@@ -645,7 +444,7 @@ class Color:
         """
         ca = Color.from_any(a, "a")
         cb = Color.from_any(b, "b")
-        tt = min(max(_finite(t, "t"), 0.0), 1.0)
+        tt = min(max(finite(t, "t"), 0.0), 1.0)
         s = 1.0 - tt
         return Color(
             ca.r * s + cb.r * tt,
@@ -685,13 +484,13 @@ class Color:
         InvalidArgumentError
             If `a` is not a finite real number.
         """
-        return Color(self.r, self.g, self.b, _finite(a, "a"))
+        return Color(self.r, self.g, self.b, finite(a, "a"))
 
     def __mul__(self, scale: object) -> Color:
         """Scale all four components (XNA's ``Color * float``), no clamping."""
-        if not _is_real(scale):
+        if not is_real(scale):
             return NotImplemented
-        s = _finite(scale, "scale")
+        s = finite(scale, "scale")
         return Color(self.r * s, self.g * s, self.b * s, self.a * s)
 
     __rmul__ = __mul__
@@ -734,65 +533,19 @@ class Color:
     # ------------------------------------------------------------------ #
     @classmethod
     def _from_byte_seq(cls, values: Sequence[object], argname: str) -> Color:
-        names = (
-            [f"{argname}[{i}]" for i in range(len(values))] if argname else ["r", "g", "b", "a"]
-        )
-        comps = [_byte(v, n) for v, n in zip(values, names, strict=True)]
-        if len(comps) == 3:
-            comps.append(255)
-        return cls(comps[0] / 255, comps[1] / 255, comps[2] / 255, comps[3] / 255)
+        return cls(*rgba_from_bytes(values, argname))
 
     @classmethod
     def _from_packed(cls, packed: object, argname: str) -> Color:
-        if not _is_integer(packed):
-            raise InvalidArgumentError(
-                f"{argname}: expected an int in 0..0xFFFFFFFF, got {_describe(packed)}"
-            )
-        value = int(packed)  # type: ignore[call-overload]
-        if not 0 <= value <= _UINT32_MAX:
-            shown = f"{value:#x}" if value > 0 else str(value)
-            raise InvalidArgumentError(
-                f"{argname}: expected a packed uint32 in 0..0xFFFFFFFF, got {shown}"
-            )
-        return cls(
-            (value & 0xFF) / 255,
-            ((value >> 8) & 0xFF) / 255,
-            ((value >> 16) & 0xFF) / 255,
-            ((value >> 24) & 0xFF) / 255,
-        )
+        return cls(*rgba_from_packed(packed, argname))
 
     @classmethod
     def _from_hex(cls, text: object, argname: str) -> Color:
-        if not isinstance(text, str):
-            raise InvalidArgumentError(
-                f"{argname}: expected a '#rrggbb' or '#rrggbbaa' hex string, got {_describe(text)}"
-            )
-        digits = text.strip()
-        if digits.startswith("#"):
-            digits = digits[1:]
-        if len(digits) not in (6, 8) or not set(digits) <= _HEX_DIGITS:
-            raise InvalidArgumentError(
-                f"{argname}: expected a '#rrggbb' or '#rrggbbaa' hex string, got {text!r}"
-            )
-        comps = [int(digits[i : i + 2], 16) for i in range(0, len(digits), 2)]
-        return cls._from_byte_seq(comps, argname)
+        return cls(*rgba_from_hex(text, argname))
 
     @classmethod
     def _named(cls, name: object, argname: str) -> Color:
-        if not isinstance(name, str):
-            raise InvalidArgumentError(f"{argname}: expected a colour name, got {_describe(name)}")
-        camel = _NAME_KEYS.get(_name_key(name))
-        if camel is None:
-            close = difflib.get_close_matches(_name_key(name), list(_NAME_KEYS), n=3)
-            hint = (
-                f"; did you mean {', '.join(repr(_NAME_KEYS[k]) for k in close)}?"
-                if close
-                else "; see Color.names()"
-            )
-            raise InvalidArgumentError(
-                f"{argname}: expected a colour name, got unknown name {name!r}{hint}"
-            )
-        result = getattr(cls, camel)
+        result = getattr(cls, camel_name(name, argname))
         assert isinstance(result, Color)
         return result
 
@@ -801,40 +554,22 @@ class Color:
         stripped = text.strip()
         if stripped.startswith("#"):
             return cls._from_hex(stripped, argname)
-        if _name_key(stripped) in _NAME_KEYS:
+        if name_key(stripped) in NAME_KEYS:
             return cls._named(stripped, argname)
-        if len(stripped) in (6, 8) and set(stripped) <= _HEX_DIGITS:
+        if is_bare_hex(stripped):
             return cls._from_hex(stripped, argname)
-        close = difflib.get_close_matches(_name_key(stripped), list(_NAME_KEYS), n=3)
-        hint = (
-            f"; did you mean {', '.join(repr(_NAME_KEYS[k]) for k in close)}?" if close else ""
-        )
-        raise InvalidArgumentError(
-            f"{argname}: expected a '#rrggbb' / '#rrggbbaa' hex string or a colour name, "
-            f"got {text!r}{hint}"
-        )
+        raise unknown_string(text, argname)
 
     @classmethod
     def _from_array(cls, arr: npt.NDArray[Any], argname: str) -> Color:
-        if arr.shape not in ((3,), (4,)):
-            raise InvalidArgumentError(
-                f"{argname}: expected 3 or 4 components, got shape {arr.shape}"
-            )
-        if arr.dtype.kind in "iu":  # integer-typed: bytes 0..255 (docs/CONVENTIONS.md, "Input values")
-            return cls._from_byte_seq(arr.tolist(), argname)
-        if arr.dtype.kind not in "iuf":
-            raise InvalidArgumentError(
-                f"{argname}: expected a real (int or float) array, got dtype {arr.dtype}"
-            )
-        comps = [_finite(float(v), f"{argname}[{i}]") for i, v in enumerate(arr.tolist())]
-        return cls(*comps)
+        return cls(*rgba_from_array(arr, argname))
 
 
 def _install_named_colours() -> None:
     """Attach every named colour as ``Color.CamelCase`` and ``Color.snake_case``."""
-    for camel, hex_text in _NAMED_HEX.items():
+    for camel, hex_text in NAMED_HEX.items():
         colour = Color._from_hex(hex_text, camel)
-        for attr in (camel, _snake(camel)):
+        for attr in (camel, snake_case(camel)):
             if attr in Color.__dict__:
                 raise RuntimeError(f"named colour {attr!r} would shadow Color.{attr}")
             setattr(Color, attr, colour)
