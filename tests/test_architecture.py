@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "shadelab"
 MAX_LINES = 600
 # TEMPORARY (issue 11): modules over MAX_LINES still to be split (the reshape's next step). Only ever shrinks.
-OVER_LIMIT = {"shadelab.gl.context"}
+OVER_LIMIT: set[str] = set()  # every module is within the limit
 
 
 def _modules() -> dict[str, Path]:

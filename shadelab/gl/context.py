@@ -47,15 +47,10 @@ the cases tested.
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import dataclasses
-import functools
 import numbers
 import os
 import re
-import sys
-import threading
 import weakref
 from types import TracebackType
 from typing import Any
@@ -65,35 +60,20 @@ import moderngl
 from ..errors import ContextUnavailable, InvalidArgumentError, ShadelabError
 from ..reference.drivers import note_renderer
 from . import osmesa as _osmesa
+from .current import CURRENT, EGL_MADE, OWN_EGL, RELEASED_EGL, egl_api
+from .current import keeps_foreign_context as keeps_foreign_context  # where renderer and stream import it
 
 __all__ = ["create_context", "Context", "ContextInfo"]
 
 BACKENDS = ("auto", "egl", "osmesa")
 GL_VERSIONS = (330, 400, 410, 420, 430, 440, 450, 460)
-EGL_LIBRARY_ENV = "SHADELAB_EGL_LIBRARY"
 OSMESA_LIBRARY_ENV = "SHADELAB_OSMESA_LIBRARY"
 
 # Lower-case substrings of GL_RENDERER that mark a CPU rasteriser.
 _SOFTWARE_MARKERS = ("llvmpipe", "softpipe", "swrast", "software rasterizer", "swiftshader")
-# How many EGL devices require_gpu=True scans for a hardware one.
-_MAX_EGL_DEVICES = 16
-# glcontext's EGL backend: "requested device index %d, but found %d devices".
-_NO_SUCH_DEVICE = re.compile(r"requested device index (-?\d+), but found (\d+) devices")
-
-_EGL_FIX = (
-    "install libEGL, libGL and the Mesa drivers "
-    "(Debian/Ubuntu: apt-get install libegl1 libgl1 libgl1-mesa-dri), "
-    f"or point {EGL_LIBRARY_ENV} at a working libEGL.so.1, or use backend='osmesa'"
-)
 _OSMESA_FIX = (
     "install OSMesa (Debian/Ubuntu: apt-get install libosmesa6), "
     f"or point {OSMESA_LIBRARY_ENV} at a working libOSMesa.so.8, or use backend='egl'"
-)
-_GPU_FIX = (
-    "run on a machine with a GPU and its OpenGL/EGL driver (NVIDIA: the driver's "
-    "libEGL_nvidia.so.0; AMD/Intel: libgl1-mesa-dri with /dev/dri/renderD* readable), "
-    "choose that GPU with device_index=N, or pass require_gpu=False to accept "
-    "software rendering"
 )
 
 
@@ -203,115 +183,6 @@ class ContextInfo:
         return dataclasses.asdict(self)
 
 
-# Which shadelab Context is current on each thread (GL's current context is
-# per-thread state; this mirrors it so that ensure_current() is cheap).
-_CURRENT = threading.local()
-
-_EGL_DRAW, _EGL_READ = 0x3059, 0x305A
-
-
-class _EGL:
-    """The few EGL calls that say (and restore) which context is current, from one libEGL."""
-
-    def __init__(self, lib: ctypes.CDLL) -> None:
-        vp = ctypes.c_void_p
-        self.get_current_context = lib.eglGetCurrentContext
-        self.get_current_context.restype, self.get_current_context.argtypes = vp, []
-        self.get_current_display = lib.eglGetCurrentDisplay
-        self.get_current_display.restype, self.get_current_display.argtypes = vp, []
-        self.get_current_surface = lib.eglGetCurrentSurface
-        self.get_current_surface.restype, self.get_current_surface.argtypes = vp, [ctypes.c_int]
-        self.make_current = lib.eglMakeCurrent
-        self.make_current.restype, self.make_current.argtypes = ctypes.c_uint, [vp, vp, vp, vp]
-
-
-_EGL_APIS: dict[str, _EGL | None] = {}
-# Native handles (EGLContext) of the live EGL contexts shadelab made: any other
-# current EGL context is a foreign one.
-_OWN_EGL: set[int] = set()
-# Native handles of shadelab contexts since released.  EGL defers destroying a
-# context that is still current, so after Renderer.release() the released one
-# may stay current on the thread: it is not a foreign context to restore.
-_RELEASED_EGL: set[int] = set()
-# The libEGL of the newest EGL context shadelab made: the per-frame foreign-context
-# check asks it without reading the environment (os.environ costs ~4 us a call here).
-_EGL_MADE: list[_EGL] = []
-
-
-def _egl_api() -> _EGL | None:
-    """The libEGL that glcontext uses (``SHADELAB_EGL_LIBRARY`` or the system one), None if it cannot load."""
-    path = _egl_library()[0]
-    if path not in _EGL_APIS:
-        try:
-            _EGL_APIS[path] = _EGL(ctypes.CDLL(path))
-        except (OSError, AttributeError):
-            _EGL_APIS[path] = None
-    return _EGL_APIS[path]
-
-
-def _foreign_egl() -> tuple[int, int, int, int] | None:
-    """``(display, draw, read, context)`` of the thread's current EGL context when shadelab did not make it."""
-    egl = _EGL_MADE[0] if _EGL_MADE else _egl_api()
-    if egl is None:
-        return None
-    current = egl.get_current_context()
-    if not current or current in _OWN_EGL or current in _RELEASED_EGL:
-        return None
-    return (egl.get_current_display(), egl.get_current_surface(_EGL_DRAW),
-            egl.get_current_surface(_EGL_READ), current)
-
-
-def _restore_egl(saved: tuple[int, int, int, int] | None) -> None:
-    """Make the foreign EGL context that :func:`_foreign_egl` saw current again (no-op for None)."""
-    if saved is None:
-        return
-    egl = _EGL_MADE[0] if _EGL_MADE else _egl_api()
-    if egl is None:
-        return
-    display, draw, read, context = saved
-    # Unbind first: after an OSMesa context took over Mesa's dispatch, EGL still
-    # records the foreign context as current and would skip a plain rebind.
-    egl.make_current(display, None, None, None)
-    egl.make_current(display, draw, read, context)
-    _CURRENT.context = None  # shadelab's context is no longer current on this thread
-
-
-def keeps_foreign_context(method: Any) -> Any:
-    """Decorate a method doing GL work so that a foreign EGL context current on entry is current on exit.
-
-    During interpreter shutdown (``sys.is_finalizing()``) the method is not run: the process exit frees
-    the GL objects, and this module's globals may already be None (a weak-reference callback dropping
-    a GPU mesh then ran into them and printed "Exception ignored ... TypeError").
-
-    Parameters
-    ----------
-    method : callable
-        The method doing GL work.
-
-    Returns
-    -------
-    callable
-        The wrapped method.
-    """
-    finalizing = sys.is_finalizing   # bound now: at shutdown the name ``sys`` may be None here
-
-    @functools.wraps(method)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        if finalizing():
-            return None
-        saved = _foreign_egl()
-        if saved is None:
-            return method(*args, **kwargs)
-        binds = getattr(_CURRENT, "binds", 0)
-        try:
-            return method(*args, **kwargs)
-        finally:
-            if getattr(_CURRENT, "binds", 0) != binds:  # shadelab made a context current meanwhile
-                _restore_egl(saved)
-
-    return wrapper
-
-
 class Context:
     """A headless OpenGL context: a moderngl context plus how it was made.
 
@@ -362,19 +233,19 @@ class Context:
         # What is actually current (eglGetCurrentContext and the OSMesa
         # libraries' OSMesaGetCurrentContext), read while this context is:
         # ensure_current() rebinds when it differs (someone else's context took over).
-        self._egl = _egl_api()
+        self._egl = egl_api()
         self._native = 0
         if backend == "egl" and self._egl is not None:
             self._native = int(self._egl.get_current_context() or 0)
             if self._native:
-                _OWN_EGL.add(self._native)
-                _RELEASED_EGL.discard(self._native)  # a handle may be reused
-                _EGL_MADE[:] = [self._egl]
+                OWN_EGL.add(self._native)
+                RELEASED_EGL.discard(self._native)  # a handle may be reused
+                EGL_MADE[:] = [self._egl]
         self._bound_state = self._current_state()
-        _CURRENT.binds = getattr(_CURRENT, "binds", 0) + 1
+        CURRENT.binds = getattr(CURRENT, "binds", 0) + 1
         self._finalizer = weakref.finalize(ctx, _release_native, ctx.mglo, self._native)
         self._finalizer.atexit = False  # process exit frees it; no GL at shutdown
-        _CURRENT.context = weakref.ref(self)  # a new context is current on this thread
+        CURRENT.context = weakref.ref(self)  # a new context is current on this thread
 
     @property
     def ctx(self) -> moderngl.Context:
@@ -426,8 +297,8 @@ class Context:
             # over Mesa's GL dispatch since; unbinding first forces a real bind.
             ctx.__exit__(None, None, None)  # type: ignore[no-untyped-call]
         ctx.__enter__()  # type: ignore[no-untyped-call]
-        _CURRENT.context = weakref.ref(self)
-        _CURRENT.binds = getattr(_CURRENT, "binds", 0) + 1
+        CURRENT.context = weakref.ref(self)
+        CURRENT.binds = getattr(CURRENT, "binds", 0) + 1
         self._bound_state = self._current_state()
 
     def _current_state(self) -> Any:
@@ -451,7 +322,7 @@ class Context:
         current (``eglGetCurrentContext``, ``OSMesaGetCurrentContext``) with
         what it reported when this context was made current.
         """
-        ref = getattr(_CURRENT, "context", None)
+        ref = getattr(CURRENT, "context", None)
         if ref is None or ref() is not self or self._current_state() != self._bound_state:
             self.make_current()
 
@@ -496,13 +367,13 @@ class Context:
         if ctx is None:
             return
         ctx.objects.clear()
-        ref = getattr(_CURRENT, "context", None)
+        ref = getattr(CURRENT, "context", None)
         if ref is not None and ref() is self:
-            _CURRENT.context = None
+            CURRENT.context = None
         self._finalizer.detach()
-        _OWN_EGL.discard(self._native)
+        OWN_EGL.discard(self._native)
         if self._native:
-            _RELEASED_EGL.add(self._native)
+            RELEASED_EGL.add(self._native)
         ctx.release()
 
     def __enter__(self) -> Context:
@@ -528,75 +399,13 @@ class Context:
 def _release_native(mglo: Any, native: int = 0) -> None:
     # moderngl.Context.release() minus the Python-side bookkeeping: the
     # MGLContext releases the glcontext / OSMesa loader exactly once.
-    _OWN_EGL.discard(native)
+    OWN_EGL.discard(native)
     if native:
-        _RELEASED_EGL.add(native)
+        RELEASED_EGL.add(native)
     try:
         mglo.release()
     except Exception:  # finalizers must not raise
         pass
-
-
-class _NoSuchDevice(ContextUnavailable):
-    """An EGL device index at or beyond the number of devices."""
-
-    def __init__(self, message: str, count: int) -> None:
-        super().__init__(message)
-        self.count = count
-
-
-def _load_error(path: str) -> str | None:
-    # glcontext only says "<lib> not loaded"; ask the dynamic loader why.
-    try:
-        ctypes.CDLL(path)
-    except OSError as exc:
-        return str(exc)
-    return None
-
-
-def _egl_library() -> tuple[str, str]:
-    env = os.environ.get(EGL_LIBRARY_ENV)
-    if env:
-        return env, f" (from {EGL_LIBRARY_ENV})"
-    return _system_egl(), ""
-
-
-@functools.lru_cache(maxsize=None)
-def _system_egl() -> str:
-    return ctypes.util.find_library("EGL") or "libEGL.so.1"  # find_library runs ldconfig: once
-
-
-def _egl_context(device_index: int | None, gl_version: int) -> Context:
-    libegl, origin = _egl_library()
-    shown = 0 if device_index is None else device_index
-    tried = (
-        f"EGL backend: moderngl.create_context(standalone=True, backend='egl', "
-        f"device_index={shown}) with libEGL {libegl!r}{origin}"
-    )
-    settings: dict[str, Any] = {"backend": "egl", "libegl": libegl}
-    if device_index is not None:
-        settings["device_index"] = device_index
-    try:
-        ctx = moderngl.create_context(require=gl_version, standalone=True, **settings)
-    except Exception as exc:  # glcontext and moderngl raise bare Exception
-        text = str(exc) or type(exc).__name__
-        no_device = _NO_SUCH_DEVICE.search(text)
-        if no_device:
-            count = int(no_device.group(2))
-            valid = f"valid indices are 0..{count - 1}" if count else "there are none"
-            raise _NoSuchDevice(
-                f"{tried} failed: EGL device index {shown} does not exist, "
-                f"{count} EGL device(s) found ({valid}; glcontext said: {text}). "
-                f"Fix: pass device_index=None or an index below {count}.",
-                count,
-            ) from exc
-        not_loaded = re.fullmatch(r"(.+) not loaded", text)
-        if not_loaded:
-            why = _load_error(not_loaded.group(1))
-            if why:
-                text = f"{text} ({why})"
-        raise ContextUnavailable(f"{tried} failed: {text}. Fix: {_EGL_FIX}.") from exc
-    return Context(ctx, "egl")
 
 
 def _osmesa_context(gl_version: int) -> Context:
@@ -625,44 +434,6 @@ def _osmesa_context(gl_version: int) -> Context:
             f"{tried} failed: moderngl.create_context(context=loader) raised: {exc}. "
             f"Fix: {_OSMESA_FIX}."
         ) from exc
-
-
-def _software_error(backend: str, renderers: list[str], extra: str = "") -> ContextUnavailable:
-    found = "; ".join(renderers)
-    return ContextUnavailable(
-        f"require_gpu=True but the {backend} backend found only a software renderer "
-        f"({found}){extra}. Fix: {_GPU_FIX}."
-    )
-
-
-def _egl_gpu_context(device_index: int | None, gl_version: int) -> Context:
-    # require_gpu=True on EGL: the given device, or the first hardware one.
-    if device_index is not None:
-        context = _egl_context(device_index, gl_version)
-        if context.info.is_software:
-            context.release()
-            raise _software_error(
-                "egl", [f"device {device_index}: {context.info.renderer!r}"]
-            )
-        return context
-    renderers: list[str] = []
-    failures: list[str] = []
-    for index in range(_MAX_EGL_DEVICES):
-        try:
-            context = _egl_context(index, gl_version)
-        except _NoSuchDevice:
-            break
-        except ContextUnavailable as exc:
-            if index == 0:
-                raise
-            failures.append(f"device {index}: {exc}")
-            continue
-        if not context.info.is_software:
-            return context
-        renderers.append(f"device {index}: {context.info.renderer!r}")
-        context.release()
-    extra = f"; devices that failed: {' | '.join(failures)}" if failures else ""
-    raise _software_error("egl", renderers, f" on every EGL device{extra}")
 
 
 def _check_int(name: str, value: object) -> int:
@@ -717,6 +488,27 @@ def create_context(
     The environment variables ``SHADELAB_EGL_LIBRARY`` and ``SHADELAB_OSMESA_LIBRARY``
     give the path of the libEGL / libOSMesa to load instead of the system one.
     """
+    device_index, gl_version = _check_arguments(backend, device_index, require_gpu, gl_version)
+    # egl imports Context from here: imported when the first context is made, not at import time
+    from .egl import egl_context, egl_gpu_context, software_error
+
+    if backend == "egl":
+        if require_gpu:
+            return egl_gpu_context(device_index, gl_version)
+        return egl_context(device_index, gl_version)
+    if backend == "osmesa":
+        context = _osmesa_context(gl_version)
+        if require_gpu and context.info.is_software:
+            renderer = context.info.renderer
+            context.release()
+            raise software_error("osmesa", [repr(renderer)], " (OSMesa always renders on the CPU)")
+        return context
+    return _auto_context(device_index, require_gpu, gl_version)
+
+
+def _check_arguments(backend: str, device_index: int | None, require_gpu: bool,
+                     gl_version: int) -> tuple[int | None, int]:
+    """Every argument of :func:`create_context` checked (before any GL call): ``(device_index, gl_version)``."""
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise InvalidArgumentError(
             f"backend must be one of {', '.join(repr(b) for b in BACKENDS)}, got {backend!r}"
@@ -742,25 +534,17 @@ def create_context(
             f"gl_version must be one of {', '.join(map(str, GL_VERSIONS))} "
             f"(major * 100 + minor * 10, core profile), got {gl_version}"
         )
+    return device_index, gl_version
 
-    if backend == "egl":
-        if require_gpu:
-            return _egl_gpu_context(device_index, gl_version)
-        return _egl_context(device_index, gl_version)
 
-    if backend == "osmesa":
-        context = _osmesa_context(gl_version)
-        if require_gpu and context.info.is_software:
-            renderer = context.info.renderer
-            context.release()
-            raise _software_error("osmesa", [repr(renderer)], " (OSMesa always renders on the CPU)")
-        return context
+def _auto_context(device_index: int | None, require_gpu: bool, gl_version: int) -> Context:
+    """``backend="auto"``: EGL, then OSMesa unless *device_index* or *require_gpu* asks for EGL only."""
+    from .egl import egl_context, egl_gpu_context
 
-    # backend == "auto"
     try:
         if require_gpu:
-            return _egl_gpu_context(device_index, gl_version)
-        return _egl_context(device_index, gl_version)
+            return egl_gpu_context(device_index, gl_version)
+        return egl_context(device_index, gl_version)
     except ContextUnavailable as egl_exc:
         if require_gpu or device_index is not None:
             reason = "require_gpu=True" if require_gpu else f"device_index={device_index} was given"
