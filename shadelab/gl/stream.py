@@ -202,6 +202,43 @@ def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, e
     return _stream(renderer, checked, int(in_flight), mode)
 
 
+def _queue_readback(ctx: Any, slot: _Slot, size: tuple[int, int], itemsize: int, read_gl_dtype: str,
+                    with_depth: bool) -> None:
+    """Step of :func:`_stream` in "pbo" mode: queue the frame's readback into the slot's pixel-pack buffers.
+
+    Queued behind the draw on a GPU; read back (mapped) when the frame is yielded.
+    """
+    w, h = size
+    tgt = slot.target
+    if slot.color_pbo is None:
+        slot.color_pbo = ctx.buffer(reserve=w * h * 4 * itemsize)
+    tgt.resolve_fbo.read_into(slot.color_pbo, components=4, dtype=read_gl_dtype)
+    if with_depth:
+        if slot.depth_pbo is None:
+            slot.depth_pbo = ctx.buffer(reserve=w * h * 4)
+        tgt.resolve_fbo.read_into(slot.depth_pbo, components=1, attachment=-1, dtype="f4")
+
+
+def _read_pixels(gl: Any, ctx: Any, tgt: RenderTarget, out: np.ndarray, depth: bool, size: tuple[int, int],
+                 read_gl_type: int) -> None:
+    """Step of :func:`_stream` in "deferred" mode: read the resolved target's colour (or depth) into *out*."""
+    w, h = size
+    # bind the target for reading only: binding it as the draw framebuffer (as moderngl's
+    # Framebuffer.read_into does) makes llvmpipe flush and wait for every queued frame
+    gl.glBindFramebuffer(_GL_READ_FRAMEBUFFER, tgt.resolve_fbo.glo)
+    try:
+        gl.glReadBuffer(_GL_NONE if depth else _GL_COLOR_ATTACHMENT0)
+        gl.glPixelStorei(_GL_PACK_ALIGNMENT, 1)
+        if depth:
+            gl.glReadPixels(0, 0, w, h, _GL_DEPTH_COMPONENT, _GL_FLOAT, out.ctypes.data)
+        else:
+            gl.glClampColor(_GL_CLAMP_READ_COLOR, _GL_FIXED_ONLY)   # as moderngl's read(clamp=False)
+            gl.glReadPixels(0, 0, w, h, _GL_RGBA, read_gl_type, out.ctypes.data)
+    finally:
+        bound = ctx.fbo
+        gl.glBindFramebuffer(_GL_READ_FRAMEBUFFER, bound.glo if bound is not None else 0)
+
+
 def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int, mode: str) -> Iterator[Frame]:
     from .rawgl import gl_functions
 
@@ -240,32 +277,9 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         proj = plan.given[0].projection if plan.given else None
         tgt.resolve()
         if mode == "pbo":
-            # queued behind the draw on a GPU; read back (mapped) when this frame is yielded
-            if slot.color_pbo is None:
-                slot.color_pbo = ctx.buffer(reserve=w * h * 4 * out_dtype.itemsize)
-            tgt.resolve_fbo.read_into(slot.color_pbo, components=4, dtype=read_gl_dtype)
-            if kw["with_depth"]:
-                if slot.depth_pbo is None:
-                    slot.depth_pbo = ctx.buffer(reserve=w * h * 4)
-                tgt.resolve_fbo.read_into(slot.depth_pbo, components=1, attachment=-1, dtype="f4")
+            _queue_readback(ctx, slot, size, out_dtype.itemsize, read_gl_dtype, kw["with_depth"])
         gl.glFlush()
         pending.append(_Pending(i, slot, frame, kw["with_depth"], proj))
-
-    def read_pixels(tgt: RenderTarget, out: np.ndarray, depth: bool) -> None:
-        # bind the target for reading only: binding it as the draw framebuffer (as moderngl's
-        # Framebuffer.read_into does) makes llvmpipe flush and wait for every queued frame
-        gl.glBindFramebuffer(_GL_READ_FRAMEBUFFER, tgt.resolve_fbo.glo)
-        try:
-            gl.glReadBuffer(_GL_NONE if depth else _GL_COLOR_ATTACHMENT0)
-            gl.glPixelStorei(_GL_PACK_ALIGNMENT, 1)
-            if depth:
-                gl.glReadPixels(0, 0, w, h, _GL_DEPTH_COMPONENT, _GL_FLOAT, out.ctypes.data)
-            else:
-                gl.glClampColor(_GL_CLAMP_READ_COLOR, _GL_FIXED_ONLY)   # as moderngl's read(clamp=False)
-                gl.glReadPixels(0, 0, w, h, _GL_RGBA, read_gl_type, out.ctypes.data)
-        finally:
-            bound = ctx.fbo
-            gl.glBindFramebuffer(_GL_READ_FRAMEBUFFER, bound.glo if bound is not None else 0)
 
     @keeps_foreign_context
     def collect(p: _Pending) -> Frame:
@@ -283,9 +297,9 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
             if depth is not None:
                 slot.depth_pbo.read_into(depth)
         else:
-            read_pixels(slot.target, rgba, False)
+            _read_pixels(gl, ctx, slot.target, rgba, False, size, read_gl_type)
             if depth is not None:
-                read_pixels(slot.target, depth, True)
+                _read_pixels(gl, ctx, slot.target, depth, True, size, read_gl_type)
         if depth is not None:
             lin = linear_depth(depth, p.projection, renderer.reversed_z)
         return replace(p.frame, rgba=rgba, _depth=depth, _linear_depth=lin)
