@@ -61,6 +61,7 @@ from ..errors import ContextUnavailable, InvalidArgumentError, ShadelabError
 from ..reference.drivers import note_renderer
 from . import osmesa as _osmesa
 from .current import CURRENT, EGL_MADE, OWN_EGL, RELEASED_EGL, egl_api
+from .current import EGL_LIBRARY_ENV as EGL_LIBRARY_ENV  # defined here before the split
 from .current import keeps_foreign_context as keeps_foreign_context  # where renderer and stream import it
 
 __all__ = ["create_context", "Context", "ContextInfo"]
