@@ -196,10 +196,10 @@ def cold_cli(n=5):
 def attribute_upload(r, rows, n):
     """First-use cost of a 262k-triangle sphere's buffers: only what the phong variant reads vs all attributes.
 
-    Uses the renderer's private _GpuMesh; "all" also uploads texcoords and white vertex colours
+    Uses the private shadelab.gl.uploads.GpuMesh; "all" also uploads texcoords and white vertex colours
     (the VAO still binds only what the program declares).
     """
-    from shadelab.gl.renderer import _GpuMesh
+    from shadelab.gl.uploads import GpuMesh
 
     sc = SCENES["sphere"]
     base = sc.make_mesh((256, 512))
@@ -214,7 +214,7 @@ def attribute_upload(r, rows, n):
         ts = []
         for _ in range(n):
             t0 = time.perf_counter()
-            gm = _GpuMesh(r.ctx, mesh)
+            gm = GpuMesh(r.ctx, mesh)
             for a in attrs:
                 gm._buffer(a)
             gm.vao(entry, p.attributes)
@@ -411,6 +411,10 @@ def feature_costs(r, size, frames, warmup, rows, results):
         return e
 
     base = effect()
+    # its own effect for the sRGB target: BasicEffect keeps a frame's variant when only the
+    # matrices change, and that kept variant ignores a change of target format (a bug: the same
+    # effect drawn into a linear target and then an sRGB one raises "cannot encode sRGB output")
+    srgb_base = effect()
     tex = sl.Texture(checker())
     textured = effect(texture=tex, texture_enabled=True)
     two = effect(two_sided=True)
@@ -427,7 +431,7 @@ def feature_costs(r, size, frames, warmup, rows, results):
                  ("one-sided", lambda: r.render(mesh, base, clear_color=CLEAR))),
                 ("blended", ("blend='alpha', alpha 0.5", lambda: r.render(mesh, blended, clear_color=CLEAR)),
                  ("opaque", lambda: r.render(mesh, base, clear_color=CLEAR))),
-                ("srgb target", ("sRGB target", lambda: r.render(mesh, base, clear_color=CLEAR, target=srgb_t)),
+                ("srgb target", ("sRGB target", lambda: r.render(mesh, srgb_base, clear_color=CLEAR, target=srgb_t)),
                  ("linear target", lambda: r.render(mesh, base, clear_color=CLEAR))),
                 ("mipmapped", ("textured, mipmapped (trilinear)", lambda: r.render(mesh, mipmapped, clear_color=CLEAR)),
                  ("textured, bilinear", lambda: r.render(mesh, textured, clear_color=CLEAR))),
