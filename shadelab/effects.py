@@ -547,7 +547,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         """
         self._frame_matrices(view, projection)
         st = self._static(target, glsl_version)
-        state = (*st.state, self._matrix_version)
+        state = (*st.state, self._matrix_version, target, glsl_version)  # the target picks the variant too
         prepared = self._cache.get("prepared")
         if prepared is not None and state == self._last_state:
             return prepared

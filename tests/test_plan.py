@@ -184,3 +184,24 @@ def test_prepare_frame_after_frame_matches_a_fresh_effect():
         assert np.array_equal(e.view, np.eye(4))
         # the same frame again: the prepared draw as it was
         assert e.prepare(fmt, view=view, projection=proj) is p
+
+
+def test_one_effect_drawn_into_a_linear_then_an_srgb_target_then_linear_again():
+    """The prepared draw kept between frames is per target: sRGB output is a different variant."""
+    m = sl.uv_sphere()
+    cam = sl.Camera(eye=(0, 0, 3))
+
+    def effect():
+        e = sl.BasicEffect()
+        e.enable_default_lighting()
+        return e
+
+    shared = effect()
+    with sl.Renderer((16, 16)) as lin, sl.Renderer((16, 16), srgb=True) as srgb:
+        first = lin.render(m, shared, camera=cam).rgba
+        encoded = srgb.render(m, shared, camera=cam).rgba
+        again = lin.render(m, shared, camera=cam).rgba
+        np.testing.assert_array_equal(encoded, srgb.render(m, effect(), camera=cam).rgba)
+        np.testing.assert_array_equal(first, lin.render(m, effect(), camera=cam).rgba)
+    np.testing.assert_array_equal(again, first)
+    assert (encoded[8, 8, :3] > first[8, 8, :3]).all()  # the sRGB curve brightens a mid-grey lit pixel
