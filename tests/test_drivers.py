@@ -121,3 +121,11 @@ def test_clipping_without_guard_band_is_the_drivers_choice(monkeypatch):
     render_reference(m, e, SIZE, camera=CAM, driver=replace(LLVMPIPE, clip_xy_at_viewport=False))
     assert seen and not any(seen)
     assert real(False, False).shape == (2, 4) and real(False, True).shape == (6, 4)
+
+
+def test_the_cli_starts_without_importing_the_reference():
+    """Cold `shadelab render` pays for GL, not for the float64 reference (gl.context no longer imports it)."""
+    code = "import sys, shadelab.cli; print('shadelab.reference' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"

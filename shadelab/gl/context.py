@@ -58,7 +58,6 @@ from typing import Any
 import moderngl
 
 from ..errors import ContextUnavailable, InvalidArgumentError, ShadelabError
-from ..reference.drivers import note_renderer
 from . import osmesa as _osmesa
 from .current import CURRENT, EGL_MADE, OWN_EGL, RELEASED_EGL, egl_api
 from .current import EGL_LIBRARY_ENV as EGL_LIBRARY_ENV  # defined here before the split
@@ -77,6 +76,11 @@ _OSMESA_FIX = (
     f"or point {OSMESA_LIBRARY_ENV} at a working libOSMesa.so.8, or use backend='egl'"
 )
 
+
+#: ``[GL_RENDERER]`` of the newest context made in this process (empty before the first):
+#: :func:`shadelab.reference.drivers.as_driver`'s default.  A list, so that the reference reads
+#: it through ``sys.modules`` without importing GL code (and the CLI's start-up without the reference).
+RENDERERS_SEEN: list[str] = []
 
 def _is_software(renderer: str) -> bool:
     low = renderer.lower()
@@ -155,7 +159,7 @@ class ContextInfo:
         """
         info = ctx.info
         renderer = str(info["GL_RENDERER"])
-        note_renderer(renderer)   # the reference's default driver model (shadelab.reference.drivers)
+        RENDERERS_SEEN[:] = [renderer]  # the reference's default driver model reads it (no import of it here)
         version = str(info["GL_VERSION"])
         return cls(
             backend=backend,

@@ -21,6 +21,7 @@ GL-free: no moderngl import.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,13 +115,11 @@ def detect_driver(renderer: str | None) -> DriverModel:
     return GENERIC
 
 
-_last_renderer: str | None = None
-
-
-def note_renderer(renderer: str) -> None:
-    """Called by :mod:`shadelab.gl.context` for every context created: the default of :func:`as_driver`."""
-    global _last_renderer
-    _last_renderer = str(renderer)
+def _last_renderer() -> str | None:
+    """GL_RENDERER of the newest context shadelab made in this process, or None (read, never imported)."""
+    context = sys.modules.get("shadelab.gl.context")
+    seen = getattr(context, "RENDERERS_SEEN", None)
+    return seen[0] if seen else None
 
 
 def as_driver(driver: Any = None, name: str = "driver") -> DriverModel:
@@ -152,7 +151,8 @@ def as_driver(driver: Any = None, name: str = "driver") -> DriverModel:
     if isinstance(driver, DriverModel):
         return driver
     if driver is None:
-        return LLVMPIPE if _last_renderer is None else detect_driver(_last_renderer)
+        last = _last_renderer()
+        return LLVMPIPE if last is None else detect_driver(last)
     if isinstance(driver, str):
         return detect_driver(driver)
     r = getattr(driver, "renderer", None)
