@@ -29,10 +29,7 @@ class EffectDirtyFlags(enum.Flag):
     NONE = 0
     WORLD_VIEW = enum.auto()
     PROJECTION = enum.auto()
-    MATERIAL = enum.auto()
-    LIGHTS = enum.auto()
-    FOG = enum.auto()
-    ALL = WORLD_VIEW | PROJECTION | MATERIAL | LIGHTS | FOG
+    ALL = WORLD_VIEW | PROJECTION
 
 
 @dataclass(frozen=True)
@@ -104,7 +101,6 @@ def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
 _ALL = EffectDirtyFlags.ALL.value
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
-_LIGHTS = EffectDirtyFlags.LIGHTS.value
 
 
 def _det3(a: NDArray[np.float64]) -> float:

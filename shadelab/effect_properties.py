@@ -37,7 +37,6 @@ BLEND_MODES = ("opaque", "alpha", "premultiplied")
 DEPTH_SORTS = ("object", "triangles")
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
-_LIGHTS = EffectDirtyFlags.LIGHTS.value
 
 
 class EffectProperties:
@@ -96,7 +95,7 @@ class EffectProperties:
 
     @view.setter
     def view(self, m: Any) -> None:
-        self._set_matrix("_view", as_matrix("view", m), _WORLD_VIEW | _LIGHTS)
+        self._set_matrix("_view", as_matrix("view", m), _WORLD_VIEW)
 
     @property
     def projection(self) -> NDArray[np.float64]:
@@ -143,7 +142,7 @@ class EffectProperties:
 
     @ambient_light_color.setter
     def ambient_light_color(self, v: Any) -> None:
-        self._set("_ambient_light_color", color3("ambient_light_color", v), EffectDirtyFlags.MATERIAL)
+        self._set("_ambient_light_color", color3("ambient_light_color", v), EffectDirtyFlags.NONE)
 
     # -- switches ----------------------------------------------------------------
     def _switch(attr: str, validate, bit=EffectDirtyFlags.NONE, doc: str = ""):  # type: ignore[misc]
@@ -156,7 +155,7 @@ class EffectProperties:
         return property(get, set_, doc=doc)
 
     lighting_enabled = _switch("_lighting_enabled", lambda v: flag("lighting_enabled", v),
-                               EffectDirtyFlags.MATERIAL, "Light with materials and lights (default False).")
+                               EffectDirtyFlags.NONE, "Light with materials and lights (default False).")
     prefer_per_pixel_lighting = _switch("_prefer_per_pixel_lighting", lambda v: flag("prefer_per_pixel_lighting", v),
                                         doc="True means Phong shading when `shading` is None.")
     vertex_color_enabled = _switch("_vertex_color_enabled", lambda v: flag("vertex_color_enabled", v),
@@ -165,24 +164,24 @@ class EffectProperties:
                              doc="'blinn' (half vector; BasicEffect/OpenGL) or 'phong' (reflection vector).")
     local_viewer = _switch("_local_viewer", lambda v: flag("local_viewer", v),
                            doc="True: V towards the eye per point (BasicEffect); False: V = +Z in view space.")
-    fog_enabled = _switch("_fog_enabled", lambda v: flag("fog_enabled", v), EffectDirtyFlags.FOG,
+    fog_enabled = _switch("_fog_enabled", lambda v: flag("fog_enabled", v), EffectDirtyFlags.NONE,
                           doc="Blend towards ``fog_color`` with the view depth (default False).")
-    fog_mode = _switch("_fog_mode", lambda v: choice("fog_mode", v, FOG_MODES), EffectDirtyFlags.FOG,
+    fog_mode = _switch("_fog_mode", lambda v: choice("fog_mode", v, FOG_MODES), EffectDirtyFlags.NONE,
                        doc="'linear' (default, BasicEffect's), 'exp' or 'exp2'.")
-    fog_start = _switch("_fog_start", lambda v: finite_float("fog_start", v), EffectDirtyFlags.FOG,
+    fog_start = _switch("_fog_start", lambda v: finite_float("fog_start", v), EffectDirtyFlags.NONE,
                         doc="View depth where the linear fog starts (default 0).")
-    fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.FOG,
+    fog_end = _switch("_fog_end", lambda v: finite_float("fog_end", v), EffectDirtyFlags.NONE,
                       doc="View depth where the linear fog is complete (default 1).")
-    fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.FOG,
+    fog_density = _switch("_fog_density", lambda v: finite_float("fog_density", v, lo=0.0), EffectDirtyFlags.NONE,
                           doc="Density of the 'exp' and 'exp2' fogs, >= 0 (default 1).")
-    fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.FOG,
+    fog_color = _switch("_fog_color", lambda v: color3("fog_color", v), EffectDirtyFlags.NONE,
                         doc="The fog's linear RGB (default (0, 0, 0)).")
     texture_enabled = _switch("_texture_enabled", lambda v: flag("texture_enabled", v),
                               doc="Multiply by `texture` sampled at the mesh's texcoords (default False).")
     texture = _switch("_texture", lambda v: _texture_arg(v), doc="A shadelab.Texture (or None).")
-    two_sided = _switch("_two_sided", lambda v: flag("two_sided", v), EffectDirtyFlags.MATERIAL,
+    two_sided = _switch("_two_sided", lambda v: flag("two_sided", v), EffectDirtyFlags.NONE,
                         "Light back faces with the flipped normal and `back_material` (default False).")
-    back_material = _switch("_back_material", lambda v: _material_arg("back_material", v), EffectDirtyFlags.MATERIAL,
+    back_material = _switch("_back_material", lambda v: _material_arg("back_material", v), EffectDirtyFlags.NONE,
                             "Material of back faces when two_sided (None: the front material).")
     cull = _switch("_cull", lambda v: choice("cull", v, CULL_MODES),
                    doc="'none' (default), 'back' or 'front': faces to remove (CCW is front, flipped when mirrored).")

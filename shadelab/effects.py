@@ -8,18 +8,21 @@ modes.  The lighting equation is written once in ``docs/LIGHTING.md``.
 
 Model only what a scene needs: the effect derives its shader variant from its
 own state (:attr:`Effect.defines`) -- a disabled light, specular that cannot
-show, or fog that is off cost nothing -- and its uniforms from dirty flags.
+show, or fog that is off cost nothing -- and recomputes only what changed.
 
-Dirty flags (as XNA's EffectDirtyFlags)::
+What changed, and what prepare() recomputes::
 
-    setter changes value          -> raise bit (WORLD_VIEW, PROJECTION, MATERIAL, LIGHTS, FOG)
-    prepare():  WORLD_VIEW        -> world_view = world @ view (float64),
-                                     world_view_normal = inv(world_view[:3,:3]).T
-                WORLD_VIEW|LIGHTS -> light positions/directions into view space
-                MATERIAL          -> material colours (unlit: diffuse := diffuse + emissive, XNA's fold)
-                                     and back_material's (two_sided)
+    world / view set (or a frame's camera moves) -> WORLD_VIEW bit
+                       -> world_view = world @ view (float64),
+                          world_view_normal = inv(world_view[:3,:3]).T, the view-space lights
+    projection set     -> PROJECTION bit -> the projection uniform
+    anything else      -> a change counter (the effect's, each light's and material's ``version``)
+                          in the key of the cached variant and its uniforms, rebuilt when the key moves
     renderer:   uploads only uniforms whose bytes differ from what that
                 program last received.
+
+Only the matrix bits are flags (:attr:`BasicEffect.dirty`, as XNA's EffectDirtyFlags): everything else is
+keyed by counters, because lights and materials are shared objects whose changes an effect cannot flag.
 """
 
 from __future__ import annotations
@@ -85,7 +88,6 @@ _IDENTITY = np.eye(4)
 _ALL = EffectDirtyFlags.ALL.value
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
-_LIGHTS = EffectDirtyFlags.LIGHTS.value
 #: BasicEffect's light lists and the type of their entries (``lights``: any registered type); the
 #: directional lights are the three slots ``directional_light0..2``.
 LIGHT_LISTS: tuple[tuple[str, type[Light]], ...] = (("point_lights", PointLight), ("spot_lights", SpotLight),
@@ -402,7 +404,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         vb = v.tobytes()
         if vb != c.get("view_bytes"):
             c["view"], c["view_bytes"] = v, vb
-            self._dirty |= _WORLD_VIEW | _LIGHTS
+            self._dirty |= _WORLD_VIEW
             self._matrix_version += 1
         pb = p.tobytes()
         if pb != c.get("projection_in"):

@@ -702,3 +702,19 @@ def test_target_format_selects_clamp_variant():
     assert e.defines(TargetFormat("f4", hdr=True))["CLAMP_VERTEX_COLOR"] == 0
     e.shading = "phong"
     assert e.defines(TargetFormat("u1"))["CLAMP_VERTEX_COLOR"] == 0
+
+
+def test_dirty_flags_are_only_the_matrix_bits_prepare_reads():
+    """No write-only bits: a material, fog or switch change moves the cache key, not a flag."""
+    assert {f.name for f in EffectDirtyFlags if f.name not in ("NONE", "ALL")} == {"WORLD_VIEW", "PROJECTION"}
+    e = s.BasicEffect(lighting_enabled=True)
+    before = e.prepare(TargetFormat())
+    e.diffuse_color = (0.2, 0.4, 0.6)
+    e.fog_enabled = True
+    e.ambient_light_color = (0.1, 0.1, 0.1)
+    assert e.dirty == EffectDirtyFlags.NONE
+    after = e.prepare(TargetFormat())
+    assert after.key != before.key  # fog on is another variant
+    assert after.uniforms != before.uniforms  # the new colours reached the uniforms
+    e.view = s.translation((0.0, 0.0, -1.0))
+    assert e.dirty == EffectDirtyFlags.WORLD_VIEW
