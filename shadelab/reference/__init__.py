@@ -12,6 +12,7 @@ analytic surfaces lit with the very same :func:`shade`.  The modules, in the ord
 * :mod:`.pipeline` -- :func:`render_reference` executing a :class:`~shadelab.plan.FramePlan`
 * :mod:`.analytic` -- analytic surfaces and :func:`render_analytic`
 * :mod:`.drivers` -- what GL leaves to the implementation (:data:`LLVMPIPE`, :class:`DriverModel`)
+* :mod:`.visibility` -- the exact shadow: float64 rays from shaded points to a light (:class:`Occluders`)
 
 Every public name is re-exported here (``from shadelab.reference import render_reference``).
 """
@@ -68,6 +69,7 @@ from .textures import (
                        texture_texels,
                        unpremultiply,
 )
+from .visibility import Occluders, light_visibility, segments_occluded, triangles_of
 
 __all__ = [
     # GLSL twins (chunks/lighting.glsl, chunks/structures.glsl, chunks/fog.glsl)
@@ -129,4 +131,9 @@ __all__ = [
     "GENERIC",
     "as_driver",
     "detect_driver",
+    # the exact shadow
+    "Occluders",
+    "light_visibility",
+    "segments_occluded",
+    "triangles_of",
 ]
