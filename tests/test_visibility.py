@@ -284,5 +284,9 @@ def test_bad_input_names_the_argument():
         Occluders(np.zeros((2, 3)))
     with pytest.raises(InvalidArgumentError, match="occluders: expected an Occluders"):
         light_visibility(np.zeros((1, 3)), "casters", _Dir([0, 0, -1]))
+    with pytest.raises(InvalidArgumentError, match="surfaces\\[0\\]: expected an AnalyticSurface"):
+        Occluders(surfaces=[("sphere", np.eye(4))])
+    with pytest.raises(InvalidArgumentError, match="surfaces\\[0\\] matrix: expected an invertible"):
+        Occluders(surfaces=[(analytic_sphere(), np.zeros((4, 4)))])
     with pytest.raises(InvalidArgumentError, match="ends: expected the shape"):
         segments_occluded(occ, np.zeros((2, 3)), np.zeros((3, 3)))

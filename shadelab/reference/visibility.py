@@ -40,7 +40,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidArgumentError
-from .analytic import AnalyticSurface
 
 __all__ = ["EPS_REL", "AREA_REL", "Occluders", "light_visibility", "segments_occluded", "triangles_of"]
 
@@ -207,7 +206,7 @@ class Occluders:
     """
 
     def __init__(self, triangles: ArrayLike | None = None,
-                 surfaces: Iterable[tuple[AnalyticSurface, ArrayLike]] = ()):
+                 surfaces: Iterable[tuple[Any, ArrayLike]] = ()):
         tris = np.zeros((0, 3, 3)) if triangles is None else np.asarray(triangles, dtype=np.float64)
         if tris.size == 0:
             tris = np.zeros((0, 3, 3))
@@ -215,10 +214,10 @@ class Occluders:
             raise InvalidArgumentError(f"triangles: expected a (T, 3, 3) array, got shape {tris.shape}")
         if not np.all(np.isfinite(tris)):
             raise InvalidArgumentError("triangles: expected finite coordinates, got non-finite values")
-        surfs: list[tuple[AnalyticSurface, _F, _F]] = []
+        surfs: list[tuple[Any, _F, _F]] = []
         for i, pair in enumerate(surfaces):
             s, m = pair
-            if not isinstance(s, AnalyticSurface):
+            if not callable(getattr(s, "intersect", None)) or not hasattr(s, "center"):
                 raise InvalidArgumentError(f"surfaces[{i}]: expected an AnalyticSurface, got {type(s).__name__}")
             mat = np.asarray(m, dtype=np.float64)
             if mat.shape != (4, 4) or not np.all(np.isfinite(mat)):
@@ -226,7 +225,7 @@ class Occluders:
             if abs(float(np.linalg.det(mat[:3, :3]))) <= 1e-300:
                 raise InvalidArgumentError(f"surfaces[{i}] matrix: expected an invertible matrix, got a singular one")
             surfs.append((s, mat, np.asarray(np.linalg.inv(mat), dtype=np.float64)))
-        self.surfaces: tuple[tuple[AnalyticSurface, _F, _F], ...] = tuple(surfs)
+        self.surfaces: tuple[tuple[Any, _F, _F], ...] = tuple(surfs)
         scale = float(np.max(np.abs(tris))) if len(tris) else 0.0
         for s, mat, _ in surfs:
             scale = max(scale, float(np.max(np.abs(_surface_reach(s) @ mat[:3, :3] + mat[3, :3]))))
@@ -276,7 +275,7 @@ class Occluders:
         return out
 
 
-def _surface_reach(s: AnalyticSurface) -> _F:
+def _surface_reach(s: Any) -> _F:
     """Points bounding an analytic surface's extent in object space (an infinite plane: its point)."""
     if s.kind == "ellipsoid" and s.radii is not None:
         return s.center + np.array([[1, 1, 1], [-1, -1, -1]]) * s.radii
