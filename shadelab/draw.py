@@ -136,6 +136,10 @@ class Effect:
     #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
     shader_name: str = ""
 
+    #: whether a frame's scene lights light this effect's draws (``prepare(lights=...)``,
+    #: :mod:`shadelab.frame_lights`); a frame with scene lights refuses an effect without them
+    takes_scene_lights = False
+
     #: 4x4 view and projection matrices (row-vector); every effect has them.  A frame's
     #: camera (``Renderer.render(camera=...)``) overrides them for that frame only
     #: (:meth:`prepare`'s ``view`` / ``projection``).  Declared here for typing only.

@@ -27,7 +27,6 @@ keyed by counters, because lights and materials are shared objects whose changes
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -36,6 +35,7 @@ from ._validate import StrictAttributes, as_f4
 from .camera import as_matrix
 from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, derive_matrices, frame_matrix  # noqa: F401
 from .draw import StaticDraw as _StaticDraw
+from .effect_lights import LIGHT_LISTS, EffectLights
 from .effect_properties import (  # noqa: F401
     BLEND_MODES,
     CULL_MODES,
@@ -47,9 +47,9 @@ from .effect_properties import (  # noqa: F401
 )
 from .errors import InvalidArgumentError, LimitExceededError
 from .formats import pixel_format
+from .frame_lights import FrameLights, frame_lights
 from .gl.glsl import ProgramKey
 from .lights import (
-    LIGHT_TYPES,
     MAX_LIGHTS_PER_TYPE,
     DirectionalLight,
     Light,
@@ -88,13 +88,9 @@ _IDENTITY = np.eye(4)
 _ALL = EffectDirtyFlags.ALL.value
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
-#: BasicEffect's light lists and the type of their entries (``lights``: any registered type); the
-#: directional lights are the three slots ``directional_light0..2``.
-LIGHT_LISTS: tuple[tuple[str, type[Light]], ...] = (("point_lights", PointLight), ("spot_lights", SpotLight),
-                                                     ("lights", Light))
 
 
-class BasicEffect(StrictAttributes, EffectProperties, Effect):
+class BasicEffect(StrictAttributes, EffectProperties, EffectLights, Effect):
     """XNA's BasicEffect in GLSL, extended with point/spot lights and shading modes.
 
     Parameters
@@ -140,6 +136,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
     """
 
     shader_name = "basic_effect"
+    takes_scene_lights = True   # lit by a frame's scene lights after its own (shadelab.frame_lights)
     # plain public attributes (the rest are properties); StrictAttributes refuses any other name
     directional_light0: DirectionalLight
     directional_light1: DirectionalLight
@@ -208,105 +205,16 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         dup._cache, dup._last_state, dup._dirty = {}, None, _ALL
         return dup
 
-    def enable_default_lighting(self) -> None:
-        """XNA's key / fill / back three-light rig and its ambient colour."""
-        self.lighting_enabled = True
-        self.ambient_light_color = (0.05333332, 0.09882354, 0.1819608)
-        rig = (
-            ((-0.5265408, -0.5735765, -0.6275069), (1.0, 0.9607844, 0.8078432), (1.0, 0.9607844, 0.8078432)),
-            ((0.7198464, 0.3420201, 0.6040227), (0.9647059, 0.7607844, 0.4078432), (0.0, 0.0, 0.0)),
-            ((0.4545195, -0.7660444, 0.4545195), (0.3231373, 0.3607844, 0.3937255), (0.3231373, 0.3607844, 0.3937255)),
-        )
-        for light, (d, diff, spec) in zip(self.directional_lights, rig, strict=True):
-            light.direction, light.diffuse_color, light.specular_color = d, diff, spec
-            light.ambient_color = (0.0, 0.0, 0.0)
-            light.enabled = True
-
-    @property
-    def directional_lights(self) -> tuple[DirectionalLight, DirectionalLight, DirectionalLight]:
-        """``(directional_light0, directional_light1, directional_light2)``."""
-        return (self.directional_light0, self.directional_light1, self.directional_light2)
-
-    def active_lights(self) -> tuple[list[DirectionalLight], list[PointLight], list[SpotLight]]:
-        """Enabled directional, point and spot lights, in slot order (:meth:`light_groups` has every type).
-
-        Returns
-        -------
-        directional : list of DirectionalLight
-            The enabled directional lights.
-        point : list of PointLight
-            The enabled point lights.
-        spot : list of SpotLight
-            The enabled spot lights.
-
-        Raises
-        ------
-        InvalidArgumentError
-            When a light list holds something that is not a light of its type.
-        LimitExceededError
-            When more than :data:`MAX_LIGHTS_PER_TYPE` lights of a type are enabled.
-        """
-        groups: dict[type[Light], Any] = dict(self.light_groups())
-        return groups[DirectionalLight], groups[PointLight], groups[SpotLight]
-
-    def light_groups(self) -> tuple[tuple[type[Light], list[Light]], ...]:
-        """Every registered light type with its enabled lights, in :data:`~shadelab.lights.LIGHT_TYPES` order.
-
-        The directional slots, ``point_lights`` and ``spot_lights`` come first in their
-        types (a light in a slot list shines as that list's type), then ``lights`` by type.
-
-        Returns
-        -------
-        tuple of (type, list)
-            One pair per registered type (empty lists where lighting is off).
-
-        Raises
-        ------
-        InvalidArgumentError
-            An entry of a light list that is not a light of the expected type.
-        LimitExceededError
-            More than MAX_LIGHTS_PER_TYPE enabled lights of one type.
-        """
-        groups: dict[type[Light], list[Light]] = {cls: [] for cls in LIGHT_TYPES.values()}
-        if not self._lighting_enabled:
-            return tuple(groups.items())
-        for kind, cls in LIGHT_LISTS:
-            for i, light in enumerate(getattr(self, kind)):
-                if not isinstance(light, cls) or type(light).type_name not in LIGHT_TYPES:
-                    what = cls.__name__ if cls is not Light else f"light of a registered type {sorted(LIGHT_TYPES)}"
-                    raise InvalidArgumentError(f"{kind}[{i}]: expected a {what}, got {type(light).__name__}")
-        groups[DirectionalLight] += [light for light in self.directional_lights if light.enabled]
-        groups[PointLight] += [light for light in self.point_lights if light.enabled]
-        groups[SpotLight] += [light for light in self.spot_lights if light.enabled]
-        for light in self.lights:
-            if light.enabled:
-                groups[LIGHT_TYPES[type(light).type_name]].append(light)
-        for cls, lst in groups.items():
-            if len(lst) > MAX_LIGHTS_PER_TYPE:
-                raise LimitExceededError(f"{cls.type_name} lights: at most MAX_LIGHTS_PER_TYPE={MAX_LIGHTS_PER_TYPE} "
-                                         f"enabled per effect, got {len(lst)}")
-        return tuple(groups.items())
-
-    def _lit_materials(self) -> tuple[tuple[Material, ...], bool]:
-        """The materials this draw lights (the back one too when two-sided) and whether M_a shows."""
-        m = self.material
-        two = self._lighting_enabled and self._two_sided
-        mats = (m,) if not two else (m, m if self._back_material is None else self._back_material)
-        return mats, any(any(x.effective_ambient) for x in mats)
-
-    def _variant_groups(self) -> tuple[tuple[type[Light], list[Light]], ...]:
-        """:meth:`light_groups` less the lights whose terms cannot show (``Light.takes_part``)."""
-        m_amb = self._lit_materials()[1]
-        return tuple((cls, [light for light in lst if light.takes_part(m_amb)]) for cls, lst in self.light_groups())
-
     # -- variant -------------------------------------------------------------
-    def defines(self, target: TargetFormat = TargetFormat()) -> dict[str, int]:
+    def defines(self, target: TargetFormat = TargetFormat(), lights: Any = None) -> dict[str, int]:
         """The ``#define`` switches of the variant this state needs (model only what the scene needs).
 
         Parameters
         ----------
         target : TargetFormat, optional
             The target format (its defines are included).
+        lights : sequence of Light or FrameLights, optional
+            A frame's scene lights, counted after the effect's own (:mod:`shadelab.frame_lights`).
 
         Returns
         -------
@@ -317,8 +225,10 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         ------
         InvalidArgumentError
             When the state cannot be drawn (e.g. texture_enabled without a texture).
+        LimitExceededError
+            When more lights of a type are enabled than a variant holds.
         """
-        groups = self._variant_groups()
+        groups = self._variant_groups(frame_lights(lights))
         lit = self._lighting_enabled
         shading = self.shading
         m = self.material
@@ -361,7 +271,8 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         """The program key of the variant the current state selects (for an RGBA8 target)."""
         return ProgramKey.make(self.shader_name, self.defines())
 
-    def check_uniform_limits(self, max_vertex_components: int, max_fragment_components: int) -> None:
+    def check_uniform_limits(self, max_vertex_components: int, max_fragment_components: int,
+                             lights: Any = None) -> None:
         """Raise :class:`LimitExceededError` if the active lights exceed the GL uniform limits.
 
         Parameters
@@ -370,6 +281,8 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             GL_MAX_VERTEX_UNIFORM_COMPONENTS of the context.
         max_fragment_components : int
             GL_MAX_FRAGMENT_UNIFORM_COMPONENTS of the context.
+        lights : sequence of Light or FrameLights, optional
+            A frame's scene lights (they count with the effect's own).
 
         Raises
         ------
@@ -377,18 +290,19 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             When the variant's uniforms would not fit.
         """
         limit = min(max_vertex_components, max_fragment_components)
+        scene = frame_lights(lights)
         static = self._cache.get("static")
         if static is not None and static.key[0] == self._version and static.limit_ok == limit \
-                and static.key == self._static_key(static.key[-2], static.key[-1]):
+                and static.key == self._static_key(static.key[-2], static.key[-1], scene):
             return
         need = 64 + (16 if self._lighting_enabled and self._two_sided else 0) + sum(
-            len(lst) * cls.uniform_components for cls, lst in self.light_groups())
+            len(lst) * cls.uniform_components for cls, lst in self.light_groups(scene))
         if need > limit:
             raise LimitExceededError(
                 f"lights: this variant needs ~{need} uniform components, the GL limit is {limit} "
                 "(GL_MAX_VERTEX/FRAGMENT_UNIFORM_COMPONENTS); use fewer lights"
             )
-        if static is not None and static.key == self._static_key(static.key[-2], static.key[-1]):
+        if static is not None and static.key == self._static_key(static.key[-2], static.key[-1], scene):
             static.limit_ok = limit
 
     # -- uniforms ----------------------------------------------------------------
@@ -415,7 +329,8 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
     def _derived(self) -> dict[str, Any]:
         return derive_matrices(self._cache, self._world, self._dirty)
 
-    def view_lighting(self, target: TargetFormat = TargetFormat(), view: Any = None) -> LightingState:
+    def view_lighting(self, target: TargetFormat = TargetFormat(), view: Any = None,
+                      lights: Any = None) -> LightingState:
         """The float64 view-space lights and specular switches this effect draws with.
 
         ``view`` (None: the effect's own) places the lights: directions
@@ -430,6 +345,8 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             The target format (decides the specular switches through the defines).
         view : array_like, optional
             The 4x4 view matrix that places the lights; None: the effect's own.
+        lights : sequence of Light or FrameLights, optional
+            A frame's scene lights, after the effect's own (:mod:`shadelab.frame_lights`).
 
         Returns
         -------
@@ -440,18 +357,12 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         ------
         InvalidArgumentError
             When ``view`` is not a finite 4x4 matrix or the state cannot be drawn.
+        LimitExceededError
+            When more lights of a type are enabled than a variant holds.
         """
-        return self._lighting(self.defines(target), self._view if view is None else as_matrix("view", view))
-
-    def _lighting(self, defines: dict[str, int], view: Any) -> LightingState:
-        recs = tuple(light.placed(view, None, cls) for cls, lst in self._variant_groups() for light in lst)
-        return self._lighting_state(defines, recs)
-
-    def _lighting_state(self, defines: dict[str, int], records: tuple) -> LightingState:
-        """The LightingState of the view-space light ``records`` (in light-type order)."""
-        return LightingState(np.asarray(self._ambient_light_color, dtype=np.float64), records,
-                             bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]),
-                             bool(defines["LOCAL_VIEWER"]))
+        scene = frame_lights(lights)
+        return self._lighting(self.defines(target, scene), self._view if view is None else as_matrix("view", view),
+                              scene)
 
     def _fog_uniforms(self, u: dict[str, bytes]) -> None:
         u["fog_color"] = as_f4(self._fog_color)
@@ -470,25 +381,26 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             attrs.append("texcoord")
         return tuple(attrs)
 
-    def _static_key(self, target: TargetFormat, glsl_version: int) -> tuple:
+    def _static_key(self, target: TargetFormat, glsl_version: int, scene: FrameLights | None = None) -> tuple:
         """Everything but the matrices that the variant and its uniforms depend on.
 
-        The effect's change counter, the material and every light slot (objects and their counters), the target.
+        The effect's change counter, the material, every light slot and scene light (objects and their
+        counters), the target.
         """
         lights = tuple((light, getattr(light, "version", None))
                        for light in (*self.directional_lights, *self.point_lights, *self.spot_lights, *self.lights))
         m, back = self._material, self._back_material
         return (self._version, m, m.version, lights, back, None if back is None else back.version,
-                target, glsl_version)
+                None if scene is None else scene.key, target, glsl_version)
 
-    def _static(self, target: TargetFormat, glsl_version: int) -> "_StaticDraw":
+    def _static(self, target: TargetFormat, glsl_version: int, scene: FrameLights | None = None) -> "_StaticDraw":
         """The part of a draw that does not move with the matrices, rebuilt only when its key changes."""
-        key = self._static_key(target, glsl_version)
+        key = self._static_key(target, glsl_version, scene)
         st = self._cache.get("static")
         if st is not None and st.key == key:
             return st
-        defines = self.defines(target)
-        groups = tuple((cls, tuple(lst)) for cls, lst in self._variant_groups() if lst)
+        defines = self.defines(target, scene)
+        groups = tuple((cls, tuple(lst)) for cls, lst in self._variant_groups(scene) if lst)
         lit = bool(defines["LIGHTING_ENABLED"])
         u: dict[str, bytes] = {}
         material_uniforms(u, self._material, self._back_material, self._ambient_light_color, lit,
@@ -515,7 +427,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         return st
 
     def prepare(self, target: TargetFormat = TargetFormat(), glsl_version: int = 330, *,
-                view: Any = None, projection: Any = None) -> PreparedDraw:
+                view: Any = None, projection: Any = None, lights: Any = None) -> PreparedDraw:
         """Validate the state, pick the variant and compute uniforms (no GL calls).
 
         ``view`` / ``projection`` (float64 4x4, row-vector), when given, are used
@@ -534,6 +446,9 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
             The ``#version`` of the shaders.
         view, projection : array_like, optional
             float64 4x4 row-vector matrices for this draw (a frame's camera); None: the effect's own.
+        lights : sequence of Light or FrameLights, optional
+            The frame's scene lights, which light this draw after the effect's own where lighting is
+            on (:mod:`shadelab.frame_lights`); None: none.
 
         Returns
         -------
@@ -547,8 +462,9 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         LimitExceededError
             When more lights of a type are enabled than a variant holds.
         """
+        scene = frame_lights(lights)
         self._frame_matrices(view, projection)
-        st = self._static(target, glsl_version)
+        st = self._static(target, glsl_version, scene)
         state = (*st.state, self._matrix_version, target, glsl_version)  # the target picks the variant too
         prepared = self._cache.get("prepared")
         if prepared is not None and state == self._last_state:
@@ -556,7 +472,7 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         c = self._derived()
         u = self._matrix_uniforms(c, st.lit)
         u.update(st.uniforms)
-        lighting = self._light_view_uniforms(u, st, c) if st.lit else None
+        lighting = self._light_view_uniforms(u, st, c, scene) if st.lit else None
         prepared = PreparedDraw(st.program_key, st.attributes, u, st.flat, state, textures=st.textures,
                                 cull=self._cull, blend=self._blend, depth_sort=self._depth_sort,
                                 mirrored=bool(c.get("mirrored", False)),
@@ -576,21 +492,6 @@ class BasicEffect(StrictAttributes, EffectProperties, Effect):
         if lit:
             u["world_view_normal"] = c["normal_bytes"]
         return u
-
-    def _light_view_uniforms(self, u: dict[str, bytes], st: "_StaticDraw", c: dict[str, Any]) -> Any:
-        """Step of :meth:`prepare`: each light's view-space uniforms (:meth:`Light.pack_view`).
-
-        Its record is placed once per frame and light state; returns the maker of the float64 LightingState.
-        """
-        view, key = c["view"], c["view_bytes"]
-        records = []
-        for cls, lst in st.lights:
-            for i, light in enumerate(lst):
-                rec = light.placed(view, key, cls)
-                cls.pack_view(light, u, f"{cls.glsl_array}[{i}].", rec)
-                records.append(rec)
-        # the reference reads the float64 LightingState; GL needs only the bytes: built on first use
-        return functools.partial(self._lighting_state, st.defines, tuple(records))
 
     def __repr__(self) -> str:
         return (f"BasicEffect(lighting_enabled={self._lighting_enabled}, shading={self.shading!r},"

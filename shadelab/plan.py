@@ -19,6 +19,10 @@ their mesh's bounding-box centre ``(min + max) / 2`` transformed by
 ``depth_sort="triangles"`` draws its triangles back to front too, by the view
 depth of their centroids (:func:`triangle_order`).
 
+Scene lights (``lights``, :mod:`shadelab.frame_lights`): checked once per frame, they light
+every draw whose effect has lighting on, after the effect's own lights; each one is placed in
+view space and packed once per frame and view, however many draws it lights.
+
 This module imports no GL (a test imports it with moderngl blocked).
 """
 
@@ -34,6 +38,7 @@ from ._validate import MAX_COLOR, draw_pairs
 from .camera import Camera
 from .effects import BasicEffect, Effect, PreparedDraw, TargetFormat
 from .errors import InvalidArgumentError
+from .frame_lights import FrameLights, frame_lights
 from .mesh import Mesh
 
 __all__ = ["Executor", "GL", "REFERENCE", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
@@ -155,13 +160,16 @@ def _check_attributes(i: int, mesh: Mesh, p: PreparedDraw) -> None:
 
 
 def _check_target(i: int, effect: Effect, p: PreparedDraw, target: TargetFormat,
-                  uniform_limits: tuple[int, int] | None) -> None:
+                  uniform_limits: tuple[int, int] | None, scene: FrameLights | None = None) -> None:
     if target.srgb and ("SRGB_OUTPUT", "1") not in p.key.defines:
         raise InvalidArgumentError(
             f"draws[{i}] effect: {type(effect).__name__} cannot encode sRGB output; draw it into a "
             "linear target (srgb=False) and convert with shadelab.colorspace")
     if uniform_limits is not None and hasattr(effect, "check_uniform_limits"):
-        effect.check_uniform_limits(*uniform_limits)
+        if scene is None:
+            effect.check_uniform_limits(*uniform_limits)
+        else:
+            effect.check_uniform_limits(*uniform_limits, lights=scene)
 
 
 # -----------------------------------------------------------------------------
@@ -271,13 +279,32 @@ def triangle_order(mesh: Mesh, world_view: Any) -> NDArray[np.int64]:
 # the plan
 # -----------------------------------------------------------------------------
 
+def _prepare(i: int, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
+             glsl_version: int, scene: FrameLights | None) -> PreparedDraw:
+    """``effect.prepare`` for draw ``i``, with the frame's scene lights where it has some."""
+    if scene is None:
+        return effect.prepare(target, glsl_version, view=view, projection=projection)
+    if not effect.takes_scene_lights:
+        raise InvalidArgumentError(
+            f"draws[{i}] effect: {type(effect).__name__} takes no scene lights and this frame has "
+            f"{len(scene.lights)} (lights=); light it with a BasicEffect, or draw it in a frame without lights")
+    try:
+        return effect.prepare(target, glsl_version, view=view, projection=projection,  # type: ignore[call-arg]
+                              lights=scene)
+    except InvalidArgumentError as exc:
+        if str(exc).startswith("lights: "):   # the effect's and the frame's lights together (frame_lights)
+            raise type(exc)(f"draws[{i}] {exc}") from None
+        raise
+
+
 def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
-               glsl_version: int, uniform_limits: tuple[int, int] | None) -> PlannedDraw:
-    p = effect.prepare(target, glsl_version, view=view, projection=projection)
+               glsl_version: int, uniform_limits: tuple[int, int] | None,
+               scene: FrameLights | None = None) -> PlannedDraw:
+    p = _prepare(i, effect, target, view, projection, glsl_version, scene)
     if mesh.recentered:  # far from 0: the float64 origin goes into world*view, not into float32 positions
         p = effect.fold_origin(p, mesh.origin)
     _check_attributes(i, mesh, p)
-    _check_target(i, effect, p, target, uniform_limits)
+    _check_target(i, effect, p, target, uniform_limits, scene)
     return PlannedDraw(i, mesh, effect, p, getattr(effect, "view", None) if view is None else view,
                        getattr(effect, "projection", None) if projection is None else projection)
 
@@ -285,7 +312,7 @@ def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _
 def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, target_format: TargetFormat, *,
                size: tuple[int, int], clear_color: Any = (0.0, 0.0, 0.0, 0.0), reversed_z: bool | None = None,
                glsl_version: int = 330, uniform_limits: tuple[int, int] | None = None,
-               executor: Executor = GL) -> FramePlan:
+               executor: Executor = GL, lights: Any = None) -> FramePlan:
     """Check and prepare one frame; no GL call, and nothing outside the plan is changed.
 
     Parameters
@@ -307,6 +334,10 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
         The context's uniform limits (effects with many lights are checked against them).
     executor : Executor
         Who will run the plan (:data:`GL` or :data:`REFERENCE`): the effects it accepts.
+    lights : sequence of Light, optional
+        The frame's scene lights (:mod:`shadelab.frame_lights`): checked once here, and each one
+        placed in view space and packed once per frame and view, however many draws it lights;
+        every lit draw is lit by them after its effect's own lights.  None or empty: none.
 
     Returns
     -------
@@ -317,14 +348,17 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
     InvalidArgumentError
         A draw that is not a (mesh, effect) of the kinds the executor draws, a mesh
         without an attribute the variant reads, an effect that cannot encode the
-        target, a bad camera or clear colour, an effect's own invalid state.
+        target, a bad camera or clear colour, an effect's own invalid state, a bad entry of
+        ``lights`` (``lights[j]: ...``), an effect that takes no scene lights in a frame with some.
     LimitExceededError
-        More lights than the uniform limits allow.
+        More lights than the uniform limits allow, more than MAX_LIGHTS_PER_TYPE of a type in
+        ``lights``, or in a draw's effect and ``lights`` together (``draws[i] lights: ...``).
     """
     check_pairs(draws, executor)
     view, projection, rz = camera_matrices(camera, size, reversed_z, executor)
     clear = encode_clear(clear_color, bool(getattr(target_format, "srgb", False)))
-    given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits)
+    scene = frame_lights(lights)
+    given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits, scene)
                   for i, (m, e) in enumerate(draws))
     order = draw_order([d.blend for d in given], lambda i: blend_depth(given[i].mesh, given[i].world_view))
     return FramePlan(tuple(given[i] for i in order), given, clear, target_format,

@@ -31,6 +31,7 @@ from ..camera import Camera
 from ..effects import Effect, PreparedDraw, TargetFormat
 from ..errors import InvalidArgumentError, ShadelabError
 from ..frame import Frame, linear_depth
+from ..lights import Light
 from ..mesh import Mesh
 from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
 from ..texture import Texture
@@ -220,7 +221,7 @@ class Renderer(StrictAttributes):
     def render(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
                camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                target: RenderTarget | None = None, with_depth: bool = False, read: bool = True,
-               out: np.ndarray | None = None) -> Frame:
+               out: np.ndarray | None = None, lights: Sequence[Light] | None = None) -> Frame:
         """Draw ``mesh`` with ``effect`` (or a list of (mesh, effect) pairs, depth-tested) and read back.
 
         ``camera``, when given, is the view and projection (for the target's
@@ -255,6 +256,10 @@ class Renderer(StrictAttributes):
             Read the colour back (False: ``rgba`` is empty, for timing or chained draws).
         out : numpy.ndarray, optional
             An (H, W, 4) array of the target's readback dtype that receives the pixels.
+        lights : sequence of Light, optional
+            Scene lights: they light every draw whose effect has lighting on, after the effect's
+            own lights (at most MAX_LIGHTS_PER_TYPE of a type per draw, both together), each
+            packed once per frame (docs/LIGHTING.md, "Scene lights").
 
         Returns
         -------
@@ -272,7 +277,7 @@ class Renderer(StrictAttributes):
         """
         self._alive()
         tgt = target if target is not None else self.target
-        plan = self.plan(mesh, effect, camera=camera, clear_color=clear_color, target=tgt)
+        plan = self.plan(mesh, effect, camera=camera, clear_color=clear_color, target=tgt, lights=lights)
         if out is not None:
             tgt.check_out(out)
         self._execute(plan, tgt)
@@ -280,7 +285,7 @@ class Renderer(StrictAttributes):
 
     def plan(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
              camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
-             target: RenderTarget | None = None) -> FramePlan:
+             target: RenderTarget | None = None, lights: Sequence[Light] | None = None) -> FramePlan:
         """The :class:`~shadelab.plan.FramePlan` :meth:`render` would draw (no GL call).
 
         Parameters
@@ -295,6 +300,8 @@ class Renderer(StrictAttributes):
             Linear RGBA (anything :meth:`Color.from_any` accepts).
         target : RenderTarget, optional
             Where to draw; None: the renderer's default target.
+        lights : sequence of Light, optional
+            Scene lights for every lit draw (as :meth:`render`'s).
 
         Returns
         -------
@@ -317,7 +324,8 @@ class Renderer(StrictAttributes):
             if tgt is self.target:
                 self._format_of = (tgt, self.hdr, fmt)
         return plan_frame(pair_draws(mesh, effect, GL), camera, fmt, size=tgt.size, clear_color=clear_color,
-                          reversed_z=self.reversed_z, glsl_version=330, uniform_limits=self._uniform_limits)
+                          reversed_z=self.reversed_z, glsl_version=330, uniform_limits=self._uniform_limits,
+                          lights=lights)
 
     def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
         """Draw a plan into ``tgt``.

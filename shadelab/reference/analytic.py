@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..camera import Camera
 from ..effects import BasicEffect, TargetFormat
 from ..errors import InvalidArgumentError
+from ..frame_lights import frame_lights
 from ..plan import REFERENCE, camera_matrices, encode_clear
 from .lighting import a3, effect_material, safe_normalize, shade
 from .output import ReferenceFrame, output_clamp
@@ -309,17 +310,17 @@ def _pixel_rays(proj: _F, W: int, H: int, sx: _F, sy: _F) -> tuple[_F, _F]:
 
 def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: _F, sy: _F,
           target: TargetFormat, clear: _F, dtype: str, view: _F | None = None,
-          projection: _F | None = None) -> dict[str, _F]:
+          projection: _F | None = None, scene: Any = None) -> dict[str, _F]:
     """Ray-cast the surfaces at window points (sx, sy).
 
-    ``view`` / ``projection``: the frame's camera (None: each effect's own).
+    ``view`` / ``projection``: the frame's camera (None: each effect's own); ``scene``: its scene lights.
     """
     n = len(sx)
     best_z = np.full(n, np.inf)
     out = {"rgba": np.broadcast_to(clear, (n, 4)).copy(), "depth": np.ones(n), "id": np.full(n, -1, np.int64),
            "normal": np.zeros((n, 3)), "P": np.full((n, 3), np.nan)}
     for k, (surf, e) in enumerate(pairs):
-        defs = e.defines(target)
+        defs = e.defines(target, scene)
         e_view = np.asarray(e.view if view is None else view, dtype=np.float64)
         wv = np.asarray(e.world, dtype=np.float64) @ e_view
         proj = np.asarray(e.projection if projection is None else projection, dtype=np.float64)
@@ -342,7 +343,7 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
         if defs["LIGHTING_ENABLED"]:
             N = safe_normalize(n_obj[win] @ nmat)
             m = effect_material(e)
-            state = e.view_lighting(target, e_view)
+            state = e.view_lighting(target, e_view, scene)
             rgb = shade(Pw, N, m, state)
             c = np.concatenate([rgb, np.full((len(Pw), 1), m.alpha)], axis=1)
             if defs["TWO_SIDED"]:
@@ -370,7 +371,8 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
 def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, BasicEffect]],
                     effect: BasicEffect | None = None, size: tuple[int, int] | None = None, *,
                     camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
-                    dtype: str = "f4", hdr: bool = False, supersample: int = 1) -> ReferenceFrame:
+                    dtype: str = "f4", hdr: bool = False, supersample: int = 1,
+                    lights: Any = None) -> ReferenceFrame:
     """Ray-cast exact surfaces in float64 and light every hit per pixel with :func:`shade`.
 
     One ray per pixel centre (through the same projection, so ``depth`` is
@@ -404,6 +406,8 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
         Keep values above 1 on a float target.
     supersample : int, optional
         Rays per pixel along each axis for ``rgba``, >= 1.
+    lights : sequence of Light, optional
+        Scene lights for every lit surface, after each effect's own (as :meth:`Renderer.render`'s).
 
     Returns
     -------
@@ -431,10 +435,11 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
     if ss < 1:
         raise InvalidArgumentError(f"supersample: expected an integer >= 1, got {supersample!r}")
     view, proj, _ = camera_matrices(camera, (W, H), None, REFERENCE)
+    scene = frame_lights(lights)
     clear = output_clamp(np.asarray(encode_clear(clear_color), dtype=np.float64), dtype)
     target = TargetFormat(dtype, bool(hdr))
     jy, jx = np.divmod(np.arange(W * H), W)
-    c = _cast(pairs, W, H, jx + 0.5, jy + 0.5, target, clear, dtype, view, proj)
+    c = _cast(pairs, W, H, jx + 0.5, jy + 0.5, target, clear, dtype, view, proj, scene)
     frac = None
     rgba = c["rgba"]
     if ss > 1:
@@ -442,7 +447,8 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
         hits = np.zeros(W * H)
         for a in range(ss):
             for b in range(ss):
-                s_ = _cast(pairs, W, H, jx + (b + 0.5) / ss, jy + (a + 0.5) / ss, target, clear, dtype, view, proj)
+                s_ = _cast(pairs, W, H, jx + (b + 0.5) / ss, jy + (a + 0.5) / ss, target, clear, dtype, view, proj,
+                           scene)
                 acc += s_["rgba"]
                 hits += s_["id"] >= 0
         rgba = acc / (ss * ss)

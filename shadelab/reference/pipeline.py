@@ -113,7 +113,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), dtype: str = "f4", hdr: bool = False,
                      subpixel_bits: Any = _FROM_DRIVER, srgb: bool = False,
                      texture_filter_bits: Any = _FROM_DRIVER, samples: int = 0,
-                     reversed_z: bool | None = None, driver: Any = None) -> ReferenceFrame:
+                     reversed_z: bool | None = None, driver: Any = None, lights: Any = None) -> ReferenceFrame:
     """Render like :meth:`Renderer.render`, in float64 NumPy (no GL).
 
     Parameters
@@ -165,6 +165,9 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         :func:`~shadelab.reference.drivers.detect_driver` (llvmpipe, else the generic model, which
         comparisons hold with tolerances: docs/HARD_CASES.md).  Default: the renderer of the
         last GL context created in this process, or llvmpipe.
+    lights : sequence of Light, optional
+        Scene lights for every lit draw, after each effect's own (as :meth:`Renderer.render`'s:
+        the same plan, so the same lights in the same slots).
 
     Returns
     -------
@@ -188,7 +191,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         raise InvalidArgumentError(f"samples: expected 0 or 4 (llvmpipe's 4x pattern is modelled), got {samples!r}")
     target = TargetFormat(dtype, bool(hdr), bool(srgb))
     plan = plan_frame(pair_draws(mesh, effect, REFERENCE), camera, target, size=(W, H), clear_color=clear_color,
-                      reversed_z=reversed_z, executor=REFERENCE)
+                      reversed_z=reversed_z, executor=REFERENCE, lights=lights)
     run = _ReferenceRun(plan, drv)
     run.opaque_pass()
     layers = run.blended_pass() if run.blended else None

@@ -34,7 +34,7 @@ else:  # pragma: no cover - Python 3.10 reads TOML with tomli (a dependency ther
     pass
 
 
-__all__ = ["SCENE_FORMAT_VERSION", "PRIMITIVES", "dumps_toml"]
+__all__ = ["SCENE_FORMAT_VERSION", "PRIMITIVES", "dumps_toml", "lights_from_list", "lights_to_list"]
 
 #: The ``version`` a scene file may declare (and :meth:`Scene.to_dict` writes).
 SCENE_FORMAT_VERSION = 1
@@ -49,7 +49,7 @@ PRIMITIVES: dict[str, Callable[..., Mesh]] = {
     "color_cube": _primitives.color_cube,
 }
 
-SCENE_KEYS = ("version", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "meshes")
+SCENE_KEYS = ("version", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "lights", "meshes")
 _CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far", "aspect", "ortho_height", "reversed_z")
 MESH_KEYS = ("name", "primitive", "params", "file", "positions", "indices", "normals", "colors", "texcoords",
               "compute_normals", "transform", "effect")
@@ -163,6 +163,50 @@ def _typed_light_from_dict(cls: type[Light], d: Any, path: str) -> Any:
     except InvalidArgumentError as exc:
         raise reprefix(join_path(path, "type"), exc) from None
     return _light_from_dict(kind, {k: v for k, v in d.items() if k != "type"}, path)
+
+
+def lights_from_list(lst: Any, path: str = "lights") -> list[Light]:
+    """A scene's top-level ``[[lights]]`` (or an effect's ``lights``): tables with a ``type`` and its fields.
+
+    Parameters
+    ----------
+    lst : list of dict
+        One table per light: ``type`` (a key of :data:`~shadelab.lights.LIGHT_TYPES`) and the
+        fields of that light class, as an effect's ``lights`` entries.
+    path : str, optional
+        The key path errors name (``lights[1].cutoff: ...``).
+
+    Returns
+    -------
+    list of Light
+        The lights, in order.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Naming the key path of the first entry or value that is not valid.
+    """
+    if not isinstance(lst, (list, tuple)):
+        raise key_error(path, f"expected a list of tables ([[{path}]]), got {type(lst).__name__}")
+    return [_typed_light_from_dict(Light, item, f"{path}[{j}]") for j, item in enumerate(lst)]
+
+
+def lights_to_list(lights: Sequence[Light], full: bool = False) -> list[dict[str, Any]]:
+    """The file form of scene lights: ``{"type": ..., fields}`` (only fields off their defaults unless ``full``).
+
+    Parameters
+    ----------
+    lights : sequence of Light
+        Lights of registered types.
+    full : bool, optional
+        Write every field.
+
+    Returns
+    -------
+    list of dict
+        One table per light.
+    """
+    return [{"type": type(light).type_name, **_light_to_dict(light, type(light)(), full)} for light in lights]
 
 
 def _light_to_dict(light: Any, default: Any, full: bool) -> dict[str, Any]:

@@ -33,7 +33,9 @@ from ..color import Color
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError
 from ..formats import DTYPES
+from ..frame_lights import frame_lights
 from ..gl.target import check_samples, check_size
+from ..lights import Light
 from ..mesh import Mesh
 
 if sys.version_info >= (3, 11):
@@ -51,6 +53,8 @@ from .codec import (
     dumps_scene,
     file_format,
     key_error,
+    lights_from_list,
+    lights_to_list,
     reprefix,
 )
 from .meshes import SceneMesh, Transform
@@ -77,6 +81,9 @@ class Scene:
     background : the clear colour (RGBA, linear); default opaque black
     base_dir : folder that relative mesh ``file`` paths are read from
         (the scene file's folder for :meth:`load`)
+    lights : list of Light
+        Scene lights (``[[lights]]``): they light every mesh whose effect has lighting on,
+        after the effect's own lights (docs/LIGHTING.md, "Scene lights"); default none
     """
 
     meshes: list[SceneMesh] = field(default_factory=list)
@@ -88,9 +95,14 @@ class Scene:
     srgb: bool = False
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     base_dir: str | None = field(default=None, compare=False)
+    lights: list[Light] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.meshes = list(self.meshes)
+        if not isinstance(self.lights, (list, tuple)):
+            raise key_error("lights", f"expected a list of shadelab lights, got {type(self.lights).__name__}")
+        self.lights = list(self.lights)
+        frame_lights(self.lights)   # each a light of a registered type, within the limit per type
         for i, m in enumerate(self.meshes):
             if not isinstance(m, SceneMesh):
                 raise key_error(f"meshes[{i}]", f"expected a SceneMesh, got {type(m).__name__}")
@@ -147,6 +159,7 @@ class Scene:
             "srgb": self.srgb,
             "background": [float(c) for c in self.background],
             "camera": camera_to_dict(self.camera),
+            **({"lights": lights_to_list(self.lights, full)} if self.lights else {}),
             "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]",
                                  rel_to=rel_to) for i, m in enumerate(self.meshes)],
         }
@@ -201,6 +214,9 @@ class Scene:
                 raise reprefix("background", exc) from None
         if "camera" in d:
             kw["camera"] = camera_from_dict(d["camera"])
+        if "lights" in d:
+            kw["lights"] = lights_from_list(d["lights"])
+            frame_lights(kw["lights"])   # the limit per type, before the meshes are read
         meshes = d.get("meshes", [])
         if not isinstance(meshes, (list, tuple)):
             raise key_error("meshes", f"expected a list of tables ([[meshes]]), got {type(meshes).__name__}")
@@ -411,12 +427,14 @@ class Scene:
         if renderer is None:
             with Renderer(self.size, samples=self.samples, dtype=self.dtype, hdr=self.hdr, srgb=self.srgb,
                           reversed_z=self.camera.reversed_z) as r:
-                return r.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth)
+                return r.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth,
+                                lights=self.lights)
         renderer.resize(self.size, self.samples, self.dtype, self.srgb)
         old_hdr = renderer.hdr
         renderer.hdr = self.hdr
         try:
-            return renderer.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth)
+            return renderer.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth,
+                                   lights=self.lights)
         finally:
             renderer.hdr = old_hdr
 

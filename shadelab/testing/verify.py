@@ -70,7 +70,7 @@ def verify_scene(scene_file: str, *, size: tuple[int, int] | None = None, backen
     draws = scene.draws()
     ref = render_reference(draws, size=scene.size, camera=scene.camera, clear_color=scene.background,
                            dtype=scene.dtype, hdr=scene.hdr, srgb=scene.srgb, samples=scene.samples,
-                           reversed_z=scene.camera.reversed_z, driver=renderer)
+                           reversed_z=scene.camera.reversed_z, driver=renderer, lights=scene.lights)
     drv = ref.driver
     assert drv is not None
     # a driver the reference has not measured is held with its model's tolerance (docs/HARD_CASES.md)
@@ -94,7 +94,8 @@ def verify_scene(scene_file: str, *, size: tuple[int, int] | None = None, backen
     opaque = [(m, e) for m, e in draws if e.blend == "opaque"]
     if len(opaque) < len(draws):  # what blended draws cover: the opaque surface beneath is sampled too
         under = render_reference(opaque, size=scene.size, camera=scene.camera, dtype=scene.dtype,
-                                 hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z, driver=drv)
+                                 hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z, driver=drv,
+                                 lights=scene.lights)
         knife |= texel_knife_edges(under, opaque, bilinear)
     inner &= ~knife
     scale = 255.0 if fmt.unorm8 else 1.0
