@@ -7,6 +7,9 @@ pyrr, linear colour, top-left readback) are written once in
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from .camera import Camera, look_at, orthographic, perspective
 from .color import Color
 from .effects import MAX_LIGHTS_PER_TYPE, BasicEffect, Effect
@@ -22,17 +25,32 @@ from .frame import Frame, to_pil, to_uint8
 from .gl.context import Context, ContextInfo, create_context
 from .gl.renderer import Renderer
 from .gl.target import RenderTarget
-from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
 from .lights import DirectionalLight, HemisphereLight, Material, PointLight, SpotLight
 from .mesh import Mesh
 from .montage import montage
 from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
-from .scene import Scene
-from .scene.batch import render_many
 from .texture import Texture
 from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 
+if TYPE_CHECKING:  # imported on first use (see __getattr__): a cold `shadelab render` needs neither
+    from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
+    from .scene import Scene
+    from .scene.batch import render_many
+
 __version__ = "0.1.0"
+
+#: Public names whose modules load on first use, and the submodule of each: the scene files
+#: (TOML, JSON, the worker pool) and the HLSL ports cost a cold `shadelab render` of a demo
+#: ~60 ms of imports it never uses.
+_LAZY = {
+    "AmbientEffect": "hlsl_effects",
+    "DiffuseEffect": "hlsl_effects",
+    "SpecularEffect": "hlsl_effects",
+    "Scene": "scene",
+    "render_many": "scene.batch",
+    "hlsl_effects": "hlsl_effects",
+    "scene": "scene",
+}
 
 __all__ = [
     "AmbientEffect",
@@ -84,3 +102,19 @@ __all__ = [
     "translation",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a lazily exported name (:data:`_LAZY`) on first use and keep it."""
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module = importlib.import_module(f".{where}", __name__)
+    value = module if where == name else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's names, the lazily imported ones included."""
+    return sorted(set(globals()) | set(_LAZY))

@@ -17,7 +17,6 @@ is implemented here and every validator of the API goes through it:
 
 from __future__ import annotations
 
-import difflib
 import math
 import numbers
 import os
@@ -310,6 +309,8 @@ def draw_pairs(mesh: object, effect: object, *, single: type, effect_hint: str) 
 def unknown_attribute(obj: object, name: str, known: "Any") -> AttributeError:
     """The AttributeError for setting ``name``, which ``obj``'s class does not define, with a did-you-mean."""
     cls = type(obj).__name__
+    import difflib  # only for a misspelt name: ~7 ms of a cold start otherwise
+
     close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
     hint = f"; did you mean {close[0]!r}?" if close else f" (settable: {', '.join(sorted(known))})"
     err = AttributeError(f"{cls} has no attribute {name!r}{hint}")

@@ -2,8 +2,11 @@
 
 A point transforms as ``p_clip = [x, y, z, 1] @ world @ view @ projection``
 (see ``docs/CONVENTIONS.md``): right-handed world, the camera looks down -Z
-in view space.  pyrr builds the matrices; this module validates the
-arguments first so that a bad camera fails with a clear error, not NaN pixels.
+in view space.  The projections are pyrr's (``matrix44.create_perspective_projection``,
+``create_orthogonal_projection``), written out here with the same operations in the same
+order, so they are bit for bit pyrr's (``tests/test_camera.py`` holds them to pyrr) without
+pyrr's ~30 ms import on a cold start; this module validates the arguments first so that a
+bad camera fails with a clear error, not NaN pixels.
 """
 
 from __future__ import annotations
@@ -14,7 +17,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pyrr import matrix44
 
 from ._validate import F32_MAX, StrictAttributes, f32_range, finite_float, flag, number_array, show
 from .errors import InvalidArgumentError
@@ -171,14 +173,21 @@ def perspective(fov_y: float, aspect: float, near: float, far: float, *,
 
 
 #: perspective() results by their (numeric) arguments: a camera that moves keeps its projection,
-#: and pyrr's construction costs more than a lookup
+#: and building the matrix costs more than a lookup
 _PERSPECTIVES: dict[tuple, NDArray[np.float64]] = {}
 _NUMBER_TYPES = (int, float, np.float64, np.float32, np.int64)
 
 
 def _perspective(fov: float, asp: float, n: float, f: float, reversed_z: bool) -> NDArray[np.float64]:
     if not reversed_z:
-        return np.asarray(matrix44.create_perspective_projection(fov, asp, n, f, dtype=np.float64), dtype=np.float64)
+        # pyrr's create_perspective_projection and _from_bounds(-xmax, xmax, -ymax, ymax, n, f), op for op
+        ymax = n * float(np.tan(fov * np.pi / 360.0))
+        xmax = ymax * asp
+        left, right, bottom, top = -xmax, xmax, -ymax, ymax
+        return np.array(((2.0 * n / (right - left), 0.0, 0.0, 0.0),
+                         (0.0, 2.0 * n / (top - bottom), 0.0, 0.0),
+                         ((right + left) / (right - left), (top + bottom) / (top - bottom), -(f + n) / (f - n), -1.0),
+                         (0.0, 0.0, -2.0 * f * n / (f - n), 0.0)), dtype=np.float64)
     t = 1.0 / math.tan(math.radians(fov) / 2.0)
     m = np.zeros((4, 4))
     m[0, 0] = t / asp
@@ -221,7 +230,12 @@ def orthographic(left: float, right: float, bottom: float, top: float, near: flo
         raise InvalidArgumentError(f"top: must differ from bottom ({b})")
     if f == n:
         raise InvalidArgumentError(f"far: must differ from near ({n})")
-    return np.asarray(matrix44.create_orthogonal_projection(l_, r, b, t, n, f, dtype=np.float64), dtype=np.float64)
+    # pyrr's create_orthogonal_projection, op for op
+    rml, tmb, fmn = r - l_, t - b, f - n
+    return np.array(((2.0 / rml, 0.0, 0.0, 0.0),
+                     (0.0, 2.0 / tmb, 0.0, 0.0),
+                     (0.0, 0.0, -2.0 / fmn, 0.0),
+                     (-(r + l_) / rml, -(t + b) / tmb, -(f + n) / fmn, 1.0)), dtype=np.float64)
 
 
 @dataclass

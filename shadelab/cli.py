@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import sys
@@ -171,7 +170,7 @@ def _run(args: argparse.Namespace) -> int:
 
     import shadelab as sl
 
-    from .demos import DEFAULT_SIZE, list_demos, render_demo
+    from .demos import DEFAULT_SIZE, demo_names, list_demos, render_demo
     from .frame import image_format, save_image
     from .gl.target import check_samples
 
@@ -179,6 +178,8 @@ def _run(args: argparse.Namespace) -> int:
         with sl.create_context(backend=args.backend) as ctx:
             d = ctx.info.as_dict()
         if args.json:
+            import json
+
             print(json.dumps(d, indent=2))
         else:
             for k, v in d.items():
@@ -202,10 +203,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "render":
         if args.samples is None:
             args.samples = 0
-        names = list(list_demos()) if args.demo == "all" else [args.demo]
-        if args.demo != "all" and args.demo not in list_demos():
+        known = demo_names()  # not list_demos(): that imports every demo for its title
+        names = known if args.demo == "all" else [args.demo]
+        if args.demo != "all" and args.demo not in known:
             raise sl.InvalidArgumentError(
-                f"demo: expected one of {', '.join(list_demos())} or 'all', got {args.demo!r}")
+                f"demo: expected one of {', '.join(known)} or 'all', got {args.demo!r}")
         if args.samples < 0:
             raise sl.InvalidArgumentError(f"--samples: expected >= 0, got {args.samples}")
         check_samples(args.samples, name="--samples")
@@ -333,6 +335,8 @@ def _remove_stale_temporaries(out: Path) -> None:
 
 def _done_before(manifest: Path, meta: list[dict]) -> dict[int, dict]:
     """--resume: the manifest's entries whose job is the same and whose file is whole on disk."""
+    import json
+
     import shadelab as sl
 
     if not manifest.exists():
@@ -385,6 +389,7 @@ def _check_sweeps(scenes: list, sweeps: list, size: Any) -> None:
 
 def _render_many(args: argparse.Namespace) -> int:
     import itertools
+    import json
     import time
 
     import shadelab as sl

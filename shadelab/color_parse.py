@@ -8,7 +8,6 @@ expected and what was given.
 
 from __future__ import annotations
 
-import difflib
 import math
 import numbers
 from collections.abc import Sequence
@@ -140,6 +139,8 @@ def camel_name(name: object, argname: str) -> str:
         raise InvalidArgumentError(f"{argname}: expected a colour name, got {describe(name)}")
     camel = NAME_KEYS.get(name_key(name))
     if camel is None:
+        import difflib  # only for an unknown name
+
         close = difflib.get_close_matches(name_key(name), list(NAME_KEYS), n=3)
         hint = (
             f"; did you mean {', '.join(repr(NAME_KEYS[k]) for k in close)}?"
@@ -154,6 +155,8 @@ def camel_name(name: object, argname: str) -> str:
 
 def unknown_string(text: str, argname: str) -> InvalidArgumentError:
     """The error for a string that is neither a hex colour nor a colour name (close names suggested)."""
+    import difflib  # only for an unknown name
+
     stripped = text.strip()
     close = difflib.get_close_matches(name_key(stripped), list(NAME_KEYS), n=3)
     hint = (

@@ -15,7 +15,7 @@ from types import ModuleType
 
 from .errors import InvalidArgumentError
 
-__all__ = ["list_demos", "load_demo", "render_demo", "DEFAULT_SIZE"]
+__all__ = ["demo_names", "list_demos", "load_demo", "render_demo", "DEFAULT_SIZE"]
 
 DEFAULT_SIZE = (256, 256)
 _SOURCE_TREE = Path(__file__).resolve().parent.parent / "demos"
@@ -35,6 +35,17 @@ def _modules() -> dict[str, ModuleType | Path]:
             if not p.name.startswith("_"):
                 found[p.stem] = p
     return dict(sorted(found.items()))
+
+
+def demo_names() -> list[str]:
+    """Every demo's name, sorted, without importing the demos (:func:`list_demos` imports each for its title).
+
+    Returns
+    -------
+    list of str
+        The names :func:`load_demo` and :func:`render_demo` take.
+    """
+    return list(_modules())
 
 
 def list_demos() -> dict[str, str]:

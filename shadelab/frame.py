@@ -87,7 +87,10 @@ def image_format(path: str | Path, argname: str = "path") -> tuple[str, bool]:
         return "NPY", True
     from PIL import Image
 
-    fmt = Image.registered_extensions().get(ext)
+    # Pillow's preinit (BMP, GIF, JPEG, PPM, PNG) answers the usual extensions; its full init
+    # imports every other plugin (~70 modules, ~100 ms of a cold `shadelab render`): only for the rest
+    Image.preinit()
+    fmt = Image.EXTENSION.get(ext) or Image.registered_extensions().get(ext)
     alpha = None if fmt is None or fmt not in Image.SAVE else _takes_rgba(fmt)
     if fmt is None or alpha is None:
         what = f"the extension {ext!r}" if ext else "a name without an extension"

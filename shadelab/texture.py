@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import threading
-import uuid
 import weakref
 from collections import OrderedDict
 from typing import Any
@@ -309,6 +308,8 @@ class Texture:
         mipmaps of) the same pixels again for every frame.
         """
         if self._token is None:
+            import uuid  # only when a texture is pickled (a batch's jobs)
+
             self._token = uuid.uuid4().hex
         return (_unpickle, (self._token, self._data, self._filter, self._mipmaps, self._wrap, self._srgb,
                             self._premultiplied, self._name, self._path))

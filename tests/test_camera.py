@@ -46,6 +46,26 @@ def test_matrices_are_row_vector_like_pyrr():
     np.testing.assert_allclose(np.array([1.0, 1, 1, 1]) @ sl.scaling((2, 3, 4)), [2, 3, 4, 1])
 
 
+def test_projections_are_pyrrs_bit_for_bit():
+    """perspective() and orthographic() write pyrr's construction out (no pyrr import on a cold start):
+    every element, signed zeros included, equals pyrr's on random and edge-case arguments."""
+    from pyrr import matrix44
+
+    rng = np.random.default_rng(14)
+    cases = [(45.0, 1.0, 0.1, 100.0), (179.9, 1e-3, 1e-6, 1e6), (1e-3, 1e3, 10.0, 10.0001), (90.0, 16 / 9, 1.0, 2.0)]
+    cases += [(float(rng.uniform(0.01, 179.99)), float(rng.uniform(0.01, 10)), float(n),
+               float(n * rng.uniform(1.0001, 1e5))) for n in rng.uniform(1e-4, 10, 300)]
+    for fov, asp, n, f in cases:
+        ours = sl.perspective(fov, asp, n, f)
+        theirs = np.asarray(matrix44.create_perspective_projection(fov, asp, n, f, dtype=np.float64))
+        assert ours.dtype == np.float64 and ours.tobytes() == theirs.tobytes(), (fov, asp, n, f)
+    for lo, hi in (rng.uniform(-50, 50, (2, 3)) for _ in range(300)):
+        args = tuple(float(v) for v in (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]))
+        ours = sl.orthographic(*args)
+        theirs = np.asarray(matrix44.create_orthogonal_projection(*args, dtype=np.float64))
+        assert ours.tobytes() == theirs.tobytes(), args
+
+
 def test_reversed_z_maps_near_to_one_and_far_to_zero():
     p = sl.perspective(60, 1.5, 0.5, 500, reversed_z=True)
     for z, expect in ((-0.5, 1.0), (-500, 0.0)):

@@ -260,3 +260,25 @@ def test_a_bad_sweep_is_reported_once_before_any_job_exit_2(sweep, needle, tmp_p
     assert code == 2 and len(err.splitlines()) == 1 and err.startswith("shadelab: error: --sweep "), err
     assert needle in err
     assert not out.exists()
+
+
+#: What a cold `shadelab render <demo>` must not import (issue 14, cold start under 0.4 s): the float64
+#: reference, scene files (TOML, JSON, the worker pool), the HLSL ports, the test and bench helpers, pyrr
+#: (the projections are written out in shadelab.camera), importlib.resources (the shaders are plain files
+#: here), Pillow's plugins beyond the five of its preinit, the other demos, difflib (did-you-mean only).
+NOT_IMPORTED_BY_A_DEMO_RENDER = (
+    "shadelab.reference", "shadelab.scene", "shadelab.hlsl_effects", "shadelab.testing", "shadelab.bench",
+    "pyrr", "multipledispatch", "importlib.resources", "tomllib", "tomli_w", "multiprocessing",
+    "concurrent.futures", "PIL.TiffImagePlugin", "PIL.WebPImagePlugin", "shadelab_demo_shading", "difflib",
+)
+
+
+def test_a_cold_demo_render_imports_only_what_it_uses(tmp_path):
+    code = ("import sys; from shadelab.cli import main; "
+            f"assert main(['render', 'colorcube', '-o', {str(tmp_path / 'c.png')!r}]) == 0; "
+            f"print(sorted(m for m in {NOT_IMPORTED_BY_A_DEMO_RENDER!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+    assert Image.open(tmp_path / "c.png").format == "PNG"

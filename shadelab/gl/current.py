@@ -12,7 +12,6 @@ context returns (docs/HARD_CASES.md: other GL code in the same thread).
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import functools
 import os
 import sys
@@ -145,5 +144,16 @@ def egl_library() -> tuple[str, str]:
 
 @functools.lru_cache(maxsize=None)
 def system_egl() -> str:
-    """The system's libEGL (``ctypes.util.find_library``, which runs ldconfig: looked up once)."""
-    return ctypes.util.find_library("EGL") or "libEGL.so.1"  # find_library runs ldconfig: once
+    """The system's libEGL: ``libEGL.so.1`` when the loader opens it, else ``ctypes.util.find_library``'s answer.
+
+    ``find_library`` runs ``ldconfig -p`` in a subprocess (~15 ms of a cold start, more on a busy
+    machine) to find the same soname on Linux; it is asked only where ``libEGL.so.1`` does not load.
+    """
+    try:
+        ctypes.CDLL("libEGL.so.1")  # glcontext dlopens it next: already mapped then
+        return "libEGL.so.1"
+    except OSError:
+        pass
+    from ctypes.util import find_library
+
+    return find_library("EGL") or "libEGL.so.1"

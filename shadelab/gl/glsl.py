@@ -36,10 +36,11 @@ _VERSION_RE = re.compile(r"^\s*#\s*version\s+(\d+)(\s+\w+)?\s*$")
 _INCLUDE_RE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
 _NAME_RE = re.compile(r"^[A-Z][A-Z0-9_]*$")
 # Mesa: "0:12(5): error: ..."; NVIDIA: "0(12) : error ..."; AMD/Intel: "ERROR: 0:12: ..."
-_LOG_LINE_RES = (
-    re.compile(r"^\s*(\d+):(\d+)\(\d+\)"),
-    re.compile(r"^\s*(\d+)\((\d+)\)\s*:"),
-    re.compile(r"^\s*(?:ERROR|WARNING):\s*(\d+):(\d+):"),
+# (plain patterns, compiled by re's cache on the first compile error, not at import)
+_LOG_LINE_PATTERNS = (
+    r"^\s*(\d+):(\d+)\(\d+\)",
+    r"^\s*(\d+)\((\d+)\)\s*:",
+    r"^\s*(?:ERROR|WARNING):\s*(\d+):(\d+):",
 )
 
 
@@ -192,8 +193,8 @@ def format_compile_error(stage: str, key: object, log: str, assembled: Assembled
     """Message for a failed compile: stage, program key, driver log and the source lines around the error."""
     msg = [f"{stage} shader of {key} failed to compile:", log.strip()]
     for raw in log.splitlines():
-        for rx in _LOG_LINE_RES:
-            m = rx.match(raw)
+        for pattern in _LOG_LINE_PATTERNS:
+            m = re.match(pattern, raw)
             if m:
                 fname, line_no = assembled.locate(int(m.group(1)), int(m.group(2)))
                 src = assembled.sources.get(fname)

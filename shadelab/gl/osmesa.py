@@ -29,7 +29,6 @@ needed.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 from typing import Any
 
 __all__ = ["OSMesaError", "OSMesaLoader", "default_library"]
@@ -82,7 +81,9 @@ def default_library() -> str:
         What ``ctypes.util.find_library("OSMesa")`` finds (normally
         ``"libOSMesa.so.8"``), else :data:`DEFAULT_SONAME`.
     """
-    return ctypes.util.find_library("OSMesa") or DEFAULT_SONAME
+    from ctypes.util import find_library  # subprocess and more: only when OSMesa is asked for
+
+    return find_library("OSMesa") or DEFAULT_SONAME
 
 
 class OSMesaLoader:

@@ -1,15 +1,17 @@
 """The one accessor for files shipped with shadelab (the GLSL under ``shaders/``).
 
 In a built wheel the top-level ``shaders/`` folder is mapped into the package
-as ``shadelab.shaders`` (see ``pyproject.toml``) and read through
-:mod:`importlib.resources`.  Running from a source checkout (``PYTHONPATH`` or
-``python -m pytest`` in the repository root) there is no such subpackage, so
-the accessor falls back to the ``shaders/`` folder beside the package.
+as ``shadelab.shaders`` (see ``pyproject.toml``).  Running from a source checkout
+(``PYTHONPATH``, an editable install, or ``python -m pytest`` in the repository
+root) there is no such folder, and the accessor reads the ``shaders/`` folder
+beside the package.  Either is read as plain files; only an install that has
+neither on disk (a zip) goes through :mod:`importlib.resources`.  Where the files
+are is decided once per process.
 """
 
 from __future__ import annotations
 
-import importlib.resources
+import functools
 from pathlib import Path
 from typing import Callable
 
@@ -19,9 +21,18 @@ __all__ = ["read_shader_file", "shader_exists", "register_generated_shader"]
 _GENERATED: dict[str, Callable[[], str]] = {}
 
 _SOURCE_TREE_SHADERS = Path(__file__).resolve().parents[2] / "shaders"
+_PACKAGE_SHADERS = Path(__file__).resolve().parents[1] / "shaders"  # where a wheel puts them
 
 
+@functools.lru_cache(maxsize=None)
 def _root():
+    # Found once per process: asking importlib.resources on every read cost ~1.5 ms a file (a failed
+    # import of shadelab.shaders in a source tree), and importing it ~25 ms of a cold start.
+    for folder in (_PACKAGE_SHADERS, _SOURCE_TREE_SHADERS):  # a wheel; a source tree or an editable install
+        if (folder / "basic_effect.vert").is_file():
+            return folder
+    import importlib.resources  # an install that is not plain files (a zip)
+
     try:
         root = importlib.resources.files("shadelab.shaders")
         if root.joinpath("basic_effect.vert").is_file():
