@@ -121,6 +121,30 @@ def test_msaa_resolves_on_read(make_renderer):
     assert (msaa[interior][:, 0] == 255).all()
 
 
+def test_msaa_colour_readback_resolves_only_the_colour(make_renderer, monkeypatch):
+    """Issue 14's MSAA gap: a colour readback blits the colour samples alone (the depth resolve is a
+    second full-target pass); the depth is resolved when it is read, and both are what a full resolve gives."""
+    r = make_renderer((32, 24), samples=4)
+    tri = sl.Mesh([[-1, -1, 0.2], [1, -1, -0.4], [-1, 1, 0]], [[0, 1, 2]])
+    blits = []
+    real = r.ctx.copy_framebuffer
+    monkeypatch.setattr(r.ctx, "copy_framebuffer",
+                        lambda dst, src: (blits.append(dst.depth_attachment is not None), real(dst, src))[1])
+    colour = r.render(tri, _unlit(diffuse_color=(1, 0.5, 0))).rgba
+    assert blits == [False]                       # the colour, not the depth
+    blits.clear()
+    frame = r.render(tri, _unlit(diffuse_color=(1, 0.5, 0)), with_depth=True)
+    assert True in blits                          # the depth when it is read
+    np.testing.assert_array_equal(frame.rgba, colour)
+    blits.clear()
+    r.target.resolve()                            # the full resolve (colour and depth), as before
+    assert blits == [True]
+    full = np.empty_like(colour)
+    r.target.resolve_fbo.read_into(full, components=4)
+    np.testing.assert_array_equal(full, colour)
+    assert np.isclose(frame.depth, r.target.read_depth()).all() and (frame.depth < 1).sum() > 100
+
+
 def test_read_into_reuses_the_callers_buffer(renderer):
     tri = sl.Mesh([[-1, -1, 0], [1, -1, 0], [-1, 1, 0]], [[0, 1, 2]])
     first = renderer.render(tri, _unlit(diffuse_color=(1, 0, 0))).rgba

@@ -275,7 +275,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         renderer._execute(plan, tgt)
         frame = renderer._frame(plan, tgt, False, False, None)
         proj = plan.given[0].projection if plan.given else None
-        tgt.resolve()
+        tgt.resolve(depth=kw["with_depth"])  # the colour alone unless depth is read
         if mode == "pbo":
             _queue_readback(ctx, slot, size, out_dtype.itemsize, read_gl_dtype, kw["with_depth"])
         gl.glFlush()

@@ -5,7 +5,8 @@ with a top-left origin (row 0 is the top of the image), ``uint8`` for an
 RGBA8 (``"u1"``) target and ``float32`` for ``"f2"`` / ``"f4"`` targets, in
 the colour space the shader wrote: linear, or sRGB-encoded for a target
 created with ``srgb=True`` (``docs/COLOR.md``).  Multisampled targets are
-resolved on read.
+resolved on read: the colour alone for a colour readback, the depth too for
+:meth:`RenderTarget.read_depth`.
 """
 
 from __future__ import annotations
@@ -177,11 +178,14 @@ class RenderTarget:
                 rcolor = keep(ctx.texture(self.size, 4, dtype=gl_dtype))
                 rdep = depth_tex() if depth else None
                 self.resolve_fbo = keep(ctx.framebuffer([rcolor], rdep))
+                # the same colour texture alone: a colour readback resolves only the colour (a
+                # multisampled depth resolve is a second full-target pass, ~1/3 of the resolve on llvmpipe)
+                self._resolve_color_fbo = keep(ctx.framebuffer([rcolor])) if depth else self.resolve_fbo
             else:
                 color = keep(ctx.texture(self.size, 4, dtype=gl_dtype))
                 dep = depth_tex() if depth else None
                 self.fbo = keep(ctx.framebuffer([color], dep))
-                self.resolve_fbo = self.fbo
+                self.resolve_fbo = self._resolve_color_fbo = self.fbo
         except Exception:
             for obj in reversed(self._objects):
                 obj.release()
@@ -243,11 +247,23 @@ class RenderTarget:
         if self._released:
             raise ShadelabError("RenderTarget already released")
 
-    def resolve(self) -> None:
-        """Resolve MSAA samples into the single-sample buffer (no-op without MSAA)."""
+    def resolve(self, depth: bool = True) -> None:
+        """Resolve MSAA samples into the single-sample buffers of :attr:`resolve_fbo` (no-op without MSAA).
+
+        Parameters
+        ----------
+        depth : bool, optional
+            Resolve the depth buffer too (False: the colour only, which is what a colour readback
+            needs; the resolved depth then keeps what it held).
+
+        Raises
+        ------
+        ShadelabError
+            When the target was released.
+        """
         self._alive()
         if self.samples:
-            self._context.ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
+            self._context.ctx.copy_framebuffer(self.resolve_fbo if depth else self._resolve_color_fbo, self.fbo)
 
     def check_out(self, out: object) -> None:
         """Raise :class:`InvalidArgumentError` unless ``out`` can receive this target's pixels.
@@ -291,7 +307,7 @@ class RenderTarget:
             When ``out`` cannot receive the pixels (:meth:`check_out`).
         """
         self.check_out(out)
-        self.resolve()
+        self.resolve(depth=False)
         gl_dtype = self.format.readback_gl_dtype
         # framebuffer row 0 is the image's top row (chunks/framebuffer.glsl): one straight copy
         self.resolve_fbo.read_into(out, components=4, dtype=gl_dtype)
@@ -307,7 +323,7 @@ class RenderTarget:
         """
         w, h = self.size
         out = np.empty((h, w, 4), dtype=self._out_dtype)  # made here to fit: read_into's checks not needed
-        self.resolve()
+        self.resolve(depth=False)
         self.resolve_fbo.read_into(out, components=4, dtype=self.format.readback_gl_dtype)
         return out
 
@@ -371,7 +387,7 @@ class RenderTarget:
         if hasattr(self._context, "ensure_current"):
             self._context.ensure_current()
         ctx = self._context.ctx
-        if ctx.fbo is not None and ctx.fbo.glo in (self.fbo.glo, self.resolve_fbo.glo):
+        if ctx.fbo is not None and ctx.fbo.glo in (self.fbo.glo, self.resolve_fbo.glo, self._resolve_color_fbo.glo):
             # moderngl: releasing the bound framebuffer leaves a dangling binding
             # (the next framebuffer creation then raises GL_INVALID_OPERATION).
             ctx.detect_framebuffer(0).use()
