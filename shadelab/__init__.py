@@ -34,7 +34,7 @@ from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, t
 
 if TYPE_CHECKING:  # imported on first use (see __getattr__): a cold `shadelab render` needs neither
     from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
-    from .scene import Scene
+    from .scene import Scene, load_scene
     from .scene.batch import render_many
 
 __version__ = "0.1.0"
@@ -47,6 +47,7 @@ _LAZY = {
     "DiffuseEffect": "hlsl_effects",
     "SpecularEffect": "hlsl_effects",
     "Scene": "scene",
+    "load_scene": "scene",
     "render_many": "scene.batch",
     "hlsl_effects": "hlsl_effects",
     "scene": "scene",
@@ -85,6 +86,7 @@ __all__ = [
     "create_context",
     "cube",
     "icosphere",
+    "load_scene",
     "look_at",
     "orthographic",
     "perspective",

@@ -9,8 +9,9 @@ same objects.
 
 from .batch import render_many
 from .codec import PRIMITIVES, SCENE_FORMAT_VERSION, dumps_toml
+from .importer import load_scene
 from .model import Scene, SceneMesh, Transform
 from .overrides import apply_overrides
 
 __all__ = ["Scene", "SceneMesh", "Transform", "apply_overrides", "SCENE_FORMAT_VERSION", "PRIMITIVES",
-           "dumps_toml", "render_many"]
+           "dumps_toml", "load_scene", "render_many"]

@@ -49,7 +49,8 @@ PRIMITIVES: dict[str, Callable[..., Mesh]] = {
     "color_cube": _primitives.color_cube,
 }
 
-SCENE_KEYS = ("version", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "lights", "meshes")
+SCENE_KEYS = ("version", "import", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "lights",
+              "meshes")
 _CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far", "aspect", "ortho_height", "reversed_z")
 MESH_KEYS = ("name", "primitive", "params", "file", "positions", "indices", "normals", "colors", "texcoords",
               "compute_normals", "transform", "effect")

@@ -20,6 +20,7 @@ sets values in it by key path (``"camera.eye"``, ``"meshes[0].transform.rotate[1
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import sys
@@ -57,6 +58,7 @@ from .codec import (
     lights_to_list,
     reprefix,
 )
+from .imports import ImportedFile, import_file
 from .meshes import SceneMesh, Transform
 from .overrides import apply_overrides
 
@@ -96,6 +98,8 @@ class Scene:
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     base_dir: str | None = field(default=None, compare=False)
     lights: list[Light] = field(default_factory=list)
+    #: what a scene file's ``import`` read (None: nothing), for the file form (shadelab.scene.imports)
+    _imported: ImportedFile | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.meshes = list(self.meshes)
@@ -150,8 +154,17 @@ class Scene:
         return self._to_dict(full=full)
 
     def _to_dict(self, full: bool = False, arrays: str = "list", rel_to: str | None = None) -> dict[str, Any]:
+        rec = self._imported
+        head: dict[str, Any] = {}
+        meshes = list(enumerate(self.meshes))
+        if rec is not None and arrays == "numpy":
+            head["import"] = rec           # the in-memory form: the meshes below are already imported
+        elif rec is not None and rec.unchanged(self.meshes):
+            head["import"] = rec.file_form(self.base_dir, rel_to)   # the file is read again on load
+            meshes = meshes[len(rec.meshes):]
         return {
             "version": SCENE_FORMAT_VERSION,
+            **head,
             "size": list(self.size),
             "samples": self.samples,
             "dtype": self.dtype,
@@ -161,7 +174,7 @@ class Scene:
             "camera": camera_to_dict(self.camera),
             **({"lights": lights_to_list(self.lights, full)} if self.lights else {}),
             "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]",
-                                 rel_to=rel_to) for i, m in enumerate(self.meshes)],
+                                 rel_to=rel_to) for i, m in meshes],
         }
 
     @classmethod
@@ -220,8 +233,43 @@ class Scene:
         meshes = d.get("meshes", [])
         if not isinstance(meshes, (list, tuple)):
             raise key_error("meshes", f"expected a list of tables ([[meshes]]), got {type(meshes).__name__}")
-        kw["meshes"] = [SceneMesh.from_dict(m, f"meshes[{i}]", base_dir) for i, m in enumerate(meshes)]
-        return cls(base_dir=None if base_dir is None else os.fspath(base_dir), **kw)
+        rec = None
+        if "import" in d:
+            rec = d["import"] if isinstance(d["import"], ImportedFile) else import_file(d["import"], base_dir)
+        first = 0 if rec is None or isinstance(d["import"], ImportedFile) else len(rec.meshes)
+        kw["meshes"] = [SceneMesh.from_dict(m, f"meshes[{first + i}]", base_dir) for i, m in enumerate(meshes)]
+        if rec is not None and first:      # read from the file now: its meshes first, its camera unless given
+            kw["meshes"] = rec.copies() + kw["meshes"]
+            kw.setdefault("camera", copy.copy(rec.camera))
+        scene = cls(base_dir=None if base_dir is None else os.fspath(base_dir), **kw)
+        if rec is not None:
+            scene._imported = rec
+        return scene
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike, **opts: Any) -> "Scene":
+        """Import a glTF, OBJ+MTL, PLY or STL file: :func:`shadelab.load_scene` (the same function).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file.
+        **opts
+            :func:`shadelab.load_scene`'s keyword arguments (``shading``, ``lighting``, ``size``).
+
+        Returns
+        -------
+        Scene
+            One scene mesh per node instance, with its world matrix, material and texture.
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming the file and the item (see :func:`shadelab.load_scene`).
+        """
+        from .importer import load_scene
+
+        return load_scene(path, **opts)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Scene":
