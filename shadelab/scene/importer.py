@@ -222,7 +222,8 @@ class _Importer:
         self.path = path
         self.label = path.name
         self.shading = shading
-        self.lit = lighting == "default"
+        self.lighting = lighting
+        self.lights_mode = "none" if lighting == "none" else "rig"   # "scene" once the file's lights are read
         self.not_mapped: set[str] = set()
         self.doc: GltfDocument | None = None
         self._textures: dict[Any, Any] = {}
@@ -314,8 +315,9 @@ class _Importer:
             self.not_mapped.add("COLOR_0 on a mesh with a material")
         where = f"node {node!r} material {doc.material_name(index if material is not None else None)!r}"
         try:
-            return gltf_effect(material, where, texture=self.gltf_texture, shading=self.shading, lit=self.lit,
-                               not_mapped=self.not_mapped, alpha_cutoff=hasattr(BasicEffect, "alpha_cutoff"))
+            return gltf_effect(material, where, texture=self.gltf_texture, shading=self.shading,
+                               lights=self.lights_mode, not_mapped=self.not_mapped,
+                               alpha_cutoff=hasattr(BasicEffect, "alpha_cutoff"))
         except InvalidArgumentError as exc:
             msg = str(exc)
             raise InvalidArgumentError(msg if msg.startswith(where) else f"{where}: {msg}") from None
@@ -325,7 +327,7 @@ class _Importer:
         kw = getattr(material, "kwargs", None)
         name = getattr(material, "name", None)
         if kw is None or name is None or (name not in mtl_maps and not kw):
-            return default_effect(self.shading, self.lit)
+            return default_effect(self.shading, self.lights_mode)
         where = f"node {node!r} material {name!r}"
         texture = None
         if name in mtl_maps:
@@ -337,7 +339,8 @@ class _Importer:
             if key not in self._textures:
                 self._textures[key] = read_texture(p, f"{where}: map_Kd {rel!r}", srgb=True, mipmaps=True)
             texture = self._textures[key]
-        return mtl_effect(kw, where, texture=texture, shading=self.shading, lit=self.lit, not_mapped=self.not_mapped)
+        return mtl_effect(kw, where, texture=texture, shading=self.shading, lights=self.lights_mode,
+                          not_mapped=self.not_mapped)
 
 
 def _natural(name: str) -> tuple[Any, ...]:

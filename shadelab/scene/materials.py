@@ -70,15 +70,16 @@ def metallic_roughness(base: Any, metallic: float, roughness: float) -> tuple[tu
     return diffuse, specular, float(power)
 
 
-def default_effect(shading: str, lit: bool) -> BasicEffect:
-    """The effect of a mesh without a material: BasicEffect's white material, lit by XNA's rig when ``lit``.
+def default_effect(shading: str, lights: str) -> BasicEffect:
+    """The effect of a mesh without a material: BasicEffect's white material, lit as ``lights`` says.
 
     Parameters
     ----------
     shading : str
         The effect's ``shading``.
-    lit : bool
-        Enable XNA's default lighting.
+    lights : {"rig", "scene", "none"}
+        "rig": XNA's default lighting (``enable_default_lighting``); "scene": lit, with no light of
+        its own (the scene's lights, from the file, light it); "none": unlit.
 
     Returns
     -------
@@ -86,8 +87,11 @@ def default_effect(shading: str, lit: bool) -> BasicEffect:
         The effect.
     """
     e = BasicEffect(shading=shading)
-    if lit:
+    if lights == "rig":
         e.enable_default_lighting()
+    elif lights == "scene":
+        e.lighting_enabled = True
+        e.directional_light0.enabled = False
     return e
 
 
@@ -160,7 +164,7 @@ def _texture_info_extras(info: dict[str, Any], key: str, not_mapped: set[str]) -
 
 
 def gltf_effect(material: dict[str, Any] | None, where: str, *, texture: Callable[[int, str, dict], Texture],
-                shading: str, lit: bool, not_mapped: set[str], alpha_cutoff: bool = False) -> BasicEffect:
+                shading: str, lights: str, not_mapped: set[str], alpha_cutoff: bool = False) -> BasicEffect:
     """A glTF material (its JSON object) as a :class:`~shadelab.BasicEffect`.
 
     Parameters
@@ -173,8 +177,8 @@ def gltf_effect(material: dict[str, Any] | None, where: str, *, texture: Callabl
         ``texture(index, what, sampler_kw)`` -> the Texture of ``textures[index]``.
     shading : str
         The effect's shading mode.
-    lit : bool
-        Enable XNA's default lighting (a file without lights).
+    lights : {"rig", "scene", "none"}
+        How the effect is lit (:func:`default_effect`).
     not_mapped : set of str
         Receives what the material holds that is not mapped.
     alpha_cutoff : bool
@@ -186,8 +190,8 @@ def gltf_effect(material: dict[str, Any] | None, where: str, *, texture: Callabl
         The effect.
     """
     if material is None:
-        return default_effect(shading, lit)
-    e = default_effect(shading, lit)
+        return default_effect(shading, lights)
+    e = default_effect(shading, lights)
     pbr = material.get("pbrMetallicRoughness", {}) or {}
     base = [float(c) for c in pbr.get("baseColorFactor", (1.0, 1.0, 1.0, 1.0))]
     diffuse, specular, power = metallic_roughness(base, pbr.get("metallicFactor", 1.0),
@@ -235,7 +239,7 @@ def _floats(v: Any, n: int, where: str) -> list[float]:
     return vals[:n]
 
 
-def mtl_effect(kw: dict[str, Any], where: str, *, texture: Texture | None, shading: str, lit: bool,
+def mtl_effect(kw: dict[str, Any], where: str, *, texture: Texture | None, shading: str, lights: str,
                not_mapped: set[str]) -> BasicEffect:
     """An OBJ material (trimesh's ``SimpleMaterial.kwargs``: MTL keys lower-cased) as a BasicEffect.
 
@@ -249,8 +253,8 @@ def mtl_effect(kw: dict[str, Any], where: str, *, texture: Texture | None, shadi
         The material's ``map_Kd``, read by the importer.
     shading : str
         The effect's shading mode.
-    lit : bool
-        Enable XNA's default lighting.
+    lights : {"rig", "scene", "none"}
+        How the effect is lit (:func:`default_effect`).
     not_mapped : set of str
         Receives the MTL statements that are not mapped.
 
@@ -259,7 +263,7 @@ def mtl_effect(kw: dict[str, Any], where: str, *, texture: Texture | None, shadi
     BasicEffect
         The effect.
     """
-    e = default_effect(shading, lit)
+    e = default_effect(shading, lights)
     try:
         if "kd" in kw:
             e.diffuse_color = _floats(kw["kd"], 3, "Kd")
