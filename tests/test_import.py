@@ -283,3 +283,87 @@ def test_a_scene_file_import_error_names_the_key(tmp_path):
     (tmp_path / "s.toml").write_text('import = "missing.gltf"\n')
     with pytest.raises(sl.InvalidArgumentError, match=r"^import: path: no such file: .*missing\.gltf"):
         sl.Scene.load(tmp_path / "s.toml")
+
+
+# ----------------------------------------------------------------------------- KHR_lights_punctual
+
+_KHR = "KHR_lights_punctual"
+#: sun: -Z of the node is (0, -0.6, -0.8); lamp: -Z is (0, -1, 0) (exact column-major matrices)
+_LIGHTS = [
+    {"name": "sun", "type": "directional", "color": [1.0, 0.9, 0.8], "intensity": 0.8},
+    {"name": "bulb", "type": "point", "color": [0.2, 0.4, 1.0], "intensity": 3.0},
+    {"name": "lamp", "type": "spot", "intensity": 6.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
+]
+_LIGHT_NODES = [
+    {"name": "sun", "matrix": [1, 0, 0, 0, 0, 0.8, -0.6, 0, 0, 0.6, 0.8, 0, 0, 3, 3, 1],
+     "extensions": {_KHR: {"light": 0}}},
+    {"name": "bulb", "translation": [1.0, 1.0, 1.0], "extensions": {_KHR: {"light": 1}}},
+    {"name": "lamp", "matrix": [1, 0, 0, 0, 0, 0, -1, 0, 0, 1, 0, 0, -0.7, 1.5, 0.1, 1],
+     "extensions": {_KHR: {"light": 2}}},
+]
+
+
+def _toys_with_lights(tmp_path: Path, lights=_LIGHTS, nodes=_LIGHT_NODES) -> Path:
+    path = _copy_asset(tmp_path, "toys.gltf", "toys.bin", "checker.png")
+
+    def edit(doc):
+        doc["extensionsUsed"] = [_KHR]
+        doc["extensions"] = {_KHR: {"lights": lights}}
+        for n in nodes:
+            doc["nodes"].append(n)
+            doc["scenes"][0]["nodes"].append(len(doc["nodes"]) - 1)
+    return _edit_gltf(path, edit)
+
+
+def test_khr_lights_punctual_become_scene_lights_as_built_by_hand(tmp_path, gl_context):
+    scene = sl.load_scene(_toys_with_lights(tmp_path), size=(96, 72))
+    scene.background = (0.05, 0.06, 0.09, 1.0)
+    sun = sl.DirectionalLight(direction=(0.0, -0.6, -0.8), diffuse_color=(1.0 * 0.8, 0.9 * 0.8, 0.8 * 0.8),
+                              specular_color=(1.0 * 0.8, 0.9 * 0.8, 0.8 * 0.8), enabled=True)
+    bulb = sl.PointLight(position=(1.0, 1.0, 1.0), diffuse_color=(0.2 * 3.0, 0.4 * 3.0, 3.0),
+                         specular_color=(0.2 * 3.0, 0.4 * 3.0, 3.0), attenuation=(0.0, 0.0, 1.0))
+    lamp = sl.SpotLight(position=(-0.7, 1.5, 0.1), direction=(0.0, -1.0, 0.0), diffuse_color=(6.0,) * 3,
+                        specular_color=(6.0,) * 3, attenuation=(0.0, 0.0, 1.0), cutoff=math.degrees(0.5),
+                        inner_cutoff=math.degrees(0.2), exponent=0.0)
+    got = scene.lights
+    assert [type(x) for x in got] == [sl.DirectionalLight, sl.PointLight, sl.SpotLight]
+    for a, b in zip(got, (sun, bulb, lamp), strict=True):
+        for k in type(b)._fields:
+            assert getattr(a, k) == getattr(b, k), (type(b).__name__, k)
+    hand = _toys_by_hand(scene)
+    for m in hand.meshes:               # lit by the file's lights alone: no rig, no ambient
+        e = m.effect
+        for light in e.directional_lights:
+            light.enabled = False
+        e.ambient_light_color = (0.0, 0.0, 0.0)
+    hand.lights = [sun, bulb, lamp]
+    for m in scene.meshes:
+        assert m.effect.lighting_enabled and not any(x.enabled for x in m.effect.directional_lights)
+    with sl.Renderer((96, 72), context=gl_context) as r:
+        a = scene.render(r).rgba
+        b = hand.render(r).rgba
+        rig = _toys_by_hand(scene).render(r).rgba
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, rig)
+
+
+def test_imported_lights_are_held_to_the_reference_and_written_again(tmp_path, capsys):
+    from shadelab.testing.verify import verify_scene
+
+    _toys_with_lights(tmp_path)
+    (tmp_path / "s.toml").write_text('import = "toys.gltf"\nsize = [96, 72]\n')
+    assert verify_scene(str(tmp_path / "s.toml")) == 0
+    assert "PASS" in capsys.readouterr().out
+    scene = sl.Scene.load(tmp_path / "s.toml")
+    assert len(scene.lights) == 3 and "lights" not in scene.to_dict()     # read from the file again
+    scene.lights[1].diffuse_color = (1.0, 0.0, 0.0)
+    assert scene.to_dict()["lights"][1]["diffuse_color"] == [1.0, 0.0, 0.0]    # a changed light: written out
+
+
+def test_more_lights_than_the_limit(tmp_path):
+    lights = [{"type": "point"} for _ in range(9)]
+    nodes = [{"name": f"p{i}", "translation": [0.0, 2.0, float(i)], "extensions": {_KHR: {"light": i}}}
+             for i in range(9)]
+    with pytest.raises(sl.LimitExceededError,
+                       match=r"^toys\.gltf: 9 point lights in KHR_lights_punctual; at most MAX_LIGHTS_PER_TYPE=8"):
+        sl.load_scene(_toys_with_lights(tmp_path, lights, nodes))

@@ -34,14 +34,16 @@ from ..mesh import Mesh
 from .gltf_json import GltfDocument, read_gltf
 from .materials import default_effect, gltf_effect, gltf_sampler, mtl_effect, read_texture
 from .meshes import SceneMesh, Transform
+from .punctual import gltf_lights
 
 __all__ = ["SUFFIXES", "SUPPORTED_EXTENSIONS", "LIGHTING", "load_scene", "framing_camera"]
 
 #: The file suffixes :func:`load_scene` reads.
 SUFFIXES = (".gltf", ".glb", ".obj", ".ply", ".stl")
 #: glTF extensions the importer implements (any other in ``extensionsRequired`` is refused).
-SUPPORTED_EXTENSIONS = ("KHR_materials_emissive_strength",)
-#: ``lighting`` choices: "default" (XNA's key/fill/back rig on every mesh), "none" (unlit).
+SUPPORTED_EXTENSIONS = ("KHR_lights_punctual", "KHR_materials_emissive_strength")
+#: ``lighting`` choices: "default" (the file's KHR_lights_punctual lights as scene lights when it has
+#: some, else XNA's key/fill/back rig on every mesh), "none" (unlit).
 LIGHTING = ("default", "none")
 #: A node whose 3x3 has |det| below this times the product of its column lengths is singular.
 _SINGULAR = 1e-9
@@ -226,6 +228,7 @@ class _Importer:
         self.lights_mode = "none" if lighting == "none" else "rig"   # "scene" once the file's lights are read
         self.not_mapped: set[str] = set()
         self.doc: GltfDocument | None = None
+        self.lights: list[Any] = []
         self._textures: dict[Any, Any] = {}
         self._meshes: dict[str, Mesh] = {}
 
@@ -267,6 +270,10 @@ class _Importer:
             for ext in self.doc.json.get("extensionsUsed", []) or []:
                 if ext not in SUPPORTED_EXTENSIONS:
                     self.not_mapped.add(f"extension {ext}")
+            if self.lighting != "none":
+                self.lights = gltf_lights(self.doc, self.not_mapped)   # the limit per type, before trimesh reads
+                if self.lights:
+                    self.lights_mode = "scene"     # the effects are lit by the file's lights alone
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -364,7 +371,9 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
     shading : {"phong", "gouraud", "flat"}, optional
         Every effect's shading mode (default per-pixel, as glTF viewers light).
     lighting : {"default", "none"}, optional
-        "default": XNA's key/fill/back rig and ambient on every effect; "none": unlit materials.
+        "default": the file's ``KHR_lights_punctual`` lights as the scene's lights when it has some
+        (the effects then have no light of their own), else XNA's key/fill/back rig and ambient on
+        every effect; "none": unlit materials and no lights.
     size : (int, int), optional
         The scene's target size.
 
@@ -379,6 +388,8 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
         Naming the file and the item: the file is missing or trimesh cannot read it, a texture is
         missing or Pillow cannot decode it, ``extensionsRequired`` names an unsupported extension,
         a node's transform is singular.
+    LimitExceededError
+        When the file has more lights of a type than ``MAX_LIGHTS_PER_TYPE``.
     ImportError
         When trimesh (the ``mesh`` extra) is not installed.
     """
@@ -396,4 +407,4 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
     bounds = _bounds(meshes)
     camera = _gltf_camera(imp.doc, bounds) if imp.doc is not None else None
     imp.warn()
-    return Scene(meshes=meshes, camera=camera or framing_camera(bounds), size=size)
+    return Scene(meshes=meshes, camera=camera or framing_camera(bounds), size=size, lights=imp.lights)

@@ -18,7 +18,8 @@ from typing import Any
 
 from ..camera import Camera
 from ..errors import InvalidArgumentError
-from .codec import effect_to_dict, relative
+from ..lights import Light
+from .codec import effect_to_dict, lights_to_list, relative
 from .meshes import SceneMesh
 
 __all__ = ["ImportedFile", "import_file"]
@@ -43,16 +44,31 @@ class ImportedFile:
         The meshes read (the scene holds copies).
     camera : Camera
         The file's camera (or the framing camera).
+    lights : list of Light
+        The file's lights (the scene holds copies, before its own ``[[lights]]``).
     """
 
     file: str
     path: str
     meshes: list[SceneMesh]
     camera: Camera
+    lights: list[Light] = field(default_factory=list)
     _snapshots: list[tuple[Any, ...]] = field(default_factory=list, repr=False)
+    _light_snapshot: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         self._snapshots = [_snapshot(m) for m in self.meshes]
+        self._light_snapshot = lights_to_list(self.lights)
+
+    def light_copies(self) -> list[Light]:
+        """Copies of the file's lights (a scene's lights are its own).
+
+        Returns
+        -------
+        list of Light
+            One per light of the file.
+        """
+        return [light.copy() for light in self.lights]
 
     def copies(self) -> list[SceneMesh]:
         """Fresh scene meshes (own effects; meshes and textures shared: they are immutable).
@@ -65,13 +81,15 @@ class ImportedFile:
         return [SceneMesh(mesh=m.mesh, effect=m.effect.copy(), transform=copy.deepcopy(m.transform), name=m.name)
                 for m in self.meshes]
 
-    def unchanged(self, meshes: list[SceneMesh]) -> bool:
-        """Whether a scene's first meshes are still the imported ones, as read.
+    def unchanged(self, meshes: list[SceneMesh], lights: list[Light]) -> bool:
+        """Whether a scene's first meshes and lights are still the imported ones, as read.
 
         Parameters
         ----------
         meshes : list of SceneMesh
             The scene's meshes.
+        lights : list of Light
+            The scene's lights.
 
         Returns
         -------
@@ -79,6 +97,8 @@ class ImportedFile:
             True when ``import`` alone writes them.
         """
         n = len(self.meshes)
+        if len(lights) < len(self.lights) or lights_to_list(lights[:len(self.lights)]) != self._light_snapshot:
+            return False
         return len(meshes) >= n and all(_snapshot(m) == s for m, s in zip(meshes[:n], self._snapshots, strict=True))
 
     def file_form(self, base_dir: str | None, rel_to: str | None) -> str:
@@ -133,4 +153,4 @@ def import_file(value: Any, base_dir: str | os.PathLike | None) -> ImportedFile:
         scene = load_scene(p)
     except InvalidArgumentError as exc:
         raise type(exc)(f"import: {exc}") from None
-    return ImportedFile(file=value, path=str(p), meshes=scene.meshes, camera=scene.camera)
+    return ImportedFile(file=value, path=str(p), meshes=scene.meshes, camera=scene.camera, lights=scene.lights)

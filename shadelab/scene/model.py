@@ -159,9 +159,13 @@ class Scene:
         meshes = list(enumerate(self.meshes))
         if rec is not None and arrays == "numpy":
             head["import"] = rec           # the in-memory form: the meshes below are already imported
-        elif rec is not None and rec.unchanged(self.meshes):
+        own_lights = self.lights
+        if rec is not None and arrays == "numpy":
+            pass
+        elif rec is not None and rec.unchanged(self.meshes, self.lights):
             head["import"] = rec.file_form(self.base_dir, rel_to)   # the file is read again on load
             meshes = meshes[len(rec.meshes):]
+            own_lights = self.lights[len(rec.lights):]
         return {
             "version": SCENE_FORMAT_VERSION,
             **head,
@@ -172,7 +176,7 @@ class Scene:
             "srgb": self.srgb,
             "background": [float(c) for c in self.background],
             "camera": camera_to_dict(self.camera),
-            **({"lights": lights_to_list(self.lights, full)} if self.lights else {}),
+            **({"lights": lights_to_list(own_lights, full)} if own_lights else {}),
             "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]",
                                  rel_to=rel_to) for i, m in meshes],
         }
@@ -241,6 +245,7 @@ class Scene:
         if rec is not None and first:      # read from the file now: its meshes first, its camera unless given
             kw["meshes"] = rec.copies() + kw["meshes"]
             kw.setdefault("camera", copy.copy(rec.camera))
+            kw["lights"] = rec.light_copies() + kw.get("lights", [])
         scene = cls(base_dir=None if base_dir is None else os.fspath(base_dir), **kw)
         if rec is not None:
             scene._imported = rec
