@@ -41,6 +41,9 @@ from .lights import LIGHT_TYPES, MAX_LIGHTS_PER_TYPE, Light
 
 __all__ = ["FrameLights", "frame_lights", "combine_groups"]
 
+#: View-space forms a :class:`FrameLights` keeps (one per light and view of a frame).
+_MAX_FORMS = 256
+
 
 @dataclass(eq=False)
 class FrameLights:
@@ -98,6 +101,8 @@ class FrameLights:
         k = (view_key, kind, id(light))
         hit = self._forms.get(k)
         if hit is None:
+            if len(self._forms) >= _MAX_FORMS:   # a FrameLights kept across many frames: the old views go
+                self._forms.clear()
             rec = light.placed(view, view_key, kind)
             prefix = self.names[id(light)] + "."
             packed: dict[str, bytes] = {}

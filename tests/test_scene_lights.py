@@ -211,6 +211,15 @@ def test_bad_scene_light_arguments_are_named_before_any_gl_call(renderer, lights
         renderer.render(sl.cube(), _lit(), camera=CAM, lights=lights)
 
 
+def test_a_scene_light_beyond_float32_in_view_space_is_named_before_any_gl_call(renderer):
+    renderer.render(sl.cube(), sl.BasicEffect(), camera=CAM)
+    far = sl.PointLight(position=(3.3e38, 3.3e38, -3.3e38))
+    with NoGL(renderer), pytest.raises(sl.InvalidArgumentError,
+                                       match=r"^lights\[1\]\.position: in view space \(position @ view\) it lies "
+                                             r"beyond the float32 range"):
+        renderer.render(sl.cube(), _lit(), camera=sl.Camera(eye=(0.0, 0.0, 3e38)), lights=[sl.PointLight(), far])
+
+
 def test_one_light_object_twice_or_in_the_effect_too_is_refused(renderer):
     p = sl.PointLight()
     with NoGL(renderer), pytest.raises(sl.InvalidArgumentError,
@@ -358,3 +367,22 @@ def test_scene_lights_round_trip_and_take_overrides(tmp_path, gl_context):
     assert bl[lit][:, 2].max() > 50 and bl[lit][:, 0].max() == 0 and bl[lit][:, 1].max() == 0
     c = s.copy()
     assert c.lights[0] is not s.lights[0] and c.lights[0] == s.lights[0]
+
+
+# ----------------------------------------------------------------------------- render_stream
+
+def test_render_stream_takes_scene_lights_per_stream_and_per_job(renderer):
+    p = sl.PointLight(position=(0.0, 2.0, 2.0), diffuse_color=(1.0, 0.3, 0.1))
+    q = sl.SpotLight(position=(1.0, 2.0, 2.0), direction=(-0.3, -0.6, -0.7), diffuse_color=(0.2, 0.4, 1.0))
+    m, e = sl.uv_sphere(12, 24), _lit(prefer_per_pixel_lighting=True)
+    cams = [sl.Camera(eye=(x, 0.5, 4.0)) for x in (-1.0, 0.0, 1.0)]
+    want = [renderer.render(m, e, camera=c, lights=[p]).rgba for c in cams]
+    want.append(renderer.render(m, e, camera=cams[0], lights=[q]).rgba)
+    jobs = [*cams, {"camera": cams[0], "lights": [q]}]
+    got = [f.rgba for f in renderer.render_stream(jobs, m, e, lights=[p])]
+    assert all(np.array_equal(a, b) for a, b in zip(want, got, strict=True))
+    assert not np.array_equal(want[0], want[1]) and not np.array_equal(want[0], want[3])
+    with pytest.raises(sl.InvalidArgumentError, match=r"^jobs\[1\]: lights\[0\]: expected a light"):
+        renderer.render_stream([cams[0], {"lights": ["sun"]}], m, e)
+    with pytest.raises(sl.InvalidArgumentError, match=r"^lights: expected a list of shadelab lights"):
+        renderer.render_stream(cams, m, e, lights=p)

@@ -404,14 +404,14 @@ class Renderer(StrictAttributes):
     def render_stream(self, jobs: Iterable[Any], mesh: Mesh | Sequence[tuple[Mesh, Effect]] | None = None,
                       effect: Effect | None = None, *, camera: Camera | None = None,
                       clear_color: Any = (0.0, 0.0, 0.0, 0.0), with_depth: bool = False, in_flight: int = 3,
-                      readback: str = "auto") -> Iterator[Frame]:
+                      readback: str = "auto", lights: Sequence[Light] | None = None) -> Iterator[Frame]:
         """Frames for many jobs, in order, each equal to what :meth:`render` gives for it.
 
         The readback of one frame is overlapped with the drawing of the next ones (:mod:`shadelab.gl.stream`).
 
         A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``,
-        ``camera``, ``clear_color``, ``with_depth``); ``mesh``, ``effect``, ``camera``, ``clear_color``
-        and ``with_depth`` given here are the defaults a job overrides.  Up to ``in_flight`` frames
+        ``camera``, ``clear_color``, ``with_depth``, ``lights``); those given here are the defaults
+        a job overrides.  Up to ``in_flight`` frames
         are in flight, each in its own target of the renderer's format (created for the stream,
         released when it ends or is closed).  ``readback``: ``"deferred"`` (read with a plain
         ``glReadPixels`` ``in_flight - 1`` frames later; the default on software renderers),
@@ -437,6 +437,8 @@ class Renderer(StrictAttributes):
             How many frames may be drawn and not yet read, >= 1.
         readback : {"auto", "deferred", "pbo"}, optional
             How frames are read back.
+        lights : sequence of Light, optional
+            The default scene lights of a job (as :meth:`render`'s ``lights``).
 
         Returns
         -------
@@ -456,7 +458,7 @@ class Renderer(StrictAttributes):
         from .stream import render_stream
 
         return render_stream(self, jobs, mesh, effect, camera=camera, clear_color=clear_color,
-                             with_depth=with_depth, in_flight=in_flight, readback=readback)
+                             with_depth=with_depth, in_flight=in_flight, readback=readback, lights=lights)
 
     def _clear_rgba(self, clear_color: Any) -> tuple[float, float, float, float]:
         """The clear colour as 4 floats; the last conversion is remembered (it is per-frame work)."""

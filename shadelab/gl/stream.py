@@ -55,6 +55,7 @@ import numpy as np
 from ..camera import Camera
 from ..errors import InvalidArgumentError, ShadelabError
 from ..frame import Frame
+from ..frame_lights import frame_lights
 from ..plan import GL, check_pairs, encode_clear, pair_draws
 from .context import keeps_foreign_context
 from .target import RenderTarget
@@ -65,7 +66,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["render_stream", "JOB_KEYS", "READBACK_MODES"]
 
 #: The keys a job dict may have: the per-frame arguments of :meth:`Renderer.render`.
-JOB_KEYS = ("mesh", "effect", "camera", "clear_color", "with_depth")
+JOB_KEYS = ("mesh", "effect", "camera", "clear_color", "with_depth", "lights")
 READBACK_MODES = ("auto", "deferred", "pbo")
 
 _GL_READ_FRAMEBUFFER = 0x8CA8
@@ -162,6 +163,7 @@ class _Jobs:
         try:
             kw["with_depth"] = _check_flag("with_depth", kw["with_depth"])
             check_pairs(pair_draws(kw["mesh"], kw["effect"], GL), GL)   # the rest: plan_frame, when drawn
+            frame_lights(kw["lights"])      # checked here; each frame's plan packs them for its own views
         except ShadelabError as exc:
             raise _job_error(index, exc) from None
         return kw
@@ -169,7 +171,8 @@ class _Jobs:
 
 def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, effect: Any = None, *,
                   camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
-                  with_depth: bool = False, in_flight: int = 3, readback: str = "auto") -> Iterator[Frame]:
+                  with_depth: bool = False, in_flight: int = 3, readback: str = "auto",
+                  lights: Any = None) -> Iterator[Frame]:
     """See :meth:`shadelab.Renderer.render_stream`.
 
     Arguments are checked here, at the call; the frames come from the generator this returns.
@@ -188,7 +191,8 @@ def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, e
     if camera is not None and not isinstance(camera, Camera):
         raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
     defaults = {"mesh": mesh, "effect": effect, "camera": camera, "clear_color": clear_color,
-                "with_depth": _check_flag("with_depth", with_depth)}
+                "with_depth": _check_flag("with_depth", with_depth), "lights": lights}
+    frame_lights(lights)        # a bad default fails here, not at the first frame
     encode_clear(clear_color)   # a bad default colour fails here, not at the first frame
     normaliser = _Jobs(renderer, defaults)
     if isinstance(jobs, Sequence):
@@ -271,7 +275,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         # render(target=tgt, read=False), by its own steps: the plan (every check, no GL), the draws,
         # and the frame without its pixels; the plan keeps the projection linear depth needs
         plan = renderer.plan(kw["mesh"], kw["effect"], camera=kw["camera"], clear_color=kw["clear_color"],
-                             target=tgt)
+                             target=tgt, lights=kw["lights"])
         renderer._execute(plan, tgt)
         frame = renderer._frame(plan, tgt, False, False, None)
         proj = plan.given[0].projection if plan.given else None
