@@ -233,16 +233,17 @@ def current_context_check(r, rows, results, n=20000, frames=30):
     """Per-frame cost of asking the driver which GL context is current (issue 13 item 1).
 
     Counts the calls one ``render()`` makes to the check (``Context._current_state``: eglGetCurrentContext,
-    plus OSMesaGetCurrentContext per libOSMesa loaded; ``context._foreign_egl``: eglGetCurrentContext),
+    plus OSMesaGetCurrentContext per libOSMesa loaded; ``gl.current.foreign_egl``: eglGetCurrentContext),
     times each in a loop of ``n``, and sets their sum against the median cube frame.
     """
     import shadelab.gl.context as slc
+    import shadelab.gl.current as slcur  # foreign_egl lives here since the gl/ reshape (keeps_foreign_context)
 
     mesh, e, _raw = cube_setup(r, r.size)
     _raw.release()
     r.render(mesh, e, clear_color=CLEAR)
     calls = {"_current_state": 0, "_foreign_egl": 0}
-    orig_state, orig_foreign = slc.Context._current_state, slc._foreign_egl
+    orig_state, orig_foreign = slc.Context._current_state, slcur.foreign_egl
 
     def counted_state(self):
         calls["_current_state"] += 1
@@ -252,14 +253,14 @@ def current_context_check(r, rows, results, n=20000, frames=30):
         calls["_foreign_egl"] += 1
         return orig_foreign()
 
-    slc.Context._current_state, slc._foreign_egl = counted_state, counted_foreign
+    slc.Context._current_state, slcur.foreign_egl = counted_state, counted_foreign
     try:
         r.render(mesh, e, clear_color=CLEAR)
     finally:
-        slc.Context._current_state, slc._foreign_egl = orig_state, orig_foreign
+        slc.Context._current_state, slcur.foreign_egl = orig_state, orig_foreign
     context = r.context
     per_call = {}
-    for name, fn in (("_current_state", lambda: context._current_state()), ("_foreign_egl", slc._foreign_egl)):
+    for name, fn in (("_current_state", lambda: context._current_state()), ("_foreign_egl", slcur.foreign_egl)):
         best = float("inf")
         for _ in range(5):  # best of 5 loops of n: the call's cost without the machine's noise
             t0 = time.perf_counter()
