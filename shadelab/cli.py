@@ -91,6 +91,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--size", type=_size, default=None,
                    help="WIDTHxHEIGHT of each panel (default 256x256; a scene file's own size)")
     r.add_argument("--samples", type=int, default=None, help="MSAA samples (0 = none; default: 0, or the scene's)")
+    r.add_argument("--outputs", default=None, metavar="NAMES",
+                   help="scene files: also write these buffers beside -o, e.g. normal,object_id,triangle_id,depth "
+                        "(OUT.normal.png and .npy, ids as 16-bit PNG id+1, or .npy with a .npy -o)")
     r.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     m = sub.add_parser("render-many", help="render many scene files or a parameter sweep into a folder",
                        description="Render every scene once per point of the sweep grid into a folder, with "
@@ -201,6 +204,9 @@ def _run(args: argparse.Namespace) -> int:
         return verify_scene(args.scene, size=args.size, backend=args.backend, threshold=args.threshold,
                             out=args.out)
     if args.command == "render":
+        if args.outputs is not None:
+            raise sl.InvalidArgumentError(
+                f"--outputs: only a scene file (.toml/.json) renders output buffers, got the demo {args.demo!r}")
         if args.samples is None:
             args.samples = 0
         known = demo_names()  # not list_demos(): that imports every demo for its title
@@ -233,7 +239,9 @@ def _render_scene(args: argparse.Namespace) -> int:
 
     from .frame import image_format, save_image
     from .gl.target import check_samples
+    from .outputs import parse_outputs, save_outputs
 
+    names = None if args.outputs is None else parse_outputs(args.outputs)
     scene = sl.Scene.load(args.demo)
     if args.size is not None:
         scene.size = args.size
@@ -248,9 +256,11 @@ def _render_scene(args: argparse.Namespace) -> int:
     with sl.Renderer(scene.size, backend=args.backend, samples=scene.samples, dtype=scene.dtype, hdr=scene.hdr,
                      srgb=scene.srgb,
                      reversed_z=scene.camera.reversed_z) as r:
-        frame = scene.render(r)
+        frame = scene.render(r, outputs=names)
         _save(out, lambda p: save_image(frame.rgba, p, "-o"))
     print(out)
+    for path in save_outputs(frame, names or (), out):
+        print(path)
     return 0
 
 

@@ -135,6 +135,9 @@ class Effect:
 
     #: stem of the shader files under ``shaders/`` (``basic_effect`` -> basic_effect.vert/.frag)
     shader_name: str = ""
+    #: whether the effect's shaders draw the output buffers (normal, object_id, triangle_id:
+    #: ``chunks/outputs.glsl``, :mod:`shadelab.outputs`)
+    draws_outputs: bool = False
 
     #: whether a frame's scene lights light this effect's draws (``prepare(lights=...)``,
     #: :mod:`shadelab.frame_lights`); a frame with scene lights refuses an effect without them

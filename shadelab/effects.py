@@ -137,6 +137,7 @@ class BasicEffect(StrictAttributes, EffectProperties, EffectLights, Effect):
 
     shader_name = "basic_effect"
     takes_scene_lights = True   # lit by a frame's scene lights after its own (shadelab.frame_lights)
+    draws_outputs = True  # basic_effect.frag includes chunks/outputs.glsl
     # plain public attributes (the rest are properties); StrictAttributes refuses any other name
     directional_light0: DirectionalLight
     directional_light1: DirectionalLight

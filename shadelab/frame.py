@@ -161,6 +161,46 @@ class Frame:
     mesa_version: str | None = None
     _depth: NDArray | None = field(default=None, repr=False)
     _linear_depth: NDArray | None = field(default=None, repr=False)
+    _outputs: dict[str, NDArray] = field(default_factory=dict, repr=False)  # normal, object_id, triangle_id
+
+    def _output(self, name: str) -> NDArray:
+        a = self._outputs.get(name)
+        if a is None:
+            raise ShadelabError(f"Frame.{name}: render with outputs=(..., {name!r}) to read it")
+        return a
+
+    @property
+    def normal(self) -> NDArray[np.float32]:
+        """View-space unit shading normal (H, W, 3) float32, 0 where empty (``outputs=("normal",)``).
+
+        Raises
+        ------
+        ShadelabError
+            When the frame was rendered without the ``"normal"`` output.
+        """
+        return self._output("normal")
+
+    @property
+    def object_id(self) -> NDArray[np.int32]:
+        """The index of the draw (in the list given) each pixel shows, (H, W) int32, -1 where empty.
+
+        Raises
+        ------
+        ShadelabError
+            When the frame was rendered without the ``"object_id"`` output.
+        """
+        return self._output("object_id")
+
+    @property
+    def triangle_id(self) -> NDArray[np.int32]:
+        """The triangle each pixel shows, numbered over all draws in the order given, (H, W) int32, -1 where empty.
+
+        Raises
+        ------
+        ShadelabError
+            When the frame was rendered without the ``"triangle_id"`` output.
+        """
+        return self._output("triangle_id")
 
     @property
     def depth(self) -> NDArray[np.float32]:

@@ -28,7 +28,8 @@ This module imports no GL (a test imports it with moderngl blocked).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -39,7 +40,9 @@ from .camera import Camera
 from .effects import BasicEffect, Effect, PreparedDraw, TargetFormat
 from .errors import InvalidArgumentError
 from .frame_lights import FrameLights, frame_lights
+from .gl.glsl import ProgramKey
 from .mesh import Mesh
+from .outputs import check_outputs, output_defines
 
 __all__ = ["Executor", "GL", "REFERENCE", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
            "camera_matrices", "encode_clear", "draw_order", "triangle_order", "blend_depth", "fold_origin"]
@@ -111,6 +114,20 @@ class FramePlan:
     target: TargetFormat
     size: tuple[int, int]
     reversed_z: bool
+    outputs: tuple[str, ...] = ("rgba",)  # what the frame reads back (shadelab.outputs.OUTPUT_NAMES order)
+
+    @property
+    def extra_outputs(self) -> tuple[str, ...]:
+        """The outputs drawn into extra attachments (normal, object_id, triangle_id), in that order."""
+        return tuple(n for n in self.outputs if n not in ("rgba", "depth"))
+
+    def triangle_offsets(self) -> list[int]:
+        """Each given draw's first triangle id: the triangles of the draws given before it."""
+        offs, total = [], 0
+        for d in self.given:
+            offs.append(total)
+            total += d.mesh.n_triangles
+        return offs
 
     @property
     def opaque(self) -> tuple[PlannedDraw, ...]:
@@ -279,6 +296,12 @@ def triangle_order(mesh: Mesh, world_view: Any) -> NDArray[np.int64]:
 # the plan
 # -----------------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=512)
+def output_key(key: ProgramKey, extra: tuple[str, ...]) -> ProgramKey:
+    """``key`` with the switches of the extra outputs (:func:`shadelab.outputs.output_defines`) added."""
+    return ProgramKey.make(key.effect, {**dict(key.defines), **output_defines(extra)}, key.glsl_version)
+
+
 def _prepare(i: int, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
              glsl_version: int, scene: FrameLights | None) -> PreparedDraw:
     """``effect.prepare`` for draw ``i``, with the frame's scene lights where it has some."""
@@ -299,10 +322,16 @@ def _prepare(i: int, effect: Effect, target: TargetFormat, view: _F | None, proj
 
 def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
                glsl_version: int, uniform_limits: tuple[int, int] | None,
-               scene: FrameLights | None = None) -> PlannedDraw:
+               scene: FrameLights | None = None, extra: tuple[str, ...] = ()) -> PlannedDraw:
     p = _prepare(i, effect, target, view, projection, glsl_version, scene)
     if mesh.recentered:  # far from 0: the float64 origin goes into world*view, not into float32 positions
         p = effect.fold_origin(p, mesh.origin)
+    if extra:
+        if not getattr(effect, "draws_outputs", False):
+            raise InvalidArgumentError(
+                f"draws[{i}] effect: {type(effect).__name__} draws no output buffers ({', '.join(extra)}); "
+                "use a shadelab.BasicEffect, or render without outputs=")
+        p = replace(p, key=output_key(p.key, extra))
     _check_attributes(i, mesh, p)
     _check_target(i, effect, p, target, uniform_limits, scene)
     return PlannedDraw(i, mesh, effect, p, getattr(effect, "view", None) if view is None else view,
@@ -312,7 +341,7 @@ def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _
 def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, target_format: TargetFormat, *,
                size: tuple[int, int], clear_color: Any = (0.0, 0.0, 0.0, 0.0), reversed_z: bool | None = None,
                glsl_version: int = 330, uniform_limits: tuple[int, int] | None = None,
-               executor: Executor = GL, lights: Any = None) -> FramePlan:
+               executor: Executor = GL, lights: Any = None, outputs: Any = None) -> FramePlan:
     """Check and prepare one frame; no GL call, and nothing outside the plan is changed.
 
     Parameters
@@ -338,6 +367,10 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
         The frame's scene lights (:mod:`shadelab.frame_lights`): checked once here, and each one
         placed in view space and packed once per frame and view, however many draws it lights;
         every lit draw is lit by them after its effect's own lights.  None or empty: none.
+    outputs : sequence of str, optional
+        What the frame reads back (:func:`shadelab.outputs.check_outputs`; None: ``("rgba",)``).
+        The extra outputs (normal, object_id, triangle_id) add their switches to every draw's
+        program key; without them the keys are the effects' own.
 
     Returns
     -------
@@ -349,17 +382,20 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
         A draw that is not a (mesh, effect) of the kinds the executor draws, a mesh
         without an attribute the variant reads, an effect that cannot encode the
         target, a bad camera or clear colour, an effect's own invalid state, a bad entry of
-        ``lights`` (``lights[j]: ...``), an effect that takes no scene lights in a frame with some.
+        ``lights`` (``lights[j]: ...``), an effect that takes no scene lights in a frame with some,
+        an unknown output, or an extra output asked of an effect that draws none.
     LimitExceededError
         More lights than the uniform limits allow, more than MAX_LIGHTS_PER_TYPE of a type in
         ``lights``, or in a draw's effect and ``lights`` together (``draws[i] lights: ...``).
     """
+    names = ("rgba",) if outputs is None else check_outputs(outputs)
+    extra = tuple(n for n in names if n not in ("rgba", "depth"))
     check_pairs(draws, executor)
     view, projection, rz = camera_matrices(camera, size, reversed_z, executor)
     clear = encode_clear(clear_color, bool(getattr(target_format, "srgb", False)))
     scene = frame_lights(lights)
-    given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits, scene)
+    given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits, scene, extra)
                   for i, (m, e) in enumerate(draws))
     order = draw_order([d.blend for d in given], lambda i: blend_depth(given[i].mesh, given[i].world_view))
     return FramePlan(tuple(given[i] for i in order), given, clear, target_format,
-                     (int(size[0]), int(size[1])), rz)
+                     (int(size[0]), int(size[1])), rz, names)

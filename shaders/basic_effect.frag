@@ -13,6 +13,7 @@
 //   HALF_FLOAT_OUTPUT saturate at +-65504
 //   SRGB_OUTPUT       c.rgb = encode(clamp(c.rgb, 0, 1)), alpha clamped (not encoded)
 //   PREMULTIPLY_ALPHA c.rgb *= c.a (blend = "premultiplied", XNA 4's AlphaBlend)
+// and then the output buffers a frame asks for (chunks/outputs.glsl: normal, object and triangle ids).
 
 #include "chunks/structures.glsl"
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
@@ -46,6 +47,9 @@ const vec4 v_color = vec4(1.0);      // no vertex colours: material_with_color i
 #else
 #define v_color vec4(material.diffuse, material.alpha)
 #endif
+#if LIGHTING_ENABLED && !PER_PIXEL_LIGHTING && defined(OUTPUT_NORMAL)
+SHADE_IN vec3 v_normal;              // the vertex normal, for the normal output buffer only
+#endif
 #if LIGHTING_ENABLED && !PER_PIXEL_LIGHTING
 #if SEPARATE_SPECULAR
 SHADE_IN vec3 v_specular;
@@ -65,7 +69,12 @@ uniform sampler2D texture_sampler;   // effect.texture (GLSL reserves the name `
 in vec2 v_texcoord;
 #endif
 
+#if defined(OUTPUT_NORMAL) || defined(OUTPUT_OBJECT_ID) || defined(OUTPUT_TRIANGLE_ID)
+#include "chunks/outputs.glsl"
+layout(location = 0) out vec4 f_color;
+#else
 out vec4 f_color;
+#endif
 
 void main() {
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
@@ -120,4 +129,16 @@ void main() {
     c.rgb *= c.a;
 #endif
     f_color = c;
+#if defined(OUTPUT_NORMAL) || defined(OUTPUT_OBJECT_ID) || defined(OUTPUT_TRIANGLE_ID)
+    // the normal the variant shades with (the reference's ReferenceFrame.normals)
+#if LIGHTING_ENABLED && PER_PIXEL_LIGHTING && TWO_SIDED
+    write_outputs(N);
+#elif LIGHTING_ENABLED && PER_PIXEL_LIGHTING
+    write_outputs(safe_normalize(v_normal));
+#elif LIGHTING_ENABLED && OUTPUT_NORMAL
+    write_outputs(output_normalize(v_normal));
+#else
+    write_outputs(vec3(0.0));            // unlit: no shading normal
+#endif
+#endif
 }

@@ -6,7 +6,7 @@
 //   NUM_DIR_LIGHTS, NUM_POINT_LIGHTS, NUM_SPOT_LIGHTS, SPECULAR_ENABLED,
 //   SPECULAR_BLINN, LOCAL_VIEWER, VERTEX_COLOR_ENABLED, FOG_MODE,
 //   CLAMP_VERTEX_COLOR, TEXTURE_ENABLED, TWO_SIDED (fragment: HALF_FLOAT_OUTPUT,
-//   SRGB_OUTPUT, PREMULTIPLY_ALPHA).
+//   SRGB_OUTPUT, PREMULTIPLY_ALPHA; the output buffers: chunks/outputs.glsl).
 // Textures (TEXTURE_ENABLED): the texcoord is passed on; with specular the
 // lit colour is split into primary (v_color) and specular (v_specular), the
 // fragment stage multiplies the texel into the primary only (separate specular).
@@ -72,6 +72,8 @@ out vec3 v_position;
 #endif
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING
 out vec3 v_normal;
+#elif LIGHTING_ENABLED && defined(OUTPUT_NORMAL)
+SHADE_OUT vec3 v_normal;            // only for the normal output buffer (chunks/outputs.glsl)
 #endif
 
 void main() {
@@ -106,6 +108,9 @@ void main() {
 #else
     Material m = material_with_color(material, vc);
     vec3 N = safe_normalize(world_view_normal * in_normal);
+#if defined(OUTPUT_NORMAL)
+    v_normal = world_view_normal * in_normal;
+#endif
     vec3 c = shade(P.xyz, N, m);
 #if CLAMP_VERTEX_COLOR
     c = clamp(c, 0.0, 1.0);

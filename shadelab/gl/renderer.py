@@ -33,9 +33,11 @@ from ..errors import InvalidArgumentError, ShadelabError
 from ..frame import Frame, linear_depth
 from ..lights import Light
 from ..mesh import Mesh
+from ..outputs import check_outputs
 from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
 from ..texture import Texture
 from .context import Context, create_context, keeps_foreign_context
+from .outputs import OutputBuffers, output_buffers, read_outputs, resolve_key, set_draw_ids
 from .programs import Program, ProgramCache
 from .raster import FrameRaster
 from .rawgl import gl_functions
@@ -221,7 +223,8 @@ class Renderer(StrictAttributes):
     def render(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
                camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                target: RenderTarget | None = None, with_depth: bool = False, read: bool = True,
-               out: np.ndarray | None = None, lights: Sequence[Light] | None = None) -> Frame:
+               out: np.ndarray | None = None, lights: Sequence[Light] | None = None,
+               outputs: Sequence[str] | None = None) -> Frame:
         """Draw ``mesh`` with ``effect`` (or a list of (mesh, effect) pairs, depth-tested) and read back.
 
         ``camera``, when given, is the view and projection (for the target's
@@ -237,6 +240,14 @@ class Renderer(StrictAttributes):
         ``clear_color`` is linear (encoded on an sRGB target).  ``out``, an
         ``(H, W, 4)`` array of the target's readback dtype, receives the pixels
         (no allocation per frame; ``frame.rgba`` is then ``out``).
+
+        ``outputs`` names the buffers to read back (:mod:`shadelab.outputs`): ``"rgba"``,
+        ``"depth"`` (as ``with_depth=True``), ``"normal"`` (``frame.normal``, view-space unit
+        shading normal, float32), ``"object_id"`` (``frame.object_id``, the draw's index in the
+        list given) and ``"triangle_id"`` (``frame.triangle_id``, numbered over all draws in the
+        order given), ids int32 and -1 where empty.  The extra ones are drawn in the same pass,
+        into integer attachments of the target (docs/SCENES.md, "Output buffers": blended draws
+        and MSAA); a frame without them draws exactly as before.
 
         Parameters
         ----------
@@ -260,16 +271,19 @@ class Renderer(StrictAttributes):
             Scene lights: they light every draw whose effect has lighting on, after the effect's
             own lights (at most MAX_LIGHTS_PER_TYPE of a type per draw, both together), each
             packed once per frame (docs/LIGHTING.md, "Scene lights").
+        outputs : sequence of str, optional
+            Names from ``("rgba", "depth", "normal", "object_id", "triangle_id")``; None: ``("rgba",)``
+            (and ``"depth"`` with ``with_depth``).  Without ``"rgba"`` the colour is not read back.
 
         Returns
         -------
         Frame
-            The pixels (``out`` when given), depth when asked for, and what made them.
+            The pixels (``out`` when given), depth and the other outputs when asked for, and what made them.
 
         Raises
         ------
         InvalidArgumentError
-            When a mesh, effect, camera, colour or ``out`` is not valid (before any GL call).
+            When a mesh, effect, camera, colour, ``out`` or ``outputs`` is not valid (before any GL call).
         LimitExceededError
             When a variant exceeds the context's uniform limits.
         ShaderCompileError
@@ -277,15 +291,18 @@ class Renderer(StrictAttributes):
         """
         self._alive()
         tgt = target if target is not None else self.target
-        plan = self.plan(mesh, effect, camera=camera, clear_color=clear_color, target=tgt, lights=lights)
+        names = check_outputs(outputs, bool(with_depth))
+        plan = self.plan(mesh, effect, camera=camera, clear_color=clear_color, target=tgt, lights=lights,
+                         outputs=names)
         if out is not None:
             tgt.check_out(out)
         self._execute(plan, tgt)
-        return self._frame(plan, tgt, with_depth, read, out)
+        return self._frame(plan, tgt, "depth" in names, read and "rgba" in names, out)
 
     def plan(self, mesh: Mesh | Sequence[tuple[Mesh, Effect]], effect: Effect | None = None, *,
              camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
-             target: RenderTarget | None = None, lights: Sequence[Light] | None = None) -> FramePlan:
+             target: RenderTarget | None = None, lights: Sequence[Light] | None = None,
+             outputs: Sequence[str] | None = None) -> FramePlan:
         """The :class:`~shadelab.plan.FramePlan` :meth:`render` would draw (no GL call).
 
         Parameters
@@ -302,6 +319,8 @@ class Renderer(StrictAttributes):
             Where to draw; None: the renderer's default target.
         lights : sequence of Light, optional
             Scene lights for every lit draw (as :meth:`render`'s).
+        outputs : sequence of str, optional
+            The buffers the frame reads back (as :meth:`render`'s).
 
         Returns
         -------
@@ -311,7 +330,7 @@ class Renderer(StrictAttributes):
         Raises
         ------
         InvalidArgumentError
-            When a mesh, effect, camera or colour is not valid.
+            When a mesh, effect, camera, colour or ``outputs`` is not valid.
         LimitExceededError
             When a variant exceeds the context's uniform limits.
         """
@@ -325,7 +344,7 @@ class Renderer(StrictAttributes):
                 self._format_of = (tgt, self.hdr, fmt)
         return plan_frame(pair_draws(mesh, effect, GL), camera, fmt, size=tgt.size, clear_color=clear_color,
                           reversed_z=self.reversed_z, glsl_version=330, uniform_limits=self._uniform_limits,
-                          lights=lights)
+                          lights=lights, outputs=outputs)
 
     def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
         """Draw a plan into ``tgt``.
@@ -338,14 +357,23 @@ class Renderer(StrictAttributes):
         context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
         programs = self.programs
         entries = [programs.get(d.prepared.key) for d in plan.draws]
-        self._begin(tgt, plan.clear_color)
-        raster = FrameRaster(self.ctx, tgt.fbo)  # what _begin left; each draw sets only what differs
+        extra = plan.extra_outputs
+        bufs = None
+        if extra:
+            if tgt.samples:
+                programs.get(resolve_key(extra))  # compiled before the first draw, as the draws' programs
+            bufs = output_buffers(self.ctx, tgt, extra)
+        self._begin(tgt, plan.clear_color, bufs)
+        raster = FrameRaster(self.ctx, tgt.fbo if bufs is None else bufs.fbo)  # each draw sets only what differs
+        offsets = plan.triangle_offsets() if bufs is not None else None
         if self.reversed_z:
             clip_before = self._gl.clip_control()
             self.ctx.depth_func = ">"
             self._gl.set_clip_control(0x8CA1, 0x935F)  # GL_LOWER_LEFT, GL_ZERO_TO_ONE
         try:
             for d, entry in zip(plan.draws, entries, strict=True):
+                if offsets is not None:
+                    set_draw_ids(entry, d.index, offsets[d.index])
                 self._draw(tgt, d, entry, raster)
         finally:
             raster.restore()
@@ -353,7 +381,8 @@ class Renderer(StrictAttributes):
                 self._gl.set_clip_control(*clip_before)
                 self.ctx.depth_func = "<"
 
-    def _begin(self, tgt: RenderTarget, clear_color: tuple[float, float, float, float]) -> None:
+    def _begin(self, tgt: RenderTarget, clear_color: tuple[float, float, float, float],
+               bufs: OutputBuffers | None = None) -> None:
         ctx = self.ctx
         tgt._alive()
         fbo = tgt.fbo
@@ -364,6 +393,10 @@ class Renderer(StrictAttributes):
         # so one a user left off would keep the last frame's depth (and hide this frame's draws)
         fbo.depth_mask = True
         fbo.clear(*clear_color, depth=0.0 if self.reversed_z else 1.0)
+        if bufs is not None:  # the output buffers' framebuffer: the same colour and depth, and the extras
+            bufs.fbo.use()
+            bufs.fbo.depth_mask = True
+            bufs.clear()
 
     def _draw(self, tgt: RenderTarget, d: PlannedDraw, entry: Program, raster: FrameRaster) -> None:
         """One planned draw: its uniforms, raster state, textures and buffers (``raster``: what is set)."""
@@ -394,12 +427,18 @@ class Renderer(StrictAttributes):
         if with_depth:
             depth = tgt.read_depth()
             lin = linear_depth(depth, plan.given[0].projection if plan.given else None, self.reversed_z)
+        extra = {}
+        if plan.extra_outputs:
+            bufs = output_buffers(self.ctx, tgt, plan.extra_outputs)
+            if tgt.samples:
+                bufs.resolve(self.ctx, self.programs.get(resolve_key(plan.extra_outputs)).program)
+            extra = read_outputs(bufs, plan, tgt.size)
         context = self.context
         info = context.info
         draws = plan.draws
         keys = (draws[0].prepared.key,) if len(draws) == 1 else tuple(d.prepared.key for d in draws)
         return Frame(rgba, info.renderer, context.backend, (w, h), tgt.dtype, tgt.samples, keys,
-                     info.mesa_version, depth, lin)
+                     info.mesa_version, depth, lin, extra)
 
     def render_stream(self, jobs: Iterable[Any], mesh: Mesh | Sequence[tuple[Mesh, Effect]] | None = None,
                       effect: Effect | None = None, *, camera: Camera | None = None,

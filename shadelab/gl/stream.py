@@ -142,6 +142,10 @@ class _Jobs:
             kw = dict(self.defaults, camera=job)
         elif isinstance(job, Mapping):
             unknown = [k for k in job if k not in JOB_KEYS]
+            if "outputs" in unknown:
+                raise InvalidArgumentError(
+                    f"{where}: outputs: render_stream reads rgba and depth (with_depth) only; render a frame "
+                    "that needs normal, object_id or triangle_id with Renderer.render(outputs=...)")
             if unknown:
                 k = unknown[0]
                 near = difflib.get_close_matches(str(k), JOB_KEYS, n=1)

@@ -195,6 +195,9 @@ class RenderTarget:
         self._objects.sort(key=lambda o: not isinstance(o, moderngl.Framebuffer))
         self.color_texture = self.resolve_fbo.color_attachments[0]
         self._out_dtype = fmt.readback
+        #: GL objects made for this target on demand and released with it (each has ``release()``):
+        #: the output buffers of :mod:`shadelab.gl.outputs`, by output set
+        self.extras: dict[Any, Any] = {}
         self._released = False
 
     @property
@@ -387,10 +390,17 @@ class RenderTarget:
         if hasattr(self._context, "ensure_current"):
             self._context.ensure_current()
         ctx = self._context.ctx
-        if ctx.fbo is not None and ctx.fbo.glo in (self.fbo.glo, self.resolve_fbo.glo, self._resolve_color_fbo.glo):
+        glos = {self.fbo.glo, self.resolve_fbo.glo, self._resolve_color_fbo.glo}
+        for extra in self.extras.values():
+            glos.update(getattr(extra, "framebuffer_glos", ()))
+        if ctx.fbo is not None and ctx.fbo.glo in glos:
             # moderngl: releasing the bound framebuffer leaves a dangling binding
             # (the next framebuffer creation then raises GL_INVALID_OPERATION).
             ctx.detect_framebuffer(0).use()
+        extras = list(self.extras.values())
+        self.extras.clear()
+        for extra in extras:
+            extra.release()
         for obj in self._objects:
             obj.release()
         self._objects.clear()

@@ -230,6 +230,9 @@ class ReferenceFrame:
         blending, ``coverage`` / ``triangle_id`` / ``draw_id`` / ``normals`` /
         ``position`` describe the LAST fragment written, while ``depth`` is the
         depth buffer (blended draws do not write it: 1.0 where only they drew).
+        With ``samples=4`` every per-pixel field (depth, coverage, ids, normals,
+        position, ...) is that of sample 0 (:func:`render_reference`), as the
+        renderer's output buffers are; ``layers`` stays the pixel centre's.
     driver : DriverModel or None
         The driver model :func:`render_reference` used (None: :func:`render_analytic`).
     dtype : str

@@ -152,8 +152,10 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         pixel and triangle at the pixel centre (attributes extended past the edge when the
         centre is outside, as GL's non-centroid inputs are), each sample stored in the
         target's format (bytes for ``"u1"``) and the four averaged (bytes: rounded).
-        ``rgba`` is the resolve and ``coverage_fraction`` the covered share; depth,
-        coverage, ids and the other per-pixel fields are those of the pixel centre.
+        ``rgba`` is the resolve and ``coverage_fraction`` the covered share; ``depth`` is
+        that of SAMPLE 0 (the driver's first sample point), and so are coverage, ids, normals,
+        position, linear depth and barycentrics (what covers sample 0, shaded at the centre),
+        as the renderer resolves its output buffers (docs/SCENES.md) and llvmpipe its depth.
         Blended draws blend per sample, onto each sample's stored value.
     reversed_z : bool, optional
         The renderer's reversed-Z mode (clip control 0..1, depth cleared to 0, test
@@ -285,6 +287,15 @@ class _ReferenceRun:
                                                     None if quad_B is None else quad_B[sel], self.driver)
         return output_clamp(c, self.dtype), nn, P, B, g, d_of
 
+    def clear_fields(self) -> None:
+        """Empty the per-pixel fields (ids -1, normals 0, position NaN, view depth inf)."""
+        self.tri_id.fill(-1)
+        self.draw_id.fill(-1)
+        self.normals.fill(0.0)
+        self.position.fill(np.nan)
+        self.lin.fill(np.inf)
+        self.bary.fill(0.0)
+
     def record(self, p, c, nn, P, B, g, d_of) -> None:
         self.rgba[p] = c
         self.normals[p] = nn
@@ -307,11 +318,13 @@ class _ReferenceRun:
         """What the target holds after a write: 8-bit codes (u1), float16 (f2), float32-as-is (f4)."""
         return pixel_format(self.dtype).store(buf)
 
-    def blend_pass(self, buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None) -> NDArray[np.bool_]:
+    def blend_pass(self, buf: _F, dbuf: _F, offset: tuple[float, float], lay: list | None,
+                   record: bool = False) -> NDArray[np.bool_]:
         """Blend every blended draw onto ``buf`` at the sample point ``offset``.
 
         Fragments are shaded at the pixel centre, depth-tested against ``dbuf`` without writes;
-        ``lay``: record layers.  Returns the pixels some fragment blended onto.
+        ``lay``: record layers (and the per-pixel fields); ``record``: record the per-pixel
+        fields (the last fragment written).  Returns the pixels some fragment blended onto.
         """
         touched = np.zeros(self.npx, dtype=bool)
         for i in self.blended:
@@ -328,7 +341,7 @@ class _ReferenceRun:
                 continue
             touched[p] = True
             t, p = self._fragment_order(i, tris, t, p)
-            self._blend_fragments(buf, i, tris, front, t, p, lay)
+            self._blend_fragments(buf, i, tris, front, t, p, lay, record)
         return touched
 
     def _fragment_order(self, i: int, tris: Tris, t: NDArray[np.int64], p: NDArray[np.int64]):
@@ -345,7 +358,7 @@ class _ReferenceRun:
         return t[srt], p[srt]
 
     def _blend_fragments(self, buf: _F, i: int, tris: Tris, front: NDArray[np.bool_], t: NDArray[np.int64],
-                         p: NDArray[np.int64], lay: list | None) -> None:
+                         p: NDArray[np.int64], lay: list | None, record: bool = False) -> None:
         c, nn, P, B, g, d_of = self.fragment_colours(tris, front, t, p)
         start = np.ones(len(p), dtype=bool)
         start[1:] = p[1:] != p[:-1]
@@ -356,8 +369,9 @@ class _ReferenceRun:
             s_ = rank == r_
             ps = p[s_]
             buf[ps] = blend_over(buf[ps], c[s_], mode, self.dtype)
-            if lay is not None:
+            if lay is not None or record:
                 self.record(ps, buf[ps], nn[s_], P[s_], B[s_], g[s_], d_of[s_])
+            if lay is not None:
                 col = np.full((self.npx, 1), -1, dtype=np.int64)
                 col[ps, 0] = g[s_]
                 lay.append(col)
@@ -385,18 +399,27 @@ class _ReferenceRun:
         fmt, npx = pixel_format(self.dtype), self.npx
         acc = np.zeros((npx, 4))
         hits = np.zeros(npx)
-        for offset in self.driver.msaa4_positions:
+        for k, offset in enumerate(self.driver.msaa4_positions):
             st, sz = rasterize(self.otris, self.W, self.H, self.subpixel_bits, offset=offset)
             col = np.broadcast_to(self.clear, (npx, 4)).copy()
             sd = np.ones(npx)
             sp = np.flatnonzero(st >= 0)
+            if k == 0:
+                # the per-pixel fields are those of sample 0, as the GPU's resolve of its output
+                # buffers (shaders/output_resolve.frag): what covers sample 0, shaded at the centre
+                self.clear_fields()
             if len(sp):
-                col[sp] = self.fragment_colours(self.otris, self.ofront, st[sp], sp)[0]
+                shaded = self.fragment_colours(self.otris, self.ofront, st[sp], sp)
+                col[sp] = shaded[0]
                 sd[sp] = sz[sp]
+                if k == 0:
+                    self.record(sp, *shaded)
+            if k == 0:
+                self.depth = sd.copy()   # llvmpipe's depth resolve keeps sample 0 too (measured)
             col = self.stored(col)
             covered = st >= 0
             if self.blended:
-                covered |= self.blend_pass(col, sd, offset, None)
+                covered |= self.blend_pass(col, sd, offset, None, record=k == 0)
             acc += fmt.sample_value(col)     # bytes: exact integer codes
             hits += covered
         self.rgba = fmt.resolve(acc / 4.0)

@@ -447,7 +447,7 @@ class Scene:
             out.append((mesh, effect))
         return out
 
-    def render(self, renderer: Any = None, *, with_depth: bool = False):
+    def render(self, renderer: Any = None, *, with_depth: bool = False, outputs: Any = None):
         """Render into a :class:`~shadelab.Frame`.
 
         Without ``renderer`` a Renderer of the scene's size, samples and dtype
@@ -461,6 +461,9 @@ class Scene:
             The renderer to draw with (resized to the scene); None: a new one, released after.
         with_depth : bool, optional
             Also read the depth buffer.
+        outputs : sequence of str, optional
+            The buffers to read back, as :meth:`Renderer.render`'s (``"normal"``, ``"object_id"``:
+            the mesh's index in :attr:`meshes`, ``"triangle_id"`` ...); None: the colour.
 
         Returns
         -------
@@ -481,13 +484,13 @@ class Scene:
             with Renderer(self.size, samples=self.samples, dtype=self.dtype, hdr=self.hdr, srgb=self.srgb,
                           reversed_z=self.camera.reversed_z) as r:
                 return r.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth,
-                                lights=self.lights)
+                                lights=self.lights, outputs=outputs)
         renderer.resize(self.size, self.samples, self.dtype, self.srgb)
         old_hdr = renderer.hdr
         renderer.hdr = self.hdr
         try:
             return renderer.render(draws, camera=self.camera, clear_color=self.background, with_depth=with_depth,
-                                   lights=self.lights)
+                                   lights=self.lights, outputs=outputs)
         finally:
             renderer.hdr = old_hdr
 
