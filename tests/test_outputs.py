@@ -66,9 +66,11 @@ def held_to_reference(f, ref):
 def test_outputs_match_the_reference_on_interior_pixels(make_renderer, shading, samples):
     pairs = scene(shading)
     r = make_renderer(SIZE, samples=samples)
-    f = r.render(pairs, camera=CAM, outputs=("rgba", *EXTRA))
+    f = r.render(pairs, camera=CAM, outputs=("rgba", "depth", *EXTRA))
     ref = render_reference(pairs, size=SIZE, camera=CAM, dtype="u1", samples=samples)
     m = held_to_reference(f, ref)
+    # the depth too, on every pixel: with MSAA llvmpipe's depth resolve keeps sample 0, as the reference
+    assert np.abs(f.depth.astype(np.float64) - ref.depth).max() <= 1e-6
     assert f.normal.dtype == np.float32 and f.normal.shape == (SIZE[1], SIZE[0], 3)
     assert f.object_id.dtype == np.int32 and f.triangle_id.dtype == np.int32
     # every draw but the hidden one shows, each with its own ids; the culled back faces never do
