@@ -52,6 +52,8 @@ class EffectProperties:
     _ambient_light_color: tuple[float, float, float]
     _shading: str | None
     _prefer_per_pixel_lighting: bool
+    _casts_shadow = True      # class defaults: an effect made before shadows existed reads these
+    _receives_shadow = True
 
     # -- dirty-flag plumbing -------------------------------------------------
     def _set(self, attr: str, value: Any, bit: EffectDirtyFlags) -> None:
@@ -189,6 +191,10 @@ class EffectProperties:
                     doc="'opaque' (default), 'alpha' (straight) or 'premultiplied' (XNA 4's AlphaBlend).")
     depth_sort = _switch("_depth_sort", lambda v: choice("depth_sort", v, DEPTH_SORTS),
                          doc="'object' (default) or 'triangles': also sort a blended draw's triangles back to front.")
+    casts_shadow = _switch("_casts_shadow", lambda v: flag("casts_shadow", v), EffectDirtyFlags.NONE,
+                           "This draw's mesh casts into the frame's shadow maps (default True; docs/SHADOWS.md).")
+    receives_shadow = _switch("_receives_shadow", lambda v: flag("receives_shadow", v), EffectDirtyFlags.NONE,
+                              "Its lights' shadow maps darken this draw (default True; docs/SHADOWS.md).")
     del _switch
 
     @property

@@ -58,6 +58,7 @@ from .lights import (
     PointLight,
     SpotLight,
 )
+from .shadows import shadow_defines
 from .texture import Texture
 from .variants import ALWAYS_DEFINED as _ALWAYS_DEFINED
 from .variants import EXTRA_SWITCHES as _EXTRA_SWITCHES  # noqa: F401
@@ -265,6 +266,7 @@ class BasicEffect(StrictAttributes, EffectProperties, EffectLights, Effect):
             "PREMULTIPLY_ALPHA": int(self._blend == "premultiplied"),
             **term_defines(lit, mats, m_amb, spec, self._ambient_light_color,
                            [g for g in groups if g[0].type_name in _ALWAYS_DEFINED or g[1]], vc),
+            **shadow_defines(groups, self._receives_shadow, lit),   # {} without shadows: the variant of old
         }
 
     @property

@@ -25,16 +25,21 @@ _F = NDArray[np.float64]
 
 
 def _add_terms(acc: Any, sp: Any, scale: Any, N: Any, L: Any, V: Any, rec: Any, m: Any, spec: bool,
-               blinn: bool) -> tuple[Any, Any]:
-    """The reference's ``add_light`` for one light: into ``acc`` (and the separate specular ``sp`` when given)."""
+               blinn: bool, P: Any = None, vis: Any = None) -> tuple[Any, Any]:
+    """The reference's ``add_light`` for one light: into ``acc`` (and the separate specular ``sp`` when given).
+
+    ``vis`` (the shadow hook: ``vis(P, N, L)`` -> (n,) visibility) scales diffuse and specular.
+    """
     from . import reference as ref
 
+    v = None if vis is None else np.asarray(vis(P, N, L), dtype=np.float64).reshape(-1, 1)
     la, ld, ls = rec.ambient_color, rec.diffuse_color, rec.specular_color
     if sp is None:
-        return ref.add_light(acc, scale, N, L, V, la, ld, ls, m, spec, blinn), None
-    acc = ref.add_light(acc, scale, N, L, V, la, ld, ls, m, False, blinn)
+        return ref.add_light(acc, scale, N, L, V, la, ld, ls, m, spec, blinn, v), None
+    acc = ref.add_light(acc, scale, N, L, V, la, ld, ls, m, False, blinn, v)
     if spec:
-        sp = sp + scale * (ref.specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular)
+        s = ref.specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular
+        sp = sp + scale * (s if v is None else v * s)
     return acc, sp
 
 
@@ -111,7 +116,8 @@ class ViewDirectionalLight:
         """
         return cls(direction, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color))
 
-    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
+    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool,
+               vis: Any = None) -> tuple[_F, Any]:
         """Add the light's term of the reference's ``shade`` (``add_light`` with L = -direction).
 
         Parameters
@@ -126,6 +132,9 @@ class ViewDirectionalLight:
             The material at the points.
         spec, blinn : bool
             Specular computed at all; Blinn (else Phong) specular.
+        vis : callable, optional
+            The light's shadow visibility ``vis(P, N, L)`` -> (n,) in [0, 1] (the reference's hook,
+            :mod:`shadelab.reference.shadowmap`); None: unshadowed.
 
         Returns
         -------
@@ -133,7 +142,8 @@ class ViewDirectionalLight:
             The new ``(acc, sp)``.
         """
         one = np.ones(P.shape[:-1] + (1,))
-        return _add_terms(acc, sp, one, N, np.broadcast_to(-self.direction, P.shape), V, self, m, spec, blinn)
+        L = np.broadcast_to(-self.direction, P.shape)
+        return _add_terms(acc, sp, one, N, L, V, self, m, spec, blinn, P, vis)
 
 
 @dataclass(frozen=True)
@@ -193,7 +203,8 @@ class ViewPointLight:
         return cls(position, _a3(light.ambient_color), _a3(light.diffuse_color), _a3(light.specular_color),
                    _a3(light.attenuation))
 
-    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
+    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool,
+               vis: Any = None) -> tuple[_F, Any]:
         """Add the light's term of the reference's ``shade``: ``add_light`` scaled by the attenuation.
 
         Parameters
@@ -208,6 +219,9 @@ class ViewPointLight:
             The material at the points.
         spec, blinn : bool
             Specular computed at all; Blinn (else Phong) specular.
+        vis : callable, optional
+            The light's shadow visibility ``vis(P, N, L)`` -> (n,) in [0, 1] (the reference's hook,
+            :mod:`shadelab.reference.shadowmap`); None: unshadowed.
 
         Returns
         -------
@@ -217,7 +231,7 @@ class ViewPointLight:
         from . import reference as ref
 
         L, d = ref.light_vector(self.position, P, N)
-        return _add_terms(acc, sp, self._scale(ref, L, d), N, L, V, self, m, spec, blinn)
+        return _add_terms(acc, sp, self._scale(ref, L, d), N, L, V, self, m, spec, blinn, P, vis)
 
     def _scale(self, ref: Any, L: _F, d: _F) -> _F:
         return ref.attenuation_factor(self.attenuation, d)
@@ -298,7 +312,8 @@ class ViewHemisphereLight:
     sky_color: _F
     ground_color: _F
 
-    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool) -> tuple[_F, Any]:
+    def add_to(self, acc: _F, sp: Any, P: _F, N: _F, V: _F, m: Any, spec: bool, blinn: bool,
+               vis: Any = None) -> tuple[_F, Any]:
         """The reference term: ``acc + mix(ground, sky, 0.5 + 0.5 N.up) (x) M_a`` (GLSL's ``mix``).
 
         Parameters and returns as :meth:`ViewDirectionalLight.add_to`; ``sp`` is returned unchanged.
@@ -320,6 +335,9 @@ class LightingState:
         :data:`~shadelab.lights.LIGHT_TYPES` (the order the shader adds their terms in).
     specular_enabled, specular_blinn, local_viewer : bool
         The variant's specular switches.
+    visibility : tuple, optional
+        Aligned with ``lights``: None or the light's shadow visibility ``vis(P, N, L)`` -> (n,)
+        (:mod:`shadelab.reference.shadowmap`); empty: no light shadowed.
     """
 
     ambient_light_color: _F
@@ -327,6 +345,7 @@ class LightingState:
     specular_enabled: bool = True
     specular_blinn: bool = True
     local_viewer: bool = True
+    visibility: tuple = ()   # per record: None or its shadow hook vis(P, N, L) -> (n,); () none shadowed
 
     @property
     def dir_lights(self) -> tuple:

@@ -25,6 +25,7 @@ from .light_views import (  # noqa: F401
     view_position,
 )
 from .light_views import a3 as _a3
+from .shadows import DIR_SHADOW_FIELDS, SPOT_SHADOW_FIELDS, check_spot_shadow, shadow_field
 
 __all__ = ["DirectionalLight", "PointLight", "SpotLight", "HemisphereLight", "Material", "ViewDirectionalLight",
            "ViewPointLight", "ViewSpotLight", "ViewHemisphereLight", "LightingState", "view_direction",
@@ -260,6 +261,7 @@ class DirectionalLight(Light):
         "specular_color": (0.0, 0.0, 0.0),
         "ambient_color": (0.0, 0.0, 0.0),
         "enabled": True,
+        **DIR_SHADOW_FIELDS,   # cast_shadows and its settings: shadelab/shadows.py
     }
 
     type_name = "directional"
@@ -273,6 +275,8 @@ class DirectionalLight(Light):
             return vec3(f"{type(self).__name__}.direction", value, nonzero=True)
         if name == "enabled":
             return flag(f"{type(self).__name__}.enabled", value)
+        if name in DIR_SHADOW_FIELDS:
+            return shadow_field(type(self).__name__, name, value)
         return color3(f"{type(self).__name__}.{name}", value)
 
     def _place(self, view: Any) -> "ViewDirectionalLight":
@@ -400,6 +404,7 @@ class SpotLight(PointLight):
         "cutoff": 45.0,
         "exponent": 0.0,
         "inner_cutoff": None,
+        **SPOT_SHADOW_FIELDS,   # cast_shadows and its settings: shadelab/shadows.py
     }
 
     type_name = "spot"
@@ -441,9 +446,12 @@ class SpotLight(PointLight):
             return finite_float("SpotLight.exponent", value, lo=0.0)
         if name == "inner_cutoff":
             return None if value is None else finite_float("SpotLight.inner_cutoff", value, lo=0.0, hi=90.0)
+        if name in SPOT_SHADOW_FIELDS:
+            return shadow_field("SpotLight", name, value)
         return super()._validate_extra(name, value)
 
     def _check(self) -> None:
+        check_spot_shadow(self)
         ic, cut = self.inner_cutoff, self.cutoff
         if ic is not None and cut is not None and cut != 180.0 and ic > cut:
             raise InvalidArgumentError(

@@ -43,6 +43,7 @@ from .frame_lights import FrameLights, frame_lights
 from .gl.glsl import ProgramKey
 from .mesh import Mesh
 from .outputs import check_outputs, output_defines
+from .shadows import ShadowFrame, plan_shadows
 
 __all__ = ["Executor", "GL", "REFERENCE", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
            "camera_matrices", "encode_clear", "draw_order", "triangle_order", "blend_depth", "fold_origin"]
@@ -115,6 +116,7 @@ class FramePlan:
     size: tuple[int, int]
     reversed_z: bool
     outputs: tuple[str, ...] = ("rgba",)  # what the frame reads back (shadelab.outputs.OUTPUT_NAMES order)
+    shadows: ShadowFrame | None = None  # the shadow maps (shadelab/shadows.py); None: no shadow-casting light
 
     @property
     def extra_outputs(self) -> tuple[str, ...]:
@@ -341,7 +343,8 @@ def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _
 def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, target_format: TargetFormat, *,
                size: tuple[int, int], clear_color: Any = (0.0, 0.0, 0.0, 0.0), reversed_z: bool | None = None,
                glsl_version: int = 330, uniform_limits: tuple[int, int] | None = None,
-               executor: Executor = GL, lights: Any = None, outputs: Any = None) -> FramePlan:
+               executor: Executor = GL, lights: Any = None, outputs: Any = None,
+               max_texture_size: int | None = None) -> FramePlan:
     """Check and prepare one frame; no GL call, and nothing outside the plan is changed.
 
     Parameters
@@ -371,6 +374,8 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
         What the frame reads back (:func:`shadelab.outputs.check_outputs`; None: ``("rgba",)``).
         The extra outputs (normal, object_id, triangle_id) add their switches to every draw's
         program key; without them the keys are the effects' own.
+    max_texture_size : int, optional
+        The context's GL_MAX_TEXTURE_SIZE (shadow map sizes are checked against it).
 
     Returns
     -------
@@ -398,4 +403,4 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
                   for i, (m, e) in enumerate(draws))
     order = draw_order([d.blend for d in given], lambda i: blend_depth(given[i].mesh, given[i].world_view))
     return FramePlan(tuple(given[i] for i in order), given, clear, target_format,
-                     (int(size[0]), int(size[1])), rz, names)
+                     (int(size[0]), int(size[1])), rz, names, plan_shadows(given, max_texture_size, scene))

@@ -41,6 +41,7 @@ from .outputs import OutputBuffers, output_buffers, read_outputs, resolve_key, s
 from .programs import Program, ProgramCache
 from .raster import FrameRaster
 from .rawgl import gl_functions
+from .shadowmap import ShadowMaps
 from .target import RenderTarget, check_size
 from .uploads import GpuMesh, MeshRecord, WeakGLCache, upload_texture
 
@@ -135,6 +136,7 @@ class Renderer(StrictAttributes):
         info = self.context.info
         self._uniform_limits = (info.max_vertex_uniform_components, info.max_fragment_uniform_components)
         self._format_of: tuple[RenderTarget, bool, TargetFormat] | None = None  # the default target's
+        self._shadow_maps: ShadowMaps | None = None  # made by the first frame with shadows
         self._released = False
 
     # -- info ------------------------------------------------------------------
@@ -344,7 +346,7 @@ class Renderer(StrictAttributes):
                 self._format_of = (tgt, self.hdr, fmt)
         return plan_frame(pair_draws(mesh, effect, GL), camera, fmt, size=tgt.size, clear_color=clear_color,
                           reversed_z=self.reversed_z, glsl_version=330, uniform_limits=self._uniform_limits,
-                          lights=lights, outputs=outputs)
+                          lights=lights, outputs=outputs, max_texture_size=self.context.info.max_texture_size)
 
     def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
         """Draw a plan into ``tgt``.
@@ -357,6 +359,11 @@ class Renderer(StrictAttributes):
         context.gc()  # free GL objects dropped since the last frame (gc_mode="context_gc")
         programs = self.programs
         entries = [programs.get(d.prepared.key) for d in plan.draws]
+        shadows = plan.shadows
+        if shadows is not None:  # the depth-only passes, before the colour pass (shadelab/gl/shadowmap.py)
+            if self._shadow_maps is None:
+                self._shadow_maps = ShadowMaps(self.ctx, programs)
+            self._shadow_maps.render(shadows, lambda m: self._gpu_mesh(m, False))
         extra = plan.extra_outputs
         bufs = None
         if extra:
@@ -374,6 +381,8 @@ class Renderer(StrictAttributes):
             for d, entry in zip(plan.draws, entries, strict=True):
                 if offsets is not None:
                     set_draw_ids(entry, d.index, offsets[d.index])
+                if shadows is not None:
+                    cast(ShadowMaps, self._shadow_maps).bind(shadows, d.index, entry)
                 self._draw(tgt, d, entry, raster)
         finally:
             raster.restore()
@@ -564,6 +573,8 @@ class Renderer(StrictAttributes):
                 cache.clear()
         if hasattr(self, "target"):
             self.target.release()
+        if getattr(self, "_shadow_maps", None) is not None:
+            self._shadow_maps.release()  # type: ignore[union-attr]
         if hasattr(self, "programs"):
             self.programs.release()
         if self._owns_context and hasattr(self, "context"):

@@ -214,7 +214,7 @@ def spot_factor(s: "ViewSpotLight", L: _F) -> _F:
 
 
 def add_light(acc: _F, scale: _F, N: _F, L: _F, V: _F, la: _F, ld: _F, ls: _F,
-              m: "ShadeMaterial", specular_enabled: bool, blinn: bool) -> _F:
+              m: "ShadeMaterial", specular_enabled: bool, blinn: bool, visibility: Any = None) -> _F:
     """``add_light``: acc + scale (L_a M_a + lambert L_d M_d [+ s(p) L_s M_s]); returns the new acc.
 
     Parameters
@@ -233,12 +233,20 @@ def add_light(acc: _F, scale: _F, N: _F, L: _F, V: _F, la: _F, ld: _F, ls: _F,
         Whether the specular term is added.
     blinn : bool
         Blinn-Phong rather than Phong.
+    visibility : numpy.ndarray, optional
+        The light's shadow visibility v, (..., 1) in [0, 1]: it scales the diffuse and
+        specular terms, never the ambient one (None: 1).
 
     Returns
     -------
     numpy.ndarray
         The new ``acc``, (..., 3) float64.
     """
+    if visibility is not None:
+        c = lambert(N, L) * np.asarray(ld) * m.diffuse
+        if specular_enabled:
+            c = c + specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular
+        return acc + scale * (np.asarray(la) * m.ambient + visibility * c)
     c = np.asarray(la) * m.ambient + lambert(N, L) * np.asarray(ld) * m.diffuse
     if specular_enabled:
         c = c + specular_term(N, L, V, m.specular_power, blinn) * np.asarray(ls) * m.specular
@@ -321,8 +329,9 @@ def shade(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "LightingState"
     acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
     V = view_vector(P, N, state.local_viewer)
     spec, blinn = state.specular_enabled, state.specular_blinn
-    for rec in state.lights:   # each light type's term (its view record's add_to: shadelab/lights.py)
-        acc, _ = rec.add_to(acc, None, P, N, V, m, spec, blinn)
+    vis = state.visibility or (None,) * len(state.lights)   # the per-light shadow hook (reference/shadowmap.py)
+    for rec, v in zip(state.lights, vis, strict=True):  # each light type's term (its record's add_to: lights.py)
+        acc, _ = rec.add_to(acc, None, P, N, V, m, spec, blinn, v)
     return acc
 
 
@@ -357,8 +366,9 @@ def shade_parts(P: ArrayLike, N: ArrayLike, m: "ShadeMaterial", state: "Lighting
     acc = m.emissive + np.asarray(state.ambient_light_color) * m.ambient + np.zeros_like(P)
     spec = np.zeros_like(P)
     V = view_vector(P, N, state.local_viewer)
-    for rec in state.lights:
-        acc, spec = rec.add_to(acc, spec, P, N, V, m, state.specular_enabled, state.specular_blinn)
+    vis = state.visibility or (None,) * len(state.lights)
+    for rec, v in zip(state.lights, vis, strict=True):
+        acc, spec = rec.add_to(acc, spec, P, N, V, m, state.specular_enabled, state.specular_blinn, v)
     return acc, spec
 
 

@@ -235,6 +235,9 @@ class ReferenceFrame:
         renderer's output buffers are; ``layers`` stays the pixel centre's.
     driver : DriverModel or None
         The driver model :func:`render_reference` used (None: :func:`render_analytic`).
+    shadow_knife : (H, W) bool or None
+        Frames with shadow maps (``shadows="map"``): the pixels whose shadow lookup is at a
+        knife edge (:func:`~shadelab.reference.shadowmap.shadow_knife_edges`); None otherwise.
     dtype : str
         The target format the colours were stored as ("u1", "f2" or "f4").
     """
@@ -252,6 +255,7 @@ class ReferenceFrame:
     coverage_fraction: _F | None = None
     layers: NDArray[np.int64] | None = None
     driver: DriverModel | None = None
+    shadow_knife: NDArray[np.bool_] | None = None
 
     @property
     def size(self) -> tuple[int, int]:

@@ -94,6 +94,7 @@ from .drivers import LLVMPIPE, DriverModel, as_driver
 from .output import ReferenceFrame, blend_over, output_clamp
 from .raster import Tris, check_common, fragments, rasterize, screen_bary, setup_triangles, subset, window_area
 from .shading import prepare_draw, shade_pixels
+from .shadowmap import check_shadows, shadow_knife_edges, shadow_lighting
 
 __all__ = ["render_reference", "MSAA4_POSITIONS"]
 
@@ -113,7 +114,8 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
                      clear_color: Any = (0.0, 0.0, 0.0, 0.0), dtype: str = "f4", hdr: bool = False,
                      subpixel_bits: Any = _FROM_DRIVER, srgb: bool = False,
                      texture_filter_bits: Any = _FROM_DRIVER, samples: int = 0,
-                     reversed_z: bool | None = None, driver: Any = None, lights: Any = None) -> ReferenceFrame:
+                     reversed_z: bool | None = None, driver: Any = None, lights: Any = None,
+                     shadows: str = "map") -> ReferenceFrame:
     """Render like :meth:`Renderer.render`, in float64 NumPy (no GL).
 
     Parameters
@@ -170,6 +172,11 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
     lights : sequence of Light, optional
         Scene lights for every lit draw, after each effect's own (as :meth:`Renderer.render`'s:
         the same plan, so the same lights in the same slots).
+    shadows : str, optional
+        The visibility of shadow-casting lights (:mod:`shadelab.reference.shadowmap`): ``"map"``
+        (default) models the GPU's shadow maps (``shadow_knife`` then flags the pixels whose
+        lookup is at a knife edge), ``"none"`` ignores them, and a registered model such as
+        ``"exact"`` (the ray-cast shadow) replaces them.
 
     Returns
     -------
@@ -191,10 +198,11 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
         raise InvalidArgumentError(f"srgb: expected True or False, got {srgb!r}")
     if isinstance(samples, bool) or samples not in (0, 4):
         raise InvalidArgumentError(f"samples: expected 0 or 4 (llvmpipe's 4x pattern is modelled), got {samples!r}")
+    check_shadows(shadows)
     target = TargetFormat(dtype, bool(hdr), bool(srgb))
     plan = plan_frame(pair_draws(mesh, effect, REFERENCE), camera, target, size=(W, H), clear_color=clear_color,
                       reversed_z=reversed_z, executor=REFERENCE, lights=lights)
-    run = _ReferenceRun(plan, drv)
+    run = _ReferenceRun(plan, drv, shadows)
     run.opaque_pass()
     layers = run.blended_pass() if run.blended else None
     fraction = run.multisample() if samples else None
@@ -204,7 +212,7 @@ def render_reference(mesh: Mesh | Sequence[tuple[Mesh, BasicEffect]], effect: Ba
 class _ReferenceRun:
     """One plan executed in float64: the framebuffer arrays and the passes that fill them."""
 
-    def __init__(self, plan: FramePlan, driver: DriverModel) -> None:
+    def __init__(self, plan: FramePlan, driver: DriverModel, shadows: str = "map") -> None:
         self.plan = plan
         self.W, self.H = plan.size
         self.dtype = plan.target.dtype
@@ -213,7 +221,9 @@ class _ReferenceRun:
         self.texture_filter_bits = driver.texture_filter_bits
         self.clear = output_clamp(np.asarray(plan.clear_color, dtype=np.float64), self.dtype)
         self.planned = plan.given
-        self.draws = [prepare_draw(pd) for pd in self.planned]
+        self.shadows = shadows
+        self.lightings = shadow_lighting(plan, driver, shadows)   # {} without shadow-casting lights
+        self.draws = [prepare_draw(pd, self.lightings.get(pd.index)) for pd in self.planned]
         self.opaque = [pd.index for pd in plan.opaque]
         self.blended = [pd.index for pd in plan.blended]
         # global triangle ids over all draws in the order given
@@ -433,9 +443,14 @@ class _ReferenceRun:
             return np.ascontiguousarray(a)   # framebuffer rows are already top-left origin
 
         depth = 1.0 - self.depth if self.plan.reversed_z else self.depth
+        knife = None
+        if self.lightings and self.shadows == "map":
+            per_pixel = {i: bool(d.defines["PER_PIXEL_LIGHTING"]) for i, d in enumerate(self.draws)}
+            knife = img(shadow_knife_edges(self.position, self.normals, self.draw_id, self.lightings, per_pixel))
         return ReferenceFrame(img(self.rgba, 4), img(depth), img(self.tri_id >= 0), img(self.tri_id),
                               img(self.draw_id), img(self.normals, 3), img(self.position, 3), img(self.lin),
                               self.dtype, img(self.bary, 3), None if fraction is None else img(fraction),
-                              None if layers is None else img(layers, layers.shape[1]), driver=self.driver)
+                              None if layers is None else img(layers, layers.shape[1]), driver=self.driver,
+                              shadow_knife=knife)
 
 

@@ -89,8 +89,11 @@ def _lit_vertex(P: _F, N: _F, m: ShadeMaterial, state: LightingState, sep: bool,
     return np.concatenate([c, alpha], axis=1), sp
 
 
-def prepare_draw(pd: PlannedDraw) -> _DrawData:
-    """One planned draw's vertex stage in float64 (the plan checked the mesh against the variant)."""
+def prepare_draw(pd: PlannedDraw, lighting: LightingState | None = None) -> _DrawData:
+    """One planned draw's vertex stage in float64 (the plan checked the mesh against the variant).
+
+    ``lighting``: the draw's LightingState with its shadow hooks (None: the plan's own).
+    """
     mesh, effect, p = pd.mesh, cast(BasicEffect, pd.effect), pd.prepared
     defs = cast(dict, p.defines)
     lit = bool(defs["LIGHTING_ENABLED"])
@@ -102,7 +105,7 @@ def prepare_draw(pd: PlannedDraw) -> _DrawData:
     P4 = np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ wv
     clip = P4 @ proj
     d = _DrawData(mesh, effect, defs, mesh.indices.astype(np.int64), P4[:, :3], clip, mirrored=p.mirrored,
-                  lighting=p.lighting)
+                  lighting=p.lighting if lighting is None else lighting)
     # mesh.has_colors / has_texcoords say these are not None
     vc = cast("NDArray[np.float32]", mesh.colors).astype(np.float64) if (vc_mode and mesh.has_colors) else None
     d.colors = vc
@@ -120,7 +123,7 @@ def prepare_draw(pd: PlannedDraw) -> _DrawData:
             d.flat_rgba = vr[d.tri[:, 0]] if len(d.tri) else np.zeros((0, 4))
         return d
     nmat = cast(_F, p.normal_matrix)   # lit: prepare checked that world_view inverts
-    state = cast(LightingState, p.lighting)
+    state = cast(LightingState, d.lighting)
     m = effect_material(effect)
     mb = effect_material(effect, back=True)
     two = bool(defs["TWO_SIDED"])

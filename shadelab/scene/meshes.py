@@ -29,6 +29,7 @@ from .codec import (
     MESH_CACHE,
     MESH_KEYS,
     PRIMITIVES,
+    SHADOW_MESH_KEYS,
     TRANSFORM_KEYS,
     cached,
     check_keys,
@@ -137,7 +138,9 @@ class SceneMesh:
     :class:`~shadelab.Mesh` built in code; written inline as arrays).
     ``compute_normals`` ("mean" / "area" / "angle", True = "mean", False =
     never) computes vertex normals; its default ``None`` computes them
-    ("mean") only for a file or inline mesh that has none.
+    ("mean") only for a file or inline mesh that has none.  The file keys
+    ``casts_shadow`` / ``receives_shadow`` (default true) set the effect's
+    switches of the same names (docs/SHADOWS.md).
     """
 
     primitive: str | None = None
@@ -244,6 +247,9 @@ class SceneMesh:
                     out[k] = attr if arrays == "numpy" else attr.tolist()
         if self.compute_normals is not None:
             out["compute_normals"] = self.compute_normals
+        for k in SHADOW_MESH_KEYS:   # written where not the default (True)
+            if not getattr(self.effect, k):
+                out[k] = bool(getattr(self.effect, k))
         out["transform"] = self.transform.to_dict()
         out["effect"] = effect_to_dict(self.effect, full=full, base_dir=base_dir if rel_to is None else rel_to,
                                        path=join_path(path, "effect"), texture_objects=arrays == "numpy")
@@ -304,6 +310,12 @@ class SceneMesh:
                     raise key_error(join_path(path, k), "inline arrays need positions (and indices)")
         kw["transform"] = Transform.from_dict(d.get("transform", {}), join_path(path, "transform"))
         kw["effect"] = effect_from_dict(d.get("effect", {}), join_path(path, "effect"), base_dir)
+        for k in SHADOW_MESH_KEYS:   # the mesh's shadow switches live on its effect
+            if k in d:
+                try:
+                    setattr(kw["effect"], k, d[k])
+                except InvalidArgumentError as exc:
+                    raise reprefix(join_path(path, k), exc) from None
         try:
             return cls(**kw)
         except InvalidArgumentError as exc:

@@ -4,8 +4,9 @@
 //
 //   colour = M_e + A_global (x) M_a
 //          + sum_i att_i spot_i ( L_a,i (x) M_a
-//                               + max(N.L_i, 0) L_d,i (x) M_d
-//                               + [N.L_i > 0] s_i(p) L_s,i (x) M_s )
+//                               + v_i max(N.L_i, 0) L_d,i (x) M_d
+//                               + v_i [N.L_i > 0] s_i(p) L_s,i (x) M_s )
+//   (v_i: light i's shadow visibility, chunks/shadows.glsl; 1 without shadows)
 //
 // Guards (docs/HARD_CASES.md): pow(0, 0) never reaches the driver (p = 0 gives
 // s = 1 on the lit side, OpenGL's limit); a zero-length light, view or half
@@ -71,8 +72,23 @@ vec3 shade_specular;
 // Accumulates one light's contribution.  `scale` = att * spot.  `ambient` and
 // `specular` are compile-time constants after the light loops unroll (LIGHT_BIT of the
 // variant's masks): a term whose inputs are zero is not computed at all.
+#include "chunks/shadows.glsl"
+
 void add_light(inout vec3 acc, float scale, vec3 N, vec3 L, vec3 V,
                vec3 la, vec3 ld, vec3 ls, Material m, bool ambient, bool specular) {
+#ifdef NUM_SHADOW_MAPS
+    // shadow_vis (the light chunk sets it) scales diffuse and specular, never the light's ambient
+    vec3 c = lambert(N, L) * ld * m.diffuse;
+#if SEPARATE_SPECULAR
+    if (specular) shade_specular += scale * (shadow_vis * (specular_term(N, L, V, m.specular_power) * ls * m.specular));
+#elif SPECULAR_ENABLED
+    if (specular) c += specular_term(N, L, V, m.specular_power) * ls * m.specular;
+#endif
+    c *= shadow_vis;
+    if (ambient) c = la * m.ambient + c;
+    acc += scale * c;
+    shadow_vis = 1.0;
+#else
     vec3 c = lambert(N, L) * ld * m.diffuse;
     if (ambient) c = la * m.ambient + c;
 #if SEPARATE_SPECULAR
@@ -81,6 +97,7 @@ void add_light(inout vec3 acc, float scale, vec3 N, vec3 L, vec3 V,
     if (specular) c += specular_term(N, L, V, m.specular_power) * ls * m.specular;
 #endif
     acc += scale * c;
+#endif
 }
 
 // Light vector towards a positional light; a light exactly on the surface

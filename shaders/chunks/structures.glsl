@@ -77,7 +77,7 @@
 //   COLOR_VARYING     v_color: the lit (Gouraud/flat) colour, or the vertex colour, or the
 //                     unlit colour times the vertex colour; not for per-pixel lighting without
 //                     vertex colours, nor unlit without them (the fragment stage reads the material)
-//   POSITION_VARYING  v_position (per-pixel): only a local viewer or a positional light reads it
+//   POSITION_VARYING  v_position (per-pixel): only a local viewer, a positional light or a shadow map reads it
 //   v_depth           only with fog (FOG_MODE > 0)
 #ifndef LIGHTING_ENABLED
 #define LIGHTING_ENABLED 0
@@ -97,6 +97,8 @@
 #define COLOR_VARYING 0
 #endif
 #if LIGHTING_ENABLED && PER_PIXEL_LIGHTING && (LOCAL_VIEWER || NUM_POINT_LIGHTS > 0 || NUM_SPOT_LIGHTS > 0)
+#define POSITION_VARYING 1
+#elif LIGHTING_ENABLED && PER_PIXEL_LIGHTING && defined(NUM_SHADOW_MAPS)
 #define POSITION_VARYING 1
 #else
 #define POSITION_VARYING 0

@@ -1,0 +1,123 @@
+"""Shadow maps on GL: one depth-only framebuffer per map, drawn before the colour pass.
+
+Each map of a frame's :class:`~shadelab.shadows.ShadowFrame` is a GL_DEPTH_COMPONENT32F
+texture (compare mode off: the shader reads it with ``texelFetch`` and compares itself,
+``shaders/chunks/shadows.glsl``), cleared to 1 and drawn with every caster's triangles
+(``shaders/shadow_depth.*``: no culling, depth test LESS, no colour).  Textures and framebuffers
+are kept per size and reused from frame to frame; a receiving draw binds its maps to texture
+units 1.. (unit 0 is the effect's texture) and gets its per-frame shadow uniforms.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import moderngl
+import numpy as np
+
+from ..shadows import ShadowFrame
+from .glsl import ProgramKey
+from .programs import Program, ProgramCache
+from .rawgl import gl_functions
+
+__all__ = ["ShadowMaps"]
+
+_DEPTH_KEY = ProgramKey.make("shadow_depth", {})
+
+
+class ShadowMaps:
+    """A renderer's shadow-map textures, framebuffers and depth program.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        The renderer's context.
+    programs : ProgramCache
+        The renderer's program cache (the depth program is compiled there once).
+    """
+
+    def __init__(self, ctx: moderngl.Context, programs: ProgramCache) -> None:
+        self.ctx = ctx
+        self.programs = programs
+        self._pool: dict[int, list[tuple[moderngl.Texture, moderngl.Framebuffer]]] = {}
+        self.textures: list[moderngl.Texture] = []   # the current frame's maps, by map index
+        self.passes = 0                              # maps drawn so far (tests, the benchmark)
+
+    def _maps_of_size(self, n: int, count: int) -> list[tuple[moderngl.Texture, moderngl.Framebuffer]]:
+        pool = self._pool.setdefault(n, [])
+        while len(pool) < count:
+            tex = self.ctx.depth_texture((n, n))
+            gl_functions(self.ctx).make_depth32f_texture(tex.glo, (n, n))
+            tex.compare_func = ""             # plain depth values: the shader compares (texelFetch)
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            pool.append((tex, self.ctx.framebuffer(depth_attachment=tex)))
+        return pool[:count]
+
+    def render(self, shadows: ShadowFrame, gpu_mesh: Callable[[Any], Any]) -> None:
+        """Draw every map of ``shadows`` (``gpu_mesh(mesh)``: the renderer's buffers of a mesh).
+
+        Parameters
+        ----------
+        shadows : ShadowFrame
+            The frame's maps.
+        gpu_mesh : callable
+            Mesh -> its :class:`~shadelab.gl.uploads.GpuMesh`.
+        """
+        ctx = self.ctx
+        entry: Program = self.programs.get(_DEPTH_KEY)
+        member = entry.program["to_light_clip"]
+        used: dict[int, int] = {}
+        self.textures = []
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<"
+        for m in shadows.maps:
+            k = used.get(m.size, 0)
+            used[m.size] = k + 1
+            tex, fbo = self._maps_of_size(m.size, k + 1)[k]
+            fbo.use()
+            ctx.viewport = (0, 0, m.size, m.size)
+            fbo.depth_mask = True
+            fbo.clear(depth=1.0)
+            for c in m.casters:
+                if c.mesh.n_triangles == 0:
+                    continue
+                member.write(np.ascontiguousarray(c.to_light_clip, dtype=np.float32).tobytes())
+                gpu_mesh(c.mesh).vao(entry, ("position",)).render()
+            self.textures.append(tex)
+            self.passes += 1
+
+    def bind(self, shadows: ShadowFrame, index: int, entry: Program) -> None:
+        """Bind the maps of draw ``index`` (if it receives) and write its shadow uniforms into ``entry``.
+
+        Parameters
+        ----------
+        shadows : ShadowFrame
+            The frame's maps.
+        index : int
+            The draw's place in the frame as given.
+        entry : Program
+            The draw's program.
+        """
+        rec = shadows.receivers.get(index)
+        if rec is None:
+            return
+        for k, i in enumerate(rec.maps):
+            self.textures[i].use(location=1 + k)
+        members, last = entry.members, entry.last
+        if members is None:
+            prog = entry.program
+            members = entry.members = {name: prog[name] for name in prog}
+        for name, data in rec.uniforms.items():
+            u = members.get(name)
+            if u is not None and last.get(name) != data:
+                u.write(data)
+                last[name] = data
+
+    def release(self) -> None:
+        """Release every texture and framebuffer (safe to call twice)."""
+        for pool in self._pool.values():
+            for tex, fbo in pool:
+                fbo.release()
+                tex.release()
+        self._pool.clear()
+        self.textures = []

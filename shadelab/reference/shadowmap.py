@@ -1,0 +1,323 @@
+"""The reference's shadows: the per-light visibility hook and its model of the GPU's shadow maps.
+
+The hook.  :class:`~shadelab.lights.LightingState` carries, aligned with its light records, a
+``visibility`` tuple: None, or a function ``vis(P, N, L) -> (n,)`` in [0, 1] of view-space points,
+their unit normals and light vectors, which multiplies that light's diffuse and specular terms
+(never its ambient, never the emissive or global ambient: :func:`~shadelab.reference.add_light`).
+:func:`render_reference` fills it from a *visibility model*, chosen by ``shadows=``:
+
+``"map"`` (the default)
+    this module's model of the GPU's algorithm (:mod:`shadelab.shadows`): each map rasterised from
+    the plan's casters with the reference's own rasteriser (same resolution, same light matrices,
+    llvmpipe's snapping, depth test LESS, float32 storage), then the same lookup, bias, filter
+    taps and comparison rule as ``shaders/chunks/shadows.glsl``;
+``"none"``
+    no shadows (the plan's maps ignored);
+any name given to :func:`register_visibility_model`
+    e.g. ``"exact"``: the float64 ray-cast shadow (``shadelab/reference/visibility.py``).
+
+A model is a factory ``factory(plan, driver) -> slot_visibility`` with
+``slot_visibility(draw_index, slot) -> vis``: the visibility of shadow slot ``slot`` of the
+receiving draw ``draw_index`` (``plan.shadows.receivers[draw_index]``: its map, its light as
+``(type name, index)`` and the matrix from the draw's view space to the light's clip space).
+
+Knife edges.  Where the GPU's float32 lookup may legitimately land on the other side of a
+comparison, :func:`shadow_knife_edges` flags the pixel: some tap's depth comparison within
+:data:`DEPTH_KNIFE` of equality, or its texel coordinate within :data:`TEXEL_KNIFE` texels of a
+texel boundary where the neighbouring texel answers differently (the model re-evaluated with the
+inputs nudged by those margins gives another visibility).  Only per-pixel-lit receivers are checked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any, Callable, TypeAlias
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidArgumentError
+from ..plan import FramePlan
+from ..shadows import POISSON_DISC, ShadowMapPlan
+from .drivers import DriverModel
+from .raster import rasterize, setup_triangles
+
+__all__ = ["VISIBILITY_MODELS", "register_visibility_model", "ReferenceShadowMap", "rasterize_shadow_map",
+           "map_visibility", "shadow_lighting", "shadow_knife_edges", "check_shadows", "DEPTH_KNIFE", "TEXEL_KNIFE"]
+
+_F: TypeAlias = NDArray[np.float64]
+
+#: A depth comparison closer than this (window depth) to equality is a knife edge.
+DEPTH_KNIFE = 2e-5
+#: A tap's texel coordinate closer than this (texels) to a texel boundary is a knife edge.
+TEXEL_KNIFE = 2e-3
+
+#: Visibility models by name (``render_reference(shadows=name)``); "none" is built in.
+VISIBILITY_MODELS: dict[str, Callable[[FramePlan, DriverModel], Callable[[int, int], Any]]] = {}
+
+
+def register_visibility_model(name: str, factory: Callable[[FramePlan, DriverModel], Any]) -> None:
+    """Add a visibility model under ``name`` (``render_reference(shadows=name)``).
+
+    Parameters
+    ----------
+    name : str
+        Its name.
+    factory : callable
+        ``factory(plan, driver) -> slot_visibility``; ``slot_visibility(draw_index, slot)`` returns
+        ``vis(P, N, L) -> (n,)`` for shadow slot ``slot`` of that receiving draw.
+    """
+    VISIBILITY_MODELS[name] = factory
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceShadowMap:
+    """One map as the reference draws it: the plan's map and its stored depths.
+
+    Parameters
+    ----------
+    plan : ShadowMapPlan
+        The map of the frame plan.
+    depth : numpy.ndarray
+        (size, size) float64 of the float32 stored depths, row 0 first (y_ndc = 1); 1 where nothing is drawn.
+    triangle_id : numpy.ndarray
+        (size, size) the caster triangle drawn at each texel (-1: none), for inspection.
+    """
+
+    plan: ShadowMapPlan
+    depth: _F
+    triangle_id: NDArray[np.int64]
+
+
+def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel) -> ReferenceShadowMap:
+    """Draw one map with the reference's rasteriser (no culling, depth test LESS, float32 storage).
+
+    Parameters
+    ----------
+    m : ShadowMapPlan
+        The map.
+    driver : DriverModel
+        The GL implementation modelled (subpixel snapping, x/y clipping).
+
+    Returns
+    -------
+    ReferenceShadowMap
+        The map.
+    """
+    n = m.size
+    clips, tris, vb = [], [], 0
+    for c in m.casters:
+        pos = c.mesh.positions.astype(np.float64)
+        clips.append(np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ c.to_light_clip)
+        tris.append(c.mesh.indices.astype(np.int64) + vb)
+        vb += len(pos)
+    clip = np.concatenate(clips) if clips else np.zeros((0, 4))
+    tri = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+    t = setup_triangles(clip, tri, np.arange(len(tri), dtype=np.int64), n, n, False, driver.clip_xy_at_viewport)
+    best_t, best_z = rasterize(t, n, n, driver.subpixel_bits)
+    ids = np.where(best_t >= 0, t.src[np.maximum(best_t, 0)] if len(t.src) else -1, -1)
+    depth = np.where(best_t >= 0, best_z, 1.0).astype(np.float32).astype(np.float64)
+    return ReferenceShadowMap(m, depth.reshape(n, n), ids.reshape(n, n))
+
+
+def _taps(filter_: str, kernel: int) -> tuple[_F, bool]:
+    """The tap offsets in texels and whether they are added before the floor (Poisson) or after (grid)."""
+    if filter_ == "hard":
+        return np.zeros((1, 2)), False
+    if filter_ == "pcf":
+        r = kernel // 2
+        g = np.arange(-r, r + 1, dtype=np.float64)
+        gy, gx = np.meshgrid(g, g, indexing="ij")   # dy outer, dx inner, as the shader's loops
+        return np.stack([gx.ravel(), gy.ravel()], axis=1), False
+    return POISSON_DISC * (0.5 * kernel), True
+
+
+def map_visibility(sm: ReferenceShadowMap, to_light_clip: _F, P: Any, N: Any, L: Any,
+                   nudge: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> _F:
+    """``shadow_visibility`` of shaders/chunks/shadows.glsl in float64: (n,) in [0, 1].
+
+    Parameters
+    ----------
+    sm : ReferenceShadowMap
+        The map.
+    to_light_clip : numpy.ndarray
+        (4, 4) row-vector: the receiver's view space -> the light's clip space.
+    P, N, L : array_like
+        (n, 3) view-space points, unit normals, unit light vectors.
+    nudge : (du, dv, dz), optional
+        Added to the texel coordinates and to the biased depth (knife-edge probes).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) float64.
+    """
+    m = sm.plan
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
+    L = np.broadcast_to(np.asarray(L, dtype=np.float64), P.shape)
+    n = m.size
+    q = P + m.normal_offset * N
+    s = np.concatenate([q, np.ones((len(q), 1))], axis=1) @ to_light_clip
+    w = s[:, 3]
+    ok = w > 0.0
+    ws = np.where(ok, w, 1.0)
+    ndc = s[:, :3] / ws[:, None]
+    z = ndc[:, 2] * 0.5 + 0.5
+    ok &= ~(z > 1.0)
+    c = np.sum(N * L, axis=1)
+    slope = np.sqrt(np.maximum(1.0 - c * c, 0.0)) / np.maximum(c, 0.01)
+    zb = z - (m.bias + m.slope_bias * slope) + nudge[2]
+    uv = np.stack([(ndc[:, 0] * 0.5 + 0.5) * n + nudge[0], (0.5 - ndc[:, 1] * 0.5) * n + nudge[1]], axis=1)
+    offsets, before = _taps(m.filter, m.kernel)
+    acc = np.zeros(len(P))
+    base = np.floor(uv)
+    flat_depth = sm.depth.reshape(-1)
+    for off in offsets:
+        t = np.floor(uv + off) if before else base + off
+        ti = np.where(np.isfinite(t), t, -1.0)
+        inside = (ti[:, 0] >= 0) & (ti[:, 1] >= 0) & (ti[:, 0] < n) & (ti[:, 1] < n)
+        idx = np.where(inside, ti[:, 1] * n + ti[:, 0], 0).astype(np.int64)
+        acc += np.where(~inside | (zb <= flat_depth[idx]), 1.0, 0.0)
+    vis = acc / len(offsets)
+    return np.where(ok, vis, 1.0)
+
+
+def _map_model(plan: FramePlan, driver: DriverModel) -> Callable[[int, int], Any]:
+    """The ``"map"`` visibility model: the GPU's shadow maps, rasterised and looked up in float64."""
+    frame = plan.shadows
+    maps = [rasterize_shadow_map(m, driver) for m in frame.maps] if frame is not None else []
+
+    def slot_visibility(index: int, slot: int) -> Any:
+        rec = frame.receivers[index]   # type: ignore[union-attr]
+        sm, mat = maps[rec.maps[slot]], rec.to_light_clip[slot]
+        fn = lambda P, N, L: map_visibility(sm, mat, P, N, L)   # noqa: E731
+        fn.shadow_map = sm            # type: ignore[attr-defined]  (shadow_knife_edges reads it)
+        fn.to_light_clip = mat        # type: ignore[attr-defined]
+        return fn
+
+    slot_visibility.maps = maps       # type: ignore[attr-defined]
+    return slot_visibility
+
+
+register_visibility_model("map", _map_model)
+
+
+def _record_kinds(lights: tuple) -> list[tuple[str, int]]:
+    """``(type name, index within the type)`` of each view-space light record, in order."""
+    from ..lights import ViewDirectionalLight, ViewPointLight, ViewSpotLight
+
+    names = {ViewDirectionalLight: "directional", ViewPointLight: "point", ViewSpotLight: "spot"}
+    seen: dict[str, int] = {}
+    out = []
+    for r in lights:
+        k = names.get(type(r), type(r).__name__)
+        out.append((k, seen.get(k, 0)))
+        seen[k] = seen.get(k, 0) + 1
+    return out
+
+
+def shadow_lighting(plan: FramePlan, driver: DriverModel, shadows: Any) -> dict[int, Any]:
+    """Each receiving draw's LightingState with its visibility hooks filled by the model ``shadows``.
+
+    Parameters
+    ----------
+    plan : FramePlan
+        The frame (its ``shadows``).
+    driver : DriverModel
+        The GL implementation modelled.
+    shadows : str
+        A key of :data:`VISIBILITY_MODELS` or ``"none"``.
+
+    Returns
+    -------
+    dict
+        Draw index -> LightingState (draws not listed keep their own).
+
+    Raises
+    ------
+    InvalidArgumentError
+        An unknown model name.
+    """
+    check_shadows(shadows)
+    if shadows == "none" or plan.shadows is None:
+        return {}
+    slot_visibility = VISIBILITY_MODELS[shadows](plan, driver)
+    out = {}
+    for pd in plan.given:
+        rec = plan.shadows.receivers.get(pd.index)
+        state = pd.prepared.lighting
+        if rec is None or state is None:
+            continue
+        slot_of = {light: k for k, light in enumerate(rec.lights)}
+        vis = tuple(slot_visibility(pd.index, slot_of[kind]) if kind in slot_of else None
+                    for kind in _record_kinds(state.lights))
+        out[pd.index] = replace(state, visibility=vis)
+    return out
+
+
+def check_shadows(shadows: Any) -> None:
+    """Refuse a ``shadows`` argument that names no visibility model (before any work).
+
+    Parameters
+    ----------
+    shadows : object
+        ``render_reference``'s ``shadows``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When it is not ``"none"`` or a key of :data:`VISIBILITY_MODELS`.
+    """
+    if not (isinstance(shadows, str) and (shadows == "none" or shadows in VISIBILITY_MODELS)):
+        raise _unknown(shadows)
+
+
+def _unknown(shadows: Any) -> InvalidArgumentError:
+    names = ", ".join(map(repr, sorted([*VISIBILITY_MODELS, "none"])))
+    return InvalidArgumentError(f"shadows: expected one of {names}, got {shadows!r}")
+
+
+def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], lightings: dict[int, Any],
+                       per_pixel: dict[int, bool]) -> NDArray[np.bool_]:
+    """Pixels whose shadow lookup is at a knife edge (the map model nudged gives another visibility).
+
+    Parameters
+    ----------
+    position, normals : numpy.ndarray
+        (npx, 3) view-space points and normals of the visible fragments.
+    draw_id : numpy.ndarray
+        (npx,) the draw seen at each pixel (-1: none).
+    lightings : dict
+        Draw index -> its LightingState with the ``"map"`` model's hooks (:func:`shadow_lighting`).
+    per_pixel : dict
+        Draw index -> whether it is lit per pixel (only those are checked).
+
+    Returns
+    -------
+    numpy.ndarray
+        (npx,) bool.
+    """
+    out = np.zeros(len(draw_id), dtype=bool)
+    probes = [(du, dv, 0.0) for du in (-TEXEL_KNIFE, TEXEL_KNIFE) for dv in (-TEXEL_KNIFE, TEXEL_KNIFE)]
+    probes += [(0.0, 0.0, -DEPTH_KNIFE), (0.0, 0.0, DEPTH_KNIFE)]
+    for index, state in lightings.items():
+        if not per_pixel.get(index):
+            continue
+        sel = np.flatnonzero(draw_id == index)
+        if not len(sel):
+            continue
+        P, N = position[sel], normals[sel]
+        for rec, fn in zip(state.lights, state.visibility, strict=True):
+            if fn is None or not hasattr(fn, "shadow_map"):
+                continue
+            if hasattr(rec, "position"):
+                from .lighting import light_vector
+
+                L = light_vector(rec.position, P, N)[0]
+            else:
+                L = np.broadcast_to(-rec.direction, P.shape)
+            v0 = map_visibility(fn.shadow_map, fn.to_light_clip, P, N, L)
+            for nudge in probes:
+                out[sel] |= map_visibility(fn.shadow_map, fn.to_light_clip, P, N, L, nudge) != v0
+    return out
