@@ -247,7 +247,7 @@ class DirectionalLight(Light):
     ----------
     **kwargs
         Initial values of the fields, by name; others keep their defaults.
-        The fields: ``direction``, ``diffuse_color``, ``specular_color``, ``ambient_color``, ``enabled``.
+        The fields: ``direction``, the colours, ``enabled``; ``cast_shadows`` and its settings (docs/SHADOWS.md).
 
     Raises
     ------
@@ -389,7 +389,7 @@ class SpotLight(PointLight):
     **kwargs
         Initial values of the fields, by name; others keep their defaults.
         The fields: those of :class:`PointLight`, ``direction``, ``cutoff``, ``inner_cutoff``,
-        ``exponent``.
+        ``exponent``; ``cast_shadows`` and its settings (docs/SHADOWS.md; cutoff < 90 to cast).
 
     Raises
     ------

@@ -245,7 +245,8 @@ def shadow_defines(groups: Sequence[tuple[type, Sequence[Any]]], receives: bool,
     """The shadow switches of a variant: empty without a shadow-casting light (the variant of old).
 
     ``NUM_SHADOW_MAPS`` (maps the draw reads), ``DIR_SHADOW_MASK`` / ``SPOT_SHADOW_MASK`` (bit i: light i of
-    the type is shadowed) and ``DIR_SHADOW_SLOTS`` / ``SPOT_SHADOW_SLOTS`` (3 bits per light: its map slot).
+    the type is shadowed), ``DIR_SHADOW_SLOTS`` / ``SPOT_SHADOW_SLOTS`` (3 bits per light: its map slot) and
+    per slot k ``SHADOW_FILTER_k`` (the index in :data:`SHADOW_FILTERS`) and ``SHADOW_KERNEL_k``.
 
     Parameters
     ----------
@@ -276,10 +277,12 @@ def shadow_defines(groups: Sequence[tuple[type, Sequence[Any]]], receives: bool,
                                  f"per effect, got {len(slots)}")
     d = {"NUM_SHADOW_MAPS": len(slots), "DIR_SHADOW_MASK": 0, "DIR_SHADOW_SLOTS": 0, "SPOT_SHADOW_MASK": 0,
          "SPOT_SHADOW_SLOTS": 0}
-    for k, (kind, i, _) in enumerate(slots):
+    for k, (kind, i, light) in enumerate(slots):
         tag = "DIR" if kind == "directional" else "SPOT"
         d[f"{tag}_SHADOW_MASK"] |= 1 << i
         d[f"{tag}_SHADOW_SLOTS"] |= k << (3 * i)
+        d[f"SHADOW_FILTER_{k}"] = SHADOW_FILTERS.index(light.shadow_filter)   # constants: only its taps run
+        d[f"SHADOW_KERNEL_{k}"] = light.shadow_pcf_size
     return d
 
 
@@ -452,8 +455,7 @@ def _map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> Shad
 def _receiver_uniforms(maps: Sequence[ShadowMapPlan], to_clip: Sequence[_F]) -> dict[str, bytes]:
     mats = np.stack([np.asarray(m, dtype=np.float64) for m in to_clip]).astype(np.float32)
     params = np.array([(m.bias, m.slope_bias, m.normal_offset, m.size) for m in maps], dtype=np.float32)
-    filt = np.array([(SHADOW_FILTERS.index(m.filter), m.kernel) for m in maps], dtype=np.int32)
-    u = {"shadow_matrix": mats.tobytes(), "shadow_params": params.tobytes(), "shadow_filter": filt.tobytes()}
+    u = {"shadow_matrix": mats.tobytes(), "shadow_params": params.tobytes()}
     for k in range(len(maps)):
         u[f"shadow_map{k}"] = np.int32(1 + k).tobytes()
     return u

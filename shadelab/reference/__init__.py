@@ -10,6 +10,7 @@ analytic surfaces lit with the very same :func:`shade`.  The modules, in the ord
 * :mod:`.shading` -- per-draw preparation and per-fragment shading, the fragment tail
 * :mod:`.output` -- blending, draw order, the target's clamps, :class:`ReferenceFrame`, masks
 * :mod:`.pipeline` -- :func:`render_reference` executing a :class:`~shadelab.plan.FramePlan`
+* :mod:`.shadowmap` -- the per-light visibility hook and the model of the GPU's shadow maps
 * :mod:`.analytic` -- analytic surfaces and :func:`render_analytic`
 * :mod:`.drivers` -- what GL leaves to the implementation (:data:`LLVMPIPE`, :class:`DriverModel`)
 * :mod:`.visibility` -- the exact shadow: float64 rays from shaded points to a light (:class:`Occluders`)
@@ -60,6 +61,13 @@ from .output import (
                        triangle_order,
 )
 from .pipeline import MSAA4_POSITIONS, render_reference
+from .shadowmap import (
+                       VISIBILITY_MODELS,
+                       ReferenceShadowMap,
+                       map_visibility,
+                       rasterize_shadow_map,
+                       register_visibility_model,
+)
 from .textures import (
                        TEXTURE_FILTER_BITS,
                        fast_log2,
@@ -101,6 +109,12 @@ __all__ = [
     # rendering
     "ReferenceFrame",
     "render_reference",
+    # shadows (the per-light visibility hook and the shadow-map model)
+    "VISIBILITY_MODELS",
+    "register_visibility_model",
+    "ReferenceShadowMap",
+    "rasterize_shadow_map",
+    "map_visibility",
     "to_uint8",
     "output_clamp",
     "interior_mask",

@@ -97,6 +97,8 @@ def verify_scene(scene_file: str, *, size: tuple[int, int] | None = None, backen
                                  hdr=scene.hdr, srgb=scene.srgb, reversed_z=scene.camera.reversed_z, driver=drv,
                                  lights=scene.lights)
         knife |= texel_knife_edges(under, opaque, bilinear)
+    shadow_knife = ref.shadow_knife if ref.shadow_knife is not None else np.zeros_like(knife)
+    texel_knife, knife = knife, knife | shadow_knife   # shadow maps: the lookup's knife edges, left out too
     inner &= ~knife
     scale = 255.0 if fmt.unorm8 else 1.0
     d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
@@ -109,8 +111,11 @@ def verify_scene(scene_file: str, *, size: tuple[int, int] | None = None, backen
     print(f"interior:  {int(inner.sum())} pixels, largest difference {d[inner].max(initial=0.0) * scale:.6g}"
           f"{'/255' if scale == 255.0 else ''}, {int(inner_bad.sum())} over {threshold:.6g}")
     print(f"edges:     {int((~inner & ~knife).sum())} pixels, {nb.n_failed} fail the 3x3 neighbourhood compare")
-    if knife.any():
-        print(f"left out:  {int(knife.sum())} texel knife-edge pixels (either texel or weight is right)")
+    if texel_knife.any():
+        print(f"left out:  {int(texel_knife.sum())} texel knife-edge pixels (either texel or weight is right)")
+    if shadow_knife.any():
+        print(f"left out:  {int(shadow_knife.sum())} shadow knife-edge pixels (a shadow-map comparison within "
+              "rounding: either answer is right)")
     if out_dir is not None:
         sl.to_pil(gpu).save(out_dir / "gpu.png")
         sl.to_pil(want).save(out_dir / "reference.png")

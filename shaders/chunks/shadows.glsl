@@ -1,10 +1,11 @@
 // Shadow maps (shadelab/shadows.py; docs/SHADOWS.md): only in variants with NUM_SHADOW_MAPS.
+// Map slot k's filter is the define SHADOW_FILTER_k (0 hard | 1 pcf | 2 pcf_poisson) and its kernel
+// SHADOW_KERNEL_k: compile-time constants, so a variant runs only its own filter's taps.
 // The float64 reference (shadelab/reference/shadowmap.py) models the same lookup, taps and
 // comparison rule.
 #ifdef NUM_SHADOW_MAPS
 uniform mat4 shadow_matrix[NUM_SHADOW_MAPS];   // the draw's view space -> the light's clip space
 uniform vec4 shadow_params[NUM_SHADOW_MAPS];   // (bias, slope bias, normal offset, map size in texels)
-uniform ivec2 shadow_filter[NUM_SHADOW_MAPS];  // (0 hard | 1 pcf | 2 pcf_poisson, kernel size)
 uniform sampler2D shadow_map0;                 // GL_DEPTH_COMPONENT32F, compare mode off, texelFetch
 #if NUM_SHADOW_MAPS > 1
 uniform sampler2D shadow_map1;
@@ -43,6 +44,23 @@ float shadow_tap(int k, ivec2 t, float z, int n) {
     return z <= d ? 1.0 : 0.0;
 }
 
+// The mean of the taps of filter `mode` (constant per slot) around texel coordinate uv.
+float shadow_filtered(int k, int mode, int kernel, vec2 uv, float z, int n) {
+    if (mode == 0) return shadow_tap(k, ivec2(floor(uv)), z, n);
+    float sum = 0.0;
+    if (mode == 1) {
+        int r = kernel / 2;
+        ivec2 t0 = ivec2(floor(uv));
+        for (int dy = -r; dy <= r; ++dy) {
+            for (int dx = -r; dx <= r; ++dx) sum += shadow_tap(k, t0 + ivec2(dx, dy), z, n);
+        }
+        return sum / float(kernel * kernel);
+    }
+    float radius = 0.5 * float(kernel);
+    for (int j = 0; j < 16; ++j) sum += shadow_tap(k, ivec2(floor(uv + radius * POISSON_DISC[j])), z, n);
+    return sum / 16.0;
+}
+
 // The visibility of map k at view-space point P with unit normal N and light vector L, in [0, 1].
 float shadow_visibility(int k, vec3 P, vec3 N, vec3 L) {
     vec4 params = shadow_params[k];
@@ -56,19 +74,16 @@ float shadow_visibility(int k, vec3 P, vec3 N, vec3 L) {
     z -= params.x + params.y * slope;
     int n = int(params.w);
     vec2 uv = vec2(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5) * params.w;   // row 0: y_ndc = 1 (drawn y-negated)
-    ivec2 mode = shadow_filter[k];
-    if (mode.x == 0) return shadow_tap(k, ivec2(floor(uv)), z, n);
-    float sum = 0.0;
-    if (mode.x == 1) {
-        int r = mode.y / 2;
-        ivec2 t0 = ivec2(floor(uv));
-        for (int dy = -r; dy <= r; ++dy) {
-            for (int dx = -r; dx <= r; ++dx) sum += shadow_tap(k, t0 + ivec2(dx, dy), z, n);
-        }
-        return sum / float(mode.y * mode.y);
-    }
-    float radius = 0.5 * float(mode.y);
-    for (int j = 0; j < 16; ++j) sum += shadow_tap(k, ivec2(floor(uv + radius * POISSON_DISC[j])), z, n);
-    return sum / 16.0;
+    if (k == 0) return shadow_filtered(0, SHADOW_FILTER_0, SHADOW_KERNEL_0, uv, z, n);
+#if NUM_SHADOW_MAPS > 1
+    if (k == 1) return shadow_filtered(1, SHADOW_FILTER_1, SHADOW_KERNEL_1, uv, z, n);
+#endif
+#if NUM_SHADOW_MAPS > 2
+    if (k == 2) return shadow_filtered(2, SHADOW_FILTER_2, SHADOW_KERNEL_2, uv, z, n);
+#endif
+#if NUM_SHADOW_MAPS > 3
+    if (k == 3) return shadow_filtered(3, SHADOW_FILTER_3, SHADOW_KERNEL_3, uv, z, n);
+#endif
+    return 1.0;
 }
 #endif

@@ -1,0 +1,78 @@
+"""Shadows on against off: the same scene per frame, side by side, at 512x512 and 1920x1080.
+
+    PYTHONPATH=. .venv/bin/python bench/bench_shadows.py               # ~1 min on llvmpipe
+    PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --frames 20 --sizes 512x512
+
+The scene of tests/test_shadows.py: a 2-triangle floor and a 960-triangle sphere above it under
+one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... interleaved
+(medians of ``--frames`` frames each, after warm-up), on one renderer per size:
+
+* ``off``      -- the light with ``cast_shadows=False`` (the variant of a scene without shadows);
+* ``hard``     -- ``cast_shadows=True``, a 1024 x 1024 map, ``shadow_filter="hard"``;
+* ``pcf3``     -- the same with a 3 x 3 PCF kernel;
+* ``poisson``  -- ``"pcf_poisson"`` (16 taps).
+
+Each frame is ``Renderer.render`` with its readback (synchronous: wall time is frame time); the
+shadow frames include drawing the map.  Prints one markdown table and the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import shadelab as sl
+from shadelab.bench import interleave
+from shadelab.bench.run import machine_info
+from shadelab.transforms import rotation_x, translation
+
+
+def scene(light: sl.DirectionalLight) -> list:
+    """The floor and the sphere, both lit by ``light``."""
+    out = []
+    for mesh, world, colour in ((sl.plane(6.0, 1), rotation_x(-90), (0.8, 0.8, 0.8)),
+                                (sl.uv_sphere(16, 32, 0.8), translation((0.0, 1.0, 0.0)), (0.9, 0.3, 0.2))):
+        e = sl.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=colour,
+                           ambient_light_color=(0.15, 0.15, 0.15))
+        e.directional_light0 = light
+        e.world = world
+        out.append((mesh, e))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=15)
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--sizes", default="512x512,1920x1080")
+    args = ap.parse_args(argv)
+    cam = sl.Camera(eye=(3.0, 4.0, 6.0), target=(0.0, 0.3, 0.0))
+    common = {"direction": (-0.4, -1.0, -0.3), "specular_color": (0.5, 0.5, 0.5), "shadow_map_size": 1024}
+    lights = {
+        "off": sl.DirectionalLight(**common),
+        "hard": sl.DirectionalLight(cast_shadows=True, shadow_bias=0.004, **common),
+        "pcf3": sl.DirectionalLight(cast_shadows=True, shadow_bias=0.008, shadow_filter="pcf", **common),
+        "poisson": sl.DirectionalLight(cast_shadows=True, shadow_bias=0.008, shadow_filter="pcf_poisson", **common),
+    }
+    rows = []
+    info = None
+    for size in args.sizes.split(","):
+        w, h = (int(v) for v in size.split("x"))
+        with sl.Renderer((w, h)) as r:
+            info = info or machine_info(r)
+            scenes = {k: scene(light) for k, light in lights.items()}
+            t = interleave({k: (lambda d=d: r.render(d, camera=cam)) for k, d in scenes.items()},
+                           frames=args.frames, warmup=args.warmup)
+        med = {k: statistics.median(v) for k, v in t.items()}
+        rows.append((f"{w}x{h}", med))
+    print("| size | " + " | ".join(f"{k} ms" for k in lights) + " | hard / off | pcf3 / off |")
+    print("|---|" + "---|" * (len(lights) + 2))
+    for size, med in rows:
+        cells = " | ".join(f"{med[k]:.2f}" for k in lights)
+        print(f"| {size} | {cells} | {med['hard'] / med['off']:.2f} | {med['pcf3'] / med['off']:.2f} |")
+    print(f"\nmedians of {args.frames} frames each, interleaved; machine: {info}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
