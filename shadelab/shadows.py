@@ -206,7 +206,7 @@ def check_spot_shadow(light: Any) -> None:
 
 # ----------------------------------------------------------------------------- the variant
 
-def shadow_slots(groups: Sequence[tuple[type, Sequence[Any]]]) -> list[tuple[str, int, Any]]:
+def shadow_slots(groups: Sequence[tuple[Any, Sequence[Any]]]) -> list[tuple[str, int, Any]]:
     """The shadow-casting lights of a variant's light groups: ``(type_name, index in its type, light)``.
 
     In slot order: the directional lights first, then the spot lights (the shadow map slots
@@ -241,7 +241,7 @@ def shadow_slots(groups: Sequence[tuple[type, Sequence[Any]]]) -> list[tuple[str
     return out
 
 
-def shadow_defines(groups: Sequence[tuple[type, Sequence[Any]]], receives: bool, lit: bool) -> dict[str, int]:
+def shadow_defines(groups: Sequence[tuple[Any, Sequence[Any]]], receives: bool, lit: bool) -> dict[str, int]:
     """The shadow switches of a variant: empty without a shadow-casting light (the variant of old).
 
     ``NUM_SHADOW_MAPS`` (maps the draw reads), ``DIR_SHADOW_MASK`` / ``SPOT_SHADOW_MASK`` (bit i: light i of
@@ -382,6 +382,7 @@ class ShadowCaster:
     index: int              # the draw's place in the frame as given
     mesh: Any
     to_light_clip: _F       # translation(mesh.origin) @ world @ light_view @ light_projection
+    to_world: _F            # translation(mesh.origin) @ world (its float32 positions -> world space)
 
 
 @dataclass(frozen=True, eq=False)
@@ -445,9 +446,9 @@ def _map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> Shad
     else:
         view, proj = spot_light_matrices(light.position, light.direction, light.cutoff, points, light.shadow_range)
     vp = view @ proj
-    cs = tuple(ShadowCaster(d.index, d.mesh, fold_origin(d.mesh, np.asarray(getattr(d.effect, "world", np.eye(4)),
-                                                                            dtype=np.float64)) @ vp)
-               for d in casters)
+    to_world = [fold_origin(d.mesh, np.asarray(getattr(d.effect, "world", np.eye(4)), dtype=np.float64))
+                for d in casters]
+    cs = tuple(ShadowCaster(d.index, d.mesh, w @ vp, w) for d, w in zip(casters, to_world, strict=True))
     return ShadowMapPlan(kind, light, light.shadow_map_size, view, proj, light.shadow_bias, light.shadow_slope_bias,
                          light.normal_offset, light.shadow_filter, light.shadow_pcf_size, cs)
 

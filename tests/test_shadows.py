@@ -43,8 +43,9 @@ def _scene(lights=(), spot=(), floor_kw=None, sphere_kw=None):
 
 
 def _sun(**kw):
-    kw = {"cast_shadows": True, "shadow_map_size": 256, "shadow_bias": 0.004, **kw}
-    return s.DirectionalLight(direction=(-0.4, -1.0, -0.3), specular_color=(0.5, 0.5, 0.5), **kw)
+    kw = {"cast_shadows": True, "shadow_map_size": 256, "shadow_bias": 0.004, "direction": (-0.4, -1.0, -0.3),
+          "specular_color": (0.5, 0.5, 0.5), **kw}
+    return s.DirectionalLight(**kw)
 
 
 def _held(renderer_factory, draws, min_shadow=100):
@@ -265,3 +266,63 @@ shadow_pcf_size = 5
     p.write_text(text.replace("casts_shadow = false", "casts_shadow = 0"))
     with pytest.raises(InvalidArgumentError, match=r"meshes\[0\].casts_shadow"):
         s.Scene.load(p)
+
+
+def test_four_maps_in_one_effect_each_slot_reads_its_own(make_renderer):
+    # Two directional and two spot lights, each casting, with different filters, on a textured
+    # surface with specular (separate specular): slot k of the draw must read map k.
+    suns = [_sun(direction=(-0.4, -1.0, -0.3), diffuse_color=(0.4, 0.1, 0.1)),
+            _sun(direction=(0.5, -1.0, 0.2), diffuse_color=(0.1, 0.4, 0.1), shadow_filter="pcf", shadow_bias=0.012)]
+    spots = [s.SpotLight(position=pos, direction=(-pos[0], -pos[1], -pos[2]), cutoff=40.0, diffuse_color=c,
+                         specular_color=(0.2, 0.2, 0.2), cast_shadows=True, shadow_map_size=128, shadow_bias=0.006,
+                         shadow_filter=f)
+             for pos, c, f in (((2.0, 4.0, 1.5), (0.1, 0.1, 0.4), "hard"), ((-2.5, 3.5, 1.0), (0.3, 0.3, 0.0),
+                                                                           "pcf_poisson"))]
+    draws = _scene(suns, spots)
+    tex = s.Texture(np.full((4, 4, 4), 200, dtype=np.uint8))
+    for _, e in draws:
+        e.texture_enabled, e.texture = True, tex
+    assert draws[0][1].defines()["NUM_SHADOW_MAPS"] == 4
+    diff, inner, ref, shadowed = _held(make_renderer, draws)
+    plan = s.plan.plan_frame(draws, CAMERA, s.effects.TargetFormat(), size=SIZE)
+    assert len(plan.shadows.maps) == 4 and plan.shadows.receivers[0].maps == (0, 1, 2, 3)
+    assert (shadowed & inner).sum() > 30
+    assert diff[inner].max() <= 1
+
+
+def test_shadow_variants_compile(gl_context):
+    # One variant of each shading / texture / specular / two-sided / local-viewer / light-type combination
+    # of the covering list with one shadow map (the filters in turn), and every fourth with four maps.
+    from shadelab.effects import all_variant_defines
+    from shadelab.gl.glsl import ProgramKey
+    from shadelab.gl.renderer import ProgramCache
+
+    seen, bases = set(), []
+    for d in all_variant_defines():
+        if not d["LIGHTING_ENABLED"] or not (d["NUM_DIR_LIGHTS"] or d["NUM_SPOT_LIGHTS"]):
+            continue
+        k = tuple(d[n] for n in ("PER_PIXEL_LIGHTING", "FLAT_SHADING", "TEXTURE_ENABLED", "SPECULAR_ENABLED",
+                                 "TWO_SIDED", "LOCAL_VIEWER")) + (d["NUM_SPOT_LIGHTS"] > 0,)
+        if k not in seen:
+            seen.add(k)
+            bases.append(d)
+    keys = []
+    for i, d in enumerate(bases):
+        kind = "DIR" if d["NUM_DIR_LIGHTS"] else "SPOT"
+        for f in (i % 3,):   # each filter over a third of the bases
+            keys.append(ProgramKey.make("basic_effect", {**d, "NUM_SHADOW_MAPS": 1, "DIR_SHADOW_MASK": 0,
+                                                         "DIR_SHADOW_SLOTS": 0, "SPOT_SHADOW_MASK": 0,
+                                                         "SPOT_SHADOW_SLOTS": 0, f"{kind}_SHADOW_MASK": 1,
+                                                         "SHADOW_FILTER_0": f, "SHADOW_KERNEL_0": 3}))
+        if d["NUM_DIR_LIGHTS"] and i % 4 == 0:
+            four = {**d, "NUM_DIR_LIGHTS": max(2, d["NUM_DIR_LIGHTS"]), "NUM_SPOT_LIGHTS": max(2, d["NUM_SPOT_LIGHTS"]),
+                    "NUM_SHADOW_MAPS": 4, "DIR_SHADOW_MASK": 3, "DIR_SHADOW_SLOTS": 1 << 3, "SPOT_SHADOW_MASK": 3,
+                    "SPOT_SHADOW_SLOTS": 2 | (3 << 3)}
+            four.update({f"SHADOW_FILTER_{k}": k % 3 for k in range(4)})
+            four.update({f"SHADOW_KERNEL_{k}": 2 * k + 1 for k in range(4)})
+            keys.append(ProgramKey.make("basic_effect", four))
+    assert len(bases) > 20 and len(keys) > len(bases)
+    cache = ProgramCache(gl_context.ctx)
+    for key in keys:
+        cache.compile(key).release()
+    assert cache.compiles == len(keys)

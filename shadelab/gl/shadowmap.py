@@ -10,7 +10,7 @@ units 1.. (unit 0 is the effect's texture) and gets its per-frame shadow uniform
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import moderngl
 import numpy as np
@@ -65,7 +65,7 @@ class ShadowMaps:
         """
         ctx = self.ctx
         entry: Program = self.programs.get(_DEPTH_KEY)
-        member = entry.program["to_light_clip"]
+        member = cast(moderngl.Uniform, entry.program["to_light_clip"])
         used: dict[int, int] = {}
         self.textures = []
         ctx.enable_only(moderngl.DEPTH_TEST)

@@ -42,8 +42,9 @@ from ..shadows import POISSON_DISC, ShadowMapPlan
 from .drivers import DriverModel
 from .raster import rasterize, setup_triangles
 
-__all__ = ["VISIBILITY_MODELS", "register_visibility_model", "ReferenceShadowMap", "rasterize_shadow_map",
-           "map_visibility", "shadow_lighting", "shadow_knife_edges", "check_shadows", "DEPTH_KNIFE", "TEXEL_KNIFE"]
+__all__ = ["VISIBILITY_MODELS", "register_visibility_model", "ReferenceShadowMap", "MapVisibility",
+           "rasterize_shadow_map", "map_visibility", "shadow_lighting", "shadow_knife_edges", "check_shadows",
+           "DEPTH_KNIFE", "TEXEL_KNIFE"]
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -188,16 +189,42 @@ def _map_model(plan: FramePlan, driver: DriverModel) -> Callable[[int, int], Any
     frame = plan.shadows
     maps = [rasterize_shadow_map(m, driver) for m in frame.maps] if frame is not None else []
 
-    def slot_visibility(index: int, slot: int) -> Any:
+    def slot_visibility(index: int, slot: int) -> MapVisibility:
         rec = frame.receivers[index]   # type: ignore[union-attr]
-        sm, mat = maps[rec.maps[slot]], rec.to_light_clip[slot]
-        fn = lambda P, N, L: map_visibility(sm, mat, P, N, L)   # noqa: E731
-        fn.shadow_map = sm            # type: ignore[attr-defined]  (shadow_knife_edges reads it)
-        fn.to_light_clip = mat        # type: ignore[attr-defined]
-        return fn
+        return MapVisibility(maps[rec.maps[slot]], rec.to_light_clip[slot])
 
-    slot_visibility.maps = maps       # type: ignore[attr-defined]
     return slot_visibility
+
+
+@dataclass(frozen=True, eq=False)
+class MapVisibility:
+    """The ``"map"`` model's hook for one light of one draw: ``vis(P, N, L)`` (:func:`map_visibility`).
+
+    Parameters
+    ----------
+    shadow_map : ReferenceShadowMap
+        The light's map.
+    to_light_clip : numpy.ndarray
+        (4, 4): the draw's view space -> the light's clip space.
+    """
+
+    shadow_map: ReferenceShadowMap
+    to_light_clip: _F
+
+    def __call__(self, P: Any, N: Any, L: Any) -> _F:
+        """The visibility at view-space points ``P`` with normals ``N`` and light vectors ``L``: (n,).
+
+        Parameters
+        ----------
+        P, N, L : array_like
+            (n, 3) each.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) float64 in [0, 1].
+        """
+        return map_visibility(self.shadow_map, self.to_light_clip, P, N, L)
 
 
 register_visibility_model("map", _map_model)
@@ -309,7 +336,7 @@ def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], li
             continue
         P, N = position[sel], normals[sel]
         for rec, fn in zip(state.lights, state.visibility, strict=True):
-            if fn is None or not hasattr(fn, "shadow_map"):
+            if not isinstance(fn, MapVisibility):
                 continue
             if hasattr(rec, "position"):
                 from .lighting import light_vector
