@@ -326,3 +326,17 @@ def test_shadow_variants_compile(gl_context):
     for key in keys:
         cache.compile(key).release()
     assert cache.compiles == len(keys)
+
+
+def test_a_scene_light_casts_like_an_effect_light(make_renderer):
+    # lights=[...] of the frame (shadelab.frame_lights): the draws' effects hold no light of their own
+    sun = _sun()
+    draws = _scene([])
+    r = make_renderer(SIZE)
+    gpu = r.render(draws, camera=CAMERA, lights=[sun]).rgba.astype(np.int64)
+    ref = render_reference(draws, size=SIZE, camera=CAMERA, dtype="u1", lights=[sun])
+    unshadowed = render_reference(draws, size=SIZE, camera=CAMERA, dtype="u1", lights=[sun], shadows="none")
+    want = ref.to_uint8().astype(np.int64)
+    inner = interior_mask(ref.triangle_id) & ~ref.shadow_knife
+    assert ((np.abs(unshadowed.to_uint8().astype(np.int64) - want).max(axis=2) > 8) & inner).sum() > 30
+    assert np.abs(gpu - want).max(axis=2)[inner].max() <= 1
