@@ -58,6 +58,7 @@ from .report import (
     write_plot,
 )
 from .scenes import RESOLUTIONS, SCENES, SHADINGS, Scene, n_triangles
+from .shadows import SHADOW_SCENES
 
 __all__ = ["main", "summarize", "interleave", "machine_info", "run_bench"]
 
@@ -393,7 +394,9 @@ def _parser() -> argparse.ArgumentParser:
     from ..cliparse import Parser as _Parser
 
     p = _Parser(prog="shadelab bench", description="Speed against error for the standard scenes.")
-    p.add_argument("--scenes", type=_csv(SCENES), default=None, help=f"comma list of {', '.join(SCENES)} (default all)")
+    p.add_argument("--scenes", type=_csv([*SCENES, *SHADOW_SCENES]), default=None,
+                   help=f"comma list of {', '.join(SCENES)} (default all); "
+                        f"with --shadows of {', '.join(SHADOW_SCENES)}")
     p.add_argument("--sizes", type=_sizes, default=None, help="comma list: 256, 512, 1920x1080 (default all three)")
     p.add_argument("--shading", type=_csv(SHADINGS), default=None, help="comma list of flat, gouraud, phong")
     p.add_argument("--levels", type=_ints, default=None, help="tessellation level indices (default all)")
@@ -413,7 +416,42 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-raw", action="store_true", help="skip the raw moderngl baseline")
     p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
+    p.add_argument("--shadows", action="store_true",
+                   help="the shadow sweep instead (map size x filter x bias against the exact shadow; "
+                        "--scenes from sun, spot_grazing; the first --sizes; --max-error the advisor's budget)")
     return p
+
+
+def _shadow_main(args: argparse.Namespace, argv: list[str]) -> int:
+    """``shadelab bench --shadows``: the sweep of :mod:`shadelab.bench.shadows`, its table and advice."""
+    from ..errors import ShadelabError
+    from .shadows import advise_shadows, run_shadow_bench, shadow_markdown
+
+    scenes = args.scenes or list(SHADOW_SCENES)
+    unknown = [n for n in scenes if n not in SHADOW_SCENES]
+    if unknown:
+        print(f"shadelab: error: --scenes: expected shadow scenes from {', '.join(SHADOW_SCENES)}, got "
+              f"{', '.join(unknown)}", file=sys.stderr)
+        return 2
+    size = (args.sizes or [(256, 256)])[0]
+    show = None if args.no_progress else (lambda line: print(line, file=sys.stderr))
+    try:
+        results = run_shadow_bench(scenes, size, quick=args.quick, frames=args.frames, warmup=args.warmup,
+                                   backend=args.backend, progress=show)
+    except ShadelabError as exc:
+        print(f"shadelab: error: {(str(exc).splitlines() or [type(exc).__name__])[0]}", file=sys.stderr)
+        return 2
+    results["argv"] = argv
+    results["advice"] = advise_shadows(results, args.max_error)
+    text = shadow_markdown(results, results["advice"])
+    print(text)
+    if args.out:
+        out = Path(args.out)
+        write_json(results, out / "shadows.json")
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "shadows.md").write_text(text + "\n")
+        print(f"wrote {out / 'shadows.json'} and {out / 'shadows.md'}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -421,6 +459,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     if args.frames < 1 or args.warmup < 0:
         print("shadelab: error: --frames must be >= 1 and --warmup >= 0", file=sys.stderr)
+        return 2
+    if args.shadows:
+        return _shadow_main(args, list(sys.argv[1:] if argv is None else argv))
+    if args.scenes and any(n in SHADOW_SCENES for n in args.scenes):
+        print(f"shadelab: error: --scenes: {', '.join(n for n in args.scenes if n in SHADOW_SCENES)} "
+              "are shadow scenes: add --shadows", file=sys.stderr)
         return 2
     if args.quick:
         scenes = args.scenes or ["sphere", "colorcube"]

@@ -14,6 +14,7 @@ analytic surfaces lit with the very same :func:`shade`.  The modules, in the ord
 * :mod:`.analytic` -- analytic surfaces and :func:`render_analytic`
 * :mod:`.drivers` -- what GL leaves to the implementation (:data:`LLVMPIPE`, :class:`DriverModel`)
 * :mod:`.visibility` -- the exact shadow: float64 rays from shaded points to a light (:class:`Occluders`)
+* :mod:`.exact_shadows` -- ``render_reference(shadows="exact")``: that shadow as a visibility model
 
 Every public name is re-exported here (``from shadelab.reference import render_reference``).
 """
@@ -29,6 +30,7 @@ from .analytic import (
                        render_analytic,
 )
 from .drivers import GENERIC, LLVMPIPE, DriverModel, as_driver, detect_driver
+from .exact_shadows import exact_model, plan_occluders  # registers render_reference(shadows="exact")
 from .lighting import (
                        ATTENUATION_MIN_DENOM,
                        ShadeMaterial,
@@ -150,4 +152,6 @@ __all__ = [
     "light_visibility",
     "segments_occluded",
     "triangles_of",
+    "exact_model",
+    "plan_occluders",
 ]

@@ -7,7 +7,7 @@ error is measured against.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Sequence, TypeAlias, cast
 
 import numpy as np
@@ -16,12 +16,13 @@ from numpy.typing import ArrayLike, NDArray
 from ..camera import Camera
 from ..effects import BasicEffect, TargetFormat
 from ..errors import InvalidArgumentError
-from ..frame_lights import frame_lights
+from ..frame_lights import combine_groups, frame_lights
 from ..plan import REFERENCE, camera_matrices, encode_clear
 from .lighting import a3, effect_material, safe_normalize, shade
 from .output import ReferenceFrame, output_clamp
 from .raster import check_common
 from .shading import fragment_tail
+from .visibility import Occluders, light_visibility
 
 __all__ = ["AnalyticSurface", "analytic_sphere", "analytic_ellipsoid", "analytic_plane", "analytic_box",
            "render_analytic"]
@@ -308,12 +309,36 @@ def _pixel_rays(proj: _F, W: int, H: int, sx: _F, sy: _F) -> tuple[_F, _F]:
     return near, far - near
 
 
+def _shadowed(state: Any, e: BasicEffect, pairs: list[tuple[AnalyticSurface, BasicEffect]], view: _F,
+              shadows: str, scene: Any = None) -> Any:
+    """``state`` with the exact visibility of each of ``e``'s shadow-casting lights (else ``state`` itself).
+
+    The casters: every surface whose effect has ``casts_shadow`` (default True), placed by its
+    ``world @ view``; the receiver: ``e`` unless its ``receives_shadow`` is False.  The lights: the
+    effect's own, then the frame's scene lights, as the records of ``state`` are ordered.
+    """
+    if shadows == "none" or not getattr(e, "receives_shadow", True):
+        return state
+    lights = [light for _, lst in combine_groups(e.light_groups(), scene) for light in lst]
+    if len(lights) != len(state.lights) or not any(getattr(x, "cast_shadows", False) for x in lights):
+        return state
+    occ = Occluders(surfaces=[(s, np.asarray(c.world, dtype=np.float64) @ view) for s, c in pairs
+                              if getattr(c, "casts_shadow", True)])
+
+    def vis(rec: Any) -> Any:
+        return lambda P, N, L: light_visibility(P, occ, rec)
+
+    return replace(state, visibility=tuple(vis(r) if getattr(x, "cast_shadows", False) else None
+                                           for x, r in zip(lights, state.lights, strict=True)))
+
+
 def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: _F, sy: _F,
           target: TargetFormat, clear: _F, dtype: str, view: _F | None = None,
-          projection: _F | None = None, scene: Any = None) -> dict[str, _F]:
+          projection: _F | None = None, scene: Any = None, shadows: str = "exact") -> dict[str, _F]:
     """Ray-cast the surfaces at window points (sx, sy).
 
-    ``view`` / ``projection``: the frame's camera (None: each effect's own); ``scene``: its scene lights.
+    ``view`` / ``projection``: the frame's camera (None: each effect's own); ``scene``: its scene lights;
+    ``shadows``: ``"exact"`` (shadow-casting lights shadowed by the surfaces) or ``"none"``.
     """
     n = len(sx)
     best_z = np.full(n, np.inf)
@@ -343,7 +368,7 @@ def _cast(pairs: list[tuple[AnalyticSurface, BasicEffect]], W: int, H: int, sx: 
         if defs["LIGHTING_ENABLED"]:
             N = safe_normalize(n_obj[win] @ nmat)
             m = effect_material(e)
-            state = e.view_lighting(target, e_view, scene)
+            state = _shadowed(e.view_lighting(target, e_view, scene), e, pairs, e_view, shadows, scene)
             rgb = shade(Pw, N, m, state)
             c = np.concatenate([rgb, np.full((len(Pw), 1), m.alpha)], axis=1)
             if defs["TWO_SIDED"]:
@@ -372,7 +397,7 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
                     effect: BasicEffect | None = None, size: tuple[int, int] | None = None, *,
                     camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                     dtype: str = "f4", hdr: bool = False, supersample: int = 1,
-                    lights: Any = None) -> ReferenceFrame:
+                    lights: Any = None, shadows: str = "exact") -> ReferenceFrame:
     """Ray-cast exact surfaces in float64 and light every hit per pixel with :func:`shade`.
 
     One ray per pixel centre (through the same projection, so ``depth`` is
@@ -386,7 +411,10 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
     colours (the material is used as is).  ``two_sided``: a hit whose exact
     normal points along the ray (a back face) is lit with the flipped normal
     and the back material, as the GPU does; culling, textures and blending are
-    not modelled here (:func:`render_reference` has them, on meshes).
+    not modelled here (:func:`render_reference` has them, on meshes).  Shadows: a light with
+    ``cast_shadows`` is shadowed exactly, by float64 rays from each hit to the light against
+    every surface whose effect ``casts_shadow`` (:mod:`.visibility`; its diffuse and specular
+    only); ``shadows="none"`` ignores them.
 
     Parameters
     ----------
@@ -408,6 +436,8 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
         Rays per pixel along each axis for ``rgba``, >= 1.
     lights : sequence of Light, optional
         Scene lights for every lit surface, after each effect's own (as :meth:`Renderer.render`'s).
+    shadows : {"exact", "none"}, optional
+        Shadow-casting lights shadowed by the exact surfaces (default), or not at all.
 
     Returns
     -------
@@ -431,6 +461,8 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
             raise InvalidArgumentError(f"surfaces[{i}]: expected an AnalyticSurface, got {type(s).__name__}")
         if not isinstance(e, BasicEffect):
             raise InvalidArgumentError(f"surfaces[{i}] effect: expected a BasicEffect, got {type(e).__name__}")
+    if shadows not in ("exact", "none"):
+        raise InvalidArgumentError(f"shadows: expected 'exact' or 'none', got {shadows!r}")
     ss = int(supersample)
     if ss < 1:
         raise InvalidArgumentError(f"supersample: expected an integer >= 1, got {supersample!r}")
@@ -439,7 +471,7 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
     clear = output_clamp(np.asarray(encode_clear(clear_color), dtype=np.float64), dtype)
     target = TargetFormat(dtype, bool(hdr))
     jy, jx = np.divmod(np.arange(W * H), W)
-    c = _cast(pairs, W, H, jx + 0.5, jy + 0.5, target, clear, dtype, view, proj, scene)
+    c = _cast(pairs, W, H, jx + 0.5, jy + 0.5, target, clear, dtype, view, proj, scene, shadows)
     frac = None
     rgba = c["rgba"]
     if ss > 1:
@@ -448,7 +480,7 @@ def render_analytic(surface: AnalyticSurface | Sequence[tuple[AnalyticSurface, B
         for a in range(ss):
             for b in range(ss):
                 s_ = _cast(pairs, W, H, jx + (b + 0.5) / ss, jy + (a + 0.5) / ss, target, clear, dtype, view, proj,
-                           scene)
+                           scene, shadows)
                 acc += s_["rgba"]
                 hits += s_["id"] >= 0
         rgba = acc / (ss * ss)
