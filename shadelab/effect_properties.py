@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._validate import choice, color3, finite_float, flag
+from .alpha_test import alpha_cutoff_arg
 from .camera import as_matrix
 from .draw import EffectDirtyFlags
 from .errors import InvalidArgumentError
@@ -54,6 +55,7 @@ class EffectProperties:
     _prefer_per_pixel_lighting: bool
     _casts_shadow = True      # class defaults: an effect made before shadows existed reads these
     _receives_shadow = True
+    _alpha_cutoff: float | None = None   # the class default: no alpha test (shadelab.alpha_test)
 
     # -- dirty-flag plumbing -------------------------------------------------
     def _set(self, attr: str, value: Any, bit: EffectDirtyFlags) -> None:
@@ -189,6 +191,9 @@ class EffectProperties:
                    doc="'none' (default), 'back' or 'front': faces to remove (CCW is front, flipped when mirrored).")
     blend = _switch("_blend", lambda v: choice("blend", v, BLEND_MODES),
                     doc="'opaque' (default), 'alpha' (straight) or 'premultiplied' (XNA 4's AlphaBlend).")
+    alpha_cutoff = _switch("_alpha_cutoff", alpha_cutoff_arg,
+                           doc="None (default: no alpha test) or a number in [0, 1]: fragments whose alpha "
+                               "(material x vertex colour x texel) is below it are discarded, equal is kept.")
     depth_sort = _switch("_depth_sort", lambda v: choice("depth_sort", v, DEPTH_SORTS),
                          doc="'object' (default) or 'triangles': also sort a blended draw's triangles back to front.")
     casts_shadow = _switch("_casts_shadow", lambda v: flag("casts_shadow", v), EffectDirtyFlags.NONE,

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ._validate import StrictAttributes, as_f4
+from .alpha_test import alpha_test_defines, alpha_test_uniforms
 from .camera import as_matrix
 from .draw import Effect, EffectDirtyFlags, PreparedDraw, TargetFormat, derive_matrices, frame_matrix  # noqa: F401
 from .draw import StaticDraw as _StaticDraw
@@ -70,20 +71,8 @@ from .variants import (  # noqa: F401
     term_defines,
 )
 
-__all__ = [
-    "Effect",
-    "BasicEffect",
-    "EffectDirtyFlags",
-    "PreparedDraw",
-    "TargetFormat",
-    "MAX_LIGHTS_PER_TYPE",
-    "LIGHT_LISTS",
-    "SHADING_MODES",
-    "SPECULAR_MODELS",
-    "FOG_MODES",
-    "CULL_MODES",
-    "BLEND_MODES",
-]
+__all__ = ["Effect", "BasicEffect", "EffectDirtyFlags", "PreparedDraw", "TargetFormat", "MAX_LIGHTS_PER_TYPE",
+           "LIGHT_LISTS", "SHADING_MODES", "SPECULAR_MODELS", "FOG_MODES", "CULL_MODES", "BLEND_MODES"]
 
 _IDENTITY = np.eye(4)
 _ALL = EffectDirtyFlags.ALL.value
@@ -134,6 +123,8 @@ class BasicEffect(StrictAttributes, EffectProperties, EffectLights, Effect):
     depth_sort : "object" (default) | "triangles": a blended draw's triangles are also
         drawn back to front (by their centroids' view depth, every frame), so a
         transparent closed or self-overlapping mesh blends in the right order
+    alpha_cutoff : None (default) | a number in [0, 1]: the alpha test (glTF's MASK): a fragment
+        whose alpha (material x vertex colour x texel) is below it is discarded (:mod:`shadelab.alpha_test`)
     """
 
     shader_name = "basic_effect"
@@ -264,6 +255,7 @@ class BasicEffect(StrictAttributes, EffectProperties, EffectLights, Effect):
             "TWO_SIDED": int(lit and self._two_sided),
             "SRGB_OUTPUT": int(bool(getattr(target, "srgb", False))),
             "PREMULTIPLY_ALPHA": int(self._blend == "premultiplied"),
+            **alpha_test_defines(self._alpha_cutoff),   # ALPHA_TEST only when there is a cutoff
             **term_defines(lit, mats, m_amb, spec, self._ambient_light_color,
                            [g for g in groups if g[0].type_name in _ALWAYS_DEFINED or g[1]], vc),
             **shadow_defines(groups, self._receives_shadow, lit),   # {} without shadows: the variant of old
@@ -408,6 +400,7 @@ class BasicEffect(StrictAttributes, EffectProperties, EffectLights, Effect):
         u: dict[str, bytes] = {}
         material_uniforms(u, self._material, self._back_material, self._ambient_light_color, lit,
                           bool(defines["TWO_SIDED"]), defines)
+        alpha_test_uniforms(u, self._alpha_cutoff)
         textures: tuple = ()
         if defines["TEXTURE_ENABLED"]:
             u["texture_sampler"] = np.int32(0).tobytes()

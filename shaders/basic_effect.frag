@@ -7,6 +7,8 @@
 //   TEXTURE_ENABLED   c *= texel (rgb and alpha); with specular, the specular
 //                     colour is added after the texel (separate specular);
 //                     TEXTURE_PREMULTIPLIED: texel.rgb /= texel.a after filtering
+//   ALPHA_TEST        discard when c.a < alpha_cutoff (c.a: material x vertex colour x
+//                     texel alpha; equal is kept); defined only with effect.alpha_cutoff
 //   TWO_SIDED         back faces (gl_FrontFacing false) use -N and back_material
 //                     (per pixel) or the vertex stage's back colour
 //   FOG_MODE          c.rgb = mix(fog_color, c.rgb, f), in linear space
@@ -68,6 +70,9 @@ in float v_depth;
 uniform sampler2D texture_sampler;   // effect.texture (GLSL reserves the name `texture`)
 in vec2 v_texcoord;
 #endif
+#if ALPHA_TEST
+uniform float alpha_cutoff;          // effect.alpha_cutoff (shadelab/alpha_test.py)
+#endif
 
 #if defined(OUTPUT_NORMAL) || defined(OUTPUT_OBJECT_ID) || defined(OUTPUT_TRIANGLE_ID)
 #include "chunks/outputs.glsl"
@@ -113,6 +118,9 @@ void main() {
     texel.rgb = texel.a > 0.0 ? texel.rgb / texel.a : vec3(0.0);
 #endif
     c *= texel;
+#endif
+#if ALPHA_TEST
+    if (c.a < alpha_cutoff) discard;  // glTF alphaMode MASK: alpha >= cutoff is drawn
 #endif
 #if SEPARATE_SPECULAR
     c.rgb += specular;

@@ -238,6 +238,10 @@ class ReferenceFrame:
     shadow_knife : (H, W) bool or None
         Frames with shadow maps (``shadows="map"``): the pixels whose shadow lookup is at a
         knife edge (:func:`~shadelab.reference.shadowmap.shadow_knife_edges`); None otherwise.
+    alpha_knife : numpy.ndarray or None
+        (H, W) bool: pixels where a fragment's alpha was within
+        :data:`~shadelab.alpha_test.ALPHA_KNIFE` of its draw's ``alpha_cutoff`` (the GPU may
+        keep or discard it); None when no draw has an alpha test.
     dtype : str
         The target format the colours were stored as ("u1", "f2" or "f4").
     """
@@ -256,6 +260,7 @@ class ReferenceFrame:
     layers: NDArray[np.int64] | None = None
     driver: DriverModel | None = None
     shadow_knife: NDArray[np.bool_] | None = None
+    alpha_knife: NDArray[np.bool_] | None = None
 
     @property
     def size(self) -> tuple[int, int]:

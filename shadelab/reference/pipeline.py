@@ -56,6 +56,8 @@ to the implementation is the ``driver`` model, :mod:`shadelab.reference.drivers`
                 (``texture_filter_bits``); mipmaps as glGenerateMipmap builds them and one
                 level of detail per 2x2 quad from its texcoord differences, as llvmpipe does;
                 premultiplied texels made straight after filtering (rgb / a, 0 where a = 0)
+    alpha test  alpha_cutoff: a fragment whose alpha (after the texture) is below it is
+                discarded before the depth test writes (each MSAA sample with it)
     tail        fog on the interpolated view depth -P.z; f2: +-65504; sRGB target:
                 rgb = encode(clamp(rgb)), alpha clamped; premultiplied: rgb *= alpha
     output      straight / premultiplied "over" on the target: u1 clamps to [0, 1] and
@@ -84,6 +86,7 @@ from typing import Any, Sequence, TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
+from ..alpha_test import ALPHA_EQUAL, ALPHA_KNIFE
 from ..camera import Camera
 from ..effects import BasicEffect, TargetFormat
 from ..errors import InvalidArgumentError
@@ -238,6 +241,9 @@ class _ReferenceRun:
         self.lin = np.full(npx, np.inf)
         self.bary = np.zeros((npx, 3))
         self.unit = 1.0 if subpixel_bits is None else float(1 << subpixel_bits)
+        # the alpha test (shadelab.alpha_test): each draw's cutoff (None: no test), the knife-edge pixels
+        self.cutoffs = [d.effect.alpha_cutoff if d.defines.get("ALPHA_TEST") else None for d in self.draws]
+        self.alpha_knife = np.zeros(npx, dtype=bool)
 
     def triangles(self, ids: Sequence[int]) -> tuple[Tris, NDArray[np.bool_]]:
         """Clipped, culled window triangles of these draws (in this order), with their facing."""
@@ -259,6 +265,34 @@ class _ReferenceRun:
 
     def fragment_colours(self, tris: Tris, front: NDArray[np.bool_], t: NDArray[np.int64], pix: NDArray[np.int64]):
         """Shade fragments (raster triangle t at framebuffer pixel pix): rgba, normal, P, barycentrics, ids."""
+        return self._shade(tris, front, t, pix)[:6]
+
+    def alpha_keep(self, tris: Tris, front: NDArray[np.bool_]):
+        """``keep(t, pix)`` for :func:`rasterize`: False where the alpha test discards (None: no draw tests).
+
+        The alpha is computed at the pixel centre (GL shades once per pixel, with or without MSAA, and
+        a discard drops every sample); fragments within ALPHA_KNIFE of their cutoff mark ``alpha_knife``.
+        """
+        tested = np.array([c is not None for c in self.cutoffs] + [False])
+        if not tested.any():
+            return None
+        cut = np.array([np.nan if c is None else c for c in self.cutoffs] + [np.nan])
+
+        def keep(t: NDArray[np.int64], pix: NDArray[np.int64]) -> NDArray[np.bool_]:
+            d_of = np.searchsorted(self.offs, tris.src[t], side="right") - 1
+            out = np.ones(len(t), dtype=bool)
+            sel = np.flatnonzero(tested[d_of])
+            if len(sel):
+                a = self._shade(tris, front, t[sel], pix[sel])[6]
+                c = cut[d_of[sel]]
+                out[sel] = ~(a < c - ALPHA_EQUAL)
+                self.alpha_knife[pix[sel[np.abs(a - c) <= ALPHA_KNIFE]]] = True
+            return out
+
+        return keep
+
+    def _shade(self, tris: Tris, front: NDArray[np.bool_], t: NDArray[np.int64], pix: NDArray[np.int64]):
+        """:meth:`fragment_colours` and the alpha the alpha test compares."""
         W, unit, draws, offs = self.W, self.unit, self.draws, self.offs
         px = (pix % W) + 0.5
         py = (pix // W) + 0.5
@@ -287,15 +321,15 @@ class _ReferenceRun:
             with np.errstate(divide="ignore", invalid="ignore"):
                 quad_B = np.stack([bary(qx, qy), bary(qx + 1.0, qy), bary(qx, qy + 1.0)], axis=1)
         n = len(t)
-        c, nn, P = np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3))
+        c, nn, P, alpha = np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
         for di in np.unique(d_of):
             sel = d_of == di
             d = draws[di]
             lt = g[sel] - offs[di]
-            c[sel], nn[sel], P[sel] = shade_pixels(d, lt, d.tri[lt], B[sel], self.plan.target, front[t[sel]],
-                                                    self.texture_filter_bits,
-                                                    None if quad_B is None else quad_B[sel], self.driver)
-        return output_clamp(c, self.dtype), nn, P, B, g, d_of
+            c[sel], nn[sel], P[sel], alpha[sel] = shade_pixels(
+                d, lt, d.tri[lt], B[sel], self.plan.target, front[t[sel]], self.texture_filter_bits,
+                None if quad_B is None else quad_B[sel], self.driver)
+        return output_clamp(c, self.dtype), nn, P, B, g, d_of, alpha
 
     def clear_fields(self) -> None:
         """Empty the per-pixel fields (ids -1, normals 0, position NaN, view depth inf)."""
@@ -318,7 +352,8 @@ class _ReferenceRun:
     def opaque_pass(self) -> None:
         """1. The opaque draws, in the order given, depth test LESS with depth writes."""
         self.otris, self.ofront = self.triangles(self.opaque)
-        self.best_t, best_z = rasterize(self.otris, self.W, self.H, self.subpixel_bits)
+        self.okeep = self.alpha_keep(self.otris, self.ofront)
+        self.best_t, best_z = rasterize(self.otris, self.W, self.H, self.subpixel_bits, keep=self.okeep)
         pix = np.flatnonzero(self.best_t >= 0)
         if len(pix):
             self.depth[pix] = best_z[pix]
@@ -347,6 +382,10 @@ class _ReferenceRun:
             z = np.concatenate([f[2] for f in frags])
             ok = z < dbuf[p]
             t, p = t[ok], p[ok]
+            keep = self.alpha_keep(tris, front)
+            if keep is not None and len(t):
+                ok = keep(t, p)
+                t, p = t[ok], p[ok]
             if not len(t):
                 continue
             touched[p] = True
@@ -410,7 +449,7 @@ class _ReferenceRun:
         acc = np.zeros((npx, 4))
         hits = np.zeros(npx)
         for k, offset in enumerate(self.driver.msaa4_positions):
-            st, sz = rasterize(self.otris, self.W, self.H, self.subpixel_bits, offset=offset)
+            st, sz = rasterize(self.otris, self.W, self.H, self.subpixel_bits, offset=offset, keep=self.okeep)
             col = np.broadcast_to(self.clear, (npx, 4)).copy()
             sd = np.ones(npx)
             sp = np.flatnonzero(st >= 0)
@@ -451,6 +490,7 @@ class _ReferenceRun:
                               img(self.draw_id), img(self.normals, 3), img(self.position, 3), img(self.lin),
                               self.dtype, img(self.bary, 3), None if fraction is None else img(fraction),
                               None if layers is None else img(layers, layers.shape[1]), driver=self.driver,
-                              shadow_knife=knife)
+                              shadow_knife=knife,
+                              alpha_knife=img(self.alpha_knife) if any(c is not None for c in self.cutoffs) else None)
 
 

@@ -7,7 +7,7 @@ perspective-correct interpolation.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, TypeAlias
+from typing import Any, Callable, TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
@@ -234,15 +234,22 @@ def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixel
 
 
 def rasterize(tris: Tris, W: int, H: int, subpixel_bits: int | None,
-               chunk_pixels: int = 1 << 21, offset: tuple[float, float] = (0.5, 0.5)) -> tuple[NDArray[np.int64], _F]:
+               chunk_pixels: int = 1 << 21, offset: tuple[float, float] = (0.5, 0.5),
+               keep: Callable[[NDArray[np.int64], NDArray[np.int64]], NDArray[np.bool_]] | None = None,
+               ) -> tuple[NDArray[np.int64], _F]:
     """Depth-tested coverage: per pixel (flat framebuffer index) the winning triangle (-1) and its depth.
 
-    At the sample point ``offset`` within each pixel (the centre by default).
+    At the sample point ``offset`` within each pixel (the centre by default).  ``keep(t, pix)``
+    (optional): False for the fragments the fragment stage discards (the alpha test), which
+    neither cover nor write depth.
     """
     npx = W * H
     best_t = np.full(npx, -1, dtype=np.int64)
     best_z = np.full(npx, np.inf)
     for t, pix, z in fragments(tris, W, H, subpixel_bits, chunk_pixels, offset):
+        if keep is not None:
+            k = keep(t, pix)
+            t, pix, z = t[k], pix[k], z[k]
         # nearest per pixel, ties to the earliest triangle (depth test LESS in draw order)
         srt = np.lexsort((t, z, pix))
         pix_s = pix[srt]

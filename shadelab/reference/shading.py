@@ -169,8 +169,11 @@ def _pick(front: NDArray[np.bool_], a: _F, b: _F | None) -> _F:
 def shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B: _F,
                   target: TargetFormat, front: NDArray[np.bool_] | None = None,
                   texture_filter_bits: int | None = TEXTURE_FILTER_BITS,
-                  quad_B: _F | None = None, driver: DriverModel = LLVMPIPE) -> tuple[_F, _F, _F]:
-    """Fragment stage for one draw's pixels: (rgba (n, 4), normal (n, 3), view position (n, 3)).
+                  quad_B: _F | None = None, driver: DriverModel = LLVMPIPE) -> tuple[_F, _F, _F, _F]:
+    """Fragment stage for one draw's pixels: (rgba (n, 4), normal (n, 3), view position (n, 3), alpha (n,)).
+
+    ``alpha`` is what the alpha test compares (ALPHA_TEST, :mod:`shadelab.alpha_test`): the
+    fragment's alpha after the texture, before the tail (fog, clamps, premultiplication).
 
     ``front``: gl_FrontFacing per pixel (None: all front).  ``quad_B`` (n, 3, 3): the
     barycentrics at the pixel's quad origin and its right and lower neighbours (for the
@@ -240,8 +243,9 @@ def shade_pixels(d: _DrawData, lt: NDArray[np.int64], idx: NDArray[np.int64], B:
     if spec is not None:
         c = c.copy()
         c[:, :3] = c[:, :3] + spec
+    alpha = c[:, 3].copy()
     c = fragment_tail(c, -P[:, 2:3], e, defs)
-    return c, N, P
+    return c, N, P, alpha
 
 
 def fragment_tail(c: _F, z: _F, e: BasicEffect, defs: dict) -> _F:

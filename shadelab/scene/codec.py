@@ -63,7 +63,7 @@ EFFECT_PROPERTIES = (
     "lighting_enabled", "prefer_per_pixel_lighting", "vertex_color_enabled", "shading", "specular_model",
     "local_viewer", "diffuse_color", "ambient_color", "emissive_color", "specular_color", "specular_power",
     "alpha", "ambient_light_color", "fog_enabled", "fog_mode", "fog_start", "fog_end", "fog_density",
-    "fog_color", "texture_enabled", "two_sided", "cull", "blend", "depth_sort",
+    "fog_color", "texture_enabled", "two_sided", "cull", "blend", "depth_sort", "alpha_cutoff",
 )
 _EFFECT_LIGHT_KEYS = ("directional_light0", "directional_light1", "directional_light2",
                       *(k for k, _ in LIGHT_LISTS))

@@ -99,6 +99,8 @@ def verify_scene(scene_file: str, *, size: tuple[int, int] | None = None, backen
         knife |= texel_knife_edges(under, opaque, bilinear)
     shadow_knife = ref.shadow_knife if ref.shadow_knife is not None else np.zeros_like(knife)
     texel_knife, knife = knife, knife | shadow_knife   # shadow maps: the lookup's knife edges, left out too
+    alpha_knife = ref.alpha_knife if ref.alpha_knife is not None else np.zeros_like(knife)
+    knife = knife | alpha_knife   # alpha == alpha_cutoff within float32 rounding: kept or discarded (alpha_test.py)
     inner &= ~knife
     scale = 255.0 if fmt.unorm8 else 1.0
     d = np.abs(gpu.astype(np.float64) - want.astype(np.float64)).max(axis=-1) / scale
@@ -116,6 +118,8 @@ def verify_scene(scene_file: str, *, size: tuple[int, int] | None = None, backen
     if shadow_knife.any():
         print(f"left out:  {int(shadow_knife.sum())} shadow knife-edge pixels (a shadow-map comparison within "
               "rounding: either answer is right)")
+    if alpha_knife.any():
+        print(f"left out:  {int(alpha_knife.sum())} alpha-test knife-edge pixels (alpha within 2**-16 of alpha_cutoff)")
     if out_dir is not None:
         sl.to_pil(gpu).save(out_dir / "gpu.png")
         sl.to_pil(want).save(out_dir / "reference.png")

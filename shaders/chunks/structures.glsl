@@ -28,6 +28,9 @@
 #ifndef PREMULTIPLY_ALPHA
 #define PREMULTIPLY_ALPHA 0
 #endif
+#ifndef ALPHA_TEST
+#define ALPHA_TEST 0
+#endif
 
 // Terms of the equation (docs/LIGHTING.md) that the variant computes; shadelab/effects.py
 // leaves out every term whose inputs are exactly zero in the effect's state.  Without a
