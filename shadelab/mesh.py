@@ -45,6 +45,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .creases import crease_angle_arg
 from .errors import InvalidArgumentError
 from .mesh_io import MeshFiles
 from .mesh_ops import MeshDerived
@@ -393,8 +394,9 @@ class Mesh(MeshFiles, MeshDerived):
         self,
         weighting: Literal["mean", "area", "angle"] = "mean",
         rtol: float = DEGENERATE_RTOL,
+        crease_angle: float | None = None,
     ) -> "Mesh":
-        """Return a copy with smooth vertex normals computed from the faces.
+        """Return a copy with smooth vertex normals computed from the faces (hard edges with ``crease_angle``).
 
         For each vertex ``v`` the normal is ``normalize(sum_f w_f * n_f)`` over
         the non-degenerate faces ``f`` that use ``v``, ``n_f`` the unit face
@@ -430,16 +432,23 @@ class Mesh(MeshFiles, MeshDerived):
             How adjacent faces are weighted (see above).
         rtol : float
             Degeneracy threshold (see :meth:`degenerate_faces`).
+        crease_angle : float or None
+            None (default): one smooth normal per vertex, as above.  Degrees in [0, 180]: hard
+            edges -- a vertex whose adjacent faces' normals differ by more than the angle across
+            an edge is split, one copy per smooth group, each with the weighted normal of its own
+            faces (the rule: :mod:`shadelab.creases`); 0 gives every face its own normal (flat),
+            180 is exactly the smooth result.  The copies keep the vertex's other attributes.
 
         Returns
         -------
         Mesh
-            The same mesh (sharing its arrays) with unit float32 normals.
+            The same mesh (sharing its arrays) with unit float32 normals; with ``crease_angle``, the
+            split vertices appended per source vertex (vertices ordered by the vertex they copy).
 
         Raises
         ------
         InvalidArgumentError
-            For an unknown *weighting*.
+            For an unknown *weighting* or a *crease_angle* that is not a number in [0, 180].
 
         Notes
         -----
@@ -450,7 +459,10 @@ class Mesh(MeshFiles, MeshDerived):
             raise InvalidArgumentError(
                 f"weighting: expected one of {', '.join(repr(w) for w in WEIGHTINGS)}, got {weighting!r}"
             )
+        crease = crease_angle_arg(crease_angle)
         cross, degenerate, e1, e2 = self._cross_and_degenerate(check_rtol(rtol))
+        if crease is not None and crease < 180.0:
+            return self._creased(cross, degenerate, e1, e2, weighting, crease)
         normals = vertex_normals(self._positions, self._indices, cross, degenerate, e1, e2, weighting)
         return self._replace(normals=readonly(normals.astype(np.float32)))
 

@@ -1,4 +1,4 @@
-"""Derived meshes: :class:`MeshDerived`, a base of :class:`~shadelab.mesh.Mesh` with ``flat`` and ``transformed``.
+"""Derived meshes: :class:`MeshDerived`, a base of :class:`~shadelab.mesh.Mesh`: ``flat``, ``transformed``, ``weld``.
 
 Split out of ``shadelab/mesh.py`` (issue 11); each returns a new mesh sharing the arrays it does
 not change.
@@ -9,9 +9,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import number_array
+from .creases import creased_normals, tolerance_arg, weld_keys
 from .errors import InvalidArgumentError
 from .mesh_validate import DEGENERATE_RTOL, normalize_rows, place_positions, readonly
 
@@ -22,7 +23,7 @@ __all__ = ["MeshDerived"]
 
 
 class MeshDerived:
-    """The :class:`~shadelab.mesh.Mesh` methods that derive a new mesh: :meth:`flat` and :meth:`transformed`.
+    """The :class:`~shadelab.mesh.Mesh` methods that derive a new mesh: :meth:`flat`, :meth:`transformed`, :meth:`weld`.
 
     A base of :class:`~shadelab.mesh.Mesh` (split out of ``shadelab/mesh.py``, issue 11).
     """
@@ -141,3 +142,59 @@ class MeshDerived:
         if flip:
             indices = readonly(indices[:, [0, 2, 1]])
         return mesh._replace(positions=positions, normals=normals, indices=indices, origin=origin)
+
+    def weld(self, tolerance: float = 0.0) -> "Mesh":
+        """Return a copy with duplicate vertices merged (an STL's triangle soup becomes a connected mesh).
+
+        Vertices merge when their positions are equal (``tolerance`` 0, the default: exact float32
+        duplicates, -0.0 equal to 0.0) or round to the same point of a grid of spacing
+        ``tolerance`` (per axis, ``floor(p / tolerance + 1/2)``, in the mesh's own coordinates
+        :attr:`positions`): points closer than ``tolerance`` usually merge, but two on either side
+        of a grid line do not; exact duplicates always do.  Vertices whose **texture
+        coordinates or colours differ stay apart** (a texture or colour seam is kept, not
+        smeared); the merged vertex is the first of its set (its position, texcoords, colour).
+        **Normals are dropped** (the result has none): the merged vertices' normals belonged to
+        faces that no longer own them alone; compute new ones, e.g.
+        ``mesh.weld().compute_vertex_normals(crease_angle=30)``.  The faces keep their order and
+        winding; a face whose corners merge becomes degenerate and is kept (it covers no pixel).
+
+        Parameters
+        ----------
+        tolerance : float
+            The grid spacing, >= 0 (0: exact duplicates only).
+
+        Returns
+        -------
+        Mesh
+            The welded copy (vertices in the order of their first occurrence).
+
+        Raises
+        ------
+        InvalidArgumentError
+            If *tolerance* is not a finite number >= 0 (NaN, inf, negative, a bool or a string).
+        """
+        mesh = cast("Mesh", self)
+        tol = tolerance_arg(tolerance)
+        extra = tuple(a for a in (mesh.texcoords, mesh.colors) if a is not None)
+        first, inverse = weld_keys(mesh.positions, tol, extra)
+        return mesh._replace(
+            positions=readonly(mesh.positions[first]),
+            indices=readonly(inverse[mesh.indices.astype(np.int64)].astype(np.uint32)),
+            normals=None,
+            colors=None if mesh.colors is None else readonly(mesh.colors[first]),
+            texcoords=None if mesh.texcoords is None else readonly(mesh.texcoords[first]),
+        )
+
+    def _creased(self, cross: NDArray[np.float64], degenerate: NDArray[np.bool_], e1: NDArray[np.float64],
+                 e2: NDArray[np.float64], weighting: str, crease_angle: float) -> "Mesh":
+        """:meth:`compute_vertex_normals` with a crease angle below 180 (:func:`shadelab.creases.creased_normals`)."""
+        mesh = cast("Mesh", self)
+        src, indices, normals = creased_normals(mesh.positions, mesh.indices, cross, degenerate, e1, e2,
+                                                weighting, crease_angle)
+        return mesh._replace(
+            positions=readonly(mesh.positions[src]),
+            indices=readonly(indices),
+            normals=readonly(normals.astype(np.float32)),
+            colors=None if mesh.colors is None else readonly(mesh.colors[src]),
+            texcoords=None if mesh.texcoords is None else readonly(mesh.texcoords[src]),
+        )

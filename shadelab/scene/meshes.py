@@ -24,6 +24,7 @@ from ..effects import BasicEffect
 from ..errors import InvalidArgumentError, ShadelabError
 from ..mesh import WEIGHTINGS, Mesh
 from ..transforms import rotation_x, rotation_y, rotation_z, scaling, translation
+from . import geometry
 from .codec import (
     INLINE,
     MESH_CACHE,
@@ -141,6 +142,9 @@ class SceneMesh:
     ("mean") only for a file or inline mesh that has none.  The file keys
     ``casts_shadow`` / ``receives_shadow`` (default true) set the effect's
     switches of the same names (docs/SHADOWS.md).
+    ``weld`` (True, or a tolerance) merges duplicate positions first (:meth:`Mesh.weld`, which
+    drops normals); ``crease_angle`` (degrees) computes the normals with hard edges above it --
+    default 30 for a ``file`` mesh, smooth for the others (:mod:`shadelab.scene.geometry`).
     """
 
     primitive: str | None = None
@@ -151,6 +155,8 @@ class SceneMesh:
     transform: Transform = field(default_factory=Transform)
     name: str | None = None
     compute_normals: str | bool | None = None
+    crease_angle: float | None = None
+    weld: bool | float = False
 
     def __post_init__(self) -> None:
         sources = [k for k in ("primitive", "file", "mesh") if getattr(self, k) is not None]
@@ -179,23 +185,27 @@ class SceneMesh:
         cn = self.compute_normals
         if not (cn is None or isinstance(cn, bool) or cn in WEIGHTINGS):
             raise key_error("compute_normals", f"expected one of {', '.join(WEIGHTINGS)}, true or false, got {cn!r}")
+        self.crease_angle = geometry.crease_from_file(self.crease_angle, "crease_angle") \
+            if self.crease_angle is not None else None
+        geometry.weld_arg(self.weld)
+        if cn is False and self.crease_angle is not None:
+            raise key_error("crease_angle", "needs computed normals, but compute_normals is false")
 
-    def _weighting(self, has_normals: bool) -> Literal["mean", "area", "angle"] | None:
-        cn = self.compute_normals
-        if cn is None:
-            return None if has_normals else "mean"
+    def _finish(self, mesh: Mesh, from_file: bool) -> Mesh:
+        """The mesh welded and its normals computed as the keys ask (:func:`geometry.finish`)."""
+        cn, tol = self.compute_normals, geometry.weld_arg(self.weld)
         if cn is False:
-            return None
+            return mesh if tol is None else mesh.weld(tol)
         # __post_init__ checked that a string compute_normals is one of WEIGHTINGS
-        return "mean" if cn is True else cast('Literal["mean", "area", "angle"]', cn)
+        w = None if cn is None else "mean" if cn is True else cast('Literal["mean", "area", "angle"]', cn)
+        return geometry.finish(mesh, w, tol, self.crease_angle, from_file)
 
     def resolve(self, base_dir: str | os.PathLike | None = None, path: str = "mesh") -> Mesh:
         """The :class:`Mesh` to draw (primitives and files are cached by their spec)."""
         if self.primitive is not None:
             mesh = cached(MESH_CACHE, ("primitive", self.primitive, frozen(self.params)),
                            lambda: _build_primitive(cast(str, self.primitive), self.params, path))
-            w = self._weighting(True)
-            return mesh.compute_vertex_normals(w) if w else mesh
+            return self._finish(mesh, False)
         if self.file is not None:
             p = Path(self.file)
             if not p.is_absolute() and base_dir is not None:
@@ -211,14 +221,12 @@ class SceneMesh:
                     raise key_error(join_path(path, "file"), str(exc)) from None
                 except (ShadelabError, ValueError) as exc:
                     raise key_error(join_path(path, "file"), f"{str(p)!r}: {exc}") from None
-                w = self._weighting(m.has_normals)
-                return m.compute_vertex_normals(w) if w else m
+                return self._finish(m, True)
 
-            return cached(MESH_CACHE, ("file", str(p.resolve()), st.st_mtime_ns, st.st_size, self.compute_normals),
-                           load)
+            return cached(MESH_CACHE, ("file", str(p.resolve()), st.st_mtime_ns, st.st_size, self.compute_normals,
+                                       self.crease_angle, self.weld), load)
         mesh = cast(Mesh, self.mesh)  # neither primitive nor file: __post_init__ made sure of a mesh
-        w = self._weighting(mesh.has_normals)
-        return mesh.compute_vertex_normals(w) if w else mesh
+        return self._finish(mesh, False)
 
     def to_dict(self, full: bool = False, arrays: str = "list", base_dir: str | None = None,
                 path: str = "mesh", rel_to: str | None = None) -> dict[str, Any]:
@@ -247,6 +255,10 @@ class SceneMesh:
                     out[k] = attr if arrays == "numpy" else attr.tolist()
         if self.compute_normals is not None:
             out["compute_normals"] = self.compute_normals
+        if self.crease_angle is not None:
+            out["crease_angle"] = self.crease_angle
+        if self.weld is not False:
+            out["weld"] = geometry.weld_to_file(self.weld)
         for k in SHADOW_MESH_KEYS:   # written where not the default (True)
             if not getattr(self.effect, k):
                 out[k] = bool(getattr(self.effect, k))
@@ -275,6 +287,10 @@ class SceneMesh:
                 raise key_error(join_path(path, "compute_normals"),
                            f"expected one of {', '.join(map(repr, WEIGHTINGS))}, true or false, got {cn!r}")
             kw["compute_normals"] = cn
+        if "crease_angle" in d:
+            kw["crease_angle"] = geometry.crease_from_file(d["crease_angle"], join_path(path, "crease_angle"))
+        if "weld" in d:
+            kw["weld"] = geometry.weld_from_file(d["weld"], join_path(path, "weld"))
         if "primitive" in d:
             name = d["primitive"]
             if name not in PRIMITIVES:

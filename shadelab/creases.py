@@ -1,0 +1,282 @@
+"""Hard edges: vertex normals split at a crease angle, and welding duplicate positions.
+
+The steps of :meth:`Mesh.compute_vertex_normals` with ``crease_angle`` and of :meth:`Mesh.weld`
+(``shadelab/mesh_ops.py``).  Pure numpy, vectorised (no Python loop per vertex or face).
+
+Crease rule.  Two non-degenerate faces that share an edge (the same two vertex indices) are
+*smooth* across it when the angle between their unit face normals is at most ``crease_angle``
+(``n_f . n_g >= cos(crease_angle)``, in float64).  At each vertex, the corners of its faces
+that are joined through smooth edges around it form one group; each group becomes one vertex
+(a copy of the original, every attribute but the normal kept) whose normal is the weighted sum
+of its faces' unit normals (the weighting of :func:`shadelab.normals.corner_weights`).  So a
+vertex on a sharp edge is split, one copy per side; an edge of 3 or more faces (non-manifold)
+joins every pair of them within the angle; corners joined only through a shared vertex (a
+"bowtie") stay apart.  A degenerate face takes no part in the test: its corners join the first
+group at the same vertex (so adding degenerate faces splits nothing), or keep the vertex with
+the fallback normal when no other face uses it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validate import finite_float
+from .mesh_validate import normalize_rows
+from .normals import corner_weights, fallback_normals
+
+__all__ = ["crease_angle_arg", "tolerance_arg", "crease_groups", "creased_normals", "weld_keys"]
+
+
+def crease_angle_arg(value: Any) -> float | None:
+    """Validate ``crease_angle``: None (smooth) or a number of degrees in [0, 180].
+
+    Parameters
+    ----------
+    value : None or float
+        The angle in degrees.
+
+    Returns
+    -------
+    float or None
+        The angle.
+
+    Raises
+    ------
+    InvalidArgumentError
+        A NaN, a value outside [0, 180], a bool or a string, naming ``crease_angle``.
+    """
+    if value is None:
+        return None
+    return finite_float("crease_angle", value, lo=0.0, hi=180.0)
+
+
+def tolerance_arg(value: Any) -> float:
+    """Validate ``tolerance`` of :meth:`Mesh.weld`: a finite number >= 0.
+
+    Parameters
+    ----------
+    value : float
+        The grid spacing (0: exact duplicates only).
+
+    Returns
+    -------
+    float
+        The tolerance.
+
+    Raises
+    ------
+    InvalidArgumentError
+        A NaN, inf, a negative number, a bool or a string, naming ``tolerance``.
+    """
+    return finite_float("tolerance", value, lo=0.0)
+
+
+def _components(n: int, a: NDArray[np.int64], b: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The smallest node of each node's connected component, for the undirected edges (a, b).
+
+    Union by hooking each edge's larger root onto its smaller one, then pointer jumping until every
+    node points at its root; edges already inside one component are dropped each round.  The
+    components here are fans around one vertex, so a few rounds suffice.
+    """
+    label = np.arange(n, dtype=np.int64)
+    while len(a):
+        ra, rb = label[a], label[b]
+        differ = ra != rb
+        a, b, ra, rb = a[differ], b[differ], ra[differ], rb[differ]
+        if not len(a):
+            break
+        hi, lo = np.maximum(ra, rb), np.minimum(ra, rb)
+        # a root hooked by several edges keeps one of them (any: each points to a smaller root)
+        label[hi] = lo
+        while True:                      # pointer jumping: label -> label of label
+            jumped = label[label]
+            if np.array_equal(jumped, label):
+                break
+            label = jumped
+    return label
+
+
+def crease_groups(indices: NDArray[np.uint32], unit: NDArray[np.float64], degenerate: NDArray[np.bool_],
+                  crease_angle: float) -> NDArray[np.int64]:
+    """The group (its smallest corner index ``3 f + k``) of every corner, by the crease rule.
+
+    Parameters
+    ----------
+    indices : ndarray, shape (M, 3)
+        The faces' vertex indices.
+    unit : ndarray, shape (M, 3)
+        The unit face normals (any value for degenerate faces).
+    degenerate : ndarray of bool, shape (M,)
+        The degenerate faces.
+    crease_angle : float
+        Degrees in [0, 180].
+
+    Returns
+    -------
+    ndarray of int64, shape (3 M,)
+        Per corner, the smallest corner of its group.
+    """
+    tri = indices.astype(np.int64)
+    m = len(tri)
+    corner_vertex = tri.reshape(-1)
+    # half-edge (f, k): from corner 3f+k to corner 3f+(k+1)%3, non-degenerate faces only
+    start = np.flatnonzero(~np.repeat(degenerate, 3))
+    end = start + 1 - 3 * (start % 3 == 2)
+    sv, ev = corner_vertex[start], corner_vertex[end]
+    key = np.minimum(sv, ev) * (int(corner_vertex.max(initial=0)) + 1) + np.maximum(sv, ev)
+    order = np.argsort(key, kind="stable")
+    key, start, end, sv = key[order], start[order], end[order], sv[order]
+    f = start // 3
+    # every pair (i, j), i < j, of half-edges on the same undirected edge
+    n = len(key)
+    firsts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]])) if n else np.zeros(0, np.int64)
+    size = np.diff(np.append(firsts, n))
+    count = np.repeat(firsts + size, size) - np.arange(n) - 1    # partners after i on its edge
+    i = np.repeat(np.arange(n), count)
+    j = i + 1 + (np.arange(len(i)) - np.repeat(np.cumsum(count) - count, count))
+    cos_limit = math.cos(math.radians(crease_angle))
+    smooth = np.einsum("ij,ij->i", unit[f[i]], unit[f[j]]) >= cos_limit
+    i, j = i[smooth], j[smooth]
+    same = sv[i] == sv[j]                              # both half-edges leave the same vertex
+    a = np.concatenate([start[i], end[i]])
+    b = np.concatenate([np.where(same, start[j], end[j]), np.where(same, end[j], start[j])])
+    groups = _components(3 * m, a, b)
+    # degenerate corners join the first group at their vertex (if there is one)
+    dcorner = np.flatnonzero(np.repeat(degenerate, 3))
+    if len(dcorner):
+        nv = int(corner_vertex.max()) + 1
+        good = np.flatnonzero(~np.repeat(degenerate, 3))
+        first = np.full(nv, -1, dtype=np.int64)
+        verts, at = np.unique(corner_vertex[good], return_index=True)     # each vertex's first good corner
+        first[verts] = groups[good[at]]
+        to = first[corner_vertex[dcorner]]
+        has = to >= 0
+        groups[dcorner[has]] = to[has]
+        lone = dcorner[~has]
+        if len(lone):   # a vertex only degenerate faces use: one group per vertex, its first corner
+            verts, at = np.unique(corner_vertex[lone], return_index=True)
+            first[verts] = lone[at]
+            groups[lone] = first[corner_vertex[lone]]
+    return groups
+
+
+def creased_normals(positions: NDArray[np.float32], indices: NDArray[np.uint32], cross: NDArray[np.float64],
+                    degenerate: NDArray[np.bool_], e1: NDArray[np.float64], e2: NDArray[np.float64],
+                    weighting: str, crease_angle: float
+                    ) -> tuple[NDArray[np.int64], NDArray[np.uint32], NDArray[np.float64]]:
+    """Split vertices at sharp edges: (source vertex of each new vertex, new indices, new unit normals).
+
+    New vertices are ordered by their source vertex, then by their group's first corner; a vertex
+    no face uses is kept (with the fallback normal), so a mesh without sharp edges keeps its order.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3)
+        The vertex positions.
+    indices : ndarray, shape (M, 3)
+        The faces' vertex indices.
+    cross : ndarray, shape (M, 3)
+        The faces' raw cross products.
+    degenerate : ndarray of bool, shape (M,)
+        The degenerate faces.
+    e1, e2 : ndarray, shape (M, 3)
+        The edges ``p1 - p0`` and ``p2 - p0``.
+    weighting : {"mean", "area", "angle"}
+        How a group's faces are weighted (:func:`~shadelab.normals.corner_weights`).
+    crease_angle : float
+        Degrees in [0, 180].
+
+    Returns
+    -------
+    source : ndarray of int64, shape (N',)
+        The original vertex each new vertex copies.
+    indices : ndarray of uint32, shape (M, 3)
+        The faces over the new vertices.
+    normals : ndarray, shape (N', 3)
+        Unit float64 normals.
+    """
+    n = len(positions)
+    unit = normalize_rows(cross)
+    groups = crease_groups(indices, unit, degenerate, crease_angle)
+    corner_vertex = indices.reshape(-1).astype(np.int64)
+    roots = np.flatnonzero(groups == np.arange(len(groups)))   # a group is named by its smallest corner
+    used = np.zeros(n, dtype=bool)
+    used[corner_vertex] = True
+    unused = np.flatnonzero(~used)
+    # one new vertex per group (root corner) and per unused vertex, by (source vertex, root)
+    src = np.concatenate([corner_vertex[roots], unused])
+    key = np.concatenate([roots, np.full(len(unused), -1, dtype=np.int64)])
+    order = np.argsort(src, kind="stable")      # roots ascending: by (source vertex, first corner)
+    src, key = src[order], key[order]
+    slot = np.full(3 * len(indices), -1, dtype=np.int64)
+    is_group = key >= 0
+    slot[key[is_group]] = np.flatnonzero(is_group)
+    new_index = slot[groups]
+    # weighted sums per new vertex, in corner order (as accumulate_corners sums them)
+    w3 = np.zeros((len(indices), 3))
+    good = ~degenerate
+    w3[good] = corner_weights(cross[good], e1[good], e2[good], weighting)
+    weights = w3.reshape(-1)
+    nv = len(src)
+    acc = np.empty((nv, 3))
+    for c in range(3):
+        acc[:, c] = np.bincount(new_index, weights=weights * np.repeat(unit[:, c], 3), minlength=nv)
+    total = np.bincount(new_index, weights=np.abs(weights), minlength=nv)
+    length = np.linalg.norm(acc, axis=1)
+    ok = length > 1e-10 * total
+    normals = np.zeros((nv, 3))
+    normals[ok] = acc[ok] / length[ok, None]
+    if not ok.all():
+        need = np.zeros(n, dtype=bool)
+        need[src[~ok]] = True
+        fb = np.zeros((n, 3))
+        fb[need] = fallback_normals(positions, need)
+        normals[~ok] = fb[src[~ok]]
+    return src, new_index.reshape(-1, 3).astype(np.uint32), normals
+
+
+def weld_keys(positions: NDArray[np.float32], tolerance: float,
+              extra: tuple[NDArray[np.float32], ...]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Which vertices :meth:`Mesh.weld` merges: (the first vertex of each merged set, each vertex's set).
+
+    Positions are compared exactly (``tolerance`` 0; -0.0 equals 0.0) or by the point of a grid of
+    spacing ``tolerance`` they round to, per axis; ``extra`` attributes (texcoords, colours) exactly.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3)
+        The float32 positions (offsets from the mesh origin).
+    tolerance : float
+        The grid spacing; 0 merges exact duplicates only.
+    extra : tuple of ndarray
+        Attributes that must also be equal, shape (N, k) each.
+
+    Returns
+    -------
+    first : ndarray of int64, shape (N',)
+        The lowest vertex index of each merged set, ascending.
+    inverse : ndarray of int64, shape (N,)
+        For each vertex, the index of its set in ``first``.
+    """
+    p = positions.astype(np.float64) + 0.0       # -0.0 -> 0.0
+    if tolerance > 0.0:
+        p = np.floor(p / tolerance + 0.5)
+    table = np.concatenate([p, *(np.asarray(x, dtype=np.float64) + 0.0 for x in extra)], axis=1)
+    n = len(table)
+    order = np.lexsort(table.T[::-1])              # stable: the lowest index first in each set
+    srt = table[order]
+    new_set = np.ones(n, dtype=bool)
+    new_set[1:] = np.any(srt[1:] != srt[:-1], axis=1)
+    set_of_sorted = np.cumsum(new_set) - 1
+    first_unsorted = order[new_set]
+    inverse = np.empty(n, dtype=np.int64)
+    inverse[order] = set_of_sorted
+    # renumber the sets by their first vertex, so that a mesh without duplicates keeps its order
+    order = np.argsort(first_unsorted, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return first_unsorted[order].astype(np.int64), rank[inverse]
