@@ -37,7 +37,7 @@ def _scene_dict(**top):
 
 # ----------------------------------------------------------------------------- golden images
 
-@pytest.mark.parametrize("name", ["torus", "lights", "glass", "toys", "pair"])
+@pytest.mark.parametrize("name", ["torus", "lights", "glass", "toys", "pair", "stl_part"])
 def test_example_scenes_match_their_golden_images(name, gl_context, image_regression):
     scene = sl.Scene.load(EXAMPLES / f"{name}.toml")
     with sl.Renderer(scene.size, context=gl_context) as r:
