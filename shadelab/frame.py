@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .errors import InvalidArgumentError, ShadelabError
 
-__all__ = ["Frame", "to_pil", "to_uint8", "save_image", "image_format"]
+__all__ = ["Frame", "to_pil", "to_uint8", "save_image", "image_format", "png_bytes"]
 
 
 def to_uint8(rgba: NDArray) -> NDArray[np.uint8]:
@@ -52,6 +52,26 @@ def to_pil(rgba: NDArray):
     from PIL import Image
 
     return Image.fromarray(np.ascontiguousarray(to_uint8(np.asarray(rgba))))
+
+
+def png_bytes(rgba: NDArray) -> bytes:
+    """The image as PNG file bytes (8-bit, quantised by :func:`to_uint8`): what Jupyter shows inline.
+
+    Parameters
+    ----------
+    rgba : array_like
+        ``(H, W)``, ``(H, W, 3)`` or ``(H, W, 4)``, uint8 or float.
+
+    Returns
+    -------
+    bytes
+        The PNG file.
+    """
+    import io
+
+    buf = io.BytesIO()
+    to_pil(rgba).save(buf, format="PNG")
+    return buf.getvalue()
 
 
 _ALPHA: dict[str, bool] = {}  # Pillow format -> whether it stores RGBA
@@ -255,6 +275,17 @@ class Frame:
             When the extension names no format Pillow writes.
         """
         return save_image(self.rgba, path)
+
+    def _repr_png_(self) -> bytes:
+        """The frame as PNG bytes: Jupyter and IPython show a frame inline (8-bit, as :meth:`save` writes)."""
+        return png_bytes(self.rgba)
+
+    def __repr__(self) -> str:
+        """One line: size, target format, samples, renderer and backend (no pixels)."""
+        w, h = self.size
+        ms = f", {self.samples}x MSAA" if self.samples else ""
+        depth = ", depth" if self._depth is not None else ""
+        return f"Frame({w}x{h}, dtype={self.dtype!r}{ms}{depth}, renderer={self.renderer!r}, backend={self.backend!r})"
 
     @property
     def metadata(self) -> dict[str, Any]:
