@@ -228,3 +228,37 @@ def test_a_bad_cutoff_in_a_scene_file_names_the_key_path():
         s.Scene.loads('[[meshes]]\nprimitive = "cube"\neffect = { alpha_cutoff = "0.5" }\n')
     with pytest.raises(InvalidArgumentError, match=r"meshes\[0\]\.effect\.alpha_cutoff.*expected <= 1"):
         s.Scene.loads('[[meshes]]\nprimitive = "cube"\neffect = { alpha_cutoff = 2 }\n')
+
+
+@pytest.mark.gl
+def test_verify_passes_an_alpha_cutout_scene_and_says_how_many_knife_edges_it_left_out(tmp_path, capsys):
+    from PIL import Image
+
+    from shadelab.cli import main
+
+    yy, xx = np.mgrid[0:16, 0:16]
+    img = np.zeros((16, 16, 4), np.uint8)
+    img[..., :3] = 180
+    img[..., 3] = np.clip(np.hypot(xx - 7.5, yy - 7.5) * 30, 0, 255).astype(np.uint8)
+    img[2:4, 2:4, 3] = 153                                  # 153 / 255 == 0.6: exactly the cutoff
+    Image.fromarray(img).save(tmp_path / "ring.png")
+    (tmp_path / "cutout.toml").write_text("""
+size = [64, 64]
+[camera]
+eye = [0.5, -1.7, 2.1]
+[[meshes]]
+primitive = "plane"
+params = { size = 2.0, segments = 4 }
+[meshes.effect]
+default_lighting = true
+texture_enabled = true
+texture = { file = "ring.png", filter = "nearest" }
+alpha_cutoff = 0.6
+[[meshes]]
+primitive = "plane"
+params = { size = 3.0, segments = 2 }
+transform = { translate = [0.0, 0.0, -0.5] }
+""")
+    assert main(["verify", str(tmp_path / "cutout.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "alpha-test knife-edge pixels" in out and out.strip().endswith("PASS")
