@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .errors import InvalidArgumentError
 from .frame import png_bytes, save_image, to_pil, to_uint8

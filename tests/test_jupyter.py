@@ -76,5 +76,6 @@ def test_montage_returns_an_image_that_saves_and_shows_itself(make_renderer, tmp
 def test_montage_refuses_what_is_not_an_rgba_image():
     with pytest.raises(InvalidArgumentError, match="images: expected at least one image"):
         s.montage([])
-    with pytest.raises(InvalidArgumentError, match=r"images\[1\]: expected an \(H, W, 4\) image, got shape \(4, 4, 3\)"):
+    with pytest.raises(InvalidArgumentError,
+                       match=r"images\[1\]: expected an \(H, W, 4\) image, got shape \(4, 4, 3\)"):
         s.montage([np.zeros((4, 4, 4)), np.zeros((4, 4, 3))])
