@@ -262,3 +262,14 @@ transform = { translate = [0.0, 0.0, -0.5] }
     assert main(["verify", str(tmp_path / "cutout.toml")]) == 0
     out = capsys.readouterr().out
     assert "alpha-test knife-edge pixels" in out and out.strip().endswith("PASS")
+
+
+def test_a_gltf_mask_material_maps_to_the_alpha_test():
+    from shadelab.scene.materials import gltf_effect
+
+    unmapped: set[str] = set()
+    material = {"alphaMode": "MASK", "alphaCutoff": 0.3, "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.8]}}
+    # the importer's own switch (shadelab/scene/importer.py): MASK maps where BasicEffect has alpha_cutoff
+    e = gltf_effect(material, "node 'n' material 'm'", texture=None, shading="phong", lights="rig",
+                    not_mapped=unmapped, alpha_cutoff=hasattr(s.BasicEffect, "alpha_cutoff"))
+    assert e.alpha_cutoff == 0.3 and e.alpha == 0.8 and e.blend == "opaque" and not unmapped
