@@ -28,7 +28,6 @@ cannot be averaged, and a normal of one sample is a real normal.
 
 from __future__ import annotations
 
-import difflib
 from pathlib import Path
 from typing import Any
 
@@ -87,6 +86,8 @@ def check_outputs(outputs: Any, with_depth: bool = False, argname: str = "output
                 raise InvalidArgumentError(
                     f"{argname}[{i}]: expected a name from {', '.join(OUTPUT_NAMES)}, got {type(name).__name__}")
             if name not in OUTPUT_NAMES:
+                import difflib  # only for the message (a cold render imports none of it)
+
                 near = difflib.get_close_matches(name, OUTPUT_NAMES, n=1)
                 hint = f" (did you mean {near[0]!r}?)" if near else ""
                 raise InvalidArgumentError(
