@@ -205,6 +205,8 @@ class Effect:
                 "cannot fold one into its matrices; build the mesh with recenter=False")
         wv = np.array(p.world_view, dtype=np.float64)
         wv[3, :3] = np.asarray(origin, dtype=np.float64) @ wv[:3, :3] + wv[3, :3]
+        _check_f32(wv, "mesh: its positions' origin, moved by world @ view, has entries beyond the float32 "
+                   "range the GPU computes in; move the mesh toward 0 or the camera eye nearer")
         u = dict(p.uniforms)
         u["world_view"] = as_f4(wv)
         return replace(p, uniforms=u, world_view=wv, state=(p.state, np.asarray(origin).tobytes()))

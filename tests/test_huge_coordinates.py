@@ -195,3 +195,19 @@ def test_mesh_load_keeps_a_far_file_exact(tmp_path):
     with pytest.warns(PrecisionWarning):
         lossy = sl.Mesh.load(path, recenter=False)
     assert len(np.unique(lossy.positions[:, 0])) < 10
+
+
+
+def test_an_origin_beyond_float32_is_refused_naming_the_positions(make_renderer):
+    # a fuzz case: three positions at 3.5e38 (beyond float32) and no triangles are stored as a
+    # float64 origin; folding it into world @ view overflowed the float32 upload (a RuntimeWarning,
+    # inf on the GPU) instead of raising an error that names the positions
+    mesh = sl.Mesh(positions=np.full((3, 3), 3.5e38), indices=np.zeros((0, 3), np.int64),
+                   texcoords=np.zeros((3, 2)))
+    assert mesh.recentered
+    r = make_renderer(SIZE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(sl.InvalidArgumentError, match=r"mesh: its positions' origin.*float32"):
+            r.render(mesh, sl.BasicEffect(), camera=sl.Camera(eye=(0, 0, 3)))
+    assert r.ctx.error == "GL_NO_ERROR"
