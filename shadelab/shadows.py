@@ -1,9 +1,9 @@
 """Shadow maps, decided without GL: the lights' shadow settings, the variant's switches, the light matrices.
 
-A :class:`~shadelab.DirectionalLight` or :class:`~shadelab.SpotLight` with ``cast_shadows=True``
-gets one depth map per frame (point lights cast none yet; a cube map would be one more kind
-here, with six light views).  Its settings (fields of the light, validated by
-:func:`shadow_field`):
+A :class:`~shadelab.DirectionalLight`, :class:`~shadelab.SpotLight` or :class:`~shadelab.PointLight`
+with ``cast_shadows=True`` gets one depth map per frame (a point light's is a cube: six 90-degree
+views in one ``6 n x n`` atlas, :mod:`shadelab.shadow_cube`).  Its settings (fields of the light,
+validated by :func:`shadow_field`):
 
 ``shadow_map_size``
     The map's width and height in texels, a positive int (at most the context's
@@ -24,8 +24,9 @@ here, with six light views).  Its settings (fields of the light, validated by
     The kernel: an odd int in [1, 15] (default 3).
 ``shadow_bounds`` (directional)
     None (fit to the frame, below) or a world box ``((x0, y0, z0), (x1, y1, z1))`` to fit instead.
-``shadow_range`` (spot)
-    None (fit) or ``(near, far)`` distances along the spot axis, ``0 < near < far``.
+``shadow_range`` (spot, point)
+    None (fit) or ``(near, far)``, ``0 < near < far``: distances along the spot axis, or (point)
+    along each cube face's axis (the L-infinity distance from the light).
 
 The comparison rule (GPU and reference alike): the point's light clip position ``s``;
 behind the light (``s.w <= 0``) or beyond the far plane (``z > 1``) it is lit; else its window
@@ -33,6 +34,8 @@ depth ``z = s.z / s.w / 2 + 1/2`` less the bias is compared with the stored dept
 texel ``(floor(u), floor(v))``, ``u = (x_ndc + 1) / 2 * n``, ``v = (1 - y_ndc) / 2 * n`` (the map is
 drawn with the framebuffer's y negation, so row 0 is ``y_ndc = 1``): a tap is lit when
 ``z - bias <= stored`` or its texel lies outside the map; the visibility is the mean of the taps.
+A cube: the face of the point's light-space position by :mod:`shadelab.shadow_cube`'s rule, its
+``(u, v)`` and window depth on that face, and each tap's texel clamped into the face (no wrap).
 The map is GL_DEPTH_COMPONENT32F, cleared to 1, drawn with every caster's triangles (no culling),
 depth test LESS, before the colour pass.
 
@@ -43,7 +46,8 @@ of ``shadow_bounds``), widened by 1% of its extent on each side (at least 1e-6 o
 A spot light looks along its axis from its position with a square perspective frustum of
 field of view ``2 * cutoff`` (cutoff < 90 degrees); near and far fit the same corners' depths
 along the axis (far x 1.01, near = the nearest corner in front x 0.99, at least far / 1e4), or
-``shadow_range``.  Casters are the draws whose effect has ``casts_shadow`` (default True);
+``shadow_range``.  A point light's cube: :func:`~shadelab.shadow_cube.point_light_matrices`.
+Casters are the draws whose effect has ``casts_shadow`` (default True);
 receivers the lit draws whose effect has ``receives_shadow`` (default True) and holds the light.
 Two lights equal in every field (a scene file's per-mesh copies) share one map.
 
@@ -62,11 +66,12 @@ from numpy.typing import NDArray
 
 from ._validate import choice, finite_float, flag, show, vec3
 from .errors import InvalidArgumentError, LimitExceededError
+from .shadow_cube import CUBE_FACES, point_light_matrices
 
-__all__ = ["SHADOW_FIELDS", "DIR_SHADOW_FIELDS", "SPOT_SHADOW_FIELDS", "SHADOW_FILTERS", "MAX_SHADOW_MAPS",
-           "MAX_SHADOW_MAP_SIZE", "POISSON_DISC", "shadow_field", "check_spot_shadow", "shadow_slots",
-           "shadow_defines", "ShadowCaster", "ShadowMapPlan", "ShadowReceiver", "ShadowFrame", "plan_shadows",
-           "directional_light_matrices", "spot_light_matrices"]
+__all__ = ["SHADOW_FIELDS", "DIR_SHADOW_FIELDS", "SPOT_SHADOW_FIELDS", "POINT_SHADOW_FIELDS", "SHADOW_FILTERS",
+           "MAX_SHADOW_MAPS", "MAX_SHADOW_MAP_SIZE", "POISSON_DISC", "shadow_field", "check_spot_shadow",
+           "shadow_slots", "shadow_defines", "ShadowCaster", "ShadowMapPlan", "ShadowReceiver", "ShadowFrame",
+           "plan_shadows", "directional_light_matrices", "spot_light_matrices"]
 
 _F = NDArray[np.float64]
 
@@ -88,6 +93,9 @@ SHADOW_FIELDS: dict[str, Any] = {
 }
 DIR_SHADOW_FIELDS: dict[str, Any] = {**SHADOW_FIELDS, "shadow_bounds": None}
 SPOT_SHADOW_FIELDS: dict[str, Any] = {**SHADOW_FIELDS, "shadow_range": None}
+POINT_SHADOW_FIELDS: dict[str, Any] = {**SHADOW_FIELDS, "shadow_range": None}
+#: The light types that cast, in shadow slot order (a draw's slots: directional, then spot, then point).
+_SLOT_ORDER = ("directional", "spot", "point")
 #: The 16 taps of ``"pcf_poisson"`` in the unit disc (texel offsets before scaling; best-candidate samples,
 #: seed 15), written out the same in shaders/chunks/shadows.glsl.
 POISSON_DISC = np.array([
@@ -209,8 +217,8 @@ def check_spot_shadow(light: Any) -> None:
 def shadow_slots(groups: Sequence[tuple[Any, Sequence[Any]]]) -> list[tuple[str, int, Any]]:
     """The shadow-casting lights of a variant's light groups: ``(type_name, index in its type, light)``.
 
-    In slot order: the directional lights first, then the spot lights (the shadow map slots
-    0, 1, ... of the draw).
+    In slot order: the directional lights first, then the spot lights, then the point lights (the
+    shadow map slots 0, 1, ... of the draw).
 
     Parameters
     ----------
@@ -225,28 +233,31 @@ def shadow_slots(groups: Sequence[tuple[Any, Sequence[Any]]]) -> list[tuple[str,
     Raises
     ------
     InvalidArgumentError
-        A light with ``cast_shadows`` in a slot type that casts none (a SpotLight in point_lights).
+        A light with ``cast_shadows`` in a slot of another type (a SpotLight in point_lights).
     """
     out = []
     for cls, lst in groups:
         for i, light in enumerate(lst):
             if not getattr(light, "cast_shadows", False):
                 continue
-            if cls.type_name not in ("directional", "spot"):
+            if cls.type_name not in _SLOT_ORDER or type(light).type_name != cls.type_name:
                 raise InvalidArgumentError(f"{cls.type_name} lights: {type(light).__name__}.cast_shadows is True, "
-                                           "but a light in this list shines as a point light and point lights "
-                                           "cast no shadows yet; put it in spot_lights")
+                                           f"but a light in this list shines as a {cls.type_name} light and its "
+                                           f"{type(light).type_name} shadow map does not apply; put it in "
+                                           f"{type(light).type_name}_lights (or use a {cls.__name__})")
             out.append((cls.type_name, i, light))
-    out.sort(key=lambda e: e[0] != "directional")   # stable: directional first, each in slot order
+    out.sort(key=lambda e: _SLOT_ORDER.index(e[0]))   # stable: directional, spot, point, each in slot order
     return out
 
 
 def shadow_defines(groups: Sequence[tuple[Any, Sequence[Any]]], receives: bool, lit: bool) -> dict[str, int]:
     """The shadow switches of a variant: empty without a shadow-casting light (the variant of old).
 
-    ``NUM_SHADOW_MAPS`` (maps the draw reads), ``DIR_SHADOW_MASK`` / ``SPOT_SHADOW_MASK`` (bit i: light i of
-    the type is shadowed), ``DIR_SHADOW_SLOTS`` / ``SPOT_SHADOW_SLOTS`` (3 bits per light: its map slot) and
-    per slot k ``SHADOW_FILTER_k`` (the index in :data:`SHADOW_FILTERS`) and ``SHADOW_KERNEL_k``.
+    ``NUM_SHADOW_MAPS`` (maps the draw reads; a point light's cube is one), ``DIR_SHADOW_MASK`` /
+    ``SPOT_SHADOW_MASK`` (bit i: light i of the type is shadowed), ``DIR_SHADOW_SLOTS`` /
+    ``SPOT_SHADOW_SLOTS`` (3 bits per light: its map slot), ``POINT_SHADOW_MASK`` / ``POINT_SHADOW_SLOTS``
+    only when a point light casts (so a variant without one is that of before), and per slot k
+    ``SHADOW_FILTER_k`` (the index in :data:`SHADOW_FILTERS`) and ``SHADOW_KERNEL_k``.
 
     Parameters
     ----------
@@ -277,8 +288,10 @@ def shadow_defines(groups: Sequence[tuple[Any, Sequence[Any]]], receives: bool, 
                                  f"per effect, got {len(slots)}")
     d = {"NUM_SHADOW_MAPS": len(slots), "DIR_SHADOW_MASK": 0, "DIR_SHADOW_SLOTS": 0, "SPOT_SHADOW_MASK": 0,
          "SPOT_SHADOW_SLOTS": 0}
+    if any(kind == "point" for kind, _, _ in slots):
+        d["POINT_SHADOW_MASK"] = d["POINT_SHADOW_SLOTS"] = 0
     for k, (kind, i, light) in enumerate(slots):
-        tag = "DIR" if kind == "directional" else "SPOT"
+        tag = {"directional": "DIR", "spot": "SPOT", "point": "POINT"}[kind]
         d[f"{tag}_SHADOW_MASK"] |= 1 << i
         d[f"{tag}_SHADOW_SLOTS"] |= k << (3 * i)
         d[f"SHADOW_FILTER_{k}"] = SHADOW_FILTERS.index(light.shadow_filter)   # constants: only its taps run
@@ -381,25 +394,37 @@ class ShadowCaster:
 
     index: int              # the draw's place in the frame as given
     mesh: Any
-    to_light_clip: _F       # translation(mesh.origin) @ world @ light_view @ light_projection
+    to_light_clip: _F       # translation(mesh.origin) @ world @ light_view @ light_projection (a cube: no projection)
     to_world: _F            # translation(mesh.origin) @ world (its float32 positions -> world space)
+    face_clip: tuple[_F, ...] = ()   # a cube: per face, translation(origin) @ world @ view @ face @ projection
 
 
 @dataclass(frozen=True, eq=False)
 class ShadowMapPlan:
-    """One shadow map of a frame: its light, size, matrices, settings and casters."""
+    """One shadow map of a frame: its light, size, matrices, settings and casters.
 
-    kind: str               # "directional" | "spot" (a cube map for point lights would be a third kind)
+    A ``"point"`` map is a cube (:mod:`shadelab.shadow_cube`): ``view`` is world -> light space
+    (the translation by -position), ``faces`` the six face rotations and ``projection`` theirs;
+    its texture is ``6 size x size`` texels.
+    """
+
+    kind: str               # "directional" | "spot" | "point" (a cube)
     light: Any              # the first of the equal lights that share it
     size: int
-    view: _F                # world -> light view (row-vector)
-    projection: _F          # light view -> light clip
+    view: _F                # world -> light view (row-vector); a cube: world -> light space
+    projection: _F          # light view -> light clip; a cube: each face's eye space -> its clip space
     bias: float
     slope_bias: float
     normal_offset: float
     filter: str
     kernel: int
     casters: tuple[ShadowCaster, ...]
+    faces: tuple[_F, ...] = ()      # a cube: CUBE_FACES (light space -> face eye space)
+
+    @property
+    def texels(self) -> tuple[int, int]:
+        """The texture's (width, height): ``(6 size, size)`` for a cube, else ``(size, size)``."""
+        return (6 * self.size if self.faces else self.size, self.size)
 
 
 @dataclass(frozen=True, eq=False)
@@ -407,7 +432,7 @@ class ShadowReceiver:
     """A receiving draw: the map of each of its shadow slots and its per-frame uniforms."""
 
     maps: tuple[int, ...]           # slot k -> index into ShadowFrame.maps
-    to_light_clip: tuple[_F, ...]   # slot k: the draw's view space -> the light's clip space (float64)
+    to_light_clip: tuple[_F, ...]   # slot k: the draw's view space -> the light's clip space (a cube: light space)
     lights: tuple[tuple[str, int], ...]   # slot k: (type name, index in the type's group)
     uniforms: dict[str, bytes]
 
@@ -439,24 +464,35 @@ def _world_corners(draws: Sequence[Any]) -> _F:
 def _map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> ShadowMapPlan:
     from .plan import fold_origin
 
+    to_world = [fold_origin(d.mesh, np.asarray(getattr(d.effect, "world", np.eye(4)), dtype=np.float64))
+                for d in casters]
+    faces: tuple[_F, ...] = ()
     if kind == "directional":
         if light.shadow_bounds is not None:
             points = _corners(*light.shadow_bounds)
         view, proj = directional_light_matrices(light.direction, points)
-    else:
+    elif kind == "spot":
         view, proj = spot_light_matrices(light.position, light.direction, light.cutoff, points, light.shadow_range)
-    vp = view @ proj
-    to_world = [fold_origin(d.mesh, np.asarray(getattr(d.effect, "world", np.eye(4)), dtype=np.float64))
-                for d in casters]
-    cs = tuple(ShadowCaster(d.index, d.mesh, w @ vp, w) for d, w in zip(casters, to_world, strict=True))
+    else:
+        boxes = [(c.min(axis=0), c.max(axis=0)) for c in (_world_corners([d]) for d in casters if d.mesh.n_vertices)]
+        view, proj, _, _ = point_light_matrices(light.position, points, boxes, light.shadow_range)
+        faces = CUBE_FACES
+    if faces:
+        cs = tuple(ShadowCaster(d.index, d.mesh, w @ view, w, tuple(w @ view @ f @ proj for f in faces))
+                   for d, w in zip(casters, to_world, strict=True))
+    else:
+        cs = tuple(ShadowCaster(d.index, d.mesh, w @ view @ proj, w) for d, w in zip(casters, to_world, strict=True))
     return ShadowMapPlan(kind, light, light.shadow_map_size, view, proj, light.shadow_bias, light.shadow_slope_bias,
-                         light.normal_offset, light.shadow_filter, light.shadow_pcf_size, cs)
+                         light.normal_offset, light.shadow_filter, light.shadow_pcf_size, cs, faces)
 
 
 def _receiver_uniforms(maps: Sequence[ShadowMapPlan], to_clip: Sequence[_F]) -> dict[str, bytes]:
     mats = np.stack([np.asarray(m, dtype=np.float64) for m in to_clip]).astype(np.float32)
     params = np.array([(m.bias, m.slope_bias, m.normal_offset, m.size) for m in maps], dtype=np.float32)
     u = {"shadow_matrix": mats.tobytes(), "shadow_params": params.tobytes()}
+    if any(m.faces for m in maps):   # cubes: each slot's face depth (A, B) = projection[2, 2], [3, 2]
+        u["shadow_cube_depth"] = np.array([(m.projection[2, 2], m.projection[3, 2]) if m.faces else (0.0, 0.0)
+                                           for m in maps], dtype=np.float32).tobytes()
     for k in range(len(maps)):
         u[f"shadow_map{k}"] = np.int32(1 + k).tobytes()
     return u
@@ -501,20 +537,24 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
     keys: dict[tuple, int] = {}
     receivers: dict[int, ShadowReceiver] = {}
     for d in receiving:
-        slots = shadow_slots(d.effect.light_groups(scene))   # dir / spot: every enabled light takes part
+        slots = shadow_slots(d.effect.light_groups(scene))   # dir / spot / point: every enabled light takes part
         idx = []
         for kind, _, light in slots:
             key = _light_key(kind, light)
             if key not in keys:
-                if max_texture_size is not None and light.shadow_map_size > max_texture_size:
+                cube = 6 if kind == "point" else 1     # a cube's six faces lie side by side in one texture
+                if max_texture_size is not None and light.shadow_map_size * cube > max_texture_size:
                     raise InvalidArgumentError(
                         f"{type(light).__name__}.shadow_map_size: expected at most this context's "
-                        f"GL_MAX_TEXTURE_SIZE={max_texture_size}, got {light.shadow_map_size}")
+                        f"GL_MAX_TEXTURE_SIZE={max_texture_size}" + (" / 6 (a cube's six faces side by side)"
+                                                                     if cube > 1 else "")
+                        + f", got {light.shadow_map_size}")
                 keys[key] = len(maps)
                 maps.append(_map_plan(kind, light, points, casters))
             idx.append(keys[key])
         inv_view = np.linalg.inv(np.asarray(d.view if d.view is not None else np.eye(4), dtype=np.float64))
-        to_clip = tuple(inv_view @ maps[k].view @ maps[k].projection for k in idx)
+        to_clip = tuple(inv_view @ maps[k].view if maps[k].faces else inv_view @ maps[k].view @ maps[k].projection
+                        for k in idx)   # a cube: to light space (the face's projection is the lookup's)
         receivers[d.index] = ShadowReceiver(tuple(idx), to_clip, tuple((kind, i) for kind, i, _ in slots),
                                             _receiver_uniforms([maps[k] for k in idx], to_clip))
     return ShadowFrame(tuple(maps), receivers)

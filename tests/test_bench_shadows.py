@@ -96,3 +96,20 @@ def test_a_tiny_sweep_runs_and_marks_its_pareto_front(gl_context):
     best = min(recs, key=lambda r: r["rmse"])
     fastest = min(recs, key=lambda r: r["ms"]["median"])
     assert best.get("pareto") and fastest.get("pareto")
+
+
+def test_the_point_box_scene_shadows_the_floor_and_the_walls_through_a_cube():
+    """point_box: one cube map; the exact shadow darkens the floor (draw 0) and the walls (draw 1)."""
+    from shadelab.effects import TargetFormat
+    from shadelab.plan import plan_frame
+    from shadelab.reference import render_reference
+
+    sc = SHADOW_SCENES["point_box"]
+    draws = sc.build({"cast_shadows": True, "shadow_map_size": 64})
+    plan = plan_frame(draws, sc.camera(), TargetFormat(), size=(64, 64))
+    assert [m.kind for m in plan.shadows.maps] == ["point"] and plan.shadows.maps[0].texels == (384, 64)
+    exact = render_reference(draws, size=(64, 64), camera=sc.camera(), shadows="exact")
+    none = render_reference(draws, size=(64, 64), camera=sc.camera(), shadows="none")
+    dark = (none.rgba[..., :3] - exact.rgba[..., :3]).max(axis=2) > 16 / 255
+    assert (dark & (exact.draw_id == 0)).sum() > 20 and (dark & (exact.draw_id == 1)).sum() > 5
+    assert len(sc.contact()) == 5

@@ -206,7 +206,8 @@ def test_bad_spot_shadow_settings():
         s.SpotLight(shadow_range=(2.0, 1.0))
     e = s.BasicEffect(lighting_enabled=True)
     e.point_lights = [s.SpotLight(cast_shadows=True)]
-    with pytest.raises(InvalidArgumentError, match="point lights cast no shadows yet; put it in spot_lights"):
+    with pytest.raises(InvalidArgumentError, match="shines as a point light and its spot shadow map does not apply; "
+                                                   r"put it in spot_lights \(or use a PointLight\)"):
         e.defines()
 
 

@@ -1,12 +1,15 @@
 """``shadelab bench --shadows``: shadow maps' speed against their error, measured against the exact shadow.
 
 Scenes (:data:`SHADOW_SCENES`): a sphere floating over a floor and a torus lying on it under a
-directional light (``sun``), and a cube resting on the floor under a spot light at a grazing angle
-(``spot_grazing``).  Each is swept over map size x filter x bias; every configuration is drawn on
-the GPU (ms per frame with readback, interleaved medians) and compared with the reference's EXACT
-shadow of the same meshes (``render_reference(..., shadows="exact")``: float64 rays to the light),
-so the figures are the shadow map's approximation error (the implementation error, GPU against the
-reference's model of the same map, is held to 1/255 by the tests).
+directional light (``sun``), a cube resting on the floor under a spot light at a grazing angle
+(``spot_grazing``), and a point light in a box (``point_box``: a room of a floor and three walls, open
+to the camera, with a cube on the floor and a floating sphere; its shadows fall on the floor and the
+walls, through several faces of the light's cube).  Each is swept over map size x filter x bias;
+every configuration is drawn on the GPU (ms per frame with readback, interleaved medians) and
+compared with the reference's EXACT shadow of the same meshes (``render_reference(...,
+shadows="exact")``: float64 rays to the light), so the figures are the shadow map's approximation
+error (the implementation error, GPU against the reference's model of the same map, is held to
+1/255 by the tests).
 
 Figures per configuration, on the interior pixels (covered, and their 5 x 5 neighbourhood one draw,
 so silhouettes do not count; shadow edges do):
@@ -78,6 +81,8 @@ def _effect(world: Any, diffuse: tuple, light: Any) -> Any:
     e.directional_light0.enabled = False
     if type(light).__name__ == "DirectionalLight":
         e.directional_light0 = light
+    elif type(light).__name__ == "PointLight":
+        e.point_lights = [light]
     else:
         e.spot_lights = [light]
     return e
@@ -128,11 +133,50 @@ def _spot_contact() -> np.ndarray:
     return np.concatenate([c, c[:1]])
 
 
+_ROOM = 2.5          # the room's half-width; its walls are 3 high
+_BOX_CUBE = (0.6, 0.5, 0.4)
+
+
+def _room() -> Any:
+    """Three inward-facing walls (back y = +R, sides x = -R and +R), z in [0, 3]."""
+    from ..mesh import Mesh
+
+    R, h = _ROOM, 3.0
+    quads = [([-R, R, 0], [R, R, 0], [R, R, h], [-R, R, h], [0, -1, 0]),
+             ([-R, -R, 0], [-R, R, 0], [-R, R, h], [-R, -R, h], [1, 0, 0]),
+             ([R, R, 0], [R, -R, 0], [R, -R, h], [R, R, h], [-1, 0, 0])]
+    pos = [p for q in quads for p in q[:4]]
+    nrm = [q[4] for q in quads for _ in range(4)]
+    idx = [[4 * i + a for a in t] for i in range(3) for t in ((0, 1, 2), (0, 2, 3))]
+    return Mesh(positions=pos, normals=nrm, indices=idx)
+
+
+def _point_scene(settings: dict) -> list:
+    from ..lights import PointLight
+    from ..primitives import cube, plane, uv_sphere
+    from ..transforms import translation
+
+    bulb = PointLight(position=(0.0, 0.3, 2.0), diffuse_color=(1.0, 1.0, 1.0), specular_color=(1.0, 1.0, 1.0),
+                      **settings)
+    return [(plane(size=2 * _ROOM), _effect(np.eye(4), (0.8, 0.8, 0.8), bulb)),
+            (_room(), _effect(np.eye(4), (0.7, 0.7, 0.6), bulb)),
+            (cube(0.8), _effect(translation(_BOX_CUBE), (0.9, 0.7, 0.3), bulb)),
+            (uv_sphere(24, 48, radius=0.4), _effect(translation((-0.8, -0.2, 1.0)), (0.3, 0.6, 0.9), bulb))]
+
+
+def _point_contact() -> np.ndarray:
+    x, y, r = _BOX_CUBE[0], _BOX_CUBE[1], 0.4
+    c = np.array([[x - r, y - r, 0.0], [x + r, y - r, 0.0], [x + r, y + r, 0.0], [x - r, y + r, 0.0]])
+    return np.concatenate([c, c[:1]])
+
+
 SHADOW_SCENES: dict[str, ShadowScene] = {s.name: s for s in (
     ShadowScene("sun", "sphere over a floor and a torus lying on it, directional light", _sun_scene,
                 (0.0, -7.0, 6.0), (0.0, 0.0, 0.3), _sun_contact),
     ShadowScene("spot_grazing", "cube on a floor, spot light 11 degrees above the floor", _spot_scene,
                 (3.0, -6.0, 4.0), (0.5, 0.0, 0.2), _spot_contact),
+    ShadowScene("point_box", "point light in a box: a room with a cube on the floor and a floating sphere",
+                _point_scene, (0.0, -6.5, 4.0), (0.0, 0.4, 0.9), _point_contact),
 )}
 
 

@@ -6,6 +6,10 @@ texture (compare mode off: the shader reads it with ``texelFetch`` and compares 
 (``shaders/shadow_depth.*``: no culling, depth test LESS, no colour).  Textures and framebuffers
 are kept per size and reused from frame to frame; a receiving draw binds its maps to texture
 units 1.. (unit 0 is the effect's texture) and gets its per-frame shadow uniforms.
+
+A point light's cube (:mod:`shadelab.shadow_cube`) is one texture of ``6 n x n`` texels: cleared
+once, then each face drawn with the viewport and scissor of its columns ``f n .. f n + n - 1``
+(the casters' per-face matrices of the plan), so a cube takes one texture unit.
 """
 
 from __future__ import annotations
@@ -39,15 +43,15 @@ class ShadowMaps:
     def __init__(self, ctx: moderngl.Context, programs: ProgramCache) -> None:
         self.ctx = ctx
         self.programs = programs
-        self._pool: dict[int, list[tuple[moderngl.Texture, moderngl.Framebuffer]]] = {}
+        self._pool: dict[tuple[int, int], list[tuple[moderngl.Texture, moderngl.Framebuffer]]] = {}
         self.textures: list[moderngl.Texture] = []   # the current frame's maps, by map index
         self.passes = 0                              # maps drawn so far (tests, the benchmark)
 
-    def _maps_of_size(self, n: int, count: int) -> list[tuple[moderngl.Texture, moderngl.Framebuffer]]:
-        pool = self._pool.setdefault(n, [])
+    def _maps_of_size(self, wh: tuple[int, int], count: int) -> list[tuple[moderngl.Texture, moderngl.Framebuffer]]:
+        pool = self._pool.setdefault(wh, [])
         while len(pool) < count:
-            tex = self.ctx.depth_texture((n, n))
-            gl_functions(self.ctx).make_depth32f_texture(tex.glo, (n, n))
+            tex = self.ctx.depth_texture(wh)
+            gl_functions(self.ctx).make_depth32f_texture(tex.glo, wh)
             tex.compare_func = ""             # plain depth values: the shader compares (texelFetch)
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             pool.append((tex, self.ctx.framebuffer(depth_attachment=tex)))
@@ -66,23 +70,30 @@ class ShadowMaps:
         ctx = self.ctx
         entry: Program = self.programs.get(_DEPTH_KEY)
         member = cast(moderngl.Uniform, entry.program["to_light_clip"])
-        used: dict[int, int] = {}
+        used: dict[tuple[int, int], int] = {}
         self.textures = []
         ctx.enable_only(moderngl.DEPTH_TEST)
         ctx.depth_func = "<"
         for m in shadows.maps:
-            k = used.get(m.size, 0)
-            used[m.size] = k + 1
-            tex, fbo = self._maps_of_size(m.size, k + 1)[k]
+            wh, n = m.texels, m.size
+            k = used.get(wh, 0)
+            used[wh] = k + 1
+            tex, fbo = self._maps_of_size(wh, k + 1)[k]
             fbo.use()
-            ctx.viewport = (0, 0, m.size, m.size)
+            ctx.scissor = None
+            ctx.viewport = (0, 0, *wh)
             fbo.depth_mask = True
             fbo.clear(depth=1.0)
-            for c in m.casters:
-                if c.mesh.n_triangles == 0:
-                    continue
-                member.write(np.ascontiguousarray(c.to_light_clip, dtype=np.float32).tobytes())
-                gpu_mesh(c.mesh).vao(entry, ("position",)).render()
+            for f in range(len(m.faces) or 1):
+                if m.faces:    # a cube: face f's columns only
+                    ctx.viewport = ctx.scissor = (f * n, 0, n, n)
+                for c in m.casters:
+                    if c.mesh.n_triangles == 0:
+                        continue
+                    mat = c.face_clip[f] if m.faces else c.to_light_clip
+                    member.write(np.ascontiguousarray(mat, dtype=np.float32).tobytes())
+                    gpu_mesh(c.mesh).vao(entry, ("position",)).render()
+            ctx.scissor = None
             self.textures.append(tex)
             self.passes += 1
 

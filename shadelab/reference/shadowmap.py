@@ -25,7 +25,9 @@ Knife edges.  Where the GPU's float32 lookup may legitimately land on the other 
 comparison, :func:`shadow_knife_edges` flags the pixel: some tap's depth comparison within
 :data:`DEPTH_KNIFE` of equality, or its texel coordinate within :data:`TEXEL_KNIFE` texels of a
 texel boundary where the neighbouring texel answers differently (the model re-evaluated with the
-inputs nudged by those margins gives another visibility).  Only per-pixel-lit receivers are checked.
+inputs nudged by those margins gives another visibility), or (a point light's cube) within that
+margin of a face edge where the neighbouring face answers differently (:mod:`.shadowcube`).
+Only per-pixel-lit receivers are checked.
 """
 
 from __future__ import annotations
@@ -38,9 +40,9 @@ from numpy.typing import NDArray
 
 from ..errors import InvalidArgumentError
 from ..plan import FramePlan
-from ..shadows import POISSON_DISC, ShadowMapPlan
+from ..shadows import ShadowMapPlan
 from .drivers import DriverModel
-from .raster import rasterize, setup_triangles
+from .shadowcube import CubeVisibility, cube_knife, rasterize_faces, tap_offsets
 
 __all__ = ["VISIBILITY_MODELS", "register_visibility_model", "ReferenceShadowMap", "MapVisibility",
            "rasterize_shadow_map", "map_visibility", "shadow_lighting", "shadow_knife_edges", "check_shadows",
@@ -80,13 +82,14 @@ class ReferenceShadowMap:
     plan : ShadowMapPlan
         The map of the frame plan.
     depth : numpy.ndarray
-        (size, size) float64 of the float32 stored depths, row 0 first (y_ndc = 1); 1 where nothing is drawn.
+        (size, size) float64 of the float32 stored depths, row 0 first (y_ndc = 1); 1 where nothing is drawn
+        (a point light's cube: (size, 6 size), its faces side by side).
     triangle_id : numpy.ndarray
-        (size, size) the caster triangle drawn at each texel (-1: none), for inspection.
+        The caster triangle drawn at each texel (-1: none), for inspection; the shape of ``depth``.
     """
 
     plan: ShadowMapPlan
-    depth: _F
+    depth: _F                       # a cube: (size, 6 size), face f in columns f size ..
     triangle_id: NDArray[np.int64]
 
 
@@ -105,32 +108,11 @@ def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel) -> ReferenceShad
     ReferenceShadowMap
         The map.
     """
-    n = m.size
-    clips, tris, vb = [], [], 0
-    for c in m.casters:
-        pos = c.mesh.positions.astype(np.float64)
-        clips.append(np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ c.to_light_clip)
-        tris.append(c.mesh.indices.astype(np.int64) + vb)
-        vb += len(pos)
-    clip = np.concatenate(clips) if clips else np.zeros((0, 4))
-    tri = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
-    t = setup_triangles(clip, tri, np.arange(len(tri), dtype=np.int64), n, n, False, driver.clip_xy_at_viewport)
-    best_t, best_z = rasterize(t, n, n, driver.subpixel_bits)
-    ids = np.where(best_t >= 0, t.src[np.maximum(best_t, 0)] if len(t.src) else -1, -1)
-    depth = np.where(best_t >= 0, best_z, 1.0).astype(np.float32).astype(np.float64)
-    return ReferenceShadowMap(m, depth.reshape(n, n), ids.reshape(n, n))
-
-
-def _taps(filter_: str, kernel: int) -> tuple[_F, bool]:
-    """The tap offsets in texels and whether they are added before the floor (Poisson) or after (grid)."""
-    if filter_ == "hard":
-        return np.zeros((1, 2)), False
-    if filter_ == "pcf":
-        r = kernel // 2
-        g = np.arange(-r, r + 1, dtype=np.float64)
-        gy, gx = np.meshgrid(g, g, indexing="ij")   # dy outer, dx inner, as the shader's loops
-        return np.stack([gx.ravel(), gy.ravel()], axis=1), False
-    return POISSON_DISC * (0.5 * kernel), True
+    if m.faces:   # a cube: six faces side by side (shadowcube.py)
+        depth, ids = rasterize_faces(m, driver, [[c.face_clip[f] for c in m.casters] for f in range(len(m.faces))])
+    else:
+        depth, ids = rasterize_faces(m, driver, [[c.to_light_clip for c in m.casters]])
+    return ReferenceShadowMap(m, depth, ids)
 
 
 def map_visibility(sm: ReferenceShadowMap, to_light_clip: _F, P: Any, N: Any, L: Any,
@@ -170,7 +152,7 @@ def map_visibility(sm: ReferenceShadowMap, to_light_clip: _F, P: Any, N: Any, L:
     slope = np.sqrt(np.maximum(1.0 - c * c, 0.0)) / np.maximum(c, 0.01)
     zb = z - (m.bias + m.slope_bias * slope) + nudge[2]
     uv = np.stack([(ndc[:, 0] * 0.5 + 0.5) * n + nudge[0], (0.5 - ndc[:, 1] * 0.5) * n + nudge[1]], axis=1)
-    offsets, before = _taps(m.filter, m.kernel)
+    offsets, before = tap_offsets(m.filter, m.kernel)
     acc = np.zeros(len(P))
     base = np.floor(uv)
     flat_depth = sm.depth.reshape(-1)
@@ -189,9 +171,10 @@ def _map_model(plan: FramePlan, driver: DriverModel) -> Callable[[int, int], Any
     frame = plan.shadows
     maps = [rasterize_shadow_map(m, driver) for m in frame.maps] if frame is not None else []
 
-    def slot_visibility(index: int, slot: int) -> MapVisibility:
+    def slot_visibility(index: int, slot: int) -> Any:
         rec = frame.receivers[index]   # type: ignore[union-attr]
-        return MapVisibility(maps[rec.maps[slot]], rec.to_light_clip[slot])
+        sm = maps[rec.maps[slot]]
+        return (CubeVisibility if sm.plan.faces else MapVisibility)(sm, rec.to_light_clip[slot])
 
     return slot_visibility
 
@@ -225,6 +208,23 @@ class MapVisibility:
             (n,) float64 in [0, 1].
         """
         return map_visibility(self.shadow_map, self.to_light_clip, P, N, L)
+
+    def probe(self, P: Any, N: Any, L: Any, nudge: tuple[float, float, float]) -> _F:
+        """The visibility with the lookup nudged (knife-edge probes).
+
+        Parameters
+        ----------
+        P, N, L : array_like
+            (n, 3) each.
+        nudge : (du, dv, dz)
+            Added to the texel coordinates and the biased depth.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) float64.
+        """
+        return map_visibility(self.shadow_map, self.to_light_clip, P, N, L, nudge)
 
 
 register_visibility_model("map", _map_model)
@@ -336,7 +336,7 @@ def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], li
             continue
         P, N = position[sel], normals[sel]
         for rec, fn in zip(state.lights, state.visibility, strict=True):
-            if not isinstance(fn, MapVisibility):
+            if not isinstance(fn, (MapVisibility, CubeVisibility)):
                 continue
             if hasattr(rec, "position"):
                 from .lighting import light_vector
@@ -344,7 +344,9 @@ def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], li
                 L = light_vector(rec.position, P, N)[0]
             else:
                 L = np.broadcast_to(-rec.direction, P.shape)
-            v0 = map_visibility(fn.shadow_map, fn.to_light_clip, P, N, L)
+            v0 = fn(P, N, L)
             for nudge in probes:
-                out[sel] |= map_visibility(fn.shadow_map, fn.to_light_clip, P, N, L, nudge) != v0
+                out[sel] |= fn.probe(P, N, L, nudge) != v0
+            if isinstance(fn, CubeVisibility):   # float32 may pick the neighbouring face near a tie
+                out[sel] |= cube_knife(fn.shadow_map, fn.to_light_clip, P, N, L, TEXEL_KNIFE)
     return out

@@ -1,4 +1,5 @@
-// Shadow maps (shadelab/shadows.py; docs/SHADOWS.md): only in variants with NUM_SHADOW_MAPS.
+// Shadow maps (shadelab/shadows.py; docs/SHADOWS.md): only in variants with NUM_SHADOW_MAPS; a point
+// light's cube: chunks/shadows_cube.glsl.
 // Map slot k's filter is the define SHADOW_FILTER_k (0 hard | 1 pcf | 2 pcf_poisson) and its kernel
 // SHADOW_KERNEL_k: compile-time constants, so a variant runs only its own filter's taps.
 // The float64 reference (shadelab/reference/shadowmap.py) models the same lookup, taps and
@@ -86,4 +87,5 @@ float shadow_visibility(int k, vec3 P, vec3 N, vec3 L) {
 #endif
     return 1.0;
 }
+#include "chunks/shadows_cube.glsl"
 #endif
