@@ -5,15 +5,18 @@
 
 The scene of tests/test_shadows.py: a 2-triangle floor and a 960-triangle sphere above it under
 one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... interleaved
-(medians of ``--frames`` frames each, after warm-up), on one renderer per size:
+(medians of ``--frames`` frames each, after warm-up), each on its own renderer:
 
 * ``off``      -- the light with ``cast_shadows=False`` (the variant of a scene without shadows);
 * ``hard``     -- ``cast_shadows=True``, a 1024 x 1024 map, ``shadow_filter="hard"``;
+* ``redraw``   -- ``hard`` with the sphere moved by 0.01 every other frame, so that the map is drawn
+  every frame (a static scene's map is drawn once and kept: shadelab/gl/shadowmap.py);
 * ``pcf3``     -- the same with a 3 x 3 PCF kernel;
 * ``poisson``  -- ``"pcf_poisson"`` (16 taps).
 
 Each frame is ``Renderer.render`` with its readback (synchronous: wall time is frame time); the
-shadow frames include drawing the map.  Prints one markdown table and the machine.
+``redraw`` frames include drawing the map, the others draw it in their first (warm-up) frame only.
+Prints one markdown table and the machine.
 """
 
 from __future__ import annotations
@@ -58,18 +61,36 @@ def main(argv: list[str] | None = None) -> int:
     info = None
     for size in args.sizes.split(","):
         w, h = (int(v) for v in size.split("x"))
-        with sl.Renderer((w, h)) as r:
-            info = info or machine_info(r)
+        # one renderer per contender: each keeps its own maps (a map is kept while its casters are unchanged)
+        names = ["off", "hard", "redraw", "pcf3", "poisson"]
+        rs = {k: sl.Renderer((w, h)) for k in names}
+        try:
+            info = info or machine_info(rs["off"])
             scenes = {k: scene(light) for k, light in lights.items()}
-            t = interleave({k: (lambda d=d: r.render(d, camera=cam)) for k, d in scenes.items()},
-                           frames=args.frames, warmup=args.warmup)
+            moving = [scene(lights["hard"]), scene(lights["hard"])]
+            moving[1][1][1].world = translation((0.0, 1.01, 0.0))
+            flip = [0]
+
+            def redraw(r: sl.Renderer = rs["redraw"]) -> None:
+                flip[0] ^= 1
+                r.render(moving[flip[0]], camera=cam)
+
+            fns = {k: (lambda r=rs[k], d=scenes[k]: r.render(d, camera=cam)) for k in lights}
+            fns = {"off": fns["off"], "hard": fns["hard"], "redraw": redraw, "pcf3": fns["pcf3"],
+                   "poisson": fns["poisson"]}
+            t = interleave(fns, frames=args.frames, warmup=args.warmup)
+        finally:
+            for r in rs.values():
+                r.release()
         med = {k: statistics.median(v) for k, v in t.items()}
         rows.append((f"{w}x{h}", med))
-    print("| size | " + " | ".join(f"{k} ms" for k in lights) + " | hard / off | pcf3 / off |")
-    print("|---|" + "---|" * (len(lights) + 2))
+    names = list(rows[0][1])
+    print("| size | " + " | ".join(f"{k} ms" for k in names) + " | hard / off | redraw / off | pcf3 / off |")
+    print("|---|" + "---|" * (len(names) + 3))
     for size, med in rows:
-        cells = " | ".join(f"{med[k]:.2f}" for k in lights)
-        print(f"| {size} | {cells} | {med['hard'] / med['off']:.2f} | {med['pcf3'] / med['off']:.2f} |")
+        cells = " | ".join(f"{med[k]:.2f}" for k in names)
+        print(f"| {size} | {cells} | {med['hard'] / med['off']:.2f} | {med['redraw'] / med['off']:.2f} "
+              f"| {med['pcf3'] / med['off']:.2f} |")
     print(f"\nmedians of {args.frames} frames each, interleaved; machine: {info}")
     return 0
 

@@ -44,26 +44,67 @@ class _Recorder:
         return frame
 
 
+def _held_to_reference(rgba, ref, label):
+    """A demo frame against its float64 reference, as ``shadelab verify`` holds it.
+
+    Interior pixels within 1 LSB, the rest through the 3x3 neighbourhood compare at 2/255; shadow
+    knife edges (``ref.shadow_knife``: a shadow-map comparison within float32 rounding, either answer
+    right) are left out of both, as verify leaves them out.
+    """
+    import numpy as np
+
+    from shadelab.reference import interior_mask, to_uint8
+    from shadelab.testing.compare import neighborhood_compare
+
+    want = to_uint8(ref.rgba)
+    knife = ref.shadow_knife if ref.shadow_knife is not None else np.zeros(ref.coverage.shape, dtype=bool)
+    inner = interior_mask(ref.fragment_ids()) & ref.coverage & ~knife   # (few on dense meshes at this size)
+    assert np.abs(rgba.astype(int) - want.astype(int))[inner].max(initial=0) <= 1, label
+    assert neighborhood_compare(rgba, want, threshold=2 / 255, mask=~knife).passed, label
+    assert ref.coverage.any() and not np.array_equal(want, np.broadcast_to(want[0, 0], want.shape))
+
+
+def _reference_frames(renderer, name):
+    """Each frame demo ``name`` renders and its reference, re-rendered from the same draws, camera and clear colour."""
+    from shadelab.reference import render_reference
+
+    rec = _Recorder(renderer)
+    render_demo(name, rec)
+    assert rec.calls
+    for pairs, kw, frame in rec.calls:
+        yield frame, render_reference(pairs, size=renderer.target.size, camera=kw.get("camera"),
+                                      clear_color=kw.get("clear_color", (0, 0, 0, 0)), dtype=renderer.target.dtype)
+
+
 @pytest.mark.parametrize("name", sorted(list_demos()))
 def test_every_frame_of_every_demo_matches_the_float64_reference(name, demo_renderer):
     # the golden images are also checked by the independent reference: every frame a demo
     # renders, re-rendered by shadelab.reference from the same draws, camera and clear colour
+    for i, (frame, ref) in enumerate(_reference_frames(demo_renderer, name)):
+        _held_to_reference(frame.rgba, ref, f"{name} frame {i}")
+
+
+def test_the_reference_check_leaves_out_shadow_knife_edges(gl_context):
+    # At 144 x 144 the shadows demo's acne panel (bias 0) has interior pixels where the GPU's float32
+    # lookup lands on the other side of a depth comparison within rounding of equality: shadow knife
+    # edges, where either answer is right.  _held_to_reference must leave them out (as verify does; at
+    # 96 x 96 the demo's own check passed without it by luck) and still hold every other pixel.
     import numpy as np
 
-    from shadelab.reference import interior_mask, render_reference, to_uint8
-    from shadelab.testing.compare import neighborhood_compare
+    from shadelab.reference import interior_mask, to_uint8
 
-    rec = _Recorder(demo_renderer)
-    render_demo(name, rec)
-    assert rec.calls
-    for i, (pairs, kw, frame) in enumerate(rec.calls):
-        ref = render_reference(pairs, size=SIZE, camera=kw.get("camera"),
-                               clear_color=kw.get("clear_color", (0, 0, 0, 0)), dtype=demo_renderer.target.dtype)
-        want = to_uint8(ref.rgba)
-        inner = interior_mask(ref.fragment_ids()) & ref.coverage         # (few on dense meshes at this size)
-        assert np.abs(frame.rgba.astype(int) - want.astype(int))[inner].max(initial=0) <= 1, f"{name} frame {i}"
-        assert neighborhood_compare(frame.rgba, want, threshold=2 / 255).passed, f"{name} frame {i}"
-        assert ref.coverage.any() and not np.array_equal(want, np.broadcast_to(want[0, 0], want.shape))
+    r = sl.Renderer((144, 144), context=gl_context)
+    try:
+        frames = list(_reference_frames(r, "shadows"))
+        frame, ref = frames[2]
+        off = np.abs(frame.rgba.astype(int) - to_uint8(ref.rgba).astype(int)).max(axis=2) > 1
+        off &= interior_mask(ref.fragment_ids()) & ref.coverage
+        assert off.any()                                 # the GPU answers otherwise on interior pixels ...
+        assert not (off & ~ref.shadow_knife).any()       # ... only where a comparison is a knife edge
+        for i, (frame, ref) in enumerate(frames):
+            _held_to_reference(frame.rgba, ref, f"shadows at 144x144, frame {i}")
+    finally:
+        r.release()
 
 
 def test_colour_cube_golden(demo_renderer, image_regression, gl_context):

@@ -283,6 +283,36 @@ def test_map_size_1_and_the_context_maximum(make_renderer):
         r.render(draws, camera=cam)
 
 
+def test_the_context_maximum_map_is_drawn_and_held_to_the_model(make_renderer):
+    """A map of GL_MAX_TEXTURE_SIZE (16384 on llvmpipe: a 1 GiB float32 depth texture) drawn once.
+
+    A tiny colour frame (32 x 32) of a sphere over a floor (about 10 s on llvmpipe, most of it allocating,
+    clearing and drawing the texture; 1.2 GB resident).  The reference rasterises a map this large
+    texel by texel, only where it is looked up (``rasterize_shadow_map``, ``FULL_MAP_LIMIT``); the GPU is
+    held to it within 1 LSB on interior pixels that are not knife edges, the shadow is there, and at
+    this resolution the map's shadow is the exact one on every interior pixel not within a pixel of
+    the exact shadow's edge.
+    """
+    size = (32, 32)
+    r = make_renderer(size)
+    limit = r.context.info.max_texture_size
+    sun = _sun((0.3, 0.2, -0.93), shadow_map_size=limit, shadow_bias=0.0005)
+    draws = [(s.plane(6.0, 1), _effect(np.eye(4), sun=sun)),
+             (s.uv_sphere(12, 24, 0.6), _effect(translation((0.0, 0.0, 1.2)), (0.9, 0.3, 0.2), sun=sun))]
+    cam = _cam((0.0, -3.0, 3.0), (0.2, 0.1, 0.4))
+    gpu, model, exact, none = _frames(r, draws, cam, size=size)
+    assert _held_to_model(gpu, model) > 300
+    floor = (exact.draw_id == 0) & interior_mask(exact.triangle_id)
+    truth = _dark(exact.to_uint8(), none)
+    assert (truth & floor).sum() > 20                                 # the sphere's shadow on the floor
+    edge = np.zeros_like(truth)                                       # within a pixel of the exact edge
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            edge |= np.roll(truth, (dy, dx), axis=(0, 1)) != truth
+    inner = interior_mask(model.triangle_id) & ~edge
+    np.testing.assert_array_equal(_dark(gpu, none)[inner], truth[inner])
+
+
 # ----------------------------------------------------------------------------- two-sided, MSAA
 
 def test_back_faces_with_two_sided_lighting_receive_shadows(make_renderer):

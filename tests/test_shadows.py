@@ -95,6 +95,79 @@ def test_per_vertex_lighting_looks_shadows_up_at_the_vertices(make_renderer):
     assert np.abs(gpu - want).max(axis=2)[inner].max() <= 1
 
 
+@pytest.mark.parametrize("shading", ["gouraud", "flat"])
+def test_per_vertex_knife_edges_flag_every_pixel_of_the_triangles_they_colour(make_renderer, shading):
+    # The sun straight down on a shelf (a 2 x 2 grid plane at y = 0.25) that casts into its own map, no bias:
+    # each of its lookups compares the shelf's depth with itself, equal but for float32 rounding, which the
+    # GPU and the model round apart (on llvmpipe: the GPU shadows where the model does not).  Per-vertex
+    # lighting looks up at the vertices (flat: each triangle's first), so such a knife edge recolours whole
+    # triangles: shadow_knife must flag all their pixels.  The floor casts nothing: its shadow (of the
+    # sphere and the shelf) is no knife edge and is held.
+    sun = _sun(direction=(0.0, -1.0, 0.0), shadow_bias=0.0, shadow_slope_bias=0.0)
+    draws = _scene([sun], floor_kw={"casts_shadow": False})
+    draws[0] = (s.plane(6.0, 12), draws[0][1])
+    draws.append((s.plane(1.6, 2), _effect(rotation_x(-90) @ translation((-1.6, 0.25, 1.4)), (0.3, 0.7, 0.4), [sun])))
+    for _, e in draws:
+        e.shading = shading
+    size, cam = (160, 120), s.Camera(eye=(1.0, 3.5, 4.5), target=(-0.8, 0.3, 0.6))
+    gpu = make_renderer(size).render(draws, camera=cam).rgba.astype(np.int64)
+    ref = render_reference(draws, size=size, camera=cam, dtype="u1")
+    unshadowed = render_reference(draws, size=size, camera=cam, dtype="u1", shadows="none").to_uint8()
+    want = ref.to_uint8().astype(np.int64)
+    inner = interior_mask(ref.triangle_id)
+    off = inner & (np.abs(gpu - want).max(axis=2) > 1)
+    assert (off & (ref.draw_id == 2)).sum() > 100      # the GPU and the model disagree on the shelf ...
+    assert not (off & ~ref.shadow_knife).any()         # ... only on knife edges
+    shadowed = np.abs(unshadowed.astype(np.int64) - want).max(axis=2) > 8
+    assert (inner & ~ref.shadow_knife & shadowed & (ref.draw_id == 0)).sum() > 100   # the floor's shadows, held
+
+
+def test_a_map_rasterised_texel_by_texel_stores_what_the_whole_map_stores():
+    # rasterize_shadow_map(whole=False) (maps above FULL_MAP_LIMIT) against the whole map, every texel
+    from shadelab.effects import TargetFormat
+    from shadelab.plan import REFERENCE, pair_draws, plan_frame
+    from shadelab.reference.drivers import LLVMPIPE
+    from shadelab.reference.shadowmap import rasterize_shadow_map
+
+    n = 203
+    draws = _scene([_sun(shadow_map_size=n)])
+    plan = plan_frame(pair_draws(draws, None, REFERENCE), CAMERA, TargetFormat("u1"), size=SIZE, executor=REFERENCE)
+    whole = rasterize_shadow_map(plan.shadows.maps[0], LLVMPIPE, whole=True)
+    lazy = rasterize_shadow_map(plan.shadows.maps[0], LLVMPIPE, whole=False)
+    assert lazy.depth is None and whole.depth.shape == (n, n)
+    d = whole.depth.reshape(-1)
+    assert (d < 1.0).sum() > 0.3 * n * n and (d == 1.0).any()          # the floor, the sphere and empty texels
+    order = np.random.default_rng(15).permutation(n * n)
+    for part in np.array_split(order, 3):                               # asked in three batches, some twice
+        ask = np.concatenate([part, part[:50]])
+        np.testing.assert_array_equal(lazy.stored(ask), d[ask])
+    np.testing.assert_array_equal(lazy.stored(np.arange(n * n)), d)
+
+
+def test_a_shadow_map_is_drawn_again_only_when_its_casters_or_light_matrices_change(make_renderer):
+    r = make_renderer(SIZE)
+    draws = _scene([_sun()])
+    first = r.render(draws, camera=CAMERA).rgba.copy()
+    assert r.shadow_map_passes == 1
+    np.testing.assert_array_equal(r.render(draws, camera=CAMERA).rgba, first)   # the same frame: the map kept
+    assert r.shadow_map_passes == 1
+    side = s.Camera(eye=(-4.0, 3.0, 5.0), target=(0.0, 0.3, 0.0))   # the camera moves: the light's map does not
+    np.testing.assert_array_equal(r.render(draws, camera=side).rgba,
+                                  make_renderer(SIZE).render(draws, camera=side).rgba)
+    for _, e in draws:
+        e.directional_light0.shadow_bias = 0.006                     # a lookup setting: the map is the same
+    np.testing.assert_array_equal(r.render(draws, camera=CAMERA).rgba,
+                                  make_renderer(SIZE).render(draws, camera=CAMERA).rgba)
+    assert r.shadow_map_passes == 1
+    draws[1][1].world = translation((0.5, 1.2, 0.0))                 # a caster moves: drawn again
+    moved = r.render(draws, camera=CAMERA).rgba.copy()
+    assert r.shadow_map_passes == 2 and not np.array_equal(moved, first)
+    np.testing.assert_array_equal(moved, make_renderer(SIZE).render(draws, camera=CAMERA).rgba)
+    draws[1] = (s.uv_sphere(16, 32, 0.6), draws[1][1])               # another mesh: drawn again
+    r.render(draws, camera=CAMERA)
+    assert r.shadow_map_passes == 3
+
+
 def test_casts_shadow_false_and_receives_shadow_false(make_renderer):
     r = make_renderer(SIZE)
     plain = render_reference(_scene([_sun(cast_shadows=False)]), size=SIZE, camera=CAMERA, dtype="u1").to_uint8()

@@ -196,6 +196,11 @@ class Renderer(StrictAttributes):
         """How many meshes have GL buffers on this renderer (for tests and memory checks)."""
         return len(self._meshes)
 
+    @property
+    def shadow_map_passes(self) -> int:
+        """How many shadow maps this renderer has drawn (one whose casters and light matrices are unchanged is kept)."""
+        return 0 if self._shadow_maps is None else self._shadow_maps.passes
+
     def _gpu_texture(self, texture: Texture) -> moderngl.Texture:
         def upload(t: Texture) -> moderngl.Texture:
             gl = upload_texture(self.ctx, t)

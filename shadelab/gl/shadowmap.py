@@ -10,10 +10,18 @@ units 1.. (unit 0 is the effect's texture) and gets its per-frame shadow uniform
 A point light's cube (:mod:`shadelab.shadow_cube`) is one texture of ``6 n x n`` texels: cleared
 once, then each face drawn with the viewport and scissor of its columns ``f n .. f n + n - 1``
 (the casters' per-face matrices of the plan), so a cube takes one texture unit.
+
+A map is drawn only when what it would hold changed: each texture remembers the casters it was
+last drawn with (their meshes, which are immutable, and the float32 matrices uploaded for them,
+in order), and a frame whose map would be drawn from exactly those is given the texture as it is
+(the depth pass is deterministic, so the texels are the ones a redraw would store).  A scene whose
+casters and light stay put -- a camera moving around it, a benchmark's repeated frame -- draws
+its maps once.
 """
 
 from __future__ import annotations
 
+import weakref
 from typing import Any, Callable, cast
 
 import moderngl
@@ -46,6 +54,8 @@ class ShadowMaps:
         self._pool: dict[tuple[int, int], list[tuple[moderngl.Texture, moderngl.Framebuffer]]] = {}
         self.textures: list[moderngl.Texture] = []   # the current frame's maps, by map index
         self.passes = 0                              # maps drawn so far (tests, the benchmark)
+        self.reused = 0                              # maps kept from an earlier frame (nothing changed)
+        self._drawn: dict[tuple[tuple[int, int], int], tuple] = {}   # (texels, slot) -> (faces, casters held)
 
     def _maps_of_size(self, wh: tuple[int, int], count: int) -> list[tuple[moderngl.Texture, moderngl.Framebuffer]]:
         pool = self._pool.setdefault(wh, [])
@@ -72,29 +82,41 @@ class ShadowMaps:
         member = cast(moderngl.Uniform, entry.program["to_light_clip"])
         used: dict[tuple[int, int], int] = {}
         self.textures = []
-        ctx.enable_only(moderngl.DEPTH_TEST)
-        ctx.depth_func = "<"
+        state_set = False
         for m in shadows.maps:
             wh, n = m.texels, m.size
             k = used.get(wh, 0)
             used[wh] = k + 1
             tex, fbo = self._maps_of_size(wh, k + 1)[k]
+            self.textures.append(tex)
+            # what this pass would draw: each caster's mesh and its float32 matrices (a cube: one per face)
+            faces = len(m.faces) or 1
+            drawn = [(c.mesh, b"".join(np.ascontiguousarray(c.face_clip[f] if m.faces else c.to_light_clip,
+                                                            dtype=np.float32).tobytes() for f in range(faces)))
+                     for c in m.casters if c.mesh.n_triangles > 0]
+            held = self._drawn.get((wh, k))
+            if held is not None and held[0] == faces and len(held[1]) == len(drawn) and all(
+                    a[0]() is b[0] and a[1] == b[1] for a, b in zip(held[1], drawn, strict=True)):
+                self.reused += 1       # the texture holds what this pass would draw
+                continue
+            if not state_set:
+                ctx.enable_only(moderngl.DEPTH_TEST)
+                ctx.depth_func = "<"
+                state_set = True
+            self._drawn.pop((wh, k), None)   # (a failed draw leaves the texture unknown)
             fbo.use()
             ctx.scissor = None
             ctx.viewport = (0, 0, *wh)
             fbo.depth_mask = True
             fbo.clear(depth=1.0)
-            for f in range(len(m.faces) or 1):
+            for f in range(faces):
                 if m.faces:    # a cube: face f's columns only
                     ctx.viewport = ctx.scissor = (f * n, 0, n, n)
-                for c in m.casters:
-                    if c.mesh.n_triangles == 0:
-                        continue
-                    mat = c.face_clip[f] if m.faces else c.to_light_clip
-                    member.write(np.ascontiguousarray(mat, dtype=np.float32).tobytes())
-                    gpu_mesh(c.mesh).vao(entry, ("position",)).render()
+                for mesh, matrices in drawn:
+                    member.write(matrices[64 * f:64 * (f + 1)])
+                    gpu_mesh(mesh).vao(entry, ("position",)).render()
             ctx.scissor = None
-            self.textures.append(tex)
+            self._drawn[(wh, k)] = (faces, tuple((weakref.ref(mesh), matrices) for mesh, matrices in drawn))
             self.passes += 1
 
     def bind(self, shadows: ShadowFrame, index: int, entry: Program) -> None:
@@ -131,4 +153,5 @@ class ShadowMaps:
                 fbo.release()
                 tex.release()
         self._pool.clear()
+        self._drawn.clear()
         self.textures = []

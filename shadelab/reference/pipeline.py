@@ -96,8 +96,8 @@ from ..plan import REFERENCE, FramePlan, pair_draws, plan_frame
 from .drivers import LLVMPIPE, DriverModel, as_driver
 from .output import ReferenceFrame, blend_over, output_clamp
 from .raster import Tris, check_common, fragments, rasterize, screen_bary, setup_triangles, subset, window_area
-from .shading import prepare_draw, shade_pixels
-from .shadowmap import check_shadows, shadow_knife_edges, shadow_lighting
+from .shading import prepare_draw, shade_pixels, vertex_shadow_lookups
+from .shadowmap import VertexLookups, check_shadows, shadow_knife_edges, shadow_lighting
 
 __all__ = ["render_reference", "MSAA4_POSITIONS"]
 
@@ -485,7 +485,11 @@ class _ReferenceRun:
         knife = None
         if self.lightings and self.shadows == "map":
             per_pixel = {i: bool(d.defines["PER_PIXEL_LIGHTING"]) for i, d in enumerate(self.draws)}
-            knife = img(shadow_knife_edges(self.position, self.normals, self.draw_id, self.lightings, per_pixel))
+            # per-vertex lighting looks its shadows up where it lights: a knife edge there flags its triangles
+            vertex = {i: VertexLookups(*vertex_shadow_lookups(self.draws[i]), int(self.offs[i]))
+                      for i in self.lightings if not per_pixel[i]}
+            knife = img(shadow_knife_edges(self.position, self.normals, self.draw_id, self.lightings, per_pixel,
+                                           self.tri_id, vertex))
         return ReferenceFrame(img(self.rgba, 4), img(depth), img(self.tri_id >= 0), img(self.tri_id),
                               img(self.draw_id), img(self.normals, 3), img(self.position, 3), img(self.lin),
                               self.dtype, img(self.bary, 3), None if fraction is None else img(fraction),

@@ -153,17 +153,23 @@ def _edge_owner(dx: _F, dy: _F) -> NDArray[np.bool_]:
     return (dy < 0.0) | ((dy == 0.0) & (dx > 0.0))
 
 
-def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixels: int = 1 << 21,
-               offset: tuple[float, float] = (0.5, 0.5)):
-    """Every covered (triangle, pixel) of ``tris``, in chunks of (t, pix, z) arrays in triangle order.
+@dataclass
+class _Edges:
+    """A batch of window triangles set up for the fill rule: snapped vertices, edges and their owners."""
 
-    ``pix`` is the flat framebuffer index (row * W + column), ``z`` the window depth; a pixel is
-    covered where its sample point ``(column, row) + offset`` is (the centre by default).
-    """
-    ox, oy = offset
-    T = len(tris.src)
-    if T == 0:
-        return
+    X: _F                   # (T, 3, 2) snapped vertices, in sub-pixel units
+    unit: float             # sub-pixel units per pixel
+    area: _F                # (T,) signed area (x2) of the snapped triangle, sub-pixel units
+    sgn: _F
+    ex: list                # edge k: v_k -> v_{k+1}
+    ey: list
+    owner: list             # the tie rule of each edge on the counter-clockwise orientation
+    vx: list
+    vy: list
+    a_u: _F                 # (T,) signed area (x2) of the unsnapped triangle, pixels
+
+
+def _edges(tris: Tris, subpixel_bits: int | None) -> _Edges:
     if subpixel_bits is None:
         X = tris.xy
         unit = 1.0
@@ -175,6 +181,50 @@ def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixel
     x2, y2 = X[:, 2, 0], X[:, 2, 1]
     area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
     sgn = np.sign(area)
+    # screen-linear depth plane from the unsnapped vertices
+    xs = tris.xy
+    a_u = ((xs[:, 1, 0] - xs[:, 0, 0]) * (xs[:, 2, 1] - xs[:, 0, 1])
+           - (xs[:, 2, 0] - xs[:, 0, 0]) * (xs[:, 1, 1] - xs[:, 0, 1]))
+    # edges k: v_k -> v_{k+1}; owner on the counter-clockwise orientation
+    ex = [x1 - x0, x2 - x1, x0 - x2]
+    ey = [y1 - y0, y2 - y1, y0 - y2]
+    owner = [_edge_owner(sgn * ex[k], sgn * ey[k]) for k in range(3)]
+    return _Edges(X, unit, area, sgn, ex, ey, owner, [x0, x1, x2], [y0, y1, y2], a_u)
+
+
+def _covered(E: _Edges, t: NDArray[np.int64], px: NDArray[np.int64], py: NDArray[np.int64],
+             ox: float, oy: float) -> NDArray[np.bool_]:
+    """The fill rule: whether sample ``(px, py) + (ox, oy)`` lies in triangle ``t`` (each pair)."""
+    unit, sgn, ex, ey, owner, vx, vy = E.unit, E.sgn, E.ex, E.ey, E.owner, E.vx, E.vy
+    cx = (px + ox) * unit
+    cy = (py + oy) * unit
+    ok = np.ones(len(t), dtype=bool)
+    for k in range(3):
+        e = sgn[t] * (ex[k][t] * (cy - vy[k][t]) - ey[k][t] * (cx - vx[k][t]))
+        ok &= (e > 0.0) | ((e == 0.0) & owner[k][t])
+    return ok
+
+
+def _depth(E: _Edges, tris: Tris, t: NDArray[np.int64], px: NDArray[np.int64], py: NDArray[np.int64],
+           ox: float, oy: float) -> _F:
+    """The window depth of triangle ``t`` at sample ``(px, py) + (ox, oy)`` (screen-linear)."""
+    return _screen_interp(tris.xy[t], tris.z[t], E.a_u[t], px + ox, py + oy, E.X[t] / E.unit,
+                          E.area[t] / E.unit ** 2)
+
+
+def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixels: int = 1 << 21,
+               offset: tuple[float, float] = (0.5, 0.5)):
+    """Every covered (triangle, pixel) of ``tris``, in chunks of (t, pix, z) arrays in triangle order.
+
+    ``pix`` is the flat framebuffer index (row * W + column), ``z`` the window depth; a pixel is
+    covered where its sample point ``(column, row) + offset`` is (the centre by default).
+    """
+    ox, oy = offset
+    T = len(tris.src)
+    if T == 0:
+        return
+    E = _edges(tris, subpixel_bits)
+    X, unit = E.X, E.unit
     # bounding box in pixel indices whose centres may be inside
     lo = X.min(axis=1) / unit
     hi = X.max(axis=1) / unit
@@ -184,17 +234,7 @@ def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixel
     iy1 = np.clip(np.floor(hi[:, 1] - oy), -1, H - 1).astype(np.int64)
     nx = np.maximum(ix1 - ix0 + 1, 0)
     ny = np.maximum(iy1 - iy0 + 1, 0)
-    count = np.where(area != 0.0, nx * ny, 0)
-    # screen-linear depth plane from the unsnapped vertices
-    xs, zs = tris.xy, tris.z
-    a_u = ((xs[:, 1, 0] - xs[:, 0, 0]) * (xs[:, 2, 1] - xs[:, 0, 1])
-           - (xs[:, 2, 0] - xs[:, 0, 0]) * (xs[:, 1, 1] - xs[:, 0, 1]))
-    # edges k: v_k -> v_{k+1}; owner on the counter-clockwise orientation
-    ex = [x1 - x0, x2 - x1, x0 - x2]
-    ey = [y1 - y0, y2 - y1, y0 - y2]
-    owner = [_edge_owner(sgn * ex[k], sgn * ey[k]) for k in range(3)]
-    vx = [x0, x1, x2]
-    vy = [y0, y1, y2]
+    count = np.where(E.area != 0.0, nx * ny, 0)
 
     # work records (triangle, first row, rows), in triangle order; a bounding box larger than a
     # chunk is split into bands of rows so that no chunk holds more than ~chunk_pixels candidates
@@ -220,16 +260,10 @@ def fragments(tris: Tris, W: int, H: int, subpixel_bits: int | None, chunk_pixel
         local = np.arange(len(t)) - offs
         px = ix0[t] + local % nx[t]
         py = rec_y0[r_i] + local // nx[t]
-        cx = (px + ox) * unit
-        cy = (py + oy) * unit
-        ok = np.ones(len(t), dtype=bool)
-        for k in range(3):
-            e = sgn[t] * (ex[k][t] * (cy - vy[k][t]) - ey[k][t] * (cx - vx[k][t]))
-            ok &= (e > 0.0) | ((e == 0.0) & owner[k][t])
+        ok = _covered(E, t, px, py, ox, oy)
         t, px, py = t[ok], px[ok], py[ok]
         if len(t):
-            z = _screen_interp(xs[t], zs[t], a_u[t], px + ox, py + oy, X[t] / unit, area[t] / unit ** 2)
-            yield t, py * W + px, z
+            yield t, py * W + px, _depth(E, tris, t, px, py, ox, oy)
         start = stop
 
 
@@ -260,6 +294,65 @@ def rasterize(tris: Tris, W: int, H: int, subpixel_bits: int | None,
         win = z_sel < best_z[p_sel]
         best_z[p_sel[win]] = z_sel[win]
         best_t[p_sel[win]] = t_sel[win]
+    return best_t, best_z
+
+
+def rasterize_at(tris: Tris, px: NDArray[np.int64], py: NDArray[np.int64], subpixel_bits: int | None,
+                 chunk_pairs: int = 1 << 22) -> tuple[NDArray[np.int64], _F]:
+    """:func:`rasterize` at the given pixels only (sampled at their centres): the winning triangle (-1) and depth.
+
+    The same fill rule, depth and tie rule (the nearest, ties to the earliest triangle) as
+    :func:`rasterize` gives at those pixels, without a framebuffer: for a large target of which
+    few pixels are wanted (a shadow map's looked-up texels).
+
+    Parameters
+    ----------
+    tris : Tris
+        The window triangles (:func:`setup_triangles`), in draw order.
+    px, py : numpy.ndarray
+        (k,) the pixels' columns and rows (inside the target).
+    subpixel_bits : int or None
+        The rasteriser's snapping (None: none).
+    chunk_pairs : int, optional
+        At most this many (triangle, pixel) candidates at once.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(best_t (k,), best_z (k,))``: -1 and inf where no triangle covers the pixel.
+    """
+    px = np.asarray(px, dtype=np.int64)
+    py = np.asarray(py, dtype=np.int64)
+    best_t = np.full(len(px), -1, dtype=np.int64)
+    best_z = np.full(len(px), np.inf)
+    T = len(tris.src)
+    if T == 0 or not len(px):
+        return best_t, best_z
+    E = _edges(tris, subpixel_bits)
+    lo = E.X.min(axis=1) / E.unit
+    hi = E.X.max(axis=1) / E.unit
+    cx, cy = px + 0.5, py + 0.5
+    step = max(1, chunk_pairs // len(px))
+    for t0 in range(0, T, step):
+        ts = np.arange(t0, min(T, t0 + step))
+        near = ((cx[None, :] >= lo[ts, 0, None]) & (cx[None, :] <= hi[ts, 0, None])
+                & (cy[None, :] >= lo[ts, 1, None]) & (cy[None, :] <= hi[ts, 1, None])
+                & (E.area[ts, None] != 0.0))
+        ti, qi = np.nonzero(near)              # triangle-major: draw order within the chunk
+        t = ts[ti]
+        ok = _covered(E, t, px[qi], py[qi], 0.5, 0.5)
+        t, qi = t[ok], qi[ok]
+        if not len(t):
+            continue
+        z = _depth(E, tris, t, px[qi], py[qi], 0.5, 0.5)
+        srt = np.lexsort((t, z, qi))
+        q_s = qi[srt]
+        first = np.ones(len(srt), dtype=bool)
+        first[1:] = q_s[1:] != q_s[:-1]
+        sel = srt[first]
+        win = z[sel] < best_z[qi[sel]]
+        best_z[qi[sel[win]]] = z[sel[win]]
+        best_t[qi[sel[win]]] = t[sel[win]]
     return best_t, best_z
 
 

@@ -155,6 +155,24 @@ def prepare_draw(pd: PlannedDraw, lighting: LightingState | None = None) -> _Dra
 
 
 
+def vertex_shadow_lookups(d: _DrawData) -> tuple[_F, _F, NDArray[np.int64]]:
+    """Where a per-vertex-lit draw's lighting (and so its shadow lookup) is evaluated.
+
+    ``(points, normals, triangles)``: the view-space points and unit normals that
+    :func:`prepare_draw` lit (Gouraud: every vertex; flat: each triangle's first vertex with its
+    face normal; two-sided: each again with the normal negated) and, per triangle, the indices
+    of the lookups its colour depends on.
+    """
+    T = len(d.tri)
+    if d.face_normal_view is not None:
+        P, N, tri = d.P[d.tri[:, 0]], d.face_normal_view, np.arange(T, dtype=np.int64)[:, None]
+    else:
+        P, N, tri = d.P, safe_normalize(cast(_F, d.normal_view)), d.tri
+    if d.defines["TWO_SIDED"]:
+        P, N, tri = np.concatenate([P, P]), np.concatenate([N, -N]), np.concatenate([tri, tri + len(N)], axis=1)
+    return P, N, tri
+
+
 def _interp(vals: _F, idx: NDArray[np.int64], B: _F) -> _F:
     return np.einsum("nj,njc->nc", B, vals[idx])
 

@@ -27,13 +27,15 @@ comparison, :func:`shadow_knife_edges` flags the pixel: some tap's depth compari
 texel boundary where the neighbouring texel answers differently (the model re-evaluated with the
 inputs nudged by those margins gives another visibility), or (a point light's cube) within that
 margin of a face edge where the neighbouring face answers differently (:mod:`.shadowcube`).
-Only per-pixel-lit receivers are checked.
+A per-pixel-lit receiver is checked pixel by pixel; a per-vertex-lit one (Gouraud, flat) at its
+lookups (its vertices, or each triangle's first vertex): a knife-edge lookup flags every pixel of
+the triangles it colours.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Any, Callable, TypeAlias
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, TypeAlias, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,11 +44,13 @@ from ..errors import InvalidArgumentError
 from ..plan import FramePlan
 from ..shadows import ShadowMapPlan
 from .drivers import DriverModel
+from .raster import Tris, rasterize_at, setup_triangles
 from .shadowcube import CubeVisibility, cube_knife, rasterize_faces, tap_offsets
 
 __all__ = ["VISIBILITY_MODELS", "register_visibility_model", "ReferenceShadowMap", "MapVisibility",
            "rasterize_shadow_map", "map_visibility", "shadow_lighting", "shadow_knife_edges", "check_shadows",
-           "DEPTH_KNIFE", "TEXEL_KNIFE"]
+           "DEPTH_KNIFE", "TEXEL_KNIFE", "FULL_MAP_LIMIT",
+           "VertexLookups"]
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -73,6 +77,11 @@ def register_visibility_model(name: str, factory: Callable[[FramePlan, DriverMod
     VISIBILITY_MODELS[name] = factory
 
 
+#: The largest map (texels per side) the reference rasterises whole; a larger one (up to the context's
+#: GL_MAX_TEXTURE_SIZE, 16384 on llvmpipe: 2 GiB of float64) is rasterised only at the texels looked up.
+FULL_MAP_LIMIT = 4096
+
+
 @dataclass(frozen=True, eq=False)
 class ReferenceShadowMap:
     """One map as the reference draws it: the plan's map and its stored depths.
@@ -81,19 +90,57 @@ class ReferenceShadowMap:
     ----------
     plan : ShadowMapPlan
         The map of the frame plan.
-    depth : numpy.ndarray
-        (size, size) float64 of the float32 stored depths, row 0 first (y_ndc = 1); 1 where nothing is drawn
-        (a point light's cube: (size, 6 size), its faces side by side).
-    triangle_id : numpy.ndarray
-        The caster triangle drawn at each texel (-1: none), for inspection; the shape of ``depth``.
+    depth : numpy.ndarray or None
+        (size, size) float64 of the float32 stored depths, row 0 first (y_ndc = 1); 1 where nothing is
+        drawn (a point light's cube: (size, 6 size), its faces side by side).  None for a map
+        rasterised texel by texel (larger than :data:`FULL_MAP_LIMIT`, or asked).
+    triangle_id : numpy.ndarray or None
+        The caster triangle drawn at each texel (-1: none), for inspection; the shape of ``depth``
+        (None as ``depth``).
+    tris : Tris, optional
+        The casters' window triangles, for a map rasterised texel by texel.
+    subpixel_bits : int, optional
+        Their snapping (the driver's).
     """
 
     plan: ShadowMapPlan
-    depth: _F                       # a cube: (size, 6 size), face f in columns f size ..
-    triangle_id: NDArray[np.int64]
+    depth: _F | None                # a cube: (size, 6 size), face f in columns f size ..
+    triangle_id: NDArray[np.int64] | None
+    tris: Tris | None = None
+    subpixel_bits: int | None = None
+    _known: dict = field(default_factory=dict, init=False, repr=False)   # texel -> stored depth (texel by texel)
+
+    def stored(self, index: NDArray[np.int64]) -> _F:
+        """The stored depths of texels ``index`` (flat: row * size + column), as :attr:`depth` holds them.
+
+        A map without ``depth`` rasterises each texel the first time it is asked for
+        (:func:`~shadelab.reference.raster.rasterize_at`: the same fill rule and depth).
+
+        Parameters
+        ----------
+        index : numpy.ndarray
+            (k,) int texel indices in [0, size * size).
+
+        Returns
+        -------
+        numpy.ndarray
+            (k,) float64.
+        """
+        index = np.asarray(index, dtype=np.int64)
+        if self.depth is not None:
+            return self.depth.reshape(-1)[index]
+        known = self._known
+        want, inverse = np.unique(index, return_inverse=True)
+        new = np.array([i for i in want.tolist() if i not in known], dtype=np.int64)
+        if len(new):
+            n = self.plan.size
+            best_t, best_z = rasterize_at(cast(Tris, self.tris), new % n, new // n, self.subpixel_bits)
+            z = np.where(best_t >= 0, best_z, 1.0).astype(np.float32).astype(np.float64)
+            known.update(zip(new.tolist(), z.tolist(), strict=True))
+        return np.array([known[i] for i in want.tolist()], dtype=np.float64)[inverse.reshape(-1)]
 
 
-def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel) -> ReferenceShadowMap:
+def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel, whole: bool | None = None) -> ReferenceShadowMap:
     """Draw one map with the reference's rasteriser (no culling, depth test LESS, float32 storage).
 
     Parameters
@@ -102,6 +149,9 @@ def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel) -> ReferenceShad
         The map.
     driver : DriverModel
         The GL implementation modelled (subpixel snapping, x/y clipping).
+    whole : bool, optional
+        Rasterise every texel now (True) or each texel when it is first looked up (False); None:
+        whole up to :data:`FULL_MAP_LIMIT` texels per side.  Both give the same stored depths.
 
     Returns
     -------
@@ -110,9 +160,21 @@ def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel) -> ReferenceShad
     """
     if m.faces:   # a cube: six faces side by side (shadowcube.py)
         depth, ids = rasterize_faces(m, driver, [[c.face_clip[f] for c in m.casters] for f in range(len(m.faces))])
-    else:
+        return ReferenceShadowMap(m, depth, ids)
+    if (m.size <= FULL_MAP_LIMIT) if whole is None else whole:
         depth, ids = rasterize_faces(m, driver, [[c.to_light_clip for c in m.casters]])
-    return ReferenceShadowMap(m, depth, ids)
+        return ReferenceShadowMap(m, depth, ids)
+    n = m.size
+    clips, tris, vb = [], [], 0
+    for c in m.casters:
+        pos = c.mesh.positions.astype(np.float64)
+        clips.append(np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ c.to_light_clip)
+        tris.append(c.mesh.indices.astype(np.int64) + vb)
+        vb += len(pos)
+    clip = np.concatenate(clips) if clips else np.zeros((0, 4))
+    tri = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+    t = setup_triangles(clip, tri, np.arange(len(tri), dtype=np.int64), n, n, False, driver.clip_xy_at_viewport)
+    return ReferenceShadowMap(m, None, None, t, driver.subpixel_bits)
 
 
 def map_visibility(sm: ReferenceShadowMap, to_light_clip: _F, P: Any, N: Any, L: Any,
@@ -155,13 +217,12 @@ def map_visibility(sm: ReferenceShadowMap, to_light_clip: _F, P: Any, N: Any, L:
     offsets, before = tap_offsets(m.filter, m.kernel)
     acc = np.zeros(len(P))
     base = np.floor(uv)
-    flat_depth = sm.depth.reshape(-1)
     for off in offsets:
         t = np.floor(uv + off) if before else base + off
         ti = np.where(np.isfinite(t), t, -1.0)
         inside = (ti[:, 0] >= 0) & (ti[:, 1] >= 0) & (ti[:, 0] < n) & (ti[:, 1] < n)
         idx = np.where(inside, ti[:, 1] * n + ti[:, 0], 0).astype(np.int64)
-        acc += np.where(~inside | (zb <= flat_depth[idx]), 1.0, 0.0)
+        acc += np.where(~inside | (zb <= sm.stored(idx)), 1.0, 0.0)
     vis = acc / len(offsets)
     return np.where(ok, vis, 1.0)
 
@@ -305,9 +366,58 @@ def _unknown(shadows: Any) -> InvalidArgumentError:
     return InvalidArgumentError(f"shadows: expected one of {names}, got {shadows!r}")
 
 
+@dataclass(frozen=True, eq=False)
+class VertexLookups:
+    """Where a per-vertex-lit draw looks its shadows up, and which triangles each lookup colours.
+
+    Parameters
+    ----------
+    points, normals : numpy.ndarray
+        (k, 3) view-space points and unit normals of the lookups (Gouraud: the vertices; flat: each
+        triangle's first vertex with its face normal; two-sided: each again with the normal negated).
+    triangles : numpy.ndarray
+        (T, j) int: the lookups the colour of each of the draw's triangles depends on.
+    first_id : int
+        The frame's triangle id of the draw's triangle 0 (``ReferenceFrame.triangle_id``).
+    """
+
+    points: _F
+    normals: _F
+    triangles: NDArray[np.int64]
+    first_id: int
+
+
+def _knife_lookups(state: Any, P: _F, N: _F) -> NDArray[np.bool_]:
+    """(n,) lookups at (P, N) where some map of ``state`` answers otherwise when nudged (the probes)."""
+    out = np.zeros(len(P), dtype=bool)
+    probes = [(du, dv, 0.0) for du in (-TEXEL_KNIFE, TEXEL_KNIFE) for dv in (-TEXEL_KNIFE, TEXEL_KNIFE)]
+    probes += [(0.0, 0.0, -DEPTH_KNIFE), (0.0, 0.0, DEPTH_KNIFE)]
+    for rec, fn in zip(state.lights, state.visibility, strict=True):
+        if not isinstance(fn, (MapVisibility, CubeVisibility)):
+            continue
+        if hasattr(rec, "position"):
+            from .lighting import light_vector
+
+            L = light_vector(rec.position, P, N)[0]
+        else:
+            L = np.broadcast_to(-rec.direction, P.shape)
+        v0 = fn(P, N, L)
+        for nudge in probes:
+            out |= fn.probe(P, N, L, nudge) != v0
+        if isinstance(fn, CubeVisibility):   # float32 may pick the neighbouring face near a tie
+            out |= cube_knife(fn.shadow_map, fn.to_light_clip, P, N, L, TEXEL_KNIFE)
+    return out
+
+
 def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], lightings: dict[int, Any],
-                       per_pixel: dict[int, bool]) -> NDArray[np.bool_]:
+                       per_pixel: dict[int, bool], triangle_id: NDArray[np.int64] | None = None,
+                       vertex_lookups: dict[int, VertexLookups] | None = None) -> NDArray[np.bool_]:
     """Pixels whose shadow lookup is at a knife edge (the map model nudged gives another visibility).
+
+    A per-pixel-lit draw looks up at each pixel: the pixel is a knife edge when its own lookup is.
+    A per-vertex-lit draw (Gouraud, flat) looks up at its vertices and interpolates (or, flat,
+    spreads) the lit colour: every pixel of a triangle is a knife edge when a lookup its colour
+    depends on is one (``vertex_lookups``).
 
     Parameters
     ----------
@@ -318,7 +428,11 @@ def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], li
     lightings : dict
         Draw index -> its LightingState with the ``"map"`` model's hooks (:func:`shadow_lighting`).
     per_pixel : dict
-        Draw index -> whether it is lit per pixel (only those are checked).
+        Draw index -> whether it is lit per pixel (those are checked pixel by pixel).
+    triangle_id : numpy.ndarray, optional
+        (npx,) the frame's triangle id seen at each pixel (-1: none); needed with ``vertex_lookups``.
+    vertex_lookups : dict, optional
+        Draw index -> the :class:`VertexLookups` of a per-vertex-lit draw (None: those are not checked).
 
     Returns
     -------
@@ -326,27 +440,19 @@ def shadow_knife_edges(position: _F, normals: _F, draw_id: NDArray[np.int64], li
         (npx,) bool.
     """
     out = np.zeros(len(draw_id), dtype=bool)
-    probes = [(du, dv, 0.0) for du in (-TEXEL_KNIFE, TEXEL_KNIFE) for dv in (-TEXEL_KNIFE, TEXEL_KNIFE)]
-    probes += [(0.0, 0.0, -DEPTH_KNIFE), (0.0, 0.0, DEPTH_KNIFE)]
+    vertex_lookups = vertex_lookups or {}
     for index, state in lightings.items():
-        if not per_pixel.get(index):
-            continue
         sel = np.flatnonzero(draw_id == index)
         if not len(sel):
             continue
-        P, N = position[sel], normals[sel]
-        for rec, fn in zip(state.lights, state.visibility, strict=True):
-            if not isinstance(fn, (MapVisibility, CubeVisibility)):
-                continue
-            if hasattr(rec, "position"):
-                from .lighting import light_vector
-
-                L = light_vector(rec.position, P, N)[0]
-            else:
-                L = np.broadcast_to(-rec.direction, P.shape)
-            v0 = fn(P, N, L)
-            for nudge in probes:
-                out[sel] |= fn.probe(P, N, L, nudge) != v0
-            if isinstance(fn, CubeVisibility):   # float32 may pick the neighbouring face near a tie
-                out[sel] |= cube_knife(fn.shadow_map, fn.to_light_clip, P, N, L, TEXEL_KNIFE)
+        if per_pixel.get(index):
+            out[sel] |= _knife_lookups(state, position[sel], normals[sel])
+            continue
+        vl = vertex_lookups.get(index)
+        if vl is None or triangle_id is None or not len(vl.points):
+            continue
+        bad = np.any(_knife_lookups(state, vl.points, vl.normals)[vl.triangles], axis=1)
+        local = triangle_id[sel] - vl.first_id
+        ok = (local >= 0) & (local < len(bad))
+        out[sel[ok]] |= bad[local[ok]]
     return out
