@@ -205,8 +205,7 @@ def _covered(E: _Edges, t: NDArray[np.int64], px: NDArray[np.int64], py: NDArray
     return ok
 
 
-def _depth(E: _Edges, tris: Tris, t: NDArray[np.int64], px: NDArray[np.int64], py: NDArray[np.int64],
-           ox: float, oy: float) -> _F:
+def _depth(E: _Edges, tris: Tris, t: NDArray[np.int64], px: Any, py: Any, ox: float, oy: float) -> _F:
     """The window depth of triangle ``t`` at sample ``(px, py) + (ox, oy)`` (screen-linear)."""
     return _screen_interp(tris.xy[t], tris.z[t], E.a_u[t], px + ox, py + oy, E.X[t] / E.unit,
                           E.area[t] / E.unit ** 2)
