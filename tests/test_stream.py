@@ -259,6 +259,115 @@ def test_an_error_in_the_callers_generator_passes_through(renderer):
     assert len(got) == 1
 
 
+# ----------------------------------------------------------------------------- fences (deferred)
+class SyncSpy:
+    """Records render_stream's GL sync-object calls and the renderer's plan() calls, in order."""
+
+    def __init__(self, monkeypatch, renderer):
+        from shadelab.gl import rawgl
+
+        self.events = []
+        self.frame = -1
+        orig_fn = rawgl.GLFunctions._fn
+        events = self.events
+
+        def spied(gl, name):
+            f = orig_fn(gl, name)
+            if name == "glFenceSync":
+                def fence(*a):
+                    h = f(*a)
+                    events.append(("fence", h))
+                    return h
+                return fence
+            if name in ("glClientWaitSync", "glDeleteSync"):
+                kind = "wait" if name == "glClientWaitSync" else "delete"
+
+                def call(h, *a, _f=f, _k=kind):
+                    events.append((_k, h))
+                    return _f(h, *a)
+                return call
+            return f
+
+        monkeypatch.setattr(rawgl.GLFunctions, "_fn", spied)
+        orig_plan = renderer.plan
+
+        def plan(*a, **kw):
+            events.append(("plan", None))
+            return orig_plan(*a, **kw)
+
+        monkeypatch.setattr(renderer, "plan", plan)
+
+    def fences(self):
+        return [h for k, h in self.events if k == "fence"]
+
+    def deleted(self):
+        return [h for k, h in self.events if k == "delete"]
+
+
+def test_deferred_begins_each_frame_after_the_fence_of_the_frame_it_reads_next(make_renderer, monkeypatch):
+    # llvmpipe drains every queued frame on a read of a target that an unrecycled scene references
+    # (gl/stream.py's docstring): frame i is begun only once frame i - 2 (in_flight 3) is finished
+    r = make_renderer((32, 24))
+    mesh, e = sl.uv_sphere(8, 16), lit()
+    cams = orbit(6)
+    want = [r.render(mesh, e, camera=c) for c in cams]
+    spy = SyncSpy(monkeypatch, r)
+    got = list(r.render_stream(cams, mesh, e, in_flight=3, readback="deferred"))
+    for g, w in zip(got, want, strict=True):
+        assert_same_frame(g, w)
+    fences = spy.fences()
+    assert len(fences) == len(cams) and len(set(fences)) == len(cams) and all(fences)   # one per frame
+    assert sorted(spy.deleted()) == sorted(fences)                                   # every one deleted
+    plans = [n for n, (k, _) in enumerate(spy.events) if k == "plan"]
+    waits = {h: n for n, (k, h) in enumerate(spy.events) if k == "wait"}
+    assert len(plans) == len(cams)
+    for i in range(2, len(cams)):
+        assert waits[fences[i - 2]] < plans[i], f"frame {i} begun before frame {i - 2} was waited for"
+    for i in range(len(cams)):          # and never waits for a frame before the one after it is begun
+        if i + 2 < len(cams):
+            assert waits[fences[i]] > plans[i + 1]
+
+
+@pytest.mark.parametrize("mode, in_flight", [("deferred", 2), ("deferred", 1), ("pbo", 3)])
+def test_no_fences_where_they_would_serialise_or_do_not_apply(make_renderer, monkeypatch, mode, in_flight):
+    # with 2 targets, waiting for frame i - 1 before frame i would leave nothing to overlap
+    r = make_renderer((32, 24))
+    mesh, e = sl.uv_sphere(8, 16), lit()
+    cams = orbit(5)
+    want = [r.render(mesh, e, camera=c) for c in cams]
+    spy = SyncSpy(monkeypatch, r)
+    for g, w in zip(r.render_stream(cams, mesh, e, in_flight=in_flight, readback=mode), want, strict=True):
+        assert_same_frame(g, w)
+    assert spy.fences() == [] and spy.deleted() == []
+
+
+@pytest.mark.parametrize("how", ["break", "dropped", "failure"])
+def test_every_fence_is_deleted_when_a_stream_ends_early(make_renderer, gl_context, monkeypatch, how):
+    r = make_renderer((32, 24))
+    mesh, e = sl.uv_sphere(8, 16), lit()
+    cams = orbit(8)
+    r.render(mesh, e, camera=cams[0])
+    spy = SyncSpy(monkeypatch, r)
+    if how == "break":
+        for i, _f in enumerate(r.render_stream(cams, mesh, e, in_flight=4, readback="deferred")):
+            if i == 1:
+                break
+    elif how == "dropped":
+        g = r.render_stream(iter(cams), mesh, e, in_flight=4, readback="deferred")
+        next(g)
+        del g
+        gc.collect()
+    else:
+        bare = sl.Mesh(mesh.positions, mesh.indices)                # no normals: a lit draw refuses it
+        jobs = (dict(camera=c, mesh=bare) if i == 6 else c for i, c in enumerate(cams))
+        with pytest.raises(InvalidArgumentError, match=r"jobs\[6\]"):
+            list(r.render_stream(jobs, mesh, e, in_flight=4, readback="deferred"))
+    fences = spy.fences()
+    assert len(fences) >= 4                         # frames were in flight when it ended
+    assert sorted(spy.deleted()) == sorted(fences)
+    assert gl_context.ctx.error == "GL_NO_ERROR"
+
+
 # ----------------------------------------------------------------------------- lifetime
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("kw", [{}, dict(samples=4, dtype="f4")], ids=["u1", "msaa4-f4"])
@@ -324,7 +433,11 @@ def test_bench_stream_runs_and_checks_frames_first(tmp_path, capsys):
     out = tmp_path / "stream.json"
     res = mod.main(["--frames", "5", "--reps", "1", "--size", "24x16", "--json", str(out)])
     assert res["frames identical to render()"] is True
-    assert set(res["fps"]) == {"raw sync", "render() loop", "render_stream (deferred)", "render_stream (pbo)",
-                               "raw pipelined", "raw draw only"}
-    assert all(v > 0 for v in res["fps"].values()) and res["ratio_to_raw_sync"]["raw sync"] == 1.0
+    assert set(res["fps"]) == {"render() loop", "raw sync (minimal program)", "raw sync (shadelab's equation)",
+                               "render_stream (deferred)", "render_stream (pbo)", "raw pipelined", "raw draw only",
+                               "shadelab draw only"}
+    assert all(v > 0 for v in res["fps"].values()) and res["ratio_to_render_loop"]["render() loop"] == 1.0
+    assert res["ratio_to_raw_sync_minimal"]["raw sync (minimal program)"] == 1.0
+    # the minimal program draws the image shadelab draws (within 1/255), so its row is a fair baseline
+    assert res["max diff minimal vs shadelab"] <= 1
     assert out.exists() and "| render_stream (deferred) |" in capsys.readouterr().out

@@ -9,8 +9,9 @@ Only what shadelab needs is here: ``glClipControl`` (GL 4.5 /
 ARB_clip_control) and re-specifying a depth texture or renderbuffer as
 ``GL_DEPTH_COMPONENT32F`` for reversed-Z, texture wrap modes moderngl
 cannot set (``GL_MIRRORED_REPEAT``), and for ``Renderer.render_stream``
-``glFlush`` and a ``glReadPixels`` from a framebuffer bound to
-``GL_READ_FRAMEBUFFER`` only (moderngl's reads bind ``GL_FRAMEBUFFER``).  Functions are looked up on first use;
+``glFlush``, fences (``glFenceSync`` / ``glClientWaitSync`` / ``glDeleteSync``) and a
+``glReadPixels`` from a framebuffer bound to ``GL_READ_FRAMEBUFFER`` only (moderngl's reads bind
+``GL_FRAMEBUFFER``).  Functions are looked up on first use;
 every call restores the bindings it touched.
 """
 
@@ -55,6 +56,10 @@ _SIGS: dict[str, tuple[Any, tuple[Any, ...]]] = {  # name -> (restype, argtypes)
     "glPixelStorei": (None, (_u, _i)),
     "glClampColor": (None, (_u, _u)),
     "glReadPixels": (None, (_i, _i, _i, _i, _u, _u, ctypes.c_void_p)),
+    # render_stream's deferred readback: wait for one frame (a fence), not for every queued one
+    "glFenceSync": (ctypes.c_void_p, (_u, _u)),
+    "glClientWaitSync": (_u, (ctypes.c_void_p, _u, ctypes.c_uint64)),
+    "glDeleteSync": (None, (ctypes.c_void_p,)),
 }
 GL_TEXTURE_WRAP_S = 0x2802
 GL_TEXTURE_WRAP_T = 0x2803

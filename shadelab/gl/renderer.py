@@ -467,7 +467,9 @@ class Renderer(StrictAttributes):
         a job overrides.  Up to ``in_flight`` frames
         are in flight, each in its own target of the renderer's format (created for the stream,
         released when it ends or is closed).  ``readback``: ``"deferred"`` (read with a plain
-        ``glReadPixels`` ``in_flight - 1`` frames later; the default on software renderers),
+        ``glReadPixels`` ``in_flight - 1`` frames later, each frame begun once the frame read after
+        it has finished (a fence), so that on llvmpipe the read does not wait for every queued
+        frame; the default on software renderers),
         ``"pbo"`` (into pixel-pack buffers right after each draw; the default on GPUs) or ``"auto"``.
         A bad job raises an error naming ``jobs[i]`` (a list is checked whole before the first
         draw); frames drawn before it still come out first, and the renderer stays usable.

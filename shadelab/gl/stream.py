@@ -15,17 +15,23 @@ generator being collected all close it).
 Two ways to read back (``readback=``):
 
 ``"deferred"`` (the default on software renderers)
-    ``glFlush`` after each frame; the pixels of frame ``i - in_flight + 1``
-    are read with ``glReadPixels`` straight into the frame's array, from its
-    target bound to ``GL_READ_FRAMEBUFFER`` only.  On Mesa's llvmpipe the
-    flush hands the frame to the rasteriser threads and returns, so the next
-    frame's Python work and vertex processing run while it rasterises.
-    Every read that binds the target as the *draw* framebuffer (moderngl's
-    ``Framebuffer.read``/``read_into`` do) makes llvmpipe flush and wait for
-    all queued frames, and a read of a target that a not-yet-recycled
-    llvmpipe scene still references waits for everything queued as well;
-    with three targets in the ring the read is a plain copy (measured in
-    docs/BENCHMARKS.md).
+    ``glFlush`` and a fence (``glFenceSync``) after each frame; the pixels of
+    frame ``i - in_flight + 1`` are read with ``glReadPixels`` straight into
+    the frame's array, from its target bound to ``GL_READ_FRAMEBUFFER`` only.
+    On Mesa's llvmpipe the flush hands the frame to the rasteriser threads
+    and returns, so the next frame's Python work and vertex processing run
+    while it rasterises.  llvmpipe answers any CPU read of a texture that a
+    queued *or finished but not yet recycled* scene references (or that is
+    bound as the draw framebuffer, as moderngl's ``Framebuffer.read`` binds
+    it) by flushing and waiting for *every* frame queued so far, which
+    drains the pipeline; a finished scene is recycled only when a later
+    frame begins and takes it.  So with ``in_flight >= 3``, frame ``i`` is
+    begun only after ``glClientWaitSync`` on the fence of the frame read
+    after it (``i - in_flight + 1``): that frame is then finished, the scene
+    frame ``i`` begins with is that frame's, and its read is a plain copy
+    while frame ``i - 1`` rasterises (measured in docs/BENCHMARKS.md).  The
+    read waits for whatever is still unfinished either way, so the pixels
+    are right whatever the timing.
 ``"pbo"`` (the default on hardware renderers)
     Right after frame ``i`` is drawn, ``glReadPixels`` into a pixel-pack
     buffer of the ring; the buffer is mapped (``Buffer.read_into``) when
@@ -79,6 +85,8 @@ _GL_RGBA = 0x1908
 _GL_UNSIGNED_BYTE = 0x1401
 _GL_FLOAT = 0x1406
 _GL_DEPTH_COMPONENT = 0x1902
+_GL_SYNC_GPU_COMMANDS_COMPLETE = 0x9117
+_FENCE_WAIT_NS = 3_600 * 10**9       # glClientWaitSync's timeout (the frame is flushed: it ends)
 
 
 @dataclass
@@ -107,6 +115,7 @@ class _Pending:
     frame: Frame            # what render(read=False) returned: everything but the pixels
     with_depth: bool
     projection: Any         # the first draw's projection in its plan (for linear depth)
+    fence: Any = None       # "deferred": the GL sync object placed after the frame's flush
 
 
 def _job_error(index: int, exc: BaseException) -> ShadelabError:
@@ -263,6 +272,8 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
     ring: list[_Slot] = []
     pending: deque[_Pending] = deque()
     failure: BaseException | None = None
+    # with 2 targets, waiting for frame i - 1 before frame i would serialise the frames: no fences
+    fences = mode == "deferred" and ring_size >= 3
 
     def slot_for(i: int) -> _Slot:
         k = i % ring_size
@@ -271,9 +282,19 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
                                            depth_dtype=depth_dtype, srgb=srgb)))
         return ring[k]
 
+    def wait_for(p: _Pending) -> None:
+        # the frame read after the next one is submitted: finished before that one is begun (module doc)
+        if p.fence is not None:
+            gl.glClientWaitSync(p.fence, 0, _FENCE_WAIT_NS)
+            gl.glDeleteSync(p.fence)
+            p.fence = None
+
     @keeps_foreign_context  # the user's code runs between frames: leave its context current
     def submit(i: int, kw: dict[str, Any]) -> None:
         renderer._alive()       # released, or resumed on another thread: before any GL call
+        if fences and len(pending) == ring_size - 1:
+            context.ensure_current()
+            wait_for(pending[0])
         slot = slot_for(i)
         tgt = slot.target
         # render(target=tgt, read=False), by its own steps: the plan (every check, no GL), the draws,
@@ -287,7 +308,8 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         if mode == "pbo":
             _queue_readback(ctx, slot, size, out_dtype.itemsize, read_gl_dtype, kw["with_depth"])
         gl.glFlush()
-        pending.append(_Pending(i, slot, frame, kw["with_depth"], proj))
+        fence = gl.glFenceSync(_GL_SYNC_GPU_COMMANDS_COMPLETE, 0) if fences else None
+        pending.append(_Pending(i, slot, frame, kw["with_depth"], proj, fence))
 
     @keeps_foreign_context
     def collect(p: _Pending) -> Frame:
@@ -295,6 +317,7 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
 
         renderer._alive()
         context.ensure_current()
+        wait_for(p)             # (a no-op but for the last frames)
         slot = p.slot
         rgba = np.empty((h, w, 4), dtype=out_dtype)
         depth = lin = None
@@ -311,6 +334,15 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         if depth is not None:
             lin = linear_depth(depth, p.projection, renderer.reversed_z)
         return replace(p.frame, rgba=rgba, _depth=depth, _linear_depth=lin)
+
+    @keeps_foreign_context
+    def drop_fences() -> None:
+        if not context.released and any(p.fence is not None for p in pending):
+            context.ensure_current()
+            for p in pending:
+                if p.fence is not None:
+                    gl.glDeleteSync(p.fence)
+                    p.fence = None
 
     try:
         it = iter(jobs)
@@ -336,10 +368,11 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         if failure is not None:
             raise failure
     finally:
-        pending.clear()
         if threading.get_ident() == renderer._thread:
+            drop_fences()
             for s in ring:
                 s.release(context)
         # else (closed on another thread): the GL context is not current here; the dropped objects
         # are queued by moderngl (gc_mode="context_gc") and freed by the renderer's next frame
+        pending.clear()     # (on another thread, undeleted sync objects go with the context)
         ring.clear()
