@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import enum
 import math
+import struct
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -101,16 +102,6 @@ def frame_matrix(name: str, m: Any) -> NDArray[np.float64]:
 _ALL = EffectDirtyFlags.ALL.value
 _WORLD_VIEW = EffectDirtyFlags.WORLD_VIEW.value
 _PROJECTION = EffectDirtyFlags.PROJECTION.value
-
-
-def _det3(a: NDArray[np.float64]) -> float:
-    """The determinant of a 3x3 (cofactor expansion in Python floats).
-
-    Only its sign and its size against the matrix's scale are used, and numpy's LU costs
-    ~10x more on a 3x3.
-    """
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
-    return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
 
 
 @dataclass(eq=False)
@@ -215,6 +206,10 @@ class Effect:
 def derive_matrices(c: dict[str, Any], world: NDArray[np.float64], dirty: int) -> dict[str, Any]:
     """Refresh the cached world-view, normal matrix and projection bytes where ``dirty`` says.
 
+    The world-view's 3x3 is inverted in Python floats (its cofactors over its determinant), which
+    is what ``np.linalg.inv(a).T`` computes to within float64 rounding, for a fraction of numpy's
+    per-call cost on a 3x3 (this runs every frame of a moving world or camera).
+
     Parameters
     ----------
     c : dict
@@ -231,16 +226,22 @@ def derive_matrices(c: dict[str, Any], world: NDArray[np.float64], dirty: int) -
     """
     if dirty & _WORLD_VIEW or "world_view" not in c:
         wv = world @ c["view"]
-        _check_f32(wv, "world: world @ view (the world matrix and the camera's view) has entries beyond "
-                   "the float32 range the GPU computes in; scale the world down or move the camera eye nearer")
+        rows = wv.tolist()
+        flat = rows[0] + rows[1] + rows[2] + rows[3]
+        for x in flat:
+            if not -F32_MAX <= x <= F32_MAX:   # inf and NaN fail too
+                _check_f32(wv, "world: world @ view (the world matrix and the camera's view) has entries beyond "
+                           "the float32 range the GPU computes in; scale the world down or move the camera "
+                           "eye nearer")
         c["world_view"] = wv
-        c["world_view_bytes"] = as_f4(wv)
+        c["world_view_bytes"] = _pack16(*flat)
         c["normal_error"] = None
         c["normal_matrix"] = None
-        a = wv[:3, :3]
-        det = _det3(a)
+        (a00, a01, a02, _), (a10, a11, a12, _), (a20, a21, a22, _) = rows[0], rows[1], rows[2]
+        c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
+        det = a00 * c00 + a01 * c01 + a02 * c02      # _det3's expansion along the first row
         c["mirrored"] = bool(det < 0.0)
-        scale = float(abs(a).max()) ** 3
+        scale = max(abs(a00), abs(a01), abs(a02), abs(a10), abs(a11), abs(a12), abs(a20), abs(a21), abs(a22)) ** 3
         if not math.isfinite(det) or scale == 0.0 or abs(det) <= 1e-12 * scale:
             c["normal_bytes"] = None
             c["normal_error"] = (
@@ -248,16 +249,26 @@ def derive_matrices(c: dict[str, Any], world: NDArray[np.float64], dirty: int) -
                 f"{det:.3g}), so normals cannot be transformed; lighting needs an invertible world matrix"
             )
         else:
-            nm = np.linalg.inv(a).T
-            c["normal_matrix"] = nm
+            # inv(a).T = cofactor(a) / det(a)
+            nm = (c00 / det, c01 / det, c02 / det,
+                  (a02 * a21 - a01 * a22) / det, (a00 * a22 - a02 * a20) / det, (a01 * a20 - a00 * a21) / det,
+                  (a01 * a12 - a02 * a11) / det, (a02 * a10 - a00 * a12) / det, (a00 * a11 - a01 * a10) / det)
+            c["normal_matrix"] = np.array(nm).reshape(3, 3)
             # scale to a largest entry of 1: directions are unchanged and the
             # shader's normalize never sees tiny or huge vectors
-            c["normal_bytes"] = as_f4(nm / abs(nm).max())
+            m = max(abs(x) for x in nm)
+            c["normal_bytes"] = _pack9(*[x / m for x in nm])
     if dirty & _PROJECTION or "projection" not in c:
         _check_f32(c["projection_matrix"], "projection: the projection matrix (camera fov_y, near, far, "
                    "aspect or ortho_height) has entries beyond the float32 range the GPU computes in")
         c["projection"] = as_f4(c["projection_matrix"])
     return c
+
+
+# float32 bytes of 16 / 9 Python floats, as numpy's astype(float32) rounds them (the values are
+# checked to fit a float32 first: struct refuses a value that would overflow)
+_pack16 = struct.Struct("=16f").pack
+_pack9 = struct.Struct("=9f").pack
 
 
 def _check_f32(a: Any, message: str) -> None:
