@@ -238,7 +238,7 @@ def orthographic(left: float, right: float, bottom: float, top: float, near: flo
                      (-(r + l_) / rml, -(t + b) / tmb, -(f + n) / fmn, 1.0)), dtype=np.float64)
 
 
-@dataclass
+@dataclass(init=False)
 class Camera(StrictAttributes):
     """A perspective (or orthographic) camera.
 
@@ -283,7 +283,15 @@ class Camera(StrictAttributes):
     _warned: bool = field(default=False, repr=False, compare=False)
     _view: tuple | None = field(default=None, init=False, repr=False, compare=False)  # (eye, target, up), matrix
 
-    def __post_init__(self) -> None:
+    def __init__(self, eye: tuple[float, float, float] = (0.0, 0.0, 5.0),
+                 target: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 up: tuple[float, float, float] = (0.0, 1.0, 0.0), fov_y: float = 45.0, near: float = 0.1,
+                 far: float = 100.0, aspect: float | None = None, ortho_height: float | None = None,
+                 reversed_z: bool = False, _warned: bool = False) -> None:
+        # the fields in one step (a camera per frame is common: ten checked assignments cost more than
+        # the checks of validate), then every one of them checked
+        self.__dict__.update(eye=eye, target=target, up=up, fov_y=fov_y, near=near, far=far, aspect=aspect,
+                             ortho_height=ortho_height, reversed_z=reversed_z, _warned=_warned, _view=None)
         self.validate()
 
     def validate(self) -> None:
@@ -294,7 +302,7 @@ class Camera(StrictAttributes):
         InvalidArgumentError
             Naming the first field that is not valid.
         """
-        self._view = None
+        self.__dict__["_view"] = None
         self.view  # noqa: B018 - look_at checks eye, target and up (and keeps the matrix)
         flag("reversed_z", self.reversed_z)
         if self.aspect is not None and not _finite("aspect", self.aspect) > 0.0:
@@ -317,7 +325,7 @@ class Camera(StrictAttributes):
                 and cached[0] == key:
             return cached[1].copy()
         m = look_at(*key)
-        self._view = (key, m.copy())
+        self.__dict__["_view"] = (key, m.copy())   # a private cache: no need of the checked assignment
         return m
 
     def projection_for(self, aspect: float) -> NDArray[np.float64]:

@@ -44,14 +44,24 @@ def _add_terms(acc: Any, sp: Any, scale: Any, N: Any, L: Any, V: Any, rec: Any, 
 
 
 def view_direction(direction: Any, view: _F) -> _F:
-    """A world direction in view space, unit length: ``normalize(d @ view[:3, :3])`` (float64)."""
-    d = direction
-    m = max(abs(float(x)) for x in d)
+    """A world direction in view space, unit length: ``normalize(d @ view[:3, :3])`` (float64).
+
+    In Python floats (it runs per light and frame of a moving camera; numpy's per-call cost on
+    3-vectors is most of the work otherwise): the same products, summed in the same order.
+    """
+    x, y, z = direction
+    x, y, z = float(x), float(y), float(z)
+    m = max(abs(x), abs(y), abs(z))
     if m > 0.0 and not 1e-30 < m < 1e30:  # a direction of 1e300 would overflow the norm (1e-300 underflow it)
-        d = [float(x) / m for x in d]
-    v = np.asarray(d, dtype=np.float64) @ view[:3, :3]
-    n = math.sqrt(v.dot(v))   # what np.linalg.norm computes for a float64 vector, without its overhead
-    return v / n if n > 0 else v
+        x, y, z = x / m, y / m, z / m
+    r0, r1, r2, _ = view.tolist()
+    vx = x * r0[0] + y * r1[0] + z * r2[0]
+    vy = x * r0[1] + y * r1[1] + z * r2[1]
+    vz = x * r0[2] + y * r1[2] + z * r2[2]
+    n = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if n > 0:
+        vx, vy, vz = vx / n, vy / n, vz / n
+    return np.array((vx, vy, vz))
 
 
 def view_position(position: Any, view: _F) -> _F:
