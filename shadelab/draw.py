@@ -256,7 +256,7 @@ def derive_matrices(c: dict[str, Any], world: NDArray[np.float64], dirty: int) -
             c["normal_matrix"] = np.array(nm).reshape(3, 3)
             # scale to a largest entry of 1: directions are unchanged and the
             # shader's normalize never sees tiny or huge vectors
-            m = max(abs(x) for x in nm)
+            m = max(map(abs, nm))
             c["normal_bytes"] = _pack9(*[x / m for x in nm])
     if dirty & _PROJECTION or "projection" not in c:
         _check_f32(c["projection_matrix"], "projection: the projection matrix (camera fov_y, near, far, "

@@ -72,8 +72,10 @@ class EffectProperties:
         The variant and the other uniforms stay as prepared; ``bits``: EffectDirtyFlags values.
         """
         old = getattr(self, attr)
-        if not bool((old == value).all()):
-            object.__setattr__(self, attr, value)
+        if old.tobytes() != value.tobytes():  # (a -0.0 for a 0.0 counts as a change: the same frame again)
+            # a copy: ``value`` may be the caller's array (as_matrix keeps a float64 one), which the
+            # caller may change in place and set again; kept, it would compare equal to itself
+            object.__setattr__(self, attr, value.copy())
             self._dirty |= bits
             self._matrix_version += 1
 

@@ -87,7 +87,9 @@ def _matrix_prop(attr: str, bit: HlslDirtyFlags, doc: str) -> property:
         return getattr(self, attr).copy()
 
     def set_(self: "AmbientEffect", m: Any) -> None:
-        self._set(attr, as_matrix(name, m), bit)
+        # a copy: as_matrix keeps a float64 array of the caller's, which the caller may change in place
+        # and set again (kept, it would compare equal to itself and the draw would not move)
+        self._set(attr, np.array(as_matrix(name, m)), bit)
 
     return property(get, set_, doc=doc)
 

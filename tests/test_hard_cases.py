@@ -590,3 +590,26 @@ def test_premultiplied_texels_with_alpha_zero_give_no_colour_and_no_nan(f4, filt
         else:                                      # over a transparent black clear: the texel as stored
             np.testing.assert_allclose(px[h // 4, w // 4], (0.5, 0.25, 0.1, 0.5), atol=1e-6)
             np.testing.assert_allclose(px[3 * h // 4, w // 4], (0.0, 0.0, 0.0, 0.0), atol=0)
+
+
+@pytest.mark.parametrize("effect_cls", [sl.BasicEffect, sl.AmbientEffect])
+@pytest.mark.parametrize("prop", ["world", "view"])
+def test_a_matrix_changed_in_place_and_set_again_moves_the_frame(renderer, effect_cls, prop):
+    # A user who keeps one array and edits it each frame (m[3, :3] = pos; effect.world = m): the effect
+    # kept the caller's array itself, so the second assignment compared it with itself, saw no change
+    # and drew the last frame's matrix.  The frame must equal a fresh effect given a copy.
+    mesh = sl.color_cube()
+    cam = sl.Camera(eye=(0.0, 0.0, 6.0))
+    m = np.eye(4)
+    m[3, 0] = 1.0
+    e = effect_cls()
+    setattr(e, prop, m)
+    first = renderer.render(mesh, e, camera=None if prop == "view" else cam).rgba.copy()
+    m[3, 0] = -1.0
+    setattr(e, prop, m)
+    moved = renderer.render(mesh, e, camera=None if prop == "view" else cam).rgba.copy()
+    fresh = effect_cls()
+    setattr(fresh, prop, m.copy())
+    expected = renderer.render(mesh, fresh, camera=None if prop == "view" else cam).rgba
+    assert not np.array_equal(first, expected)      # the two placements differ on screen
+    np.testing.assert_array_equal(moved, expected)
