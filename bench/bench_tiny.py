@@ -14,6 +14,15 @@ moderngl program doing the same matrix work in numpy.  Frames are timed A B A
 B ..., medians reported, with the difference in microseconds (the issue's
 target: at most 60 us above raw).  Also reported, without GL: ``plan`` -- the
 Python of shadelab's frame up to the first GL call (``Renderer.plan``).
+
+The two frames are timed in one pass (A B A B ...: each frame follows the
+other's frame) and the two GL-free contenders in a second pass.  In one pass
+of all four (``--one-pass``, this script's order before 2026-12-17) the
+shadelab frame was the only one to follow GL-free work: it alone paid
+llvmpipe's raster threads waking from sleep (on a loaded machine a scheduler
+delay of milliseconds: 1.9x to 2.3x at load 4.5 to 5 against 0.8x with the
+GL-free calls each placed before one frame), and the Python before it ran on
+caches the numpy work had just filled.
 """
 
 from __future__ import annotations
@@ -41,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=2000, help="timed frames per contender (default 2000)")
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--profile", action="store_true", help="also profile shadelab's frames (cProfile, top 25)")
+    ap.add_argument("--one-pass", action="store_true",
+                    help="time the four contenders in one interleaved pass (shadelab raw plan raw_py ...), the "
+                         "order this script had before: shadelab then follows GL-free work and pays the "
+                         "raster threads' wake-up alone")
     args = ap.parse_args(argv)
 
     r = sl.Renderer(bm.TINY["size"])
@@ -68,8 +81,13 @@ def main(argv: list[str] | None = None) -> int:
             return (mv.astype("f4").tobytes(), np.linalg.inv(mv[:3, :3]).T.astype("f4").tobytes(),
                     (ld / np.linalg.norm(ld)).astype("f4").tobytes(), proj.astype("f4").tobytes())
 
-        times = interleave({"shadelab": shade.frame, "raw": raw.frame, "plan": plan_only, "raw_py": raw_python},
-                              frames=args.frames, warmup=args.warmup)
+        frames = {"shadelab": shade.frame, "raw": raw.frame}
+        python = {"plan": plan_only, "raw_py": raw_python}
+        if args.one_pass:   # the order before 2026-12-17 05:00 UTC: shadelab alone follows a GL-free call
+            times = interleave({**frames, **python}, frames=args.frames, warmup=args.warmup)
+        else:               # each frame follows the other's frame; the GL-free work is timed apart
+            times = interleave(frames, frames=args.frames, warmup=args.warmup)
+            times.update(interleave(python, frames=args.frames, warmup=args.warmup))
         med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
         low = {k: statistics.quantiles(v, n=10)[0] * 1e3 for k, v in times.items()}
         print(f"machine:  {bm.machine_info(r).get('cpu', '?')}; {r.info.renderer}")
