@@ -46,6 +46,7 @@ Prints markdown; writes JSON to bench/results/core-<timestamp>.json.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -175,22 +176,80 @@ def compare(name, contenders, frames, warmup, rows, results, base=None):
     return stats
 
 
+#: The floor of a cold render on this machine: what any Python program pays to import numpy and
+#: moderngl, create an EGL context and write a 512x256 PNG with Pillow (no shadelab, no drawing).
+FLOOR = """\
+import numpy as np, moderngl
+from PIL import Image
+ctx = moderngl.create_context(standalone=True, backend="egl")
+Image.fromarray(np.zeros((256, 512, 4), np.uint8)).save("floor.png")
+"""
+
+#: The floor plus what the colour-cube demo asks of GL, written by hand: two trivial programs
+#: (vertex colours passed through; the second with flat interpolation), each drawing 12 triangles
+#: into its own 256x256 RGBA8 + depth target, read back; the two panels side by side in one PNG.
+FLOOR_GL = """\
+import numpy as np, moderngl
+from PIL import Image
+ctx = moderngl.create_context(standalone=True, backend="egl")
+VS = "#version 330\\nin vec3 p; in vec3 c; QUAL out vec3 v; uniform mat4 m;\\n" \\
+     "void main() { gl_Position = m * vec4(p, 1.0); v = c; }"
+FS = "#version 330\\nQUAL in vec3 v; out vec4 f; void main() { f = vec4(v, 1.0); }"
+panels = []
+for k, qual in enumerate(("", "flat")):
+    prog = ctx.program(vertex_shader=VS.replace("QUAL", qual), fragment_shader=FS.replace("QUAL", qual))
+    prog["m"].write(np.diag([0.5, 0.5, 0.5, 1.0]).astype("f4").tobytes())
+    vbo = ctx.buffer(np.random.default_rng(k).uniform(-1, 1, (36, 6)).astype("f4").tobytes())
+    vao = ctx.vertex_array(prog, [(vbo, "3f 3f", "p", "c")])
+    fbo = ctx.framebuffer([ctx.texture((256, 256), 4)], ctx.depth_texture((256, 256)))
+    fbo.use()
+    ctx.enable(moderngl.DEPTH_TEST)
+    fbo.clear(0.1, 0.1, 0.12, 1.0)
+    vao.render()
+    panels.append(np.frombuffer(fbo.read(components=4), np.uint8).reshape(256, 256, 4)[::-1])
+Image.fromarray(np.concatenate(panels, axis=1)).save("floor.png")
+"""
+
+
 def cold_cli(n=5):
+    """Cold processes, the commands interleaved (A B C ... A B C ...), ``n`` runs each: medians in ms.
+
+    The floor rows are the baseline of the cold render: ``floor`` (:data:`FLOOR`) is what a Python
+    program pays before any shadelab code, ``floor + 2 programs drawn`` (:data:`FLOOR_GL`) adds what the
+    demo asks of GL, by hand.  ``shadelab render colorcube - floor`` is shadelab's own cost.
+    """
     py = sys.executable
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
-    out = {}
+    for k in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX"):   # as this process runs (cached .pyc or not)
+        if k in os.environ:
+            env[k] = os.environ[k]
     with tempfile.TemporaryDirectory() as d:
-        for label, cmd in (("python -c pass", [py, "-c", "pass"]),
-                           ("import shadelab", [py, "-c", "import shadelab"]),
-                           ("shadelab render colorcube",
-                            [py, "-m", "shadelab", "render", "colorcube", "-o", f"{d}/x.png"])):
-            ts = []
-            for _ in range(n):
+        cmds = {"python -c pass": [py, "-c", "pass"],
+                "import shadelab": [py, "-c", "import shadelab"],
+                "floor: numpy + moderngl + EGL context + PNG": [py, "-c", FLOOR],
+                "floor + 2 programs drawn": [py, "-c", FLOOR_GL],
+                "shadelab render colorcube": [py, "-m", "shadelab", "render", "colorcube", "-o", f"{d}/x.png"]}
+        for cmd in cmds.values():   # once each first: the page cache, the .pyc files
+            subprocess.run(cmd, check=True, env=env, cwd=d, stdout=subprocess.DEVNULL)
+        ts: dict[str, list[float]] = {k: [] for k in cmds}
+        for _ in range(n):
+            for label, cmd in cmds.items():
                 t0 = time.perf_counter()
                 subprocess.run(cmd, check=True, env=env, cwd=d, stdout=subprocess.DEVNULL)
-                ts.append((time.perf_counter() - t0) * 1e3)
-            out[label] = summarize(ts)
+                ts[label].append((time.perf_counter() - t0) * 1e3)
+    out = {k: summarize(v) for k, v in ts.items()}
+    out["shadelab render colorcube - floor"] = summarize(
+        [a - b for a, b in zip(ts["shadelab render colorcube"], ts["floor: numpy + moderngl + EGL context + PNG"],
+                               strict=True)])
+    out["shadelab render colorcube - (floor + 2 programs drawn)"] = summarize(
+        [a - b for a, b in zip(ts["shadelab render colorcube"], ts["floor + 2 programs drawn"], strict=True)])
     return out
+
+
+def _print_cold(cold: dict) -> None:
+    print("\n| cold process (interleaved) | median ms | min | max |\n|---|---|---|---|")
+    for k, s in cold.items():
+        print(f"| {k} | {s['median']:.0f} | {s['min']:.0f} | {s['max']:.0f} |")
 
 
 def attribute_upload(r, rows, n):
@@ -458,7 +517,14 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     ap.add_argument("--context-check", action="store_true",
                     help="only the per-frame cost of the current-context check (cube, 512x512), then exit")
+    ap.add_argument("--cold", type=int, metavar="N", default=None,
+                    help="only the cold processes (the render, its floor rows, interleaved), N runs each, then exit")
     args = ap.parse_args(argv)
+    if args.cold is not None:
+        print(f"Machine: {machine_info().get('cpu', '?')}, {os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}")
+        _print_cold(cold_cli(args.cold))
+        print(f"load after: {os.getloadavg()[0]:.2f}")
+        return 0
     if args.context_check:
         with sl.Renderer(size=(512, 512)) as r:
             m = machine_info(r)
@@ -575,9 +641,7 @@ def main(argv=None):
     print(f"Machine: {m['cpu']}, {m['cores']} cores; {m.get('gl_renderer')}; {m.get('gl_version')}; "
           f"Python {m['python']}, numpy {m['numpy']}, moderngl {m.get('moderngl')}; {F} frames after {W} warm-up\n")
     print("\n".join(rows))
-    print("\n| cold process | median ms | min | max |\n|---|---|---|---|")
-    for k, s in res["cold_cli"].items():
-        print(f"| {k} | {s['median']:.0f} | {s['min']:.0f} | {s['max']:.0f} |")
+    _print_cold(res["cold_cli"])
     print()
     for k, v in res.items():
         if "max diff" in k or ("variant" in k and not isinstance(v, dict)):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-import pkgutil
+import os
 from pathlib import Path
 from types import ModuleType
 
@@ -25,9 +25,10 @@ def _modules() -> dict[str, ModuleType | Path]:
     found: dict[str, ModuleType | Path] = {}
     try:
         pkg = importlib.import_module("shadelab._demos")
-        for info in pkgutil.iter_modules(pkg.__path__):
-            if not info.name.startswith("_"):
-                found[info.name] = Path(pkg.__path__[0]) / f"{info.name}.py"
+        for folder in pkg.__path__:   # the demos are plain modules: their files name them (no pkgutil)
+            for entry in os.listdir(folder):
+                if entry.endswith(".py") and not entry.startswith("_"):
+                    found.setdefault(entry[:-3], Path(folder) / entry)
     except ModuleNotFoundError:
         pass
     if not found and _SOURCE_TREE.is_dir():

@@ -105,6 +105,12 @@ def image_format(path: str | Path, argname: str = "path") -> tuple[str, bool]:
     ext = p.suffix.lower()
     if ext == ".npy":
         return "NPY", True
+    if ext == ".png":
+        # PNG alone: Image.preinit() would import four more plugins (BMP, GIF, JPEG, PPM: ~10 ms of a
+        # cold `shadelab render`); Pillow writes PNG in RGBA
+        from PIL import PngImagePlugin  # noqa: F401 - registers PNG with PIL.Image
+
+        return "PNG", True
     from PIL import Image
 
     # Pillow's preinit (BMP, GIF, JPEG, PPM, PNG) answers the usual extensions; its full init
@@ -144,7 +150,12 @@ def save_image(rgba: NDArray, path: str | Path, argname: str = "path") -> Path:
     img = np.ascontiguousarray(to_uint8(np.asarray(rgba)))
     if not alpha and img.ndim == 3 and img.shape[-1] == 4:
         img = np.ascontiguousarray(img[..., :3])
-    Image.fromarray(img).save(p, format=fmt)
+    if fmt == "PNG" and p.suffix.lower() == ".png":
+        # no format=: Pillow then imports only the plugin of the extension (a format calls preinit());
+        # the same PNG plugin writes the same file
+        Image.fromarray(img).save(p)
+    else:
+        Image.fromarray(img).save(p, format=fmt)
     return p
 
 

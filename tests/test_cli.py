@@ -265,11 +265,13 @@ def test_a_bad_sweep_is_reported_once_before_any_job_exit_2(sweep, needle, tmp_p
 #: What a cold `shadelab render <demo>` must not import (issue 14, cold start under 0.4 s): the float64
 #: reference, scene files (TOML, JSON, the worker pool), the HLSL ports, the test and bench helpers, pyrr
 #: (the projections are written out in shadelab.camera), importlib.resources (the shaders are plain files
-#: here), Pillow's plugins beyond the five of its preinit, the other demos, difflib (did-you-mean only).
+#: here), Pillow's plugins beyond PNG's (its preinit imports BMP, GIF, JPEG and PPM too), pkgutil (the demos
+#: are listed from their files), the other demos, difflib (did-you-mean only).
 NOT_IMPORTED_BY_A_DEMO_RENDER = (
     "shadelab.reference", "shadelab.scene", "shadelab.hlsl_effects", "shadelab.testing", "shadelab.bench",
     "pyrr", "multipledispatch", "importlib.resources", "tomllib", "tomli_w", "multiprocessing",
     "concurrent.futures", "PIL.TiffImagePlugin", "PIL.WebPImagePlugin", "shadelab_demo_shading", "difflib",
+    "pkgutil", "PIL.BmpImagePlugin", "PIL.GifImagePlugin", "PIL.JpegImagePlugin", "PIL.PpmImagePlugin",
 )
 
 
