@@ -141,6 +141,40 @@ def test_a_renderer_made_while_a_foreign_context_is_current_leaves_it_current(fo
     f.assert_current_and_intact()
 
 
+def test_a_foreign_context_at_the_address_of_a_released_shadelab_context_is_restored(foreign):
+    # EGL frees a released context once it is no longer current, and a context made later (by
+    # anyone) may get its handle: Mesa's handles are heap addresses. Such a context is live, so it
+    # is foreign, not the released one EGL still keeps current (tests/test_gl_state.py's
+    # foreign-context test failed in long runs this way). The reuse is made certain here by
+    # recording the new context's handle as released, which is what the reuse leaves behind.
+    from shadelab.gl import current
+
+    with sl.Renderer(SIZE, backend="egl") as r:
+        reference = draw(r)
+        f = foreign()
+        current.RELEASED_EGL.add(f.handle)
+        try:
+            assert_lit(draw(r), reference)
+            f.assert_current_and_intact()
+            assert f.handle not in current.RELEASED_EGL   # known as live from now on
+        finally:
+            current.RELEASED_EGL.discard(f.handle)
+
+
+def test_a_released_context_still_current_is_not_taken_for_a_foreign_one():
+    # the other side of the rule: EGL keeps a context released while current until something else
+    # is bound; shadelab must not "restore" it (EGL no longer knows it as a context of the display)
+    from shadelab.gl import current
+
+    context = sl.create_context("egl")
+    handle = egl_current()
+    assert handle and handle in current.OWN_EGL
+    context.release()
+    assert egl_current() == handle and handle in current.RELEASED_EGL
+    assert current.foreign_egl() is None
+    assert _libegl.eglGetError() == 0x3000          # EGL_SUCCESS: the query's EGL_BAD_CONTEXT was cleared
+
+
 def test_a_dropped_mesh_freed_while_a_foreign_context_is_current(foreign):
     # the mesh's buffers are deleted in shadelab's context, not by GL name in the foreign one
     with sl.Renderer(SIZE, backend="egl") as r:

@@ -18,8 +18,8 @@ import sys
 import threading
 from typing import Any
 
-__all__ = ["EGL_LIBRARY_ENV", "CURRENT", "EGL_DRAW", "EGL_READ", "EglApi", "EGL_APIS", "OWN_EGL", "RELEASED_EGL",
-           "EGL_MADE", "egl_api",
+__all__ = ["EGL_LIBRARY_ENV", "CURRENT", "EGL_DRAW", "EGL_READ", "EGL_CONFIG_ID", "EglApi", "EGL_APIS", "OWN_EGL",
+           "RELEASED_EGL", "EGL_MADE", "egl_api",
            "foreign_egl", "restore_egl", "keeps_foreign_context", "egl_library", "system_egl"]
 
 EGL_LIBRARY_ENV = "SHADELAB_EGL_LIBRARY"
@@ -30,6 +30,8 @@ CURRENT = threading.local()
 
 #: EGL_DRAW and EGL_READ, the surfaces eglGetCurrentSurface reports.
 EGL_DRAW, EGL_READ = 0x3059, 0x305A
+#: EGL_CONFIG_ID, the attribute :meth:`EglApi.is_live` asks a context for.
+EGL_CONFIG_ID = 0x3028
 
 
 class EglApi:
@@ -45,6 +47,23 @@ class EglApi:
         self.get_current_surface.restype, self.get_current_surface.argtypes = vp, [ctypes.c_int]
         self.make_current = lib.eglMakeCurrent
         self.make_current.restype, self.make_current.argtypes = ctypes.c_uint, [vp, vp, vp, vp]
+        self.query_context = lib.eglQueryContext
+        self.query_context.restype = ctypes.c_uint
+        self.query_context.argtypes = [vp, vp, ctypes.c_int, ctypes.POINTER(ctypes.c_int)]
+        self.get_error = lib.eglGetError
+        self.get_error.restype, self.get_error.argtypes = ctypes.c_int, []
+
+    def is_live(self, display: int, context: int) -> bool:
+        """Whether ``context`` is a context of ``display`` that was not destroyed (``eglQueryContext`` answers).
+
+        A context destroyed while it was current stays current until it is unbound, but EGL no
+        longer knows it as a context of the display: the query fails (EGL_BAD_CONTEXT, cleared here).
+        """
+        value = ctypes.c_int()
+        if self.query_context(display, context, EGL_CONFIG_ID, ctypes.byref(value)):
+            return True
+        self.get_error()   # clear EGL_BAD_CONTEXT: the thread's EGL error is the user's
+        return False
 
 
 EGL_APIS: dict[str, EglApi | None] = {}
@@ -53,7 +72,9 @@ EGL_APIS: dict[str, EglApi | None] = {}
 OWN_EGL: set[int] = set()
 # Native handles of shadelab contexts since released.  EGL defers destroying a
 # context that is still current, so after Renderer.release() the released one
-# may stay current on the thread: it is not a foreign context to restore.
+# may stay current on the thread: it is not a foreign context to restore.  Once
+# destroyed, its handle (a heap address in Mesa) may be given to a context made
+# later, by anyone: foreign_egl() asks EGL whether such a handle is a live context.
 RELEASED_EGL: set[int] = set()
 # The libEGL of the newest EGL context shadelab made: the per-frame foreign-context
 # check asks it without reading the environment (os.environ costs ~4 us a call here).
@@ -77,10 +98,15 @@ def foreign_egl() -> tuple[int, int, int, int] | None:
     if egl is None:
         return None
     current = egl.get_current_context()
-    if not current or current in OWN_EGL or current in RELEASED_EGL:
+    if not current or current in OWN_EGL:
         return None
-    return (egl.get_current_display(), egl.get_current_surface(EGL_DRAW),
-            egl.get_current_surface(EGL_READ), current)
+    display = egl.get_current_display()
+    if current in RELEASED_EGL:
+        if not egl.is_live(display, current):
+            return None   # the released shadelab context, still current: not foreign
+        # a context made since, at the address of one shadelab released (and EGL freed): foreign
+        RELEASED_EGL.discard(current)
+    return (display, egl.get_current_surface(EGL_DRAW), egl.get_current_surface(EGL_READ), current)
 
 
 def restore_egl(saved: tuple[int, int, int, int] | None) -> None:
