@@ -294,7 +294,7 @@ def draw_pairs(mesh: object, effect: object, *, single: type, effect_hint: str) 
         for i, pair in enumerate(mesh):
             if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
                 raise InvalidArgumentError(f"draws[{i}]: expected a (mesh, effect) pair, got {type(pair).__name__}")
-            pairs.append(tuple(pair))
+            pairs.append(pair if isinstance(pair, tuple) else tuple(pair))   # a SceneDraw keeps what it carries
         return pairs
     if not isinstance(mesh, single):
         raise InvalidArgumentError(

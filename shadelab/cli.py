@@ -239,10 +239,12 @@ def _render_scene(args: argparse.Namespace) -> int:
 
     from .frame import image_format, save_image
     from .gl.target import check_samples
-    from .outputs import parse_outputs, save_outputs
+    from .outputs import check_outputs, parse_outputs, save_outputs
 
     names = None if args.outputs is None else parse_outputs(args.outputs)
     scene = sl.Scene.load(args.demo)
+    if names is None and scene.outputs is not None:   # the file's `outputs`; the colour is always written to -o
+        names = check_outputs(("rgba", *scene.outputs)) if "rgba" not in scene.outputs else scene.outputs
     if args.size is not None:
         scene.size = args.size
     if args.samples is not None:

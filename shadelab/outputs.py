@@ -9,7 +9,8 @@ name            ``Frame`` attribute         what a pixel holds
 ``rgba``        ``frame.rgba``              the colour (as without ``outputs``)
 ``depth``       ``frame.depth``             window depth, and ``frame.linear_depth`` (as ``with_depth=True``)
 ``normal``      ``frame.normal``            (H, W, 3) float32 view-space unit shading normal, 0 where empty
-``object_id``   ``frame.object_id``         (H, W) int32 index of the draw in the list given, -1 where empty
+``object_id``   ``frame.object_id``         (H, W) int32 the draw's object id (a scene mesh's ``id``, else the
+                                            draw's index in the list given), -1 where empty
 ``triangle_id`` ``frame.triangle_id``       (H, W) int32 triangle, numbered over all draws in the order
                                             given, -1 where empty
 ==============  ==========================  ==================================================
@@ -34,15 +35,48 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._validate import show
 from .errors import InvalidArgumentError
 
-__all__ = ["OUTPUT_NAMES", "EXTRA_OUTPUTS", "check_outputs", "output_defines", "normal_to_rgb",
-           "ids_to_uint16", "save_output", "parse_outputs", "output_path", "save_outputs"]
+__all__ = ["OUTPUT_NAMES", "EXTRA_OUTPUTS", "MAX_OBJECT_ID", "check_object_id", "check_outputs", "output_defines",
+           "normal_to_rgb", "ids_to_uint16", "save_output", "parse_outputs", "output_path", "save_outputs"]
 
 #: Every name ``Renderer.render(outputs=...)`` takes, in the order a frame holds them.
 OUTPUT_NAMES = ("rgba", "depth", "normal", "object_id", "triangle_id")
 #: The outputs drawn into extra attachments (the rest are the colour and depth buffers).
 EXTRA_OUTPUTS = ("normal", "object_id", "triangle_id")
+#: The largest object id the ``object_id`` output's R32I attachment holds (-1 marks an empty pixel).
+MAX_OBJECT_ID = 2**31 - 1
+
+
+def check_object_id(name: str, value: Any) -> int:
+    """A user object id (:attr:`SceneMesh.id <shadelab.scene.SceneMesh>`): an integer 0 .. :data:`MAX_OBJECT_ID`.
+
+    Parameters
+    ----------
+    name : str
+        What the message calls the value (``"id"``, ``"meshes[2].id"``).
+    value : int
+        The id.
+
+    Returns
+    -------
+    int
+        The id as a Python int.
+
+    Raises
+    ------
+    InvalidArgumentError
+        A value that is not an integer (a bool, a float, a string) or is out of range.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InvalidArgumentError(
+            f"{name}: expected an integer 0 .. {MAX_OBJECT_ID} (the object_id output's), got {show(value)}")
+    if not 0 <= int(value) <= MAX_OBJECT_ID:
+        raise InvalidArgumentError(
+            f"{name}: expected an integer 0 .. {MAX_OBJECT_ID} (the object_id output's int32; -1 marks an "
+            f"empty pixel), got {int(value)}")
+    return int(value)
 _PLAIN = (("rgba",), ("rgba", "depth"))
 _DEFINES = {"normal": "OUTPUT_NORMAL", "object_id": "OUTPUT_OBJECT_ID", "triangle_id": "OUTPUT_TRIANGLE_ID"}
 

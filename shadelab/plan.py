@@ -23,6 +23,11 @@ Scene lights (``lights``, :mod:`shadelab.frame_lights`): checked once per frame,
 every draw whose effect has lighting on, after the effect's own lights; each one is placed in
 view space and packed once per frame and view, however many draws it lights.
 
+A scene's draws (:meth:`shadelab.Scene.draws`) are :class:`SceneDraw` pairs: each carries its
+scene's lights and camera, which light and view the frame when the call gives none, and its
+object id (``frame.object_id``): so ``render_reference(scene.draws(), size=scene.size)`` is the
+frame ``scene.render()`` draws, not an unlit one.
+
 This module imports no GL (a test imports it with moderngl blocked).
 """
 
@@ -45,7 +50,7 @@ from .mesh import Mesh
 from .outputs import check_outputs, output_defines
 from .shadows import ShadowFrame, plan_shadows
 
-__all__ = ["Executor", "GL", "REFERENCE", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
+__all__ = ["Executor", "GL", "REFERENCE", "SceneDraw", "PlannedDraw", "FramePlan", "plan_frame", "pair_draws",
            "camera_matrices", "encode_clear", "draw_order", "triangle_order", "blend_depth", "fold_origin"]
 
 _F = NDArray[np.float64]
@@ -70,6 +75,68 @@ REFERENCE = Executor("render_reference", BasicEffect, "the reference implements 
                      object)
 
 
+class SceneDraw(tuple):
+    """One ``(mesh, effect)`` pair of :meth:`shadelab.Scene.draws`, carrying what its scene adds to a frame.
+
+    A 2-tuple, unpacked and passed like any pair, with three attributes: ``object_id`` (the
+    scene mesh's ``id``, else its index in ``scene.meshes``: what ``frame.object_id`` records for
+    it), ``lights`` (the scene's lights) and ``camera`` (the scene's camera).  A frame whose call
+    gives no ``lights`` (``camera``) is lit (viewed) by those its scene draws carry
+    (:func:`plan_frame`); ``lights=[]`` draws them without.  Slicing or extending the list keeps
+    them, since each pair carries its own.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh.
+    effect : Effect
+        Its effect.
+    object_id : int
+        What the ``object_id`` output records for the draw (0 .. 2**31 - 1).
+    lights : sequence of Light, optional
+        The scene's lights.
+    camera : Camera, optional
+        The scene's camera.
+    """
+
+    object_id: int
+    lights: tuple[Any, ...]
+    camera: Camera | None
+
+    def __new__(cls, mesh: Any, effect: Any, object_id: int = 0, lights: Sequence[Any] = (),
+                camera: Camera | None = None) -> "SceneDraw":
+        """The pair ``(mesh, effect)``, with what it carries as attributes."""
+        self = super().__new__(cls, (mesh, effect))
+        self.object_id, self.lights, self.camera = int(object_id), tuple(lights), camera
+        return self
+
+    def __getnewargs__(self) -> tuple[Any, ...]:  # type: ignore[override]
+        return (self[0], self[1], self.object_id, self.lights, self.camera)   # pickling (render_many's workers)
+
+
+def scene_frame(draws: Sequence[Any], camera: Camera | None, lights: Any) -> tuple[Camera | None, Any]:
+    """The frame's camera and lights: the call's, else those its :class:`SceneDraw` pairs carry.
+
+    Draws of scenes with other lights (cameras) in one frame need the call to say which: the
+    lights (camera) are compared by identity, as :meth:`Scene.draws` hands out the scene's own.
+    """
+    carried = [(i, d) for i, d in enumerate(draws) if isinstance(d, SceneDraw)]
+    if not carried or (camera is not None and lights is not None):
+        return camera, lights
+    i0, first = carried[0]
+    for i, d in carried[1:]:
+        if lights is None and (len(d.lights) != len(first.lights)
+                               or any(a is not b for a, b in zip(d.lights, first.lights, strict=True))):
+            raise InvalidArgumentError(
+                f"lights: draws[{i0}] and draws[{i}] come from scenes with other lights (Scene.draws()); "
+                "pass the frame's lights= (lights=[]: none)")
+        if camera is None and d.camera is not first.camera:
+            raise InvalidArgumentError(
+                f"camera: draws[{i0}] and draws[{i}] come from scenes with other cameras (Scene.draws()); "
+                "pass the frame's camera=")
+    return (first.camera if camera is None else camera), (list(first.lights) if lights is None else lights)
+
+
 @dataclass(frozen=True, eq=False)
 class PlannedDraw:
     """One draw of a plan: the mesh and effect as given, and the effect prepared for this frame."""
@@ -80,6 +147,7 @@ class PlannedDraw:
     prepared: PreparedDraw     # uniforms, variant, attributes, float64 world_view / lights (BasicEffect)
     view: _F | None            # float64 4x4 (row-vector): the camera's, or the effect's own
     projection: _F | None
+    object_id: int = -1        # what the object_id output records: a SceneDraw's, else the index (plan_frame)
 
     @property
     def blend(self) -> str:
@@ -324,7 +392,7 @@ def _prepare(i: int, effect: Effect, target: TargetFormat, view: _F | None, proj
 
 def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _F | None, projection: _F | None,
                glsl_version: int, uniform_limits: tuple[int, int] | None,
-               scene: FrameLights | None = None, extra: tuple[str, ...] = ()) -> PlannedDraw:
+               scene: FrameLights | None = None, extra: tuple[str, ...] = (), object_id: int = -1) -> PlannedDraw:
     p = _prepare(i, effect, target, view, projection, glsl_version, scene)
     if mesh.recentered:  # far from 0: the float64 origin goes into world*view, not into float32 positions
         p = effect.fold_origin(p, mesh.origin)
@@ -337,7 +405,8 @@ def _plan_draw(i: int, mesh: Mesh, effect: Effect, target: TargetFormat, view: _
     _check_attributes(i, mesh, p)
     _check_target(i, effect, p, target, uniform_limits, scene)
     return PlannedDraw(i, mesh, effect, p, getattr(effect, "view", None) if view is None else view,
-                       getattr(effect, "projection", None) if projection is None else projection)
+                       getattr(effect, "projection", None) if projection is None else projection,
+                       i if object_id < 0 else object_id)
 
 
 def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, target_format: TargetFormat, *,
@@ -350,10 +419,12 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
     Parameters
     ----------
     draws : list of (Mesh, Effect)
-        The frame's draws (:func:`pair_draws` makes the list from a render call's arguments).
+        The frame's draws (:func:`pair_draws` makes the list from a render call's arguments);
+        :class:`SceneDraw` pairs carry their scene's camera, lights and object ids.
     camera : Camera or None
         The frame's view and projection for every draw (the effects are not changed);
-        None: each effect's own ``view`` / ``projection``.
+        None: the camera the draws carry from their scene (:class:`SceneDraw`), else each
+        effect's own ``view`` / ``projection``.
     target_format : TargetFormat
         What the draws are encoded for (dtype, hdr, srgb).
     size : (width, height)
@@ -369,7 +440,8 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
     lights : sequence of Light, optional
         The frame's scene lights (:mod:`shadelab.frame_lights`): checked once here, and each one
         placed in view space and packed once per frame and view, however many draws it lights;
-        every lit draw is lit by them after its effect's own lights.  None or empty: none.
+        every lit draw is lit by them after its effect's own lights.  None: those the draws carry
+        from their scene (:class:`SceneDraw`), else none; empty: none.
     outputs : sequence of str, optional
         What the frame reads back (:func:`shadelab.outputs.check_outputs`; None: ``("rgba",)``).
         The extra outputs (normal, object_id, triangle_id) add their switches to every draw's
@@ -396,11 +468,13 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
     names = ("rgba",) if outputs is None else check_outputs(outputs)
     extra = tuple(n for n in names if n not in ("rgba", "depth"))
     check_pairs(draws, executor)
+    camera, lights = scene_frame(draws, camera, lights)
     view, projection, rz = camera_matrices(camera, size, reversed_z, executor)
     clear = encode_clear(clear_color, bool(getattr(target_format, "srgb", False)))
     scene = frame_lights(lights)
-    given = tuple(_plan_draw(i, m, e, target_format, view, projection, glsl_version, uniform_limits, scene, extra)
-                  for i, (m, e) in enumerate(draws))
+    given = tuple(_plan_draw(i, d[0], d[1], target_format, view, projection, glsl_version, uniform_limits, scene,
+                             extra, d.object_id if isinstance(d, SceneDraw) else i)
+                  for i, d in enumerate(draws))
     order = draw_order([d.blend for d in given], lambda i: blend_depth(given[i].mesh, given[i].world_view))
     return FramePlan(tuple(given[i] for i in order), given, clear, target_format,
                      (int(size[0]), int(size[1])), rz, names, plan_shadows(given, max_texture_size, scene))

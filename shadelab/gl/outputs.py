@@ -164,7 +164,7 @@ def set_draw_ids(program: Any, index: int, triangle_offset: int) -> None:
     program : shadelab.gl.programs.Program
         The cache entry of the draw's program (its ``members`` and ``last`` bytes are used).
     index : int
-        The draw's index in the list given.
+        The draw's object id (``PlannedDraw.object_id``: a scene mesh's id, else its index in the list given).
     triangle_offset : int
         The triangles of the draws given before it.
     """

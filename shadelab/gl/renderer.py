@@ -385,7 +385,7 @@ class Renderer(StrictAttributes):
         try:
             for d, entry in zip(plan.draws, entries, strict=True):
                 if offsets is not None:
-                    set_draw_ids(entry, d.index, offsets[d.index])
+                    set_draw_ids(entry, d.object_id, offsets[d.index])
                 if shadows is not None:
                     cast(ShadowMaps, self._shadow_maps).bind(shadows, d.index, entry)
                 self._draw(tgt, d, entry, raster)

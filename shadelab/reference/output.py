@@ -211,6 +211,9 @@ class ReferenceFrame:
         scenes the surface index), -1 where empty.
     draw_id : (H, W) int64
         Index of the (mesh, effect) / (surface, effect) pair, -1 where empty.
+    object_id : (H, W) int64
+        What the renderer's ``object_id`` output records (:attr:`object_id`, from ``draw_id``
+        and ``object_ids``): a scene mesh's ``id``, else the draw's index; -1 where empty.
     normals : (H, W, 3) float64
         View-space unit shading normal (phong: interpolated and renormalised;
         gouraud: the same, for information; flat: the face normal; analytic: exact).
@@ -244,6 +247,8 @@ class ReferenceFrame:
         keep or discard it); None when no draw has an alpha test.
     dtype : str
         The target format the colours were stored as ("u1", "f2" or "f4").
+    object_ids : tuple of int or None
+        Each draw's object id, in the order given (None: the draw's index).
     """
 
     rgba: _F
@@ -261,6 +266,15 @@ class ReferenceFrame:
     driver: DriverModel | None = None
     shadow_knife: NDArray[np.bool_] | None = None
     alpha_knife: NDArray[np.bool_] | None = None
+    object_ids: tuple[int, ...] | None = None
+
+    @property
+    def object_id(self) -> NDArray[np.int64]:
+        """(H, W) int64: the object id of the draw at each pixel (``object_ids[draw_id]``), -1 where empty."""
+        if self.object_ids is None:
+            return self.draw_id
+        ids = np.asarray((*self.object_ids, -1), dtype=np.int64)   # draw_id -1 picks the last: empty
+        return ids[self.draw_id]
 
     @property
     def size(self) -> tuple[int, int]:

@@ -495,6 +495,7 @@ class _ReferenceRun:
                               self.dtype, img(self.bary, 3), None if fraction is None else img(fraction),
                               None if layers is None else img(layers, layers.shape[1]), driver=self.driver,
                               shadow_knife=knife,
-                              alpha_knife=img(self.alpha_knife) if any(c is not None for c in self.cutoffs) else None)
+                              alpha_knife=img(self.alpha_knife) if any(c is not None for c in self.cutoffs) else None,
+                              object_ids=tuple(d.object_id for d in self.plan.given))
 
 

@@ -50,9 +50,9 @@ PRIMITIVES: dict[str, Callable[..., Mesh]] = {
 }
 
 SCENE_KEYS = ("version", "import", "size", "samples", "dtype", "hdr", "srgb", "background", "camera", "lights",
-              "meshes")
+              "outputs", "meshes")
 _CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far", "aspect", "ortho_height", "reversed_z")
-MESH_KEYS = ("name", "primitive", "params", "file", "positions", "indices", "normals", "colors", "texcoords",
+MESH_KEYS = ("name", "id", "primitive", "params", "file", "positions", "indices", "normals", "colors", "texcoords",
               "compute_normals", "crease_angle", "weld", "casts_shadow", "receives_shadow", "transform", "effect")
 #: The [[meshes]] keys that set the mesh's effect's shadow switches (docs/SHADOWS.md).
 SHADOW_MESH_KEYS = ("casts_shadow", "receives_shadow")

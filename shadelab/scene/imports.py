@@ -27,7 +27,7 @@ __all__ = ["ImportedFile", "import_file"]
 
 def _snapshot(m: SceneMesh) -> tuple[Any, ...]:
     n = m.mesh.n_vertices if m.mesh is not None else None
-    return (m.name, n, m.transform.to_dict(), effect_to_dict(m.effect, texture_objects=True))
+    return (m.name, m.id, n, m.transform.to_dict(), effect_to_dict(m.effect, texture_objects=True))
 
 
 @dataclass(eq=False)

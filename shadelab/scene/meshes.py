@@ -23,6 +23,7 @@ from ..camera import as_matrix
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError, ShadelabError
 from ..mesh import WEIGHTINGS, Mesh
+from ..outputs import check_object_id
 from ..transforms import rotation_x, rotation_y, rotation_z, scaling, translation
 from . import geometry
 from .codec import (
@@ -145,6 +146,8 @@ class SceneMesh:
     ``weld`` (True, or a tolerance) merges duplicate positions first (:meth:`Mesh.weld`, which
     drops normals); ``crease_angle`` (degrees) computes the normals with hard edges above it --
     default 30 for a ``file`` mesh, smooth for the others (:mod:`shadelab.scene.geometry`).
+    ``id`` (an integer 0 .. 2**31 - 1; several meshes may share one, a label) is what the
+    ``object_id`` output records for the mesh; default None: its index in ``scene.meshes``.
     """
 
     primitive: str | None = None
@@ -157,6 +160,7 @@ class SceneMesh:
     compute_normals: str | bool | None = None
     crease_angle: float | None = None
     weld: bool | float = False
+    id: int | None = None
 
     def __post_init__(self) -> None:
         sources = [k for k in ("primitive", "file", "mesh") if getattr(self, k) is not None]
@@ -188,6 +192,8 @@ class SceneMesh:
         self.crease_angle = geometry.crease_from_file(self.crease_angle, "crease_angle") \
             if self.crease_angle is not None else None
         geometry.weld_arg(self.weld)
+        if self.id is not None:
+            self.id = check_object_id("id", self.id)
         if cn is False and self.crease_angle is not None:
             raise key_error("crease_angle", "needs computed normals, but compute_normals is false")
 
@@ -238,6 +244,8 @@ class SceneMesh:
         out: dict[str, Any] = {}
         if self.name is not None:
             out["name"] = self.name
+        if self.id is not None:
+            out["id"] = self.id
         if self.primitive is not None:
             out["primitive"] = self.primitive
             if self.params:
@@ -281,6 +289,11 @@ class SceneMesh:
             if not isinstance(d["name"], str):
                 raise key_error(join_path(path, "name"), f"expected a string, got {d['name']!r}")
             kw["name"] = d["name"]
+        if "id" in d:
+            try:
+                kw["id"] = check_object_id("id", d["id"])
+            except InvalidArgumentError as exc:
+                raise reprefix(join_path(path, "id"), exc) from None
         if "compute_normals" in d:
             cn = d["compute_normals"]
             if not (isinstance(cn, bool) or cn in WEIGHTINGS):

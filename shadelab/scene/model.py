@@ -31,13 +31,13 @@ from typing import Any, Mapping, cast
 from .._validate import MAX_COLOR, flag
 from ..camera import Camera
 from ..color import Color
-from ..effects import BasicEffect
 from ..errors import InvalidArgumentError
 from ..formats import DTYPES
 from ..frame_lights import frame_lights
 from ..gl.target import check_samples, check_size
 from ..lights import Light
-from ..mesh import Mesh
+from ..outputs import check_outputs
+from ..plan import SceneDraw
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -86,6 +86,9 @@ class Scene:
     lights : list of Light
         Scene lights (``[[lights]]``): they light every mesh whose effect has lighting on,
         after the effect's own lights (docs/LIGHTING.md, "Scene lights"); default none
+    outputs : sequence of str, optional
+        The buffers :meth:`render` reads back when its call names none (``outputs = [...]`` in a
+        file; ``shadelab render`` writes each beside the image); None: the colour
     """
 
     meshes: list[SceneMesh] = field(default_factory=list)
@@ -98,6 +101,7 @@ class Scene:
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     base_dir: str | None = field(default=None, compare=False)
     lights: list[Light] = field(default_factory=list)
+    outputs: tuple[str, ...] | None = None
     #: what a scene file's ``import`` read (None: nothing), for the file form (shadelab.scene.imports)
     _imported: ImportedFile | None = field(default=None, init=False, repr=False, compare=False)
 
@@ -133,6 +137,8 @@ class Scene:
             raise key_error("background", f"expected components with |v| <= {MAX_COLOR:g}, got {list(self.background)}")
         if self.base_dir is not None:
             self.base_dir = os.fspath(self.base_dir)
+        if self.outputs is not None:
+            self.outputs = check_outputs(self.outputs)
 
     # -- dict / file forms ----------------------------------------------------
     def to_dict(self, full: bool = False) -> dict[str, Any]:
@@ -177,6 +183,7 @@ class Scene:
             "background": [float(c) for c in self.background],
             "camera": camera_to_dict(self.camera),
             **({"lights": lights_to_list(own_lights, full)} if own_lights else {}),
+            **({"outputs": list(self.outputs)} if self.outputs is not None else {}),
             "meshes": [m.to_dict(full=full, arrays=arrays, base_dir=self.base_dir, path=f"meshes[{i}]",
                                  rel_to=rel_to) for i, m in meshes],
         }
@@ -231,6 +238,8 @@ class Scene:
                 raise reprefix("background", exc) from None
         if "camera" in d:
             kw["camera"] = camera_from_dict(d["camera"])
+        if "outputs" in d:
+            kw["outputs"] = check_outputs(d["outputs"])     # messages name outputs / outputs[i]
         if "lights" in d:
             kw["lights"] = lights_from_list(d["lights"])
             frame_lights(kw["lights"])   # the limit per type, before the meshes are read
@@ -422,12 +431,18 @@ class Scene:
         return Scene.from_dict(d, base_dir=self.base_dir)
 
     # -- rendering ------------------------------------------------------------
-    def draws(self) -> list[tuple[Mesh, BasicEffect]]:
+    def draws(self) -> list[SceneDraw]:
         """(mesh, effect) pairs with each effect's ``world`` set from its transform.
+
+        Each pair is a :class:`~shadelab.plan.SceneDraw` that also carries the scene's lights and
+        camera and the mesh's object id, so that ``renderer.render(scene.draws())`` and
+        ``render_reference(scene.draws(), size=scene.size)`` are lit and viewed as
+        :meth:`render` draws them (a call's own ``lights=`` / ``camera=`` win; ``lights=[]``
+        draws without the scene lights).
 
         Returns
         -------
-        list of (Mesh, BasicEffect)
+        list of SceneDraw
             One pair per scene mesh, in order.
 
         Raises
@@ -437,6 +452,7 @@ class Scene:
         """
         out = []
         seen: set[int] = set()
+        lights = tuple(self.lights)
         for i, m in enumerate(self.meshes):
             mesh = m.resolve(self.base_dir, f"meshes[{i}]")
             effect = m.effect
@@ -444,7 +460,7 @@ class Scene:
                 effect = effect.copy()
             seen.add(id(m.effect))
             effect.world = m.transform.world()
-            out.append((mesh, effect))
+            out.append(SceneDraw(mesh, effect, i if m.id is None else m.id, lights, self.camera))
         return out
 
     def render(self, renderer: Any = None, *, with_depth: bool = False, outputs: Any = None):
@@ -463,7 +479,8 @@ class Scene:
             Also read the depth buffer.
         outputs : sequence of str, optional
             The buffers to read back, as :meth:`Renderer.render`'s (``"normal"``, ``"object_id"``:
-            the mesh's index in :attr:`meshes`, ``"triangle_id"`` ...); None: the colour.
+            the mesh's ``id``, else its index in :attr:`meshes`, ``"triangle_id"`` ...); None: the
+            scene's :attr:`outputs` (None there too: the colour).
 
         Returns
         -------
@@ -480,6 +497,8 @@ class Scene:
         from ..gl.renderer import Renderer
 
         draws = self.draws()
+        if outputs is None:
+            outputs = self.outputs
         if renderer is None:
             with Renderer(self.size, samples=self.samples, dtype=self.dtype, hdr=self.hdr, srgb=self.srgb,
                           reversed_z=self.camera.reversed_z) as r:
