@@ -11,7 +11,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 demo: $(BIN)/python
-	$(BIN)/python -m pip install -q .
+	$(BIN)/python -m pip install -q '.[mesh]'   # trimesh: the assets demo imports glTF / OBJ / STL files
 	$(BIN)/shadelab render all -o renders
 	@echo "demos rendered into $(CURDIR)/renders/"
 

@@ -73,7 +73,8 @@ def _reference_frames(renderer, name):
     assert rec.calls
     for pairs, kw, frame in rec.calls:
         yield frame, render_reference(pairs, size=renderer.target.size, camera=kw.get("camera"),
-                                      clear_color=kw.get("clear_color", (0, 0, 0, 0)), dtype=renderer.target.dtype)
+                                      lights=kw.get("lights"), clear_color=kw.get("clear_color", (0, 0, 0, 0)),
+                                      dtype=renderer.target.dtype)
 
 
 @pytest.mark.parametrize("name", sorted(list_demos()))
@@ -122,3 +123,15 @@ def test_every_demo_module_is_a_runnable_script():
         tree = ast.parse((root / f"{name}.py").read_text())
         assert any(isinstance(n, ast.If) and "__main__" in ast.unparse(n.test) for n in tree.body), name
         assert any(isinstance(n, ast.FunctionDef) and n.name == "render" for n in tree.body), name
+
+
+def test_the_assets_demo_without_trimesh_says_which_extra_it_needs(monkeypatch, capsys, tmp_path):
+    import sys
+
+    from shadelab.cli import main
+
+    monkeypatch.setitem(sys.modules, "trimesh", None)     # import trimesh now raises ImportError
+    assert main(["render", "assets", "-o", str(tmp_path / "a.png"), "--size", "16x16"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "shadelab: error: demo assets: reading glTF / OBJ / STL files needs trimesh: " \
+                  "pip install 'shadelab[mesh]'", err

@@ -25,7 +25,11 @@ def test_wheel_ships_shaders_demos_and_py_typed(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for f in ("shadelab/shaders/basic_effect.vert", "shadelab/shaders/basic_effect.frag",
               "shadelab/shaders/chunks/lighting.glsl", "shadelab/shaders/chunks/fog.glsl",
-              "shadelab/shaders/chunks/structures.glsl", "shadelab/_demos/colorcube.py", "shadelab/py.typed"):
+              "shadelab/shaders/chunks/structures.glsl", "shadelab/_demos/colorcube.py", "shadelab/py.typed",
+              "shadelab/_demos/assets.py", "shadelab/_demos/_assets/toys.gltf", "shadelab/_demos/_assets/toys.bin",
+              "shadelab/_demos/_assets/checker.png", "shadelab/_demos/_assets/pair.obj",
+              "shadelab/_demos/_assets/pair.mtl", "shadelab/_demos/_assets/bricks.png",
+              "shadelab/_demos/_assets/part.stl"):
         assert f in names, f
     entry = [n for n in names if n.endswith("entry_points.txt")]
     text = zipfile.ZipFile(wheel).read(entry[0]).decode()
@@ -43,6 +47,7 @@ def test_installed_wheel_renders_from_another_directory(wheel, tmp_path):
         "import shadelab, sys; from pathlib import Path\n"
         f"assert Path(shadelab.__file__).is_relative_to({str(site)!r}), shadelab.__file__\n"
         "from shadelab.cli import main\n"
+        "assert main(['render', 'assets', '-o', 'assets.png', '--size', '32x32']) == 0\n"   # its files shipped
         "sys.exit(main(['render', 'shading', '-o', 'out.png', '--size', '32x32']))\n"
     )
     env = dict(os.environ, PYTHONPATH=str(site))
