@@ -208,9 +208,31 @@ def test_an_effect_without_output_buffers_is_refused_before_any_gl_call(renderer
     assert renderer.render(sl.cube(), e, outputs=("rgba", "depth")).depth.shape == (64, 64)   # the buffers it has
 
 
-def test_render_stream_refuses_outputs_clearly(renderer):
-    with pytest.raises(sl.InvalidArgumentError, match=r"jobs\[0\]: outputs: render_stream reads rgba and depth"):
-        next(iter(renderer.render_stream([{"outputs": ("normal",)}], sl.cube(), sl.BasicEffect())))
+@pytest.mark.parametrize("readback", ["deferred", "pbo"])
+def test_render_stream_frames_with_outputs_equal_render_with_outputs(make_renderer, readback):
+    r = make_renderer(SIZE)
+    draws = scene("phong")
+    cams = [sl.Camera(eye=(0.5 + 0.3 * k, 1.2, 3.3)) for k in range(4)]
+    jobs = [{"camera": cams[0]},                                              # the default outputs
+            {"camera": cams[1], "outputs": ("object_id", "triangle_id")},     # no colour: empty, as render()'s
+            {"camera": cams[2], "outputs": ("rgba", "normal"), "with_depth": True},
+            {"camera": cams[3], "outputs": None}]                              # the colour alone
+    frames = list(r.render_stream(jobs, draws, outputs=("rgba", "depth", "object_id"), readback=readback))
+    wants = [("rgba", "depth", "object_id"), ("object_id", "triangle_id"), ("rgba", "depth", "normal"), None]
+    for k, (f, names) in enumerate(zip(frames, wants, strict=True)):
+        g = r.render(draws, camera=cams[k], outputs=names)
+        np.testing.assert_array_equal(f.rgba, g.rgba)
+        for name in ("depth", "normal", "object_id", "triangle_id"):
+            if names is not None and name in names:
+                np.testing.assert_array_equal(getattr(f, name), getattr(g, name))
+            else:
+                with pytest.raises(sl.ShadelabError):
+                    getattr(f, name)
+    assert frames[1].rgba.shape == (0, 0, 4) and set(np.unique(frames[0].object_id)) == {-1, 0, 1, 2, 3}
+    with pytest.raises(sl.InvalidArgumentError, match=r"jobs\[0\]: outputs\[0\]: unknown output 'normals'"):
+        next(iter(r.render_stream([{"outputs": ("normals",)}], draws)))
+    with pytest.raises(sl.InvalidArgumentError, match=r"^outputs: expected a sequence"):
+        r.render_stream([cams[0]], draws, outputs=3)
 
 
 def test_check_outputs_orders_and_adds_depth():

@@ -457,13 +457,14 @@ class Renderer(StrictAttributes):
     def render_stream(self, jobs: Iterable[Any], mesh: Mesh | Sequence[tuple[Mesh, Effect]] | None = None,
                       effect: Effect | None = None, *, camera: Camera | None = None,
                       clear_color: Any = (0.0, 0.0, 0.0, 0.0), with_depth: bool = False, in_flight: int = 3,
-                      readback: str = "auto", lights: Sequence[Light] | None = None) -> Iterator[Frame]:
+                      readback: str = "auto", lights: Sequence[Light] | None = None,
+                      outputs: Sequence[str] | None = None) -> Iterator[Frame]:
         """Frames for many jobs, in order, each equal to what :meth:`render` gives for it.
 
         The readback of one frame is overlapped with the drawing of the next ones (:mod:`shadelab.gl.stream`).
 
         A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``,
-        ``camera``, ``clear_color``, ``with_depth``, ``lights``); those given here are the defaults
+        ``camera``, ``clear_color``, ``with_depth``, ``lights``, ``outputs``); those given here are the defaults
         a job overrides.  Up to ``in_flight`` frames
         are in flight, each in its own target of the renderer's format (created for the stream,
         released when it ends or is closed).  ``readback``: ``"deferred"`` (read with a plain
@@ -494,6 +495,9 @@ class Renderer(StrictAttributes):
             How frames are read back.
         lights : sequence of Light, optional
             The default scene lights of a job (as :meth:`render`'s ``lights``).
+        outputs : sequence of str, optional
+            The default buffers a job reads back (as :meth:`render`'s ``outputs``); the extra ones
+            (normal, ids) are read when the frame is drawn, the colour and depth pipelined.
 
         Returns
         -------
@@ -513,7 +517,8 @@ class Renderer(StrictAttributes):
         from .stream import render_stream
 
         return render_stream(self, jobs, mesh, effect, camera=camera, clear_color=clear_color,
-                             with_depth=with_depth, in_flight=in_flight, readback=readback, lights=lights)
+                             with_depth=with_depth, in_flight=in_flight, readback=readback, lights=lights,
+                             outputs=outputs)
 
     def _clear_rgba(self, clear_color: Any) -> tuple[float, float, float, float]:
         """The clear colour as 4 floats; the last conversion is remembered (it is per-frame work)."""

@@ -62,6 +62,7 @@ from ..camera import Camera
 from ..errors import InvalidArgumentError, ShadelabError
 from ..frame import Frame
 from ..frame_lights import frame_lights
+from ..outputs import check_outputs
 from ..plan import GL, check_pairs, encode_clear, pair_draws
 from .context import keeps_foreign_context
 from .target import RenderTarget
@@ -72,7 +73,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["render_stream", "JOB_KEYS", "READBACK_MODES"]
 
 #: The keys a job dict may have: the per-frame arguments of :meth:`Renderer.render`.
-JOB_KEYS = ("mesh", "effect", "camera", "clear_color", "with_depth", "lights")
+JOB_KEYS = ("mesh", "effect", "camera", "clear_color", "with_depth", "lights", "outputs")
 READBACK_MODES = ("auto", "deferred", "pbo")
 
 _GL_READ_FRAMEBUFFER = 0x8CA8
@@ -116,6 +117,7 @@ class _Pending:
     with_depth: bool
     projection: Any         # the first draw's projection in its plan (for linear depth)
     fence: Any = None       # "deferred": the GL sync object placed after the frame's flush
+    colour: bool = True     # "rgba" among the frame's outputs (else its rgba is empty, as render()'s)
 
 
 def _job_error(index: int, exc: BaseException) -> ShadelabError:
@@ -151,10 +153,6 @@ class _Jobs:
             kw = dict(self.defaults, camera=job)
         elif isinstance(job, Mapping):
             unknown = [k for k in job if k not in JOB_KEYS]
-            if "outputs" in unknown:
-                raise InvalidArgumentError(
-                    f"{where}: outputs: render_stream reads rgba and depth (with_depth) only; render a frame "
-                    "that needs normal, object_id or triangle_id with Renderer.render(outputs=...)")
             if unknown:
                 k = unknown[0]
                 near = difflib.get_close_matches(str(k), JOB_KEYS, n=1)
@@ -175,6 +173,8 @@ class _Jobs:
             raise InvalidArgumentError(f"{where} camera: expected a shadelab.Camera, got {type(cam).__name__}")
         try:
             kw["with_depth"] = _check_flag("with_depth", kw["with_depth"])
+            kw["outputs"] = check_outputs(kw["outputs"], kw["with_depth"])   # as render(): depth joins them
+            kw["with_depth"] = "depth" in kw["outputs"]
             check_pairs(pair_draws(kw["mesh"], kw["effect"], GL), GL)   # the rest: plan_frame, when drawn
             frame_lights(kw["lights"])      # checked here; each frame's plan packs them for its own views
         except ShadelabError as exc:
@@ -185,7 +185,7 @@ class _Jobs:
 def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, effect: Any = None, *,
                   camera: Camera | None = None, clear_color: Any = (0.0, 0.0, 0.0, 0.0),
                   with_depth: bool = False, in_flight: int = 3, readback: str = "auto",
-                  lights: Any = None) -> Iterator[Frame]:
+                  lights: Any = None, outputs: Any = None) -> Iterator[Frame]:
     """See :meth:`shadelab.Renderer.render_stream`.
 
     Arguments are checked here, at the call; the frames come from the generator this returns.
@@ -204,8 +204,9 @@ def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, e
     if camera is not None and not isinstance(camera, Camera):
         raise InvalidArgumentError(f"camera: expected a shadelab.Camera, got {type(camera).__name__}")
     defaults = {"mesh": mesh, "effect": effect, "camera": camera, "clear_color": clear_color,
-                "with_depth": _check_flag("with_depth", with_depth), "lights": lights}
+                "with_depth": _check_flag("with_depth", with_depth), "lights": lights, "outputs": outputs}
     frame_lights(lights)        # a bad default fails here, not at the first frame
+    check_outputs(outputs)      # a bad default list of outputs fails here too
     encode_clear(clear_color)   # a bad default colour fails here, not at the first frame
     normaliser = _Jobs(renderer, defaults)
     if isinstance(jobs, Sequence):
@@ -300,16 +301,16 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         # render(target=tgt, read=False), by its own steps: the plan (every check, no GL), the draws,
         # and the frame without its pixels; the plan keeps the projection linear depth needs
         plan = renderer.plan(kw["mesh"], kw["effect"], camera=kw["camera"], clear_color=kw["clear_color"],
-                             target=tgt, lights=kw["lights"])
+                             target=tgt, lights=kw["lights"], outputs=kw["outputs"])
         renderer._execute(plan, tgt)
-        frame = renderer._frame(plan, tgt, False, False, None)
+        frame = renderer._frame(plan, tgt, False, False, None)   # extra outputs (normal, ids): read now
         proj = plan.given[0].projection if plan.given else None
         tgt.resolve(depth=kw["with_depth"])  # the colour alone unless depth is read
         if mode == "pbo":
             _queue_readback(ctx, slot, size, out_dtype.itemsize, read_gl_dtype, kw["with_depth"])
         gl.glFlush()
         fence = gl.glFenceSync(_GL_SYNC_GPU_COMMANDS_COMPLETE, 0) if fences else None
-        pending.append(_Pending(i, slot, frame, kw["with_depth"], proj, fence))
+        pending.append(_Pending(i, slot, frame, kw["with_depth"], proj, fence, "rgba" in kw["outputs"]))
 
     @keeps_foreign_context
     def collect(p: _Pending) -> Frame:
@@ -319,16 +320,18 @@ def _stream(renderer: "Renderer", jobs: Iterable[dict[str, Any]], ring_size: int
         context.ensure_current()
         wait_for(p)             # (a no-op but for the last frames)
         slot = p.slot
-        rgba = np.empty((h, w, 4), dtype=out_dtype)
+        rgba = np.empty((h, w, 4) if p.colour else (0, 0, 4), dtype=out_dtype)
         depth = lin = None
         if p.with_depth:
             depth = np.empty((h, w), dtype=np.float32)
         if mode == "pbo":
-            slot.color_pbo.read_into(rgba)
+            if p.colour:
+                slot.color_pbo.read_into(rgba)
             if depth is not None:
                 slot.depth_pbo.read_into(depth)
         else:
-            _read_pixels(gl, ctx, slot.target, rgba, False, size, read_gl_type)
+            if p.colour:
+                _read_pixels(gl, ctx, slot.target, rgba, False, size, read_gl_type)
             if depth is not None:
                 _read_pixels(gl, ctx, slot.target, depth, True, size, read_gl_type)
         if depth is not None:
