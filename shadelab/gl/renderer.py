@@ -496,8 +496,7 @@ class Renderer(StrictAttributes):
         lights : sequence of Light, optional
             The default scene lights of a job (as :meth:`render`'s ``lights``).
         outputs : sequence of str, optional
-            The default buffers a job reads back (as :meth:`render`'s ``outputs``); the extra ones
-            (normal, ids) are read when the frame is drawn, the colour and depth pipelined.
+            The default buffers of a job (as :meth:`render`'s; normal and ids read when drawn).
 
         Returns
         -------
