@@ -463,16 +463,14 @@ class Renderer(StrictAttributes):
 
         The readback of one frame is overlapped with the drawing of the next ones (:mod:`shadelab.gl.stream`).
 
-        A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``,
-        ``camera``, ``clear_color``, ``with_depth``, ``lights``, ``outputs``); those given here are the defaults
-        a job overrides.  Up to ``in_flight`` frames
-        are in flight, each in its own target of the renderer's format (created for the stream,
-        released when it ends or is closed).  ``readback``: ``"deferred"`` (read with a plain
-        ``glReadPixels`` ``in_flight - 1`` frames later, each frame begun once the frame read after
-        it has finished (a fence), so that on llvmpipe the read does not wait for every queued
-        frame; the default on software renderers),
-        ``"pbo"`` (into pixel-pack buffers right after each draw; the default on GPUs) or ``"auto"``.
-        A bad job raises an error naming ``jobs[i]`` (a list is checked whole before the first
+        A job is a :class:`Camera` or a dict of :meth:`render` arguments (``mesh``, ``effect``, ``camera``,
+        ``clear_color``, ``with_depth``, ``lights``, ``outputs``); those given here are the defaults a job
+        overrides.  Up to ``in_flight`` frames are in flight, each in its own target of the renderer's format
+        (created for the stream, released when it ends or is closed).  ``readback``: ``"deferred"`` (read with
+        a plain ``glReadPixels`` ``in_flight - 1`` frames later, each frame begun once the frame read after it
+        has finished (a fence), so that on llvmpipe the read does not wait for every queued frame; the default
+        on software renderers), ``"pbo"`` (into pixel-pack buffers right after each draw; the default on GPUs)
+        or ``"auto"``. A bad job raises an error naming ``jobs[i]`` (a list is checked whole before the first
         draw); frames drawn before it still come out first, and the renderer stays usable.
 
         Parameters
