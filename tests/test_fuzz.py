@@ -30,7 +30,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from test_reliability import live_gl_names
+from test_reliability import gl_name_bound, live_gl_names
 
 import shadelab as sl
 from shadelab.errors import ShadelabError
@@ -75,7 +75,7 @@ def rig(gl_context, request):
         request.config.pluginmanager.register(plugin, "shadelab-fuzz")
     gc.collect()
     gl_context.gc()
-    before = live_gl_names(gl_context)
+    before = live_gl_names(gl_context, gl_name_bound(gl_context))
     r = sl.Renderer(SIZE, dtype="f4", hdr=True, context=gl_context)
     rz = sl.Renderer(SIZE, dtype="f4", hdr=True, context=gl_context, reversed_z=True)
     # warm-up: the objects every frame needs exist before the baseline
@@ -83,7 +83,8 @@ def rig(gl_context, request):
         rr.render(sl.plane(), sl.BasicEffect(), camera=cam)
     gc.collect()
     gl_context.gc()
-    state = {"r": r, "rz": rz, "ctx": gl_context, "before": before, "base": live_gl_names(gl_context),
+    state = {"r": r, "rz": rz, "ctx": gl_context, "before": before,
+             "base": live_gl_names(gl_context, gl_name_bound(gl_context)),
              "programs": len(r.programs) + len(rz.programs)}
     yield state
     r.release()
@@ -731,7 +732,7 @@ def test_fuzz_leaves_nothing_behind(rig):
     gc.collect()
     ctx.gc()
     assert r.n_cached_meshes == rz.n_cached_meshes == r.n_cached_textures == rz.n_cached_textures == 0
-    now = live_gl_names(ctx)
+    now = live_gl_names(ctx, gl_name_bound(ctx))
     grown = len(r.programs) + len(rz.programs) - rig["programs"]
     base = rig["base"]
     assert {k: v for k, v in now.items() if k not in ("Program", "Shader")} == \

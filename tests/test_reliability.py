@@ -124,10 +124,28 @@ _GL_IS = ("glIsBuffer", "glIsTexture", "glIsFramebuffer", "glIsRenderbuffer", "g
           "glIsProgram", "glIsShader")
 
 
+def gl_name_bound(context: sl.Context) -> int:
+    """A GL name above every one in use (at least 4096).
+
+    Mesa hands out new names above the largest so far, per kind, so after a long session (the
+    suite's shared context makes thousands of objects) they pass any fixed bound: one fresh object
+    of each probed kind bounds them (vertex arrays and shaders are not probed)."""
+    context.ensure_current()
+    ctx = context.ctx
+    probes = [ctx.buffer(reserve=4), ctx.texture((1, 1), 4), ctx.renderbuffer((1, 1))]
+    probes.append(ctx.framebuffer([probes[1]]))
+    probes.append(ctx.program(vertex_shader="#version 330\nvoid main() { gl_Position = vec4(0.0); }"))
+    top = max(p.glo for p in probes)
+    for p in reversed(probes):
+        p.release()
+    return max(top + 64, 4096)
+
+
 def live_gl_names(context: sl.Context, upto: int = 4096) -> dict[str, int]:
     """How many names 1..upto the driver says are live objects, per kind (glIs* on the raw context).
 
-    Independent of moderngl's and shadelab's bookkeeping: what GL itself still holds."""
+    Independent of moderngl's and shadelab's bookkeeping: what GL itself still holds.  Pass
+    ``upto=gl_name_bound(context)``, taken when counting (names above it do not exist yet)."""
     import ctypes
 
     context.ensure_current()
@@ -141,13 +159,15 @@ def live_gl_names(context: sl.Context, upto: int = 4096) -> dict[str, int]:
 
 def test_live_gl_names_sees_objects_come_and_go(gl_context):
     # the counter itself can fail: a buffer and a texture show up, and go on release
-    base = live_gl_names(gl_context)
+    bound = gl_name_bound(gl_context)    # names pass 4096 late in the suite: a fixed bound saw none of them
+    base = live_gl_names(gl_context, bound)
     buf, tex = gl_context.ctx.buffer(reserve=64), gl_context.ctx.texture((4, 4), 4)
-    more = live_gl_names(gl_context)
+    assert max(buf.glo, tex.glo) < bound
+    more = live_gl_names(gl_context, bound)
     assert more["Buffer"] == base["Buffer"] + 1 and more["Texture"] == base["Texture"] + 1
     buf.release()
     tex.release()
-    assert live_gl_names(gl_context) == base
+    assert live_gl_names(gl_context, bound) == base
 
 def test_soak_10000_renders_no_growth(make_renderer, gl_context):
     r = make_renderer((16, 16))
@@ -175,13 +195,14 @@ def test_soak_10000_renders_no_growth(make_renderer, gl_context):
     gc.collect()
     gl_context.gc()                      # measure both ends with moderngl's release queue drained
     base_rss, base = _rss_mb(), (len(r.programs), r.n_cached_meshes, len(gl_context.ctx._objects))
-    base_names = live_gl_names(gl_context)
+    base_names = live_gl_names(gl_context, gl_name_bound(gl_context))
     for i in range(10_000):
         cycle(i)
     gc.collect()
     gl_context.gc()
     assert (len(r.programs), r.n_cached_meshes, len(gl_context.ctx._objects)) == base
-    assert live_gl_names(gl_context) == base_names   # what the driver holds, not just our bookkeeping
+    # what the driver holds, not just our bookkeeping
+    assert live_gl_names(gl_context, gl_name_bound(gl_context)) == base_names
     grown = _rss_mb() - base_rss
     assert grown < 10.0, f"RSS grew {grown:.1f} MB over 10,000 renders"
     assert gl_context.ctx.error == "GL_NO_ERROR"
