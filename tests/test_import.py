@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import warnings
 from pathlib import Path
@@ -99,6 +100,46 @@ def test_gltf_camera_is_the_camera_node():
     d = np.subtract(cam.target, cam.eye)
     np.testing.assert_allclose(d / np.linalg.norm(d), (0.0, -math.sin(down), -math.cos(down)), atol=1e-12)
     assert cam.fov_y == pytest.approx(math.degrees(0.7)) and (cam.near, cam.far) == (0.5, 20.0)
+
+
+def test_gltf_camera_aspect_ratio_sets_the_default_size(tmp_path, gl_context):
+    path = _copy_asset(tmp_path, "toys.gltf", "toys.bin", "checker.png")
+    assert sl.load_scene(path).size == (256, 256)                     # no aspectRatio: square
+    _edit_gltf(path, lambda d: d["cameras"][0]["perspective"].update(aspectRatio=16 / 9))
+    scene = sl.load_scene(path)
+    assert scene.size == (455, 256)                                    # round(256 * 16 / 9)
+    assert sl.load_scene(path, size=(64, 64)).size == (64, 64)         # a size given wins
+    # the vertical field of view stays the file's: a 2:1 image holds the square one in its middle 256 columns
+    _edit_gltf(path, lambda d: d["cameras"][0]["perspective"].update(aspectRatio=2.0))
+    scene = sl.load_scene(path)
+    wide = scene.render().rgba
+    square = sl.Scene(meshes=scene.meshes, camera=scene.camera, size=(256, 256), lights=scene.lights).render().rgba
+    assert wide.shape == (256, 512, 4)
+    diff = np.abs(wide[:, 128:384].astype(int) - square.astype(int)).max(axis=2)
+    assert (diff > 1).mean() < 0.002 and np.abs(wide[:, :128].astype(int) - wide[0, 0]).max() > 0
+
+
+def test_gltf_orthographic_camera_aspect_is_xmag_over_ymag(tmp_path):
+    path = _copy_asset(tmp_path, "toys.gltf", "toys.bin", "checker.png")
+    _edit_gltf(path, lambda d: d["cameras"].__setitem__(0, {
+        "type": "orthographic", "orthographic": {"xmag": -3.0, "ymag": 1.5, "znear": 0.5, "zfar": 20.0}}))
+    scene = sl.load_scene(path)
+    assert scene.size == (512, 256) and scene.camera.ortho_height == 3.0
+
+
+@pytest.mark.parametrize(("camera", "item"), [
+    ({"type": "perspective", "perspective": {"yfov": 0.7, "znear": 0.5, "aspectRatio": 0}},
+     "cameras[0].perspective.aspectRatio"),
+    ({"type": "orthographic", "orthographic": {"xmag": 0.0, "ymag": 1.0, "znear": 0.5, "zfar": 9.0}},
+     "cameras[0].orthographic.xmag"),
+    ({"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": -1.0, "znear": 0.5, "zfar": 9.0}},
+     "cameras[0].orthographic.ymag"),
+])
+def test_gltf_camera_bad_aspect_is_refused_naming_the_item(tmp_path, camera, item):
+    path = _copy_asset(tmp_path, "toys.gltf", "toys.bin", "checker.png")
+    _edit_gltf(path, lambda d: d["cameras"].__setitem__(0, camera))
+    with pytest.raises(sl.InvalidArgumentError, match=re.escape(item)):
+        sl.load_scene(path)
 
 
 def test_glb_with_an_embedded_texture_imports_like_the_gltf(tmp_path, gl_context):

@@ -16,6 +16,7 @@ the mapping drops is reported once per file as one ``UserWarning`` naming the fi
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import warnings
@@ -50,6 +51,9 @@ _SINGULAR = 1e-9
 #: The framing camera's view direction (from the bounds' centre towards the eye) and field of view.
 FRAMING_DIRECTION = (0.0, 0.5, 1.0)
 FRAMING_FOV_Y = 45.0
+#: load_scene's size without one given (a glTF perspective camera's aspectRatio widens it)
+_DEFAULT_SIZE = (256, 256)
+_MAX_DEFAULT_WIDTH = 16384
 
 
 def _trimesh() -> Any:
@@ -122,8 +126,8 @@ def _bounds(meshes: list[SceneMesh]) -> NDArray[np.float64] | None:
     return np.stack([allp.min(axis=0), allp.max(axis=0)])
 
 
-def _gltf_camera(doc: GltfDocument, bounds: NDArray[np.float64] | None) -> Camera | None:
-    """The camera of the first node (in the default scene's order) that holds one."""
+def _gltf_camera(doc: GltfDocument, bounds: NDArray[np.float64] | None) -> tuple[Camera | None, float | None]:
+    """The camera of the first node (in the default scene's order) that holds one, and its ``aspectRatio``."""
     worlds = doc.node_worlds()
     cams = doc.items("cameras")
     for i in sorted(worlds):
@@ -138,17 +142,41 @@ def _gltf_camera(doc: GltfDocument, bounds: NDArray[np.float64] | None) -> Camer
         kind = cam.get("type")
         if kind == "orthographic":
             o = cam.get("orthographic", {})
+            xmag = o.get("xmag")
+            aspect = None if xmag is None else abs(_number(doc, f"cameras[{ci}].orthographic.xmag", xmag, signed=True))
+            ymag = _number(doc, f"cameras[{ci}].orthographic.ymag", o.get("ymag"))
             return Camera(eye=_vec(eye), target=_vec(eye + fwd), up=_vec(up), near=float(o.get("znear", 0.01)),
-                          far=float(o["zfar"]), ortho_height=2.0 * float(o["ymag"]))
+                          far=float(o["zfar"]), ortho_height=2.0 * ymag), (None if aspect is None else aspect / ymag)
         p = cam.get("perspective", {})
         near = float(p.get("znear", 0.01))
         far = p.get("zfar")
         if far is None:   # an infinite projection: reach twice past the farthest corner of the bounds
             reach = 10.0 * near if bounds is None else float(np.linalg.norm(bounds - eye, axis=1).max())
             far = max(2.0 * reach, 10.0 * near)
+        aspect = p.get("aspectRatio")
+        if aspect is not None:
+            aspect = _number(doc, f"cameras[{ci}].perspective.aspectRatio", aspect)
         return Camera(eye=_vec(eye), target=_vec(eye + fwd), up=_vec(up), fov_y=float(np.degrees(p["yfov"])),
-                      near=near, far=float(far))
-    return None
+                      near=near, far=float(far)), (None if aspect is None else float(aspect))
+    return None, None
+
+
+def _number(doc: GltfDocument, item: str, value: Any, *, signed: bool = False) -> float:
+    """``value`` as a float: a finite number > 0 (``!= 0`` when ``signed``: glTF's ``xmag``), else an error naming ``item``."""
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+          and (value != 0 if signed else value > 0))
+    if not ok:
+        raise InvalidArgumentError(
+            f"{doc.label}: {item}: expected a finite number {'!= 0' if signed else '> 0'}, got {value!r}")
+    return float(value)
+
+
+def _default_size(aspect: float | None) -> tuple[int, int]:
+    """256 texels high, and as wide as the file camera's ``aspectRatio`` asks (256 x 256 without one)."""
+    if aspect is None:
+        return _DEFAULT_SIZE
+    h = _DEFAULT_SIZE[1]
+    return max(1, min(_MAX_DEFAULT_WIDTH, round(h * aspect))), h
 
 
 def _check_required(doc: GltfDocument) -> None:
@@ -356,7 +384,7 @@ def _natural(name: str) -> tuple[Any, ...]:
 
 
 def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str = "default",
-               size: tuple[int, int] = (256, 256)) -> Any:
+               size: tuple[int, int] | None = None) -> Any:
     """Import a glTF 2.0 (.gltf/.glb), OBJ+MTL, PLY or STL file as a :class:`~shadelab.Scene`.
 
     One :class:`~shadelab.scene.SceneMesh` per node instance (trimesh's scene graph), with the
@@ -375,7 +403,9 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
         (the effects then have no light of their own), else XNA's key/fill/back rig and ambient on
         every effect; "none": unlit materials and no lights.
     size : (int, int), optional
-        The scene's target size.
+        The scene's target size.  By default 256 x 256, or, when the file's camera is a glTF
+        perspective camera with an ``aspectRatio`` (an orthographic one: ``xmag / ymag``), 256 high
+        and ``round(256 * aspect)`` wide (at most 16384): the field of view the file's author framed.
 
     Returns
     -------
@@ -387,7 +417,8 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
     InvalidArgumentError
         Naming the file and the item: the file is missing or trimesh cannot read it, a texture is
         missing or Pillow cannot decode it, ``extensionsRequired`` names an unsupported extension,
-        a node's transform is singular.
+        a node's transform is singular, a camera's ``aspectRatio`` or ``ymag`` is not a finite number > 0
+        (``xmag``: not a finite number other than 0).
     LimitExceededError
         When the file has more lights of a type than ``MAX_LIGHTS_PER_TYPE``.
     ImportError
@@ -405,6 +436,7 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
     imp = _Importer(p, shading, lighting)
     meshes, _ = imp.run()
     bounds = _bounds(meshes)
-    camera = _gltf_camera(imp.doc, bounds) if imp.doc is not None else None
+    camera, aspect = _gltf_camera(imp.doc, bounds) if imp.doc is not None else (None, None)
     imp.warn()
-    return Scene(meshes=meshes, camera=camera or framing_camera(bounds), size=size, lights=imp.lights)
+    return Scene(meshes=meshes, camera=camera or framing_camera(bounds), size=_default_size(aspect) if size is None else size,
+                 lights=imp.lights)
