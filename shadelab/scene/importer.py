@@ -162,7 +162,7 @@ def _gltf_camera(doc: GltfDocument, bounds: NDArray[np.float64] | None) -> tuple
 
 
 def _number(doc: GltfDocument, item: str, value: Any, *, signed: bool = False) -> float:
-    """``value`` as a float: a finite number > 0 (``!= 0`` when ``signed``: glTF's ``xmag``), else an error naming ``item``."""
+    """``value`` as a float: a finite number > 0 (``!= 0`` when ``signed``: ``xmag``), else an error naming ``item``."""
     ok = (not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
           and (value != 0 if signed else value > 0))
     if not ok:
@@ -438,5 +438,5 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
     bounds = _bounds(meshes)
     camera, aspect = _gltf_camera(imp.doc, bounds) if imp.doc is not None else (None, None)
     imp.warn()
-    return Scene(meshes=meshes, camera=camera or framing_camera(bounds), size=_default_size(aspect) if size is None else size,
-                 lights=imp.lights)
+    size = _default_size(aspect) if size is None else size
+    return Scene(meshes=meshes, camera=camera or framing_camera(bounds), size=size, lights=imp.lights)
