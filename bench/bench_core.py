@@ -2,6 +2,7 @@
 
     PYTHONPATH=. python bench/bench_core.py [--frames 30] [--warmup 5] [--sizes 512,1920x1080] [--quick]
     PYTHONPATH=. python bench/bench_core.py --context-check   # only the current-context check's cost
+    PYTHONPATH=. python bench/bench_core.py --cold 9 --compare-with ../main   # cold start, this tree vs another
 
 Contenders are interleaved frame by frame (A B A B ...) after a warm-up;
 each frame includes the readback into numpy with the vertical flip, so it
@@ -47,6 +48,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -211,45 +213,125 @@ Image.fromarray(np.concatenate(panels, axis=1)).save("floor.png")
 """
 
 
-def cold_cli(n=5):
-    """Cold processes, the commands interleaved (A B C ... A B C ...), ``n`` runs each: medians in ms.
+def _git_label(tree: Path) -> str:
+    """``tree`` and its commit (``git rev-parse --short HEAD``; only the path when it is not a checkout)."""
+    try:
+        head = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return str(tree)
+    dirty = ""
+    if head.returncode == 0:
+        st = subprocess.run(["git", "-C", str(tree), "status", "--porcelain", "--untracked-files=no"],
+                            capture_output=True, text=True, timeout=10)
+        dirty = "+changes" if st.stdout.strip() else ""
+    return f"{tree} @ {head.stdout.strip()}{dirty}" if head.returncode == 0 else str(tree)
 
-    The floor rows are the baseline of the cold render: ``floor`` (:data:`FLOOR`) is what a Python
-    program pays before any shadelab code, ``floor + 2 programs drawn`` (:data:`FLOOR_GL`) adds what the
-    demo asks of GL, by hand.  ``shadelab render colorcube - floor`` is shadelab's own cost.
+
+def cold_commands(py: str, trees: dict[str, Path], out_dir: str) -> dict[str, tuple[list[str], dict[str, str]]]:
+    """The cold processes, label -> (argv, environment): the floor rows once, the shadelab rows per tree.
+
+    ``trees`` maps a tag (``""`` for this checkout, ``" [base]"`` for ``--compare-with``) to the tree put
+    first on ``PYTHONPATH``; ``PYTHONDONTWRITEBYTECODE`` and ``PYTHONPYCACHEPREFIX`` are passed on as this
+    process has them (cached ``.pyc`` or not: each tree's files have their own cache entries).
     """
-    py = sys.executable
-    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
-    for k in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX"):   # as this process runs (cached .pyc or not)
+    base_env = {"PATH": "/usr/bin:/bin"}
+    for k in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX"):
         if k in os.environ:
-            env[k] = os.environ[k]
-    with tempfile.TemporaryDirectory() as d:
-        cmds = {"python -c pass": [py, "-c", "pass"],
-                "import shadelab": [py, "-c", "import shadelab"],
-                "floor: numpy + moderngl + EGL context + PNG": [py, "-c", FLOOR],
-                "floor + 2 programs drawn": [py, "-c", FLOOR_GL],
-                "shadelab render colorcube": [py, "-m", "shadelab", "render", "colorcube", "-o", f"{d}/x.png"]}
-        for cmd in cmds.values():   # once each first: the page cache, the .pyc files
-            subprocess.run(cmd, check=True, env=env, cwd=d, stdout=subprocess.DEVNULL)
-        ts: dict[str, list[float]] = {k: [] for k in cmds}
-        for _ in range(n):
-            for label, cmd in cmds.items():
-                t0 = time.perf_counter()
-                subprocess.run(cmd, check=True, env=env, cwd=d, stdout=subprocess.DEVNULL)
-                ts[label].append((time.perf_counter() - t0) * 1e3)
-    out = {k: summarize(v) for k, v in ts.items()}
-    out["shadelab render colorcube - floor"] = summarize(
-        [a - b for a, b in zip(ts["shadelab render colorcube"], ts["floor: numpy + moderngl + EGL context + PNG"],
-                               strict=True)])
-    out["shadelab render colorcube - (floor + 2 programs drawn)"] = summarize(
-        [a - b for a, b in zip(ts["shadelab render colorcube"], ts["floor + 2 programs drawn"], strict=True)])
+            base_env[k] = os.environ[k]
+    first = next(iter(trees.values()))
+    env0 = dict(base_env, PYTHONPATH=str(first))
+    cmds: dict[str, tuple[list[str], dict[str, str]]] = {
+        "python -c pass": ([py, "-c", "pass"], env0),
+        FLOOR_LABEL: ([py, "-c", FLOOR], env0),
+        FLOOR_GL_LABEL: ([py, "-c", FLOOR_GL], env0)}
+    for k, (tag, tree) in enumerate(trees.items()):
+        env = dict(base_env, PYTHONPATH=str(tree))
+        cmds[f"import shadelab{tag}"] = ([py, "-c", "import shadelab"], env)
+        cmds[f"{RENDER_LABEL}{tag}"] = ([py, "-m", "shadelab", "render", "colorcube", "-o", f"{out_dir}/x{k}.png"], env)
+    return cmds
+
+
+FLOOR_LABEL = "floor: numpy + moderngl + EGL context + PNG"
+FLOOR_GL_LABEL = "floor + 2 programs drawn"
+RENDER_LABEL = "shadelab render colorcube"
+
+
+def cold_excess(wall: dict[str, list[float]], tags: list[str]) -> dict[str, list[float]]:
+    """The derived rows of :func:`cold_cli`, run by run (each run's processes ran in one round).
+
+    Per tree: the render minus each floor; with two trees, this tree's render and import minus the other's.
+    """
+    out: dict[str, list[float]] = {}
+
+    def minus(a: list[float], b: list[float]) -> list[float]:
+        return [x - y for x, y in zip(a, b, strict=True)]
+
+    for tag in tags:
+        out[f"{RENDER_LABEL}{tag} - floor"] = minus(wall[f"{RENDER_LABEL}{tag}"], wall[FLOOR_LABEL])
+        out[f"{RENDER_LABEL}{tag} - ({FLOOR_GL_LABEL})"] = minus(wall[f"{RENDER_LABEL}{tag}"], wall[FLOOR_GL_LABEL])
+    if len(tags) == 2:
+        a, b = tags
+        for what in ("import shadelab", RENDER_LABEL):
+            out[f"{what}{a} - {what}{b}"] = minus(wall[f"{what}{a}"], wall[f"{what}{b}"])
     return out
 
 
+def cold_cli(n=5, compare_with: str | Path | None = None):
+    """Cold processes, the commands interleaved (A B C ... C B A ...), ``n`` runs each: medians in ms.
+
+    The floor rows are the baseline of the cold render: ``floor`` (:data:`FLOOR`) is what a Python
+    program pays before any shadelab code, ``floor + 2 programs drawn`` (:data:`FLOOR_GL`) adds what the
+    demo asks of GL, by hand.  ``shadelab render colorcube - floor`` is shadelab's own cost.  With
+    ``compare_with`` (another checkout, e.g. the previous main) its ``import shadelab`` and render rows
+    run in the same rounds, with ``PYTHONPATH`` on that tree, and the paired differences are added.
+    Returns ``{"wall": {label: stats}, "cpu": {label: stats}, "trees": {tag: description}}``: wall time of
+    each process and its CPU time (user + system of the child, llvmpipe's threads included).
+    """
+    py = sys.executable
+    trees = {"": ROOT}
+    if compare_with is not None:
+        other = Path(compare_with).resolve()
+        if other == ROOT:
+            raise SystemExit(f"--compare-with: {other} is this checkout")
+        trees = {" [this]": ROOT, " [base]": other}
+    with tempfile.TemporaryDirectory() as d:
+        cmds = cold_commands(py, trees, d)
+        for tag, tree in trees.items():   # each tree's rows really import that tree
+            argv, env = cmds[f"import shadelab{tag}"]
+            where = subprocess.run([py, "-c", "import shadelab; print(shadelab.__file__)"], env=env, cwd=d,
+                                   check=True, capture_output=True, text=True).stdout.strip()
+            if not Path(where).resolve().is_relative_to(tree):
+                raise SystemExit(f"PYTHONPATH={tree} imports shadelab from {where}")
+        for argv, env in cmds.values():   # once each first: the page cache, the .pyc files
+            subprocess.run(argv, check=True, env=env, cwd=d, stdout=subprocess.DEVNULL)
+        wall: dict[str, list[float]] = {k: [] for k in cmds}
+        cpu: dict[str, list[float]] = {k: [] for k in cmds}
+        order = list(cmds.items())
+        for k in range(n):   # A B C ... then ... C B A: no row always follows the same one
+            for label, (argv, env) in (order if k % 2 == 0 else order[::-1]):
+                r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                subprocess.run(argv, check=True, env=env, cwd=d, stdout=subprocess.DEVNULL)
+                wall[label].append((time.perf_counter() - t0) * 1e3)
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu[label].append((r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime) * 1e3)
+    tags = list(trees)
+    wall.update(cold_excess(wall, tags))
+    cpu.update(cold_excess(cpu, tags))
+    return {"wall": {k: summarize(v) for k, v in wall.items()}, "cpu": {k: summarize(v) for k, v in cpu.items()},
+            "trees": {tag or " (this checkout)": _git_label(tree) for tag, tree in trees.items()}}
+
+
 def _print_cold(cold: dict) -> None:
-    print("\n| cold process (interleaved) | median ms | min | max |\n|---|---|---|---|")
-    for k, s in cold.items():
-        print(f"| {k} | {s['median']:.0f} | {s['min']:.0f} | {s['max']:.0f} |")
+    for tag, where in cold["trees"].items():
+        print(f"*{tag}: {where}")
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        print("* PYTHONDONTWRITEBYTECODE is set: every process compiles shadelab from source (not a cold start "
+              "of an installed package; unset it and set PYTHONPYCACHEPREFIX)")
+    print("\n| cold process (interleaved) | wall median ms | min | max | CPU median ms |\n|---|---|---|---|---|")
+    for k, s in cold["wall"].items():
+        print(f"| {k} | {s['median']:.0f} | {s['min']:.0f} | {s['max']:.0f} | {cold['cpu'][k]['median']:.0f} |")
 
 
 def attribute_upload(r, rows, n):
@@ -519,10 +601,13 @@ def main(argv=None):
                     help="only the per-frame cost of the current-context check (cube, 512x512), then exit")
     ap.add_argument("--cold", type=int, metavar="N", default=None,
                     help="only the cold processes (the render, its floor rows, interleaved), N runs each, then exit")
+    ap.add_argument("--compare-with", default=None, metavar="TREE",
+                    help="with --cold: also run the import and render rows of another checkout (PYTHONPATH=TREE), "
+                         "in the same rounds, e.g. the previous main")
     args = ap.parse_args(argv)
     if args.cold is not None:
         print(f"Machine: {machine_info().get('cpu', '?')}, {os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}")
-        _print_cold(cold_cli(args.cold))
+        _print_cold(cold_cli(args.cold, args.compare_with))
         print(f"load after: {os.getloadavg()[0]:.2f}")
         return 0
     if args.context_check:

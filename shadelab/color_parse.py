@@ -45,11 +45,15 @@ def describe(value: object) -> str:
 
 def is_real(value: object) -> bool:
     """True for real numbers (Python and NumPy), False for bools."""
+    if type(value) is float or type(value) is int:  # the common case, without the ABCs' checks
+        return True
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def is_integer(value: object) -> bool:
     """True for integers (Python and NumPy), False for bools."""
+    if type(value) is int:  # the common case (a bool's type is bool), without the ABCs' checks
+        return True
     return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
 
 

@@ -262,6 +262,60 @@ def test_a_bad_sweep_is_reported_once_before_any_job_exit_2(sweep, needle, tmp_p
     assert not out.exists()
 
 
+def test_a_command_builds_only_its_own_parser(tmp_path, monkeypatch):
+    """A cold `shadelab render` pays for the render subcommand's arguments alone (issue 14's cold start)."""
+    import shadelab.cliparse as cliparse
+
+    built = []
+
+    def recording(name, add):
+        def add_and_record(sub):
+            built.append(name)
+            add(sub)
+        return add_and_record
+
+    monkeypatch.setattr(cliparse, "COMMANDS", {name: recording(name, add) for name, add in cliparse.COMMANDS.items()})
+    assert main(["render", "nosuchdemo", "-o", str(tmp_path / "x.png")]) == 2   # parsed, then refused
+    assert built == ["render"]
+    built.clear()
+    with pytest.raises(SystemExit) as exc:     # the top-level help still lists every command
+        main(["--help"])
+    assert exc.value.code == 0 and built == list(cliparse.COMMANDS)
+
+
+ONE_COMMAND_ARGV = [
+    ["info", "--json"], ["demos"], ["render", "colorcube", "-o", "x.png", "--size", "64x48", "--samples", "4"],
+    ["render-many", "a.toml", "b.toml", "-o", "out", "--sweep", "camera.eye[0]=-1:1:3", "--workers", "2"],
+    ["turntable", "a.toml", "-o", "a.gif", "--frames", "12", "--fps", "10"],
+    ["verify", "a.toml", "--threshold", "0.01"], ["compare", "a.png", "b.png", "--x"], ["bench", "sweep", "--quick"],
+]
+
+
+@pytest.mark.parametrize("argv", ONE_COMMAND_ARGV, ids=lambda a: a[0])
+def test_one_commands_parser_parses_and_helps_as_the_whole_tree(argv):
+    from shadelab.cliparse import COMMANDS, build_parser
+
+    assert list(COMMANDS) == ["info", "demos", "render", "render-many", "turntable", "verify", "compare", "bench"]
+    whole, one = build_parser(), build_parser(argv[0])
+    assert vars(one.parse_args(argv)) == vars(whole.parse_args(argv))
+    [whole_sub], [one_sub] = whole._subparsers._group_actions, one._subparsers._group_actions
+    assert list(one_sub.choices) == [argv[0]]
+    assert one_sub.choices[argv[0]].format_help() == whole_sub.choices[argv[0]].format_help()
+
+
+@pytest.mark.parametrize("argv", [["render", "colorcube"], ["render", "-o", "x.png", "--samples", "many"],
+                                  ["verify"], ["turntable", "a.toml", "-o", "a.gif", "--fps", "x"]])
+def test_one_commands_parser_fails_as_the_whole_tree(argv, capsys):
+    from shadelab.cliparse import build_parser
+
+    errors = []
+    for parser in (build_parser(), build_parser(argv[0])):
+        with pytest.raises(SystemExit) as exc:
+            parser.parse_args(argv)
+        errors.append((exc.value.code, capsys.readouterr().err))
+    assert errors[0] == errors[1] and errors[0][0] == 2 and errors[0][1].startswith("shadelab: error: ")
+
+
 #: What a cold `shadelab render <demo>` must not import (issue 14, cold start under 0.4 s): the float64
 #: reference, scene files (TOML, JSON, the worker pool), the HLSL ports, the test and bench helpers, pyrr
 #: (the projections are written out in shadelab.camera), importlib.resources (the shaders are plain files

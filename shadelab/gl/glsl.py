@@ -160,7 +160,7 @@ def _first_directive(lines: list[str]) -> int | None:
 
 def _expand(lines, first_line, string_no, name, loader, out, included, chunks, stack, max_depth):
     for offset, line in enumerate(lines):
-        m = _INCLUDE_RE.match(line)
+        m = _INCLUDE_RE.match(line) if "include" in line else None  # most lines: no regex
         if not m:
             chunks.append(line)
             continue

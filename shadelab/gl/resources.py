@@ -12,6 +12,7 @@ are is decided once per process.
 from __future__ import annotations
 
 import functools
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -69,9 +70,16 @@ def read_shader_file(name: str) -> str:
     make = _GENERATED.get(name)
     if make is not None:
         return make()
+    root = _root()
+    if isinstance(root, Path):  # plain files (a wheel, a source tree): one open(), no Path per part
+        try:
+            with open(os.path.join(root, *name.split("/")), encoding="utf-8") as f:
+                return f.read()
+        except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
+            raise FileNotFoundError(f"shader {name!r} not found in shadelab's shaders/ ({root})") from None
     node = _resolve(name)
     if not node.is_file():
-        raise FileNotFoundError(f"shader {name!r} not found in shadelab's shaders/ ({_root()})")
+        raise FileNotFoundError(f"shader {name!r} not found in shadelab's shaders/ ({root})")
     return node.read_text(encoding="utf-8")
 
 
