@@ -11,7 +11,6 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from .camera import Camera, look_at, orthographic, perspective
-from .color import Color
 from .effects import MAX_LIGHTS_PER_TYPE, BasicEffect, Effect
 from .errors import (
     ContextUnavailable,
@@ -32,7 +31,8 @@ from .primitives import color_cube, cube, icosphere, plane, torus, uv_sphere
 from .texture import Texture
 from .transforms import rotation, rotation_x, rotation_y, rotation_z, scaling, translation
 
-if TYPE_CHECKING:  # imported on first use (see __getattr__): a cold `shadelab render` needs neither
+if TYPE_CHECKING:  # imported on first use (see __getattr__): a cold `shadelab render` needs none of them
+    from .color import Color
     from .hlsl_effects import AmbientEffect, DiffuseEffect, SpecularEffect
     from .scene import Scene, load_scene
     from .scene.batch import render_many
@@ -41,8 +41,10 @@ __version__ = "0.1.0"
 
 #: Public names whose modules load on first use, and the submodule of each: the scene files
 #: (TOML, JSON, the worker pool) and the HLSL ports cost a cold `shadelab render` of a demo
-#: ~60 ms of imports it never uses.
+#: ~60 ms of imports it never uses; Color (its class and 141 named colours, ~5 ms) loads with the
+#: first colour given as a name, hex, bytes or Color (a clear colour of plain floats needs none).
 _LAZY = {
+    "Color": "color",
     "AmbientEffect": "hlsl_effects",
     "DiffuseEffect": "hlsl_effects",
     "SpecularEffect": "hlsl_effects",

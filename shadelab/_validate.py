@@ -265,6 +265,21 @@ def color3(name: str, value: object, *, allow_negative: bool = False) -> tuple[f
     return c
 
 
+def plain_rgba(value: object) -> tuple[float, float, float, float] | None:
+    """A tuple of 3 or 4 finite plain floats as 4 floats (alpha 1.0 when absent), else None.
+
+    What :meth:`shadelab.Color.from_any` makes of such a tuple, without importing :mod:`shadelab.color`
+    (its class and 141 named colours are ~5 ms of a cold start): the usual clear colour.  Anything
+    else (names, hex, ints, arrays, a NaN) is None, for ``Color.from_any`` to convert or refuse.
+    """
+    if type(value) is not tuple or not 3 <= len(value) <= 4:
+        return None
+    for v in value:
+        if type(v) is not float or not math.isfinite(v):
+            return None
+    return (value[0], value[1], value[2], value[3] if len(value) == 4 else 1.0)
+
+
 def choice(name: str, value: object, options: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in options:
         raise InvalidArgumentError(f"{name}: expected one of {', '.join(map(repr, options))}, got {show(value)}")

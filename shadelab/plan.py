@@ -40,7 +40,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import MAX_COLOR, draw_pairs
+from ._validate import MAX_COLOR, draw_pairs, plain_rgba
 from .camera import Camera
 from .effects import BasicEffect, Effect, PreparedDraw, TargetFormat
 from .errors import InvalidArgumentError
@@ -298,12 +298,17 @@ def encode_clear(clear_color: Any, srgb: bool = False) -> tuple[float, float, fl
     key = (clear_color, bool(srgb)) if type(clear_color) is tuple else None
     if last is not None and key is not None and last[0] == key:
         return last[1]
-    from .color import Color
+    plain = plain_rgba(clear_color)  # floats as given: Color.from_any's result, without importing Color
+    cc: tuple[float, ...]
+    if plain is not None:
+        cc = plain
+    else:
+        from .color import Color
 
-    try:
-        cc = tuple(float(c) for c in Color.from_any(clear_color, argname="clear_color"))
-    except TypeError:
-        raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
+        try:
+            cc = tuple(float(c) for c in Color.from_any(clear_color, argname="clear_color"))
+        except TypeError:
+            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
     if not max(abs(c) for c in cc) <= MAX_COLOR:
         raise InvalidArgumentError(f"clear_color: expected components with |v| <= {MAX_COLOR:g}, got {list(cc)}")
     if srgb:

@@ -597,3 +597,34 @@ def test_scalar_multiplication_rejects() -> None:
         InvalidArgumentError, match=r"^scale: expected a finite real number, got nan$"
     ):
         c * math.nan
+
+
+# -- the clear colour's fast path (shadelab._validate.plain_rgba): Color.from_any's result, no Color import --
+
+@pytest.mark.parametrize("value", [(0.1, 0.1, 0.12, 1.0), (0.25, 0.5, 0.75), (-0.0, 1e9, 2.5, 0.0),
+                                   (1.0, 0.0, 0.0, 0.5), (5e-324, -3.5, 1e300, 1.0)])
+def test_plain_rgba_is_what_color_from_any_makes_of_a_float_tuple(value):
+    from shadelab._validate import plain_rgba
+
+    got = plain_rgba(value)
+    want = tuple(Color.from_any(value))
+    assert got == want and [type(c) for c in got] == [float] * 4
+    assert [math.copysign(1.0, c) for c in got] == [math.copysign(1.0, c) for c in want]   # -0.0 stays -0.0
+
+
+@pytest.mark.parametrize("value", [(1, 0, 0), (np.float32(1.0), 0.0, 0.0), [0.1, 0.2, 0.3], (math.nan, 0.0, 0.0, 1.0),
+                                   (0.0, math.inf, 0.0), (0.1, 0.2), (0.1,) * 5, (True, 0.0, 0.0), "red",
+                                   np.array([0.1, 0.2, 0.3]), Color(0.1, 0.2, 0.3), (0.1, 0.2, "0.3")])
+def test_plain_rgba_leaves_every_other_form_to_color(value):
+    from shadelab._validate import plain_rgba
+
+    assert plain_rgba(value) is None
+
+
+def test_a_non_finite_clear_colour_is_still_refused_by_color():
+    from shadelab.plan import encode_clear
+
+    with pytest.raises(InvalidArgumentError, match=r"clear_color\[1\]: expected a finite real number, got nan"):
+        encode_clear((0.0, math.nan, 0.0, 1.0))
+    assert encode_clear((0.1, 0.1, 0.12, 1.0)) == (0.1, 0.1, 0.12, 1.0)
+    assert encode_clear((0.25, 0.5, 0.75)) == (0.25, 0.5, 0.75, 1.0)
