@@ -9,7 +9,7 @@ lighting is on; the view-space records and uniforms of each light are made here.
 from __future__ import annotations
 
 import functools
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,11 +20,13 @@ from .lights import (
     MAX_LIGHTS_PER_TYPE,
     DirectionalLight,
     Light,
-    LightingState,
     Material,
     PointLight,
     SpotLight,
 )
+
+if TYPE_CHECKING:
+    from .light_views import LightingState
 
 __all__ = ["EffectLights", "LIGHT_LISTS", "DEFAULT_LIGHTING_RIG", "DEFAULT_AMBIENT_LIGHT"]
 
@@ -157,6 +159,8 @@ class EffectLights:
 
     def _lighting_state(self, defines: dict[str, int], records: tuple) -> LightingState:
         """The LightingState of the view-space light ``records`` (in light-type order)."""
+        from .light_views import LightingState
+
         return LightingState(np.asarray(self._ambient_light_color, dtype=np.float64), records,
                              bool(defines["SPECULAR_ENABLED"]), bool(defines["SPECULAR_BLINN"]),
                              bool(defines["LOCAL_VIEWER"]))

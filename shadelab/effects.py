@@ -27,7 +27,7 @@ keyed by counters, because lights and materials are shared objects whose changes
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,7 +54,6 @@ from .lights import (
     MAX_LIGHTS_PER_TYPE,
     DirectionalLight,
     Light,
-    LightingState,
     Material,
     PointLight,
     SpotLight,
@@ -70,6 +69,9 @@ from .variants import (  # noqa: F401
     material_uniforms,
     term_defines,
 )
+
+if TYPE_CHECKING:
+    from .light_views import LightingState
 
 __all__ = ["Effect", "BasicEffect", "EffectDirtyFlags", "PreparedDraw", "TargetFormat", "MAX_LIGHTS_PER_TYPE",
            "LIGHT_LISTS", "SHADING_MODES", "SPECULAR_MODELS", "FOG_MODES", "CULL_MODES", "BLEND_MODES"]

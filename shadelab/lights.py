@@ -7,8 +7,9 @@ change; effects compare versions to know what to re-upload.
 
 from __future__ import annotations
 
+import importlib
 import math
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -16,17 +17,38 @@ from ._validate import F32_MAX, as_f4, color3, finite_float, flag, vec3
 from .errors import InvalidArgumentError
 from .light_base import Light, Material, light_mask
 from .light_registry import LIGHT_TYPES, light_chunk_source, light_type, register_light_type  # noqa: F401
-from .light_views import (  # noqa: F401
-    LightingState,
-    ViewDirectionalLight,
-    ViewHemisphereLight,
-    ViewPointLight,
-    ViewSpotLight,
-    view_direction,
-    view_position,
-)
-from .light_views import a3 as _a3
 from .shadows import DIR_SHADOW_FIELDS, POINT_SHADOW_FIELDS, SPOT_SHADOW_FIELDS, check_spot_shadow, shadow_field
+
+if TYPE_CHECKING:  # loaded with the first light placed in view space (see __getattr__): an unlit draw needs none
+    from .light_views import (
+        LightingState,
+        ViewDirectionalLight,
+        ViewHemisphereLight,
+        ViewPointLight,
+        ViewSpotLight,
+        view_direction,
+        view_position,
+    )
+
+#: The view-space records and functions of :mod:`shadelab.light_views`, re-exported here: five frozen
+#: dataclasses (~30 generated methods compiled at import) that an unlit draw never makes.
+_VIEW_NAMES = ("LightingState", "ViewDirectionalLight", "ViewHemisphereLight", "ViewPointLight", "ViewSpotLight",
+               "view_direction", "view_position")
+
+
+def __getattr__(name: str) -> Any:
+    """The names of :data:`_VIEW_NAMES`, from :mod:`shadelab.light_views` on first use."""
+    if name not in _VIEW_NAMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(".light_views", __package__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's names, the lazily re-exported ones included."""
+    return sorted(set(globals()) | set(_VIEW_NAMES))
+
 
 __all__ = ["DirectionalLight", "PointLight", "SpotLight", "HemisphereLight", "Material", "ViewDirectionalLight",
            "ViewPointLight", "ViewSpotLight", "ViewHemisphereLight", "LightingState", "view_direction",
@@ -83,6 +105,8 @@ class DirectionalLight(Light):
         return color3(f"{type(self).__name__}.{name}", value)
 
     def _place(self, view: Any) -> "ViewDirectionalLight":
+        from .light_views import ViewDirectionalLight
+
         return ViewDirectionalLight.of(self, view)
 
     def pack_view(self, u: dict, prefix: str, record: Any) -> None:  # noqa: D102 - Light's
@@ -171,6 +195,8 @@ class PointLight(Light):
         return color3(f"{type(self).__name__}.{name}", value)
 
     def _place(self, view: Any) -> "ViewPointLight":
+        from .light_views import ViewPointLight
+
         return ViewPointLight.of(self, view)
 
     def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:  # noqa: D102 - Light's
@@ -228,6 +254,8 @@ class SpotLight(PointLight):
                                       "SPOT_CONE_MASK")
 
     def _place(self, view: Any) -> "ViewSpotLight":
+        from .light_views import ViewSpotLight
+
         return ViewSpotLight.of(self, view)
 
     def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:  # noqa: D102 - Light's
@@ -349,7 +377,9 @@ class HemisphereLight(Light):
         return False
 
     def _place(self, view: Any) -> "ViewHemisphereLight":
-        return ViewHemisphereLight(view_direction(self.up, view), _a3(self.sky_color), _a3(self.ground_color))
+        from .light_views import ViewHemisphereLight, a3, view_direction
+
+        return ViewHemisphereLight(view_direction(self.up, view), a3(self.sky_color), a3(self.ground_color))
 
     def pack_colors(self, u: dict, prefix: str, ma: Any, md: Any, ms: Any) -> None:  # noqa: D102 - Light's
         u[prefix + "sky_color"] = as_f4(np.multiply(self.sky_color, ma))

@@ -321,13 +321,14 @@ def test_one_commands_parser_fails_as_the_whole_tree(argv, capsys):
 #: (the projections are written out in shadelab.camera), importlib.resources (the shaders are plain files
 #: here), Pillow's plugins beyond PNG's (its preinit imports BMP, GIF, JPEG and PPM too), pkgutil (the demos
 #: are listed from their files), the other demos, difflib (did-you-mean only), shadelab.color (its class and
-#: 141 named colours: a clear colour of plain floats is converted without it).
+#: 141 named colours: a clear colour of plain floats is converted without it), shadelab.light_views (the
+#: float64 view-space light records: the colour cube is unlit; a lit draw loads them with its first light).
 NOT_IMPORTED_BY_A_DEMO_RENDER = (
     "shadelab.reference", "shadelab.scene", "shadelab.hlsl_effects", "shadelab.testing", "shadelab.bench",
     "pyrr", "multipledispatch", "importlib.resources", "tomllib", "tomli_w", "multiprocessing",
     "concurrent.futures", "PIL.TiffImagePlugin", "PIL.WebPImagePlugin", "shadelab_demo_shading", "difflib",
     "pkgutil", "PIL.BmpImagePlugin", "PIL.GifImagePlugin", "PIL.JpegImagePlugin", "PIL.PpmImagePlugin",
-    "shadelab.color", "shadelab.color_names", "shadelab.color_parse",
+    "shadelab.color", "shadelab.color_names", "shadelab.color_parse", "shadelab.light_views",
 )
 
 

@@ -8,11 +8,18 @@ material products multiplied in float64 (issue 14 item 3).
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 
 import shadelab as s
 from shadelab.gl.resources import read_shader_file
 from shadelab.lights import LIGHT_TYPES
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def f4(*v) -> bytes:
@@ -102,3 +109,23 @@ def test_vertex_coloured_premultiplied_draw_matches_the_reference(make_renderer)
         assert inner.sum() > 100
         diff = np.abs(f.rgba.astype(np.float64) - ref.rgba)[inner]
         assert (diff <= 2e-5 * np.abs(ref.rgba[inner]) + 1e-6).all(), (shading, diff.max())
+
+
+def test_the_view_records_load_with_the_first_use_and_stay_reexported_by_lights():
+    """shadelab.lights re-exports shadelab.light_views' names, which load on first use (an unlit draw needs none)."""
+    code = ("import sys, shadelab.lights as L\n"
+            "assert 'shadelab.light_views' not in sys.modules\n"
+            "assert {'LightingState', 'ViewSpotLight', 'view_direction', 'view_position'} <= set(dir(L))\n"
+            "from shadelab.lights import LightingState, ViewHemisphereLight, ViewSpotLight, view_direction\n"
+            "import shadelab.light_views as V\n"
+            "assert (LightingState, ViewSpotLight, view_direction) == (V.LightingState, V.ViewSpotLight, "
+            "V.view_direction)\n"
+            "assert L.ViewHemisphereLight is V.ViewHemisphereLight is ViewHemisphereLight\n"
+            "try:\n"
+            "    L.ViewNoSuchLight\n"
+            "except AttributeError as exc:\n"
+            "    print(exc)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "module 'shadelab.lights' has no attribute 'ViewNoSuchLight'"
