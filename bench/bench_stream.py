@@ -3,6 +3,7 @@ and against raw moderngl's synchronous loop, on the same context.
 
     python bench/bench_stream.py [--frames 100] [--reps 7] [--size 512x512] [--samples 0] [--dtype u1]
                                  [--in-flight 3] [--json out.json] [--quick] [--phases]
+                                 [--threads default,4 [--child-reps 2]]
 
 The scene is bench_core's batch scene: the ~20k-triangle lit sphere of
 ``shadelab.bench.SCENES["sphere"]`` (per-pixel, one directional light) with
@@ -55,10 +56,17 @@ cores, whichever is longer), and the share of the synchronous loop's core time
 that is idle (a core waiting while the main thread bins, and the copy): what
 an overlap can reclaim.
 
+``--threads default,4,8`` instead compares llvmpipe rasteriser thread counts
+(``shadelab.set_raster_threads``), one child process per setting, the children
+interleaved over ``--reps`` rounds: the ``render()`` loop, ``render_stream``
+(deferred) and ``shadelab draw only`` in each, against the same process's
+``render()`` loop and against the default setting's (bench/stream_threads.py).
+
 Before timing, every frame of each ``render_stream`` mode is checked to be
 identical to ``render()``'s (exact array equality) and the raw image is
 compared with shadelab's (max difference, informational).  Set
-``LP_NUM_THREADS`` in the environment to change llvmpipe's rasteriser threads.
+``LP_NUM_THREADS`` in the environment to change llvmpipe's rasteriser threads
+for the one-process table.
 Not a timed test: copy the table into docs/BENCHMARKS.md.
 """
 
@@ -77,6 +85,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+import stream_threads  # noqa: E402
 from bench_core import CLEAR, SPHERE_LEVEL, orbit_eyes, raw_frame_uniforms  # noqa: E402
 from bench_minimal import MINIMAL_FS, MINIMAL_VS  # noqa: E402
 
@@ -415,9 +424,23 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="20 frames, 2 repetitions, 128x128 (a smoke run)")
     ap.add_argument("--phases", action="store_true", help="CPU time per phase (LP_NUM_THREADS=0) and the ceiling")
     ap.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores of the machine --phases predicts")
+    ap.add_argument("--threads", default=None, metavar="LIST",
+                    help="compare llvmpipe rasteriser thread counts, e.g. default,4,8 (one child process each)")
+    ap.add_argument("--child-reps", type=int, default=2, help="with --threads: interleaved repetitions per child")
+    ap.add_argument("--child-threads", default=None, help=argparse.SUPPRESS)   # a --threads child
     args = ap.parse_args(argv)
     if args.phases:
         return phases(args)
+    if args.child_threads is not None:
+        return stream_threads.child(args)
+    if args.threads is not None:
+        if args.quick:
+            args.frames, args.reps, args.size, args.child_reps = 20, 1, (128, 128), 1
+        res = stream_threads.sweep(args, str(Path(__file__).resolve()))
+        stream_threads.print_sweep(res)
+        if args.json:
+            write_json(res, args.json)
+        return res
     if args.quick:
         args.frames, args.reps, args.size = 20, 2, (128, 128)
     t0 = time.perf_counter()

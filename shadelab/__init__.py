@@ -22,6 +22,7 @@ from .errors import (
 )
 from .frame import Frame, to_pil, to_uint8
 from .gl.context import Context, ContextInfo, create_context
+from .gl.llvmpipe import raster_threads, set_raster_threads
 from .gl.renderer import Renderer
 from .gl.target import RenderTarget
 from .lights import DirectionalLight, HemisphereLight, Material, PointLight, SpotLight
@@ -86,6 +87,8 @@ __all__ = [
     "Texture",
     "color_cube",
     "create_context",
+    "raster_threads",
+    "set_raster_threads",
     "cube",
     "icosphere",
     "load_scene",

@@ -69,6 +69,8 @@ def _run(args: argparse.Namespace) -> int:
     from .frame import image_format, save_image
     from .gl.target import check_samples
 
+    if getattr(args, "raster_threads", None) is not None:  # before the first context: llvmpipe keeps it
+        sl.set_raster_threads(args.raster_threads)
     if args.command == "info":
         with sl.create_context(backend=args.backend) as ctx:
             d = ctx.info.as_dict()

@@ -82,10 +82,24 @@ def _threshold(text: str) -> float:
     return t
 
 
+def _raster_threads(text: str) -> int:
+    from .errors import InvalidArgumentError
+    from .gl.llvmpipe import check_raster_threads
+
+    try:
+        return check_raster_threads(int(text) if text.strip().lstrip("+-").isdigit() else text, "--raster-threads")
+    except InvalidArgumentError as exc:
+        raise argparse.ArgumentTypeError(str(exc).split(": ", 1)[1]) from None
+
+
+_THREADS_HELP = "llvmpipe rasteriser threads (shadelab.set_raster_threads; default: LP_NUM_THREADS or one per CPU)"
+
+
 def _add_info(sub: Any) -> None:
     info = sub.add_parser("info", help="backend, renderer and GL limits")
     info.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
     info.add_argument("--json", action="store_true", help="print JSON")
+    info.add_argument("--raster-threads", type=_raster_threads, default=None, metavar="N", help=_THREADS_HELP)
 
 
 def _add_demos(sub: Any) -> None:
@@ -103,6 +117,7 @@ def _add_render(sub: Any) -> None:
                    help="scene files: also write these buffers beside -o, e.g. normal,object_id,triangle_id,depth "
                         "(OUT.normal.png and .npy, ids as 16-bit PNG id+1, or .npy with a .npy -o)")
     r.add_argument("--backend", default="auto", choices=("auto", "egl", "osmesa"))
+    r.add_argument("--raster-threads", type=_raster_threads, default=None, metavar="N", help=_THREADS_HELP)
 
 
 def _add_render_many(sub: Any) -> None:

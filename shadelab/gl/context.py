@@ -58,10 +58,12 @@ from typing import Any
 import moderngl
 
 from ..errors import ContextUnavailable, InvalidArgumentError, ShadelabError
+from . import llvmpipe as _llvmpipe
 from . import osmesa as _osmesa
 from .current import CURRENT, EGL_MADE, OWN_EGL, RELEASED_EGL, egl_api
 from .current import EGL_LIBRARY_ENV as EGL_LIBRARY_ENV  # defined here before the split
 from .current import keeps_foreign_context as keeps_foreign_context  # where renderer and stream import it
+from .llvmpipe import raster_threads
 
 __all__ = ["create_context", "Context", "ContextInfo"]
 
@@ -126,6 +128,10 @@ class ContextInfo:
         Uniform floats available to the vertex / fragment stage.
     mesa_version : str or None
         Mesa's version from ``GL_VERSION`` (``"22.3.6"``), None for non-Mesa drivers.
+    raster_threads : int or None
+        llvmpipe's rasteriser threads running in the process when the context was made
+        (``LP_NUM_THREADS``, :func:`shadelab.set_raster_threads`; 0: on the flushing thread);
+        None for other renderers or where it cannot be read.
     """
 
     backend: str
@@ -141,6 +147,7 @@ class ContextInfo:
     max_vertex_uniform_components: int
     max_fragment_uniform_components: int
     mesa_version: str | None
+    raster_threads: int | None = None
 
     @classmethod
     def from_moderngl(cls, ctx: moderngl.Context, backend: str) -> ContextInfo:
@@ -175,6 +182,7 @@ class ContextInfo:
             max_vertex_uniform_components=int(info["GL_MAX_VERTEX_UNIFORM_COMPONENTS"]),
             max_fragment_uniform_components=int(info["GL_MAX_FRAGMENT_UNIFORM_COMPONENTS"]),
             mesa_version=_mesa_version(version),
+            raster_threads=raster_threads() if "llvmpipe" in renderer.lower() else None,
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -494,6 +502,12 @@ def create_context(
     give the path of the libEGL / libOSMesa to load instead of the system one.
     """
     device_index, gl_version = _check_arguments(backend, device_index, require_gpu, gl_version)
+    with _llvmpipe.applied():  # LP_NUM_THREADS as set_raster_threads asked, only while the context is made
+        return _create(backend, device_index, require_gpu, gl_version)
+
+
+def _create(backend: str, device_index: int | None, require_gpu: bool, gl_version: int) -> Context:
+    """:func:`create_context` once its arguments are checked."""
     # egl imports Context from here: imported when the first context is made, not at import time
     from .egl import egl_context, egl_gpu_context, software_error
 
