@@ -113,10 +113,15 @@ def test_too_late_once_shadelab_made_a_context():
             sl.set_raster_threads(n + 1)
         except sl.ShadelabError as exc:
             print("refused:", exc)
+        os.environ["LP_NUM_THREADS"] = str(n + 1)      # a new screen would read it: the old one is kept
+        with sl.Renderer((16, 16)) as r2:
+            print("kept", r2.info.raster_threads == n)
+        del os.environ["LP_NUM_THREADS"]
         print("threads", sl.raster_threads(), n, os.environ.get("LP_NUM_THREADS"))
     """)
     assert p.returncode == 0, p.stderr
     assert "refused: set_raster_threads(" in p.stdout and "already created an OpenGL context" in p.stdout
+    assert "kept True" in p.stdout
     last = p.stdout.strip().splitlines()[-1].split()
     assert last[0] == "threads" and last[1] == last[2] and last[3] == "None", last
 
