@@ -221,3 +221,33 @@ def test_cli_flag(tmp_path):
                             "--raster-threads", bad], env=env, capture_output=True, text=True, timeout=120)
         assert p.returncode == 2 and "--raster-threads" in p.stderr and "from 0 to 32" in p.stderr, p.stderr
         assert not (tmp_path / "x.png").exists()
+
+
+def _bench_stream():
+    import importlib.util
+
+    path = ROOT / "bench" / "bench_stream.py"
+    spec = importlib.util.spec_from_file_location("bench_stream", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bench_stream_threads_sweep_runs_and_checks_frames(capsys, monkeypatch):
+    # a smoke run of bench_stream.py --threads (no timing asserted): one child process per setting, each checking
+    # its streamed frames against render() and running the count asked for; the frames agree across settings
+    monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    res = _bench_stream().main(["--threads", "3", "--reps", "1", "--child-reps", "1", "--frames", "3",
+                                "--size", "24x16"])
+    assert res["settings"] == ["default", "3"] and res["frames identical across settings"] is True
+    assert res["table"]["3"]["raster threads"] == 3
+    assert res["table"]["default"]["raster threads"] == (os.cpu_count() if (os.cpu_count() or 1) > 1 else 0)
+    for s in res["settings"]:
+        row = res["table"][s]
+        assert all(row[k]["fps"] > 0 for k in ("render() loop", "render_stream (deferred)", "shadelab draw only"))
+        assert row["render() loop"]["same process"] == 1.0
+        assert all(c["frames identical to render()"] for c in res["runs"][s])
+    assert res["table"]["default"]["render() loop"]["vs default render() paired"] == 1.0
+    assert "| 3 | render_stream (deferred) |" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--threads: expected an integer from 0 to 32"):
+        _bench_stream().main(["--threads", "default,40", "--frames", "3", "--size", "24x16"])
