@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ._validate import finite_float
 from .mesh_validate import normalize_rows
-from .normals import corner_weights, fallback_normals
+from .normals import accumulate_corners, corner_weights, fallback_normals, unit_sums
 
 __all__ = ["crease_angle_arg", "tolerance_arg", "crease_groups", "creased_normals", "weld_keys"]
 
@@ -216,27 +216,19 @@ def creased_normals(positions: NDArray[np.float32], indices: NDArray[np.uint32],
     is_group = key >= 0
     slot[key[is_group]] = np.flatnonzero(is_group)
     new_index = slot[groups]
-    # weighted sums per new vertex, in corner order (as accumulate_corners sums them)
+    # weighted sums per new vertex, in corner order (degenerate faces weigh 0)
     w3 = np.zeros((len(indices), 3))
     good = ~degenerate
     w3[good] = corner_weights(cross[good], e1[good], e2[good], weighting)
-    weights = w3.reshape(-1)
-    nv = len(src)
-    acc = np.empty((nv, 3))
-    for c in range(3):
-        acc[:, c] = np.bincount(new_index, weights=weights * np.repeat(unit[:, c], 3), minlength=nv)
-    total = np.bincount(new_index, weights=np.abs(weights), minlength=nv)
-    length = np.linalg.norm(acc, axis=1)
-    ok = length > 1e-10 * total
-    normals = np.zeros((nv, 3))
-    normals[ok] = acc[ok] / length[ok, None]
+    new_faces = new_index.reshape(-1, 3).astype(np.uint32)
+    normals, ok = unit_sums(*accumulate_corners(new_faces, unit, w3, len(src)))
     if not ok.all():
         need = np.zeros(n, dtype=bool)
         need[src[~ok]] = True
         fb = np.zeros((n, 3))
         fb[need] = fallback_normals(positions, need)
         normals[~ok] = fb[src[~ok]]
-    return src, new_index.reshape(-1, 3).astype(np.uint32), normals
+    return src, new_faces, normals
 
 
 def weld_keys(positions: NDArray[np.float32], tolerance: float,

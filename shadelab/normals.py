@@ -1,8 +1,10 @@
 """Smooth vertex normals from face normals: the steps of :meth:`Mesh.compute_vertex_normals`.
 
 Split out of ``shadelab/mesh.py`` (issue 11): the weight of each face at each of its corners
-(:func:`corner_weights`), their weighted sum per vertex (:func:`accumulate_corners`) and the
-fallback for vertices with no usable direction (:func:`fallback_normals`).  Pure numpy, float64.
+(:func:`corner_weights`), their weighted sum per vertex (:func:`accumulate_corners`), its unit
+direction (:func:`unit_sums`) and the fallback for vertices with no usable direction
+(:func:`fallback_normals`).  Pure numpy, float64; :mod:`shadelab.creases` sums per split vertex with
+the same steps.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from numpy.typing import NDArray
 from .mesh_validate import normalize_rows
 
 __all__ = ["FALLBACK_NORMAL", "face_corners", "cross_and_degenerate", "corner_weights", "accumulate_corners",
-           "fallback_normals", "vertex_normals"]
+           "unit_sums", "fallback_normals", "vertex_normals"]
 
 #: The last-resort normal of :meth:`Mesh.compute_vertex_normals`.
 FALLBACK_NORMAL: tuple[float, float, float] = (0.0, 0.0, 1.0)
@@ -147,6 +149,30 @@ def accumulate_corners(
     return acc, total
 
 
+def unit_sums(acc: NDArray[np.float64], total: NDArray[Any]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The weighted sums made unit where they do not vanish (``|acc| > 1e-10 total``), zero elsewhere.
+
+    Parameters
+    ----------
+    acc : ndarray, shape (n, 3)
+        The weighted sums of unit face normals (:func:`accumulate_corners`).
+    total : ndarray, shape (n,)
+        The sums of the weights' magnitudes.
+
+    Returns
+    -------
+    normals : ndarray, shape (n, 3)
+        ``acc / |acc|`` where it holds, 0 elsewhere (float64).
+    ok : ndarray of bool, shape (n,)
+        Where it holds (the others want :func:`fallback_normals`).
+    """
+    length = np.linalg.norm(acc, axis=1)
+    ok = length > 1e-10 * total
+    normals = np.zeros((len(acc), 3))
+    normals[ok] = acc[ok] / length[ok, None]
+    return normals, ok
+
+
 def fallback_normals(positions: NDArray[np.float32], which: NDArray[np.bool_]) -> NDArray[np.float64]:
     """Unit vectors from the centroid to the vertices *which* (:data:`FALLBACK_NORMAL` on the centroid).
 
@@ -205,10 +231,7 @@ def vertex_normals(
     keep = ~degenerate
     cross, e1, e2 = cross[keep], e1[keep], e2[keep]
     acc, total = accumulate_corners(indices[keep], normalize_rows(cross), corner_weights(cross, e1, e2, weighting), n)
-    length = np.linalg.norm(acc, axis=1)
-    ok = length > 1e-10 * total
-    normals = np.zeros((n, 3))
-    normals[ok] = acc[ok] / length[ok, None]
+    normals, ok = unit_sums(acc, total)
     if not ok.all():
         normals[~ok] = fallback_normals(positions, ~ok)
     return normals

@@ -145,6 +145,20 @@ def test_a_vertex_only_degenerate_faces_use_keeps_the_fallback_normal():
     assert np.allclose(c.normals[:3], [0, 0, 1])
 
 
+@pytest.mark.parametrize("kw", [{}, {"crease_angle": 180.0}])
+def test_a_fold_whose_normals_cancel_to_rounding_takes_the_fallback_normal(kw):
+    # Two faces folded flat onto each other along the edge (0, 2): their unit normals are opposite, so at
+    # vertices 0 and 2 they sum to a rounding residue (~1e-17, not exactly 0), below 1e-10 of the weights:
+    # those two take the fallback (from the centroid); vertices 1 and 3 keep their own face's normal.
+    pos = np.array([[0, 0, 0], [1, 0.5, 0.25], [0.25, 1, 0.75], [5, 2.5, 1.25]], dtype=np.float64)
+    m = s.Mesh(pos, [[0, 1, 2], [0, 2, 3]]).compute_vertex_normals("mean", **kw)
+    assert m.n_vertices == 4
+    d = pos - pos.mean(axis=0)
+    np.testing.assert_allclose(m.normals[[0, 2]], d[[0, 2]] / np.linalg.norm(d[[0, 2]], axis=1)[:, None], atol=1e-6)
+    face = np.cross(pos[1], pos[2]) / np.linalg.norm(np.cross(pos[1], pos[2]))
+    np.testing.assert_allclose(m.normals[[1, 3]], [face, -face], atol=1e-6)
+
+
 def test_a_non_manifold_edge_joins_the_faces_within_the_angle():
     # three faces on the edge (0, 1): two coplanar ones (z = 0) and a fin standing up (y = 0 plane)
     pos = [[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, 0], [0.5, 0, 1]]

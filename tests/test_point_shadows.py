@@ -313,3 +313,34 @@ def test_point_shadow_variants_compile(gl_context):
     for key in keys:
         cache.compile(key).release()
     assert cache.compiles == len(keys)
+
+
+def test_cube_lookup_on_a_forced_face_nudged_and_at_a_face_edge():
+    # A hand-filled 8-texel cube in light space (to_light the identity, no bias, no normal offset): the +X face
+    # (face 0) holds depth 0 in its texel columns 0..3 and 1 in 4..7, every other face 1 (nothing drawn).  On
+    # the +X face sc = -z, ma = x: u = (-z / 2 * 0.5 + 0.5) * 8 at x = 2 is 4 exactly at z = 0 (column 4: lit;
+    # nudged by -2e-3 texel, column 3: shadowed) and 3 at z = 0.5 (column 3: shadowed).
+    from types import SimpleNamespace
+
+    from shadelab.reference.shadowcube import CubeVisibility, cube_knife, cube_visibility
+    from shadelab.reference.shadowmap import ReferenceShadowMap
+
+    n, near, far = 8, 0.1, 10.0
+    proj = np.zeros((4, 4))
+    proj[2, 2], proj[3, 2] = (far + near) / (near - far), 2.0 * far * near / (near - far)
+    plan = SimpleNamespace(size=n, projection=proj, bias=0.0, slope_bias=0.0, normal_offset=0.0, filter="hard",
+                           kernel=1)
+    depth = np.ones((n, 6 * n))
+    depth[:, :4] = 0.0                                    # face 0, columns 0..3
+    sm = ReferenceShadowMap(plan, depth, None)
+    vis = CubeVisibility(sm, np.eye(4))
+    P = np.array([[2.0, 0.0, 0.0], [2.0, 0.0, 0.5], [2.0, 1.99999, 0.5], [2.0, 1.5, 0.5], [0.0, 3.0, 0.5]])
+    N = -P / np.linalg.norm(P, axis=1)[:, None]
+    # the last point's major axis is +Y (face 2): lit
+    np.testing.assert_array_equal(vis(P, N, N), [1.0, 0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(vis.probe(P, N, N, (-2e-3, 0.0, 0.0)), [0.0, 0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(vis.probe(P, N, N, (2e-3, 0.0, -2.0)), [1.0, 1.0, 1.0, 1.0, 1.0])
+    # the same points looked up on the +Y face (face 2): lit (nothing drawn there; y = 0: ma = 0, lit by rule)
+    np.testing.assert_array_equal(cube_visibility(sm, np.eye(4), P, N, N, face=[2] * 5), [1.0] * 5)
+    # a face-edge knife edge: |y| within 2 * 2e-3 / 8 of |x| (1.99999 vs 2) where the +Y face answers otherwise
+    np.testing.assert_array_equal(cube_knife(sm, np.eye(4), P, N, N, 2e-3), [False, False, True, False, False])

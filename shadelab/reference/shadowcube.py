@@ -12,12 +12,16 @@ Knife edges (:func:`cube_knife`): besides the texel and depth nudges of the 2D m
 second-largest light-space axis is within ``TEXEL_KNIFE`` texels of the face edge (``|q_b| >= ma
 (1 - 2 TEXEL_KNIFE / n)``) is re-evaluated on that other face; another answer makes it a knife edge
 (float32 may pick the other face there).
+
+The 2D maps (:mod:`.shadowmap`) share this module's filter taps (:func:`tap_offsets`), rasteriser
+(:func:`caster_triangles`, :func:`rasterize_faces`) and hook (:class:`LookupVisibility`, the base of
+both ``MapVisibility`` and :class:`CubeVisibility`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, TypeAlias
+from typing import Any, Callable, ClassVar, TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,9 +29,10 @@ from numpy.typing import NDArray
 from ..shadow_cube import cube_face, face_coordinates
 from ..shadows import POISSON_DISC, ShadowMapPlan
 from .drivers import DriverModel
-from .raster import rasterize, setup_triangles
+from .raster import Tris, rasterize, setup_triangles
 
-__all__ = ["tap_offsets", "rasterize_faces", "cube_visibility", "cube_knife", "CubeVisibility"]
+__all__ = ["tap_offsets", "caster_triangles", "rasterize_faces", "cube_visibility", "cube_knife", "LookupVisibility",
+           "CubeVisibility"]
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -59,6 +64,35 @@ def tap_offsets(filter_: str, kernel: int) -> tuple[_F, bool]:
     return POISSON_DISC * (0.5 * kernel), True
 
 
+def caster_triangles(m: ShadowMapPlan, driver: DriverModel, view: list[_F]) -> Tris:
+    """The casters of a map set up as window triangles of one view, at ``m.size`` (no culling).
+
+    Parameters
+    ----------
+    m : ShadowMapPlan
+        The map (its size and casters).
+    driver : DriverModel
+        The GL implementation modelled (x/y clipping).
+    view : list of numpy.ndarray
+        Per caster: the matrix from its positions to the view's clip space.
+
+    Returns
+    -------
+    Tris
+        Every caster's triangles, numbered in caster order (``src``).
+    """
+    n = m.size
+    clips, tris, vb = [], [], 0
+    for c, mat in zip(m.casters, view, strict=True):
+        pos = c.mesh.positions.astype(np.float64)
+        clips.append(np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ mat)
+        tris.append(c.mesh.indices.astype(np.int64) + vb)
+        vb += len(pos)
+    clip = np.concatenate(clips) if clips else np.zeros((0, 4))
+    tri = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+    return setup_triangles(clip, tri, np.arange(len(tri), dtype=np.int64), n, n, False, driver.clip_xy_at_viewport)
+
+
 def rasterize_faces(m: ShadowMapPlan, driver: DriverModel, mats: list[list[_F]]) -> tuple[_F, NDArray[np.int64]]:
     """Rasterise each view of a map (one, or a cube's six) at ``m.size`` and put them side by side.
 
@@ -81,15 +115,7 @@ def rasterize_faces(m: ShadowMapPlan, driver: DriverModel, mats: list[list[_F]])
     n = m.size
     depths, ids = [], []
     for view in mats:
-        clips, tris, vb = [], [], 0
-        for c, mat in zip(m.casters, view, strict=True):
-            pos = c.mesh.positions.astype(np.float64)
-            clips.append(np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ mat)
-            tris.append(c.mesh.indices.astype(np.int64) + vb)
-            vb += len(pos)
-        clip = np.concatenate(clips) if clips else np.zeros((0, 4))
-        tri = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
-        t = setup_triangles(clip, tri, np.arange(len(tri), dtype=np.int64), n, n, False, driver.clip_xy_at_viewport)
+        t = caster_triangles(m, driver, view)
         best_t, best_z = rasterize(t, n, n, driver.subpixel_bits)
         i = np.where(best_t >= 0, t.src[np.maximum(best_t, 0)] if len(t.src) else -1, -1)
         depths.append(np.where(best_t >= 0, best_z, 1.0).astype(np.float32).astype(np.float64).reshape(n, n))
@@ -97,9 +123,14 @@ def rasterize_faces(m: ShadowMapPlan, driver: DriverModel, mats: list[list[_F]])
     return np.concatenate(depths, axis=1), np.concatenate(ids, axis=1)
 
 
-def _light_space(m: ShadowMapPlan, to_light: _F, P: _F, N: _F) -> _F:
+def _face_of(m: ShadowMapPlan, to_light: _F, P: Any, N: Any, face: Any = None) -> tuple[_F, _F, _F, Any, tuple]:
+    """P and N as float64, ``q`` (light space, normal offset applied), its face and ``(sc, tc, ma)`` there."""
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
     q = P + m.normal_offset * N
-    return (np.concatenate([q, np.ones((len(q), 1))], axis=1) @ to_light)[:, :3]
+    q = (np.concatenate([q, np.ones((len(q), 1))], axis=1) @ to_light)[:, :3]
+    f = cube_face(q) if face is None else np.asarray(face, dtype=np.int64)
+    return P, N, q, f, face_coordinates(q, f)
 
 
 def cube_visibility(shadow_map: Any, to_light: _F, P: Any, N: Any, L: Any,
@@ -125,13 +156,9 @@ def cube_visibility(shadow_map: Any, to_light: _F, P: Any, N: Any, L: Any,
         (n,) float64.
     """
     m = shadow_map.plan
-    P = np.asarray(P, dtype=np.float64)
-    N = np.asarray(N, dtype=np.float64)
+    P, N, _, f, (sc, tc, ma) = _face_of(m, to_light, P, N, face)
     L = np.broadcast_to(np.asarray(L, dtype=np.float64), P.shape)
     n = m.size
-    q = _light_space(m, to_light, P, N)
-    f = cube_face(q) if face is None else np.asarray(face, dtype=np.int64)
-    sc, tc, ma = face_coordinates(q, f)
     ok = ma > 0.0
     mas = np.where(ok, ma, 1.0)
     a, b = m.projection[2, 2], m.projection[3, 2]
@@ -172,11 +199,7 @@ def cube_knife(shadow_map: Any, to_light: _F, P: Any, N: Any, L: Any, margin: fl
         (n,) bool.
     """
     m = shadow_map.plan
-    P = np.asarray(P, dtype=np.float64)
-    N = np.asarray(N, dtype=np.float64)
-    q = _light_space(m, to_light, P, N)
-    f = cube_face(q)
-    ma = face_coordinates(q, f)[2]
+    P, N, q, f, (_, _, ma) = _face_of(m, to_light, P, N)
     v0 = cube_visibility(shadow_map, to_light, P, N, L)
     out = np.zeros(len(P), dtype=bool)
     near_tie = np.abs(q) >= (ma * (1.0 - 2.0 * margin / m.size))[:, None]
@@ -189,19 +212,26 @@ def cube_knife(shadow_map: Any, to_light: _F, P: Any, N: Any, L: Any, margin: fl
 
 
 @dataclass(frozen=True, eq=False)
-class CubeVisibility:
-    """The ``"map"`` model's hook for one point light of one draw: ``vis(P, N, L)`` (:func:`cube_visibility`).
+class LookupVisibility:
+    """The ``"map"`` model's hook for one light of one draw: ``vis(P, N, L)``, its map looked up.
+
+    The base of :class:`CubeVisibility` (:func:`cube_visibility`) and of
+    :class:`~shadelab.reference.shadowmap.MapVisibility` (:func:`~shadelab.reference.shadowmap.map_visibility`):
+    a subclass names its lookup ``_lookup(shadow_map, to_light_clip, P, N, L, nudge=(0, 0, 0))``.
 
     Parameters
     ----------
     shadow_map : ReferenceShadowMap
-        The light's cube.
+        The light's map (a cube for a point light).
     to_light_clip : numpy.ndarray
-        (4, 4): the draw's view space -> light space.
+        (4, 4): the draw's view space -> the light's clip space (a cube: its light space).
     """
 
     shadow_map: Any
     to_light_clip: _F
+
+    #: ``(shadow_map, to_light_clip, P, N, L, nudge=(0, 0, 0)) -> (n,)``: the subclass's lookup
+    _lookup: ClassVar[Callable[..., _F]]
 
     def __call__(self, P: Any, N: Any, L: Any) -> _F:
         """The visibility at view-space points ``P`` with normals ``N`` and light vectors ``L``: (n,).
@@ -216,7 +246,7 @@ class CubeVisibility:
         numpy.ndarray
             (n,) float64 in [0, 1].
         """
-        return cube_visibility(self.shadow_map, self.to_light_clip, P, N, L)
+        return self._lookup(self.shadow_map, self.to_light_clip, P, N, L)
 
     def probe(self, P: Any, N: Any, L: Any, nudge: tuple[float, float, float]) -> _F:
         """The visibility with the lookup nudged (knife-edge probes).
@@ -233,4 +263,18 @@ class CubeVisibility:
         numpy.ndarray
             (n,) float64.
         """
-        return cube_visibility(self.shadow_map, self.to_light_clip, P, N, L, nudge)
+        return self._lookup(self.shadow_map, self.to_light_clip, P, N, L, nudge)
+
+
+class CubeVisibility(LookupVisibility):
+    """The ``"map"`` model's hook for one point light of one draw: ``vis(P, N, L)`` (:func:`cube_visibility`).
+
+    Parameters
+    ----------
+    shadow_map : ReferenceShadowMap
+        The light's cube.
+    to_light_clip : numpy.ndarray
+        (4, 4): the draw's view space -> light space.
+    """
+
+    _lookup = staticmethod(cube_visibility)

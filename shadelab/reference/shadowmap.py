@@ -44,8 +44,8 @@ from ..errors import InvalidArgumentError
 from ..plan import FramePlan
 from ..shadows import ShadowMapPlan
 from .drivers import DriverModel
-from .raster import Tris, rasterize_at, setup_triangles
-from .shadowcube import CubeVisibility, cube_knife, rasterize_faces, tap_offsets
+from .raster import Tris, rasterize_at
+from .shadowcube import CubeVisibility, LookupVisibility, caster_triangles, cube_knife, rasterize_faces, tap_offsets
 
 __all__ = ["VISIBILITY_MODELS", "register_visibility_model", "ReferenceShadowMap", "MapVisibility",
            "rasterize_shadow_map", "map_visibility", "shadow_lighting", "shadow_knife_edges", "check_shadows",
@@ -164,16 +164,7 @@ def rasterize_shadow_map(m: ShadowMapPlan, driver: DriverModel, whole: bool | No
     if (m.size <= FULL_MAP_LIMIT) if whole is None else whole:
         depth, ids = rasterize_faces(m, driver, [[c.to_light_clip for c in m.casters]])
         return ReferenceShadowMap(m, depth, ids)
-    n = m.size
-    clips, tris, vb = [], [], 0
-    for c in m.casters:
-        pos = c.mesh.positions.astype(np.float64)
-        clips.append(np.concatenate([pos, np.ones((len(pos), 1))], axis=1) @ c.to_light_clip)
-        tris.append(c.mesh.indices.astype(np.int64) + vb)
-        vb += len(pos)
-    clip = np.concatenate(clips) if clips else np.zeros((0, 4))
-    tri = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
-    t = setup_triangles(clip, tri, np.arange(len(tri), dtype=np.int64), n, n, False, driver.clip_xy_at_viewport)
+    t = caster_triangles(m, driver, [c.to_light_clip for c in m.casters])
     return ReferenceShadowMap(m, None, None, t, driver.subpixel_bits)
 
 
@@ -240,8 +231,7 @@ def _map_model(plan: FramePlan, driver: DriverModel) -> Callable[[int, int], Any
     return slot_visibility
 
 
-@dataclass(frozen=True, eq=False)
-class MapVisibility:
+class MapVisibility(LookupVisibility):
     """The ``"map"`` model's hook for one light of one draw: ``vis(P, N, L)`` (:func:`map_visibility`).
 
     Parameters
@@ -252,40 +242,7 @@ class MapVisibility:
         (4, 4): the draw's view space -> the light's clip space.
     """
 
-    shadow_map: ReferenceShadowMap
-    to_light_clip: _F
-
-    def __call__(self, P: Any, N: Any, L: Any) -> _F:
-        """The visibility at view-space points ``P`` with normals ``N`` and light vectors ``L``: (n,).
-
-        Parameters
-        ----------
-        P, N, L : array_like
-            (n, 3) each.
-
-        Returns
-        -------
-        numpy.ndarray
-            (n,) float64 in [0, 1].
-        """
-        return map_visibility(self.shadow_map, self.to_light_clip, P, N, L)
-
-    def probe(self, P: Any, N: Any, L: Any, nudge: tuple[float, float, float]) -> _F:
-        """The visibility with the lookup nudged (knife-edge probes).
-
-        Parameters
-        ----------
-        P, N, L : array_like
-            (n, 3) each.
-        nudge : (du, dv, dz)
-            Added to the texel coordinates and the biased depth.
-
-        Returns
-        -------
-        numpy.ndarray
-            (n,) float64.
-        """
-        return map_visibility(self.shadow_map, self.to_light_clip, P, N, L, nudge)
+    _lookup = staticmethod(map_visibility)
 
 
 register_visibility_model("map", _map_model)
@@ -393,7 +350,7 @@ def _knife_lookups(state: Any, P: _F, N: _F) -> NDArray[np.bool_]:
     probes = [(du, dv, 0.0) for du in (-TEXEL_KNIFE, TEXEL_KNIFE) for dv in (-TEXEL_KNIFE, TEXEL_KNIFE)]
     probes += [(0.0, 0.0, -DEPTH_KNIFE), (0.0, 0.0, DEPTH_KNIFE)]
     for rec, fn in zip(state.lights, state.visibility, strict=True):
-        if not isinstance(fn, (MapVisibility, CubeVisibility)):
+        if not isinstance(fn, LookupVisibility):
             continue
         if hasattr(rec, "position"):
             from .lighting import light_vector
