@@ -414,3 +414,75 @@ def test_a_scene_light_casts_like_an_effect_light(make_renderer):
     inner = interior_mask(ref.triangle_id) & ~ref.shadow_knife
     assert ((np.abs(unshadowed.to_uint8().astype(np.int64) - want).max(axis=2) > 8) & inner).sum() > 30
     assert np.abs(gpu - want).max(axis=2)[inner].max() <= 1
+
+
+def _allocation_spy(monkeypatch):
+    """Record each allocation of a texture's storage: moderngl's depth_texture (a DEPTH_COMPONENT24 image of
+    its size) and shadelab's raw glTexImage2D calls (internal format, width, height)."""
+    import moderngl
+
+    from shadelab.gl import rawgl
+
+    made: list[tuple] = []
+    real_fn, real_depth = rawgl.GLFunctions._fn, moderngl.Context.depth_texture
+
+    def fn(self, name):
+        f = real_fn(self, name)
+        if name != "glTexImage2D":
+            return f
+        return lambda *a: (made.append(("glTexImage2D", a[2], (a[3], a[4]))), f(*a))[1]
+
+    def depth_texture(self, size, *a, **kw):
+        made.append(("depth_texture", 0x81A6, tuple(size)))     # GL_DEPTH_COMPONENT24
+        return real_depth(self, size, *a, **kw)
+
+    monkeypatch.setattr(rawgl.GLFunctions, "_fn", fn)
+    monkeypatch.setattr(moderngl.Context, "depth_texture", depth_texture)
+    return made
+
+
+@pytest.mark.parametrize("single", [True, False], ids=["gl43", "older-gl"])
+def test_a_map_texture_is_allocated_once_as_depth32f_and_deleted_on_release(make_renderer, gl_context, monkeypatch,
+                                                                            single):
+    # A sun (256), a spot (128) and a point light's cube (6 x 64 by 64): each map's texture is
+    # GL_DEPTH_COMPONENT32F as GL reports it (glGetTexLevelParameteriv), its storage specified ONCE (GL 4.3+:
+    # one glTexImage2D; moderngl's depth_texture, which allocates a DEPTH_COMPONENT24 image first, is not
+    # called for it), its name deleted by the renderer's release; the older-GL path (moderngl's texture
+    # re-specified: two allocations) draws the same image.
+    import ctypes
+
+    from shadelab.gl.rawgl import GL_DEPTH_COMPONENT32F, gl_functions
+
+    spot = s.SpotLight(position=(2.0, 4.0, 1.5), direction=(-2.0, -4.0, -1.5), cutoff=35.0, cast_shadows=True,
+                       shadow_map_size=128, shadow_bias=0.006)
+    bulb = s.PointLight(position=(0.0, 2.5, 0.5), cast_shadows=True, shadow_map_size=64, shadow_range=(0.1, 8.0))
+    draws = _scene([_sun()], [spot])
+    for _, e in draws:
+        e.point_lights = [bulb]
+    want = make_renderer(SIZE).render(draws, camera=CAMERA).rgba.copy()      # before the spy: today's path
+    r = make_renderer(SIZE)
+    r.render([], camera=CAMERA)                                               # the target exists before the spy
+    made = _allocation_spy(monkeypatch)
+    if not single:
+        monkeypatch.setattr(r.ctx, "version_code", 330)   # (moderngl reads it for GL 4.3 features)
+    got = r.render(draws, camera=CAMERA).rgba
+    maps = r._shadow_maps
+    assert maps.single_allocation is single
+    sizes = [(256, 256), (128, 128), (384, 64)]
+    assert [m.texels for m in r.plan(draws, camera=CAMERA).shadows.maps] == sizes
+    per_map = {wh: [a for a in made if a[2] == wh] for wh in sizes}
+    if single:
+        assert all(a == [("glTexImage2D", GL_DEPTH_COMPONENT32F, wh)] for wh, a in per_map.items()), made
+    else:
+        assert all(a == [("depth_texture", 0x81A6, wh), ("glTexImage2D", GL_DEPTH_COMPONENT32F, wh)]
+                   for wh, a in per_map.items()), made
+    gl = gl_functions(r.ctx)
+    names = [t.glo for t in maps.textures]
+    assert [gl.texture_internal_format(n) for n in names] == [GL_DEPTH_COMPONENT32F] * 3
+    np.testing.assert_array_equal(got, want)
+    assert r.shadow_map_passes == 3
+    r.release()
+    is_texture = ctypes.CFUNCTYPE(ctypes.c_ubyte, ctypes.c_uint)(int(r.ctx.mglo._context.load_opengl_function(
+        "glIsTexture")))
+    gl_context.ensure_current()
+    assert [is_texture(n) for n in names] == [0, 0, 0]

@@ -11,8 +11,10 @@ ARB_clip_control) and re-specifying a depth texture or renderbuffer as
 cannot set (``GL_MIRRORED_REPEAT``), and for ``Renderer.render_stream``
 ``glFlush``, fences (``glFenceSync`` / ``glClientWaitSync`` / ``glDeleteSync``) and a
 ``glReadPixels`` from a framebuffer bound to ``GL_READ_FRAMEBUFFER`` only (moderngl's reads bind
-``GL_FRAMEBUFFER``).  Functions are looked up on first use;
-every call restores the bindings it touched.
+``GL_FRAMEBUFFER``), and for the shadow maps a 2D texture made ``GL_DEPTH_COMPONENT32F`` by its one
+``glTexImage2D`` (:meth:`GLFunctions.new_depth32f_texture`; moderngl's ``depth_texture`` would
+allocate a ``GL_DEPTH_COMPONENT24`` image first, a second full allocation) and attached to a
+framebuffer.  Functions are looked up on first use; every call restores the bindings it touched.
 """
 
 from __future__ import annotations
@@ -26,6 +28,16 @@ __all__ = ["GLFunctions", "gl_functions", "GL_DEPTH_COMPONENT32F"]
 
 GL_TEXTURE_2D = 0x0DE1
 GL_TEXTURE_BINDING_2D = 0x8069
+GL_TEXTURE_INTERNAL_FORMAT = 0x1003
+GL_TEXTURE_MIN_FILTER = 0x2801
+GL_TEXTURE_MAG_FILTER = 0x2800
+GL_TEXTURE_COMPARE_MODE = 0x884C
+GL_NEAREST = 0x2600
+GL_NONE = 0
+GL_DRAW_FRAMEBUFFER = 0x8CA9
+GL_DRAW_FRAMEBUFFER_BINDING = 0x8CA6
+GL_DEPTH_ATTACHMENT = 0x8D00
+GL_FRAMEBUFFER_COMPLETE = 0x8CD5
 GL_RENDERBUFFER = 0x8D41
 GL_RENDERBUFFER_BINDING = 0x8CA7
 GL_DEPTH_COMPONENT = 0x1902
@@ -49,6 +61,12 @@ _SIGS: dict[str, tuple[Any, tuple[Any, ...]]] = {  # name -> (restype, argtypes)
     "glRenderbufferStorageMultisample": (None, (_u, _i, _u, _i, _i)),
     "glGetError": (_u, ()),
     "glTexParameteri": (None, (_u, _u, _i)),
+    # shadow maps (shadelab/gl/shadowmap.py): a depth texture allocated once, attached to a framebuffer
+    "glGenTextures": (None, (_i, ctypes.POINTER(_u))),
+    "glDeleteTextures": (None, (_i, ctypes.POINTER(_u))),
+    "glGetTexLevelParameteriv": (None, (_u, _i, _u, ctypes.POINTER(_i))),
+    "glFramebufferTexture2D": (None, (_u, _u, _u, _u, _i)),
+    "glCheckFramebufferStatus": (_u, (_u,)),
     # render_stream (shadelab/gl/stream.py): a flush and a read that binds only the READ framebuffer
     "glFlush": (None, ()),
     "glBindFramebuffer": (None, (_u, _u)),
@@ -130,6 +148,56 @@ class GLFunctions:
                                   GL_DEPTH_COMPONENT, GL_FLOAT, None)
         self._fn("glBindTexture")(GL_TEXTURE_2D, prev)
         self._check("glTexImage2D(GL_DEPTH_COMPONENT32F)")
+
+    def new_depth32f_texture(self, size: tuple[int, int]) -> int:
+        """A new 2D texture of ``size`` texels, GL_DEPTH_COMPONENT32F, allocated by one glTexImage2D.
+
+        Filters NEAREST (complete without mipmaps; ``texelFetch`` reads it) and compare mode off.
+        The caller owns the name (:meth:`delete_texture`).  On a GL error the name is deleted and
+        :class:`~shadelab.errors.ShadelabError` raised.
+        """
+        name = _u(0)
+        self._fn("glGenTextures")(1, ctypes.byref(name))
+        prev = self.get_int(GL_TEXTURE_BINDING_2D)
+        bind, param = self._fn("glBindTexture"), self._fn("glTexParameteri")
+        bind(GL_TEXTURE_2D, name.value)
+        param(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST)
+        param(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST)
+        param(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_NONE)
+        self._fn("glTexImage2D")(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size[0], size[1], 0,
+                                  GL_DEPTH_COMPONENT, GL_FLOAT, None)
+        bind(GL_TEXTURE_2D, prev)
+        try:
+            self._check("glTexImage2D(GL_DEPTH_COMPONENT32F)")
+        except ShadelabError:
+            self.delete_texture(name.value)
+            raise
+        return name.value
+
+    def delete_texture(self, glo: int) -> None:
+        """GlDeleteTextures of the one texture ``glo`` (made by :meth:`new_depth32f_texture`)."""
+        self._fn("glDeleteTextures")(1, ctypes.byref(_u(glo)))
+
+    def texture_internal_format(self, glo: int) -> int:
+        """GL_TEXTURE_INTERNAL_FORMAT of level 0 of the 2D texture ``glo`` (glGetTexLevelParameteriv)."""
+        prev = self.get_int(GL_TEXTURE_BINDING_2D)
+        self._fn("glBindTexture")(GL_TEXTURE_2D, glo)
+        v = _i(0)
+        self._fn("glGetTexLevelParameteriv")(GL_TEXTURE_2D, 0, GL_TEXTURE_INTERNAL_FORMAT, ctypes.byref(v))
+        self._fn("glBindTexture")(GL_TEXTURE_2D, prev)
+        return v.value
+
+    def attach_depth_texture(self, fbo: int, glo: int) -> None:
+        """Attach 2D texture ``glo`` as framebuffer ``fbo``'s depth attachment; raise unless it is then complete."""
+        prev = self.get_int(GL_DRAW_FRAMEBUFFER_BINDING)
+        self._fn("glBindFramebuffer")(GL_DRAW_FRAMEBUFFER, fbo)
+        self._fn("glFramebufferTexture2D")(GL_DRAW_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, glo, 0)
+        status = self._fn("glCheckFramebufferStatus")(GL_DRAW_FRAMEBUFFER)
+        self._fn("glBindFramebuffer")(GL_DRAW_FRAMEBUFFER, prev)
+        self._check("glFramebufferTexture2D(GL_DEPTH_ATTACHMENT)")
+        if status != GL_FRAMEBUFFER_COMPLETE:
+            raise ShadelabError(f"a framebuffer with a GL_DEPTH_COMPONENT32F depth texture is incomplete "
+                                f"(status 0x{status:04X})")
 
     def make_depth32f_renderbuffer(self, glo: int, size: tuple[int, int], samples: int) -> None:
         """Re-specify the renderbuffer ``glo`` as GL_DEPTH_COMPONENT32F with ``samples`` samples."""

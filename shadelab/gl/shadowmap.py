@@ -2,8 +2,9 @@
 
 Each map of a frame's :class:`~shadelab.shadows.ShadowFrame` is a GL_DEPTH_COMPONENT32F
 texture (compare mode off: the shader reads it with ``texelFetch`` and compares itself,
-``shaders/chunks/shadows.glsl``), cleared to 1 and drawn with every caster's triangles
-(``shaders/shadow_depth.*``: no culling, depth test LESS, no colour).  Textures and framebuffers
+``shaders/chunks/shadows.glsl``; its storage allocated once, on GL 4.3 and later), cleared to 1
+and drawn with every caster's triangles (``shaders/shadow_depth.*``: no culling, depth test LESS,
+no colour).  Textures and framebuffers
 are kept per size and reused from frame to frame; a receiving draw binds its maps to texture
 units 1.. (unit 0 is the effect's texture) and gets its per-frame shadow uniforms.
 
@@ -56,16 +57,46 @@ class ShadowMaps:
         self.passes = 0                              # maps drawn so far (tests, the benchmark)
         self.reused = 0                              # maps kept from an earlier frame (nothing changed)
         self._drawn: dict[tuple[tuple[int, int], int], tuple] = {}   # (texels, slot) -> (faces, casters held)
+        self._gl = gl_functions(ctx)
+        #: Whether a map's texture is allocated once (GL >= 4.3: empty framebuffers), not twice.
+        self.single_allocation = ctx.version_code >= 430
+        self._owned: set[int] = set()      # texture names made here (moderngl does not delete external ones)
 
     def _maps_of_size(self, wh: tuple[int, int], count: int) -> list[tuple[moderngl.Texture, moderngl.Framebuffer]]:
         pool = self._pool.setdefault(wh, [])
         while len(pool) < count:
-            tex = self.ctx.depth_texture(wh)
-            gl_functions(self.ctx).make_depth32f_texture(tex.glo, wh)
+            pool.append(self._new_map(wh))
+        return pool[:count]
+
+    def _new_map(self, wh: tuple[int, int]) -> tuple[moderngl.Texture, moderngl.Framebuffer]:
+        """A GL_DEPTH_COMPONENT32F texture of ``wh`` texels and a framebuffer with it as its depth.
+
+        GL 4.3 and later: the texture's storage is allocated once, as 32F (``GLFunctions.new_depth32f_texture``),
+        wrapped for binding by ``ctx.external_texture`` (released here: moderngl leaves external
+        textures alone) and attached to a ``ctx.empty_framebuffer`` (GL 4.3's framebuffer without
+        attachments, which moderngl manages).  Older GLs: moderngl's depth texture re-specified as
+        32F, a second allocation of the same size (at 16384^2 the two were 7.6 s of the first frame).
+        """
+        ctx, gl = self.ctx, self._gl
+        if not self.single_allocation:
+            tex = ctx.depth_texture(wh)
+            gl.make_depth32f_texture(tex.glo, wh)
             tex.compare_func = ""             # plain depth values: the shader compares (texelFetch)
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            pool.append((tex, self.ctx.framebuffer(depth_attachment=tex)))
-        return pool[:count]
+            return tex, ctx.framebuffer(depth_attachment=tex)
+        glo = gl.new_depth32f_texture(wh)     # NEAREST, compare mode off
+        fbo = None
+        try:
+            tex = ctx.external_texture(glo, wh, 1, 0, "f4")
+            fbo = ctx.empty_framebuffer(wh)
+            gl.attach_depth_texture(fbo.glo, glo)
+        except BaseException:
+            if fbo is not None:
+                fbo.release()
+            gl.delete_texture(glo)
+            raise
+        self._owned.add(glo)
+        return tex, fbo
 
     def render(self, shadows: ShadowFrame, gpu_mesh: Callable[[Any], Any]) -> None:
         """Draw every map of ``shadows`` (``gpu_mesh(mesh)``: the renderer's buffers of a mesh).
@@ -152,6 +183,9 @@ class ShadowMaps:
             for tex, fbo in pool:
                 fbo.release()
                 tex.release()
+                if tex.glo in self._owned:
+                    self._owned.discard(tex.glo)
+                    self._gl.delete_texture(tex.glo)
         self._pool.clear()
         self._drawn.clear()
         self.textures = []
