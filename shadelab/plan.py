@@ -418,7 +418,7 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
                size: tuple[int, int], clear_color: Any = (0.0, 0.0, 0.0, 0.0), reversed_z: bool | None = None,
                glsl_version: int = 330, uniform_limits: tuple[int, int] | None = None,
                executor: Executor = GL, lights: Any = None, outputs: Any = None,
-               max_texture_size: int | None = None) -> FramePlan:
+               max_texture_size: int | None = None, shadow_cache: Any = None) -> FramePlan:
     """Check and prepare one frame; no GL call, and nothing outside the plan is changed.
 
     Parameters
@@ -453,6 +453,9 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
         program key; without them the keys are the effects' own.
     max_texture_size : int, optional
         The context's GL_MAX_TEXTURE_SIZE (shadow map sizes are checked against it).
+    shadow_cache : ShadowPlanCache, optional
+        Recent frames' shadow matrices (:class:`shadelab.shadows.ShadowPlanCache`; a renderer keeps one),
+        taken where this frame's inputs equal theirs: the same values, less per-frame Python.
 
     Returns
     -------
@@ -481,5 +484,6 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
                              extra, d.object_id if isinstance(d, SceneDraw) else i)
                   for i, d in enumerate(draws))
     order = draw_order([d.blend for d in given], lambda i: blend_depth(given[i].mesh, given[i].world_view))
+    shadows = plan_shadows(given, max_texture_size, scene, shadow_cache)
     return FramePlan(tuple(given[i] for i in order), given, clear, target_format,
-                     (int(size[0]), int(size[1])), rz, names, plan_shadows(given, max_texture_size, scene))
+                     (int(size[0]), int(size[1])), rz, names, shadows)

@@ -57,43 +57,37 @@ per-vertex lit draw (Gouraud, flat) looks its shadows up at the vertices.  This 
 
 from __future__ import annotations
 
-import numbers
+import pickle
+import weakref
 from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import choice, finite_float, flag, show, vec3
 from .errors import InvalidArgumentError, LimitExceededError
 from .shadow_cube import CUBE_FACES, point_light_matrices
+from .shadow_fit import directional_light_matrices, spot_light_matrices
+from .shadow_settings import (
+    DIR_SHADOW_FIELDS,
+    MAX_SHADOW_MAP_SIZE,
+    POINT_SHADOW_FIELDS,
+    SHADOW_FIELDS,
+    SHADOW_FILTERS,
+    SPOT_SHADOW_FIELDS,
+    check_spot_shadow,
+    shadow_field,
+)
 
 __all__ = ["SHADOW_FIELDS", "DIR_SHADOW_FIELDS", "SPOT_SHADOW_FIELDS", "POINT_SHADOW_FIELDS", "SHADOW_FILTERS",
            "MAX_SHADOW_MAPS", "MAX_SHADOW_MAP_SIZE", "POISSON_DISC", "shadow_field", "check_spot_shadow",
            "shadow_slots", "shadow_defines", "ShadowCaster", "ShadowMapPlan", "ShadowReceiver", "ShadowFrame",
-           "plan_shadows", "directional_light_matrices", "spot_light_matrices"]
+           "ShadowPlanCache", "plan_shadows", "directional_light_matrices", "spot_light_matrices"]
 
 _F = NDArray[np.float64]
 
-#: The filters a shadow-casting light takes.
-SHADOW_FILTERS = ("hard", "pcf", "pcf_poisson")
 #: Shadow maps one draw may read (texture units 1..4; unit 0 is the effect's texture).
 MAX_SHADOW_MAPS = 4
-#: The largest ``shadow_map_size`` a light takes (a frame also checks the context's GL_MAX_TEXTURE_SIZE).
-MAX_SHADOW_MAP_SIZE = 1 << 15
-#: The fields every shadow-casting light type has, with their defaults.
-SHADOW_FIELDS: dict[str, Any] = {
-    "cast_shadows": False,
-    "shadow_map_size": 1024,
-    "shadow_bias": 0.002,
-    "shadow_slope_bias": 0.002,
-    "normal_offset": 0.0,
-    "shadow_filter": "hard",
-    "shadow_pcf_size": 3,
-}
-DIR_SHADOW_FIELDS: dict[str, Any] = {**SHADOW_FIELDS, "shadow_bounds": None}
-SPOT_SHADOW_FIELDS: dict[str, Any] = {**SHADOW_FIELDS, "shadow_range": None}
-POINT_SHADOW_FIELDS: dict[str, Any] = {**SHADOW_FIELDS, "shadow_range": None}
 #: The light types that cast, in shadow slot order (a draw's slots: directional, then spot, then point).
 _SLOT_ORDER = ("directional", "spot", "point")
 #: The 16 taps of ``"pcf_poisson"`` in the unit disc (texel offsets before scaling; best-candidate samples,
@@ -104,112 +98,6 @@ POISSON_DISC = np.array([
     (0.2370, -0.3399), (0.9217, 0.3433), (-0.2263, -0.4855), (0.2985, 0.0482), (-0.6331, 0.7637),
     (-0.3756, 0.2764),
 ], dtype=np.float32).astype(np.float64)   # the float32 values the shader holds
-
-
-def _size(name: str, value: Any) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise InvalidArgumentError(f"{name}: expected a positive int (texels), got {show(value)}")
-    n = int(value)
-    if not 1 <= n <= MAX_SHADOW_MAP_SIZE:
-        raise InvalidArgumentError(f"{name}: expected a positive int up to {MAX_SHADOW_MAP_SIZE}, got {n}")
-    return n
-
-
-def _kernel(name: str, value: Any) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) \
-            or not (1 <= int(value) <= 15 and int(value) % 2 == 1):
-        raise InvalidArgumentError(f"{name}: expected an odd int in [1, 15] (texels), got {show(value)}")
-    return int(value)
-
-
-def _filter(name: str, value: Any) -> str:
-    if isinstance(value, str) and value not in SHADOW_FILTERS:
-        import difflib
-
-        close = difflib.get_close_matches(value, SHADOW_FILTERS, n=1, cutoff=0.5)
-        if close:
-            raise InvalidArgumentError(f"{name}: unknown filter {value!r}; did you mean {close[0]!r}? "
-                                       f"(expected one of {', '.join(map(repr, SHADOW_FILTERS))})")
-    return choice(name, value, SHADOW_FILTERS)
-
-
-def _bounds(name: str, value: Any) -> Any:
-    if value is None:
-        return None
-    if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 2:
-        raise InvalidArgumentError(f"{name}: expected None or a world box ((x0, y0, z0), (x1, y1, z1)), "
-                                   f"got {show(value)}")
-    lo, hi = vec3(f"{name}[0]", value[0]), vec3(f"{name}[1]", value[1])
-    if not all(a <= b for a, b in zip(lo, hi, strict=True)):
-        raise InvalidArgumentError(f"{name}: expected lo <= hi on every axis, got {[list(lo), list(hi)]}")
-    return (lo, hi)
-
-
-def _range(name: str, value: Any) -> Any:
-    if value is None:
-        return None
-    if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 2:
-        raise InvalidArgumentError(f"{name}: expected None or (near, far) with 0 < near < far, got {show(value)}")
-    near, far = finite_float(f"{name}[0]", value[0]), finite_float(f"{name}[1]", value[1])
-    if not 0.0 < near < far:
-        raise InvalidArgumentError(f"{name}: expected (near, far) with 0 < near < far, got {[near, far]}")
-    return (near, far)
-
-
-def shadow_field(cls: str, name: str, value: Any) -> Any:
-    """Validate the shadow field ``name`` of a light of class ``cls``; errors name ``cls.name``.
-
-    Parameters
-    ----------
-    cls : str
-        The light class's name (for the message).
-    name : str
-        A key of :data:`DIR_SHADOW_FIELDS` or :data:`SPOT_SHADOW_FIELDS`.
-    value : object
-        The value given.
-
-    Returns
-    -------
-    object
-        The validated value.
-
-    Raises
-    ------
-    InvalidArgumentError
-        When the value is not valid for the field.
-    """
-    arg = f"{cls}.{name}"
-    if name == "cast_shadows":
-        return flag(arg, value)
-    if name == "shadow_map_size":
-        return _size(arg, value)
-    if name in ("shadow_bias", "shadow_slope_bias", "normal_offset"):
-        return finite_float(arg, value, lo=0.0)
-    if name == "shadow_filter":
-        return _filter(arg, value)
-    if name == "shadow_pcf_size":
-        return _kernel(arg, value)
-    if name == "shadow_bounds":
-        return _bounds(arg, value)
-    return _range(arg, value)
-
-
-def check_spot_shadow(light: Any) -> None:
-    """A shadow-casting spot light needs a cone narrower than 90 degrees (its map is one perspective view).
-
-    Parameters
-    ----------
-    light : SpotLight
-        The light.
-
-    Raises
-    ------
-    InvalidArgumentError
-        When ``cast_shadows`` is True and ``cutoff`` >= 90.
-    """
-    if light.cast_shadows and light.cutoff is not None and light.cutoff >= 90.0:
-        raise InvalidArgumentError(f"SpotLight.cast_shadows: a shadow-casting spot light needs cutoff < 90 "
-                                   f"degrees (one perspective shadow map), got cutoff={light.cutoff:g}")
 
 
 # ----------------------------------------------------------------------------- the variant
@@ -299,94 +187,14 @@ def shadow_defines(groups: Sequence[tuple[Any, Sequence[Any]]], receives: bool, 
     return d
 
 
-# ----------------------------------------------------------------------------- light matrices
+# ----------------------------------------------------------------------------- the frame's maps
+# (the directional and spot fits: shadelab/shadow_fit.py; the point light's cube: shadelab/shadow_cube.py)
 
 def _corners(lo: Any, hi: Any) -> _F:
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     g = np.array([[(i >> a) & 1 for a in range(3)] for i in range(8)], dtype=np.float64)
     return lo + g * (hi - lo)
 
-
-def _basis(forward: _F) -> _F:
-    """A rotation-only row-vector view matrix looking along the unit ``forward``."""
-    up = np.array([0.0, 1.0, 0.0]) if abs(forward[1]) < 0.99 else np.array([0.0, 0.0, 1.0])
-    z = -forward
-    x = np.cross(up, z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2] = x, y, z
-    return m
-
-
-def _unit(v: Any) -> _F:
-    a = np.asarray(v, dtype=np.float64)
-    a = a / np.max(np.abs(a))
-    return a / np.linalg.norm(a)
-
-
-def directional_light_matrices(direction: Any, points: _F) -> tuple[_F, _F]:
-    """``(light_view, light_projection)`` of a directional light fitted to world ``points`` (n, 3).
-
-    Parameters
-    ----------
-    direction : array_like
-        The way the light travels (world).
-    points : numpy.ndarray
-        The world points to hold (bounding-box corners), (n, 3).
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        The float64 4x4 row-vector view and orthographic projection.
-    """
-    from .camera import orthographic
-
-    view = _basis(_unit(direction))
-    q = np.concatenate([points, np.ones((len(points), 1))], axis=1) @ view
-    lo, hi = q[:, :3].min(axis=0), q[:, :3].max(axis=0)
-    ext = hi - lo
-    pad = np.maximum(0.01 * ext, 1e-6 * max(float(np.max(np.abs(q[:, :3]))), 1e-30))
-    lo, hi = lo - pad, hi + pad
-    return view, orthographic(lo[0], hi[0], lo[1], hi[1], -hi[2], -lo[2])
-
-
-def spot_light_matrices(position: Any, direction: Any, cutoff: float, points: _F,
-                        given: tuple[float, float] | None) -> tuple[_F, _F]:
-    """``(light_view, light_projection)`` of a spot light: field of view ``2 cutoff``, near / far fitted or given.
-
-    Parameters
-    ----------
-    position, direction : array_like
-        The light's world position and axis.
-    cutoff : float
-        The cone's half-angle in degrees (< 90).
-    points : numpy.ndarray
-        The world points to hold, (n, 3).
-    given : (near, far) or None
-        The light's ``shadow_range``.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        The float64 4x4 row-vector view and perspective projection.
-    """
-    from .camera import perspective
-
-    view = _basis(_unit(direction))
-    view[3, :3] = -np.asarray(position, dtype=np.float64) @ view[:3, :3]
-    if given is not None:
-        near, far = given
-    else:
-        depth = -(np.concatenate([points, np.ones((len(points), 1))], axis=1) @ view)[:, 2]
-        far = max(float(depth.max()) * 1.01, 1e-6) if len(depth) else 1.0
-        front = depth[depth > 0.0]
-        near = max(float(front.min()) * 0.99 if len(front) else 0.0, far * 1e-4)
-        near = min(near, far * 0.5)
-    return view, perspective(2.0 * float(cutoff), 1.0, near, far)
-
-
-# ----------------------------------------------------------------------------- the frame's maps
 
 @dataclass(frozen=True, eq=False)
 class ShadowCaster:
@@ -498,7 +306,131 @@ def _receiver_uniforms(maps: Sequence[ShadowMapPlan], to_clip: Sequence[_F]) -> 
     return u
 
 
-def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scene: Any = None) -> ShadowFrame | None:
+class ShadowPlanCache:
+    """The light matrices and receiver uniforms of recent frames, by the exact values they are computed from.
+
+    Given to :func:`plan_shadows` (a :class:`~shadelab.Renderer` keeps one), a map whose kind, light
+    fields (compared as their pickled bytes: ``-0.0`` is not ``0.0``), casters and the meshes and
+    float64 world matrices of every caster and receiver are those of a recent frame takes that
+    frame's matrices, and a receiver whose view and maps are takes its matrices and uniforms: the
+    arrays the same code computed from the same inputs, without the per-frame numpy on 4x4s.
+    Meshes are held by weak reference (an entry of a mesh that died never matches again).
+
+    Parameters
+    ----------
+    size : int, optional
+        Entries kept of each kind, the least recently used dropped first.
+    """
+
+    def __init__(self, size: int = 16) -> None:
+        self.size = size
+        self.hits = 0                    # maps and receivers taken from the cache (tests, the benchmark)
+        self.misses = 0                  # and computed
+        self._maps: dict[tuple, tuple] = {}
+        self._receivers: dict[tuple, tuple] = {}
+        self._serial = 0
+
+    def _get(self, table: dict[tuple, tuple], key: tuple) -> tuple | None:
+        hit = table.pop(key, None)
+        if hit is not None:
+            table[key] = hit             # the most recent last
+        return hit
+
+    def _put(self, table: dict[tuple, tuple], key: tuple, value: tuple) -> None:
+        table[key] = value
+        while len(table) > self.size:
+            del table[next(iter(table))]
+
+    def map_plan(self, kind: str, light: Any, geometry: tuple, held: Sequence[Any], corners: list,
+                 casters: Sequence[Any]) -> tuple[ShadowMapPlan, int]:
+        """The map of ``light`` and the serial of its matrices (a new one whenever they are computed).
+
+        Parameters
+        ----------
+        kind : str
+            ``"directional"``, ``"spot"`` or ``"point"``.
+        light : Light
+            The light (its fields are part of the key).
+        geometry : tuple
+            Per draw of ``held``: index, mesh id, caster and receiver flags, world matrix bytes.
+        held : sequence of PlannedDraw
+            The frame's casters and receivers, in the order given.
+        corners : list
+            Empty, or the world corners of ``held`` (computed into it on the first miss of the frame).
+        casters : sequence of PlannedDraw
+            The frame's casters.
+
+        Returns
+        -------
+        tuple
+            The :class:`ShadowMapPlan` and its matrices' serial number.
+        """
+        key = (kind, type(light).__name__, pickle.dumps(tuple(light.as_dict().values()), 5), geometry)
+        hit = self._get(self._maps, key)
+        if hit is not None and all(r() is d.mesh for r, d in zip(hit[0], held, strict=True)):
+            self.hits += 1
+            _, serial, view, proj, mats = hit
+            cs = tuple(ShadowCaster(d.index, d.mesh, *m) for d, m in zip(casters, mats, strict=True))
+            return ShadowMapPlan(kind, light, light.shadow_map_size, view, proj, light.shadow_bias,
+                                 light.shadow_slope_bias, light.normal_offset, light.shadow_filter,
+                                 light.shadow_pcf_size, cs, CUBE_FACES if kind == "point" else ()), serial
+        self.misses += 1
+        if not corners:
+            corners.append(_world_corners(held))
+        plan = _map_plan(kind, light, corners[0], casters)
+        self._serial += 1
+        self._put(self._maps, key, (tuple(weakref.ref(d.mesh) for d in held), self._serial, plan.view,
+                                    plan.projection, tuple((c.to_light_clip, c.to_world, c.face_clip)
+                                                           for c in plan.casters)))
+        return plan, self._serial
+
+    def receiver(self, d: Any, maps: Sequence[ShadowMapPlan], idx: Sequence[int],
+                 serials: tuple[int, ...]) -> tuple[tuple[_F, ...], dict[str, bytes]]:
+        """A receiving draw's matrices to its maps' light spaces and its uniforms, by its view and maps.
+
+        Parameters
+        ----------
+        d : PlannedDraw
+            The receiving draw (its ``view`` is part of the key).
+        maps : sequence of ShadowMapPlan
+            The frame's maps so far.
+        idx : sequence of int
+            The draw's slots' maps (indices into ``maps``).
+        serials : tuple of int
+            Those maps' serial numbers (:meth:`map_plan`).
+
+        Returns
+        -------
+        tuple
+            ``(to_light_clip per slot, uniforms)`` as :class:`ShadowReceiver` holds them.
+        """
+        key = (np.asarray(d.view if d.view is not None else _EYE4, dtype=np.float64).tobytes(), serials)
+        hit = self._get(self._receivers, key)
+        if hit is not None:
+            self.hits += 1
+            return hit[0], hit[1]
+        self.misses += 1
+        out = _receiver(d, maps, idx)
+        self._put(self._receivers, key, out)
+        return out
+
+
+def _receiver(d: Any, maps: Sequence[ShadowMapPlan], idx: Sequence[int]) -> tuple[tuple[_F, ...], dict[str, bytes]]:
+    inv_view = np.linalg.inv(np.asarray(d.view if d.view is not None else np.eye(4), dtype=np.float64))
+    to_clip = tuple(inv_view @ maps[k].view if maps[k].faces else inv_view @ maps[k].view @ maps[k].projection
+                    for k in idx)   # a cube: to light space (the face's projection is the lookup's)
+    return to_clip, _receiver_uniforms([maps[k] for k in idx], to_clip)
+
+
+_EYE4 = np.eye(4)
+
+
+def _world_bytes(d: Any) -> bytes:
+    return np.asarray(getattr(d.effect, "world", _EYE4), dtype=np.float64).tobytes()
+
+
+def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scene: Any = None,
+                 cache: ShadowPlanCache | None = None) -> ShadowFrame | None:
     """The frame's shadow maps: None when no receiving draw has a shadow-casting light (nothing changes).
 
     Parameters
@@ -509,6 +441,8 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
         The context's GL_MAX_TEXTURE_SIZE (None: the reference, no limit but :data:`MAX_SHADOW_MAP_SIZE`).
     scene : FrameLights, optional
         The frame's scene lights (:mod:`shadelab.frame_lights`): they cast like an effect's own.
+    cache : ShadowPlanCache, optional
+        Recent frames' matrices, taken where this frame's inputs equal theirs (the same values).
 
     Returns
     -------
@@ -532,7 +466,14 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
     if not receiving:
         return None
     casters = [d for d in given if getattr(d.effect, "casts_shadow", True)]
-    points = _world_corners([d for d in given if d in casters or d in receiving])
+    if cache is None:
+        points = _world_corners([d for d in given if d in casters or d in receiving])
+    else:   # what every map's matrices depend on besides its light
+        c_at, r_at = {d.index for d in casters}, {d.index for d in receiving}
+        held = [d for d in given if d.index in c_at or d.index in r_at]
+        geometry = tuple((d.index, id(d.mesh), d.index in c_at, d.index in r_at, _world_bytes(d)) for d in held)
+        corners: list[_F] = []
+        serials: list[int] = []
     maps: list[ShadowMapPlan] = []
     keys: dict[tuple, int] = {}
     receivers: dict[int, ShadowReceiver] = {}
@@ -550,13 +491,18 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
                                                                      if cube > 1 else "")
                         + f", got {light.shadow_map_size}")
                 keys[key] = len(maps)
-                maps.append(_map_plan(kind, light, points, casters))
+                if cache is None:
+                    maps.append(_map_plan(kind, light, points, casters))
+                else:
+                    m, serial = cache.map_plan(kind, light, geometry, held, corners, casters)
+                    maps.append(m)
+                    serials.append(serial)
             idx.append(keys[key])
-        inv_view = np.linalg.inv(np.asarray(d.view if d.view is not None else np.eye(4), dtype=np.float64))
-        to_clip = tuple(inv_view @ maps[k].view if maps[k].faces else inv_view @ maps[k].view @ maps[k].projection
-                        for k in idx)   # a cube: to light space (the face's projection is the lookup's)
-        receivers[d.index] = ShadowReceiver(tuple(idx), to_clip, tuple((kind, i) for kind, i, _ in slots),
-                                            _receiver_uniforms([maps[k] for k in idx], to_clip))
+        if cache is None:
+            to_clip, uniforms = _receiver(d, maps, idx)
+        else:
+            to_clip, uniforms = cache.receiver(d, maps, idx, tuple(serials[k] for k in idx))
+        receivers[d.index] = ShadowReceiver(tuple(idx), to_clip, tuple((kind, i) for kind, i, _ in slots), uniforms)
     return ShadowFrame(tuple(maps), receivers)
 
 

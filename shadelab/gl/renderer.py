@@ -35,6 +35,7 @@ from ..lights import Light
 from ..mesh import Mesh
 from ..outputs import check_outputs
 from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
+from ..shadows import ShadowPlanCache
 from ..texture import Texture
 from .context import Context, create_context, keeps_foreign_context
 from .outputs import OutputBuffers, output_buffers, read_outputs, resolve_key, set_draw_ids
@@ -137,6 +138,7 @@ class Renderer(StrictAttributes):
         self._uniform_limits = (info.max_vertex_uniform_components, info.max_fragment_uniform_components)
         self._format_of: tuple[RenderTarget, bool, TargetFormat] | None = None  # the default target's
         self._shadow_maps: ShadowMaps | None = None  # made by the first frame with shadows
+        self._shadow_plans: ShadowPlanCache | None = ShadowPlanCache()   # recent frames' shadow matrices
         self._released = False
 
     # -- info ------------------------------------------------------------------
@@ -185,11 +187,9 @@ class Renderer(StrictAttributes):
     # -- meshes and textures ---------------------------------------------------
     def _gpu_mesh(self, mesh: Mesh, flat: bool) -> GpuMesh:
         rec = self._meshes.get(mesh, lambda m: MeshRecord(GpuMesh(self.ctx, m)))
-        if not flat:
-            return rec.smooth
-        if rec.flat is None:
+        if flat and rec.flat is None:
             rec.flat = GpuMesh(self.ctx, mesh.flat(), owned=True)
-        return rec.flat
+        return rec.flat if flat else rec.smooth
 
     @property
     def n_cached_meshes(self) -> int:
@@ -351,7 +351,8 @@ class Renderer(StrictAttributes):
                 self._format_of = (tgt, self.hdr, fmt)
         return plan_frame(pair_draws(mesh, effect, GL), camera, fmt, size=tgt.size, clear_color=clear_color,
                           reversed_z=self.reversed_z, glsl_version=330, uniform_limits=self._uniform_limits,
-                          lights=lights, outputs=outputs, max_texture_size=self.context.info.max_texture_size)
+                          lights=lights, outputs=outputs, max_texture_size=self.context.info.max_texture_size,
+                          shadow_cache=self._shadow_plans)
 
     def _execute(self, plan: FramePlan, tgt: RenderTarget) -> None:
         """Draw a plan into ``tgt``.
@@ -447,8 +448,7 @@ class Renderer(StrictAttributes):
             if tgt.samples:
                 bufs.resolve(self.ctx, self.programs.get(resolve_key(plan.extra_outputs)).program)
             extra = read_outputs(bufs, plan, tgt.size)
-        context = self.context
-        info = context.info
+        context, info = self.context, self.context.info
         draws = plan.draws
         keys = (draws[0].prepared.key,) if len(draws) == 1 else tuple(d.prepared.key for d in draws)
         return Frame(rgba, info.renderer, context.backend, (w, h), tgt.dtype, tgt.samples, keys,
