@@ -2,6 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py               # ~1 min on llvmpipe
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --frames 20 --sizes 512x512
+    PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --uncached --plan-only   # the shadow plan's Python
 
 The scene of tests/test_shadows.py: a 2-triangle floor and a 960-triangle sphere above it under
 one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... interleaved
@@ -12,7 +13,12 @@ one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... i
 * ``redraw``   -- ``hard`` with the sphere moved by 0.01 every other frame, so that the map is drawn
   every frame (a static scene's map is drawn once and kept: shadelab/gl/shadowmap.py);
 * ``pcf3``     -- the same with a 3 x 3 PCF kernel;
-* ``poisson``  -- ``"pcf_poisson"`` (16 taps).
+* ``poisson``  -- ``"pcf_poisson"`` (16 taps);
+* ``uncached`` (with ``--uncached``) -- ``hard`` with the renderer's shadow plan cache off
+  (``shadelab.shadows.ShadowPlanCache``: every frame computes the light matrices and uniforms again).
+
+With ``--plan-only`` each contender is ``Renderer.plan`` alone (the frame's Python, no GL): the per-frame
+cost of planning shadows, with and without the cache, against the unshadowed plan.
 
 Each frame is ``Renderer.render`` with its readback (synchronous: wall time is frame time); the
 ``redraw`` frames include drawing the map, the others draw it in their first (warm-up) frame only.
@@ -48,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=15)
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--sizes", default="512x512,1920x1080")
+    ap.add_argument("--uncached", action="store_true", help="add 'hard' without the shadow plan cache")
+    ap.add_argument("--plan-only", action="store_true", help="time Renderer.plan only (no GL)")
     args = ap.parse_args(argv)
     cam = sl.Camera(eye=(3.0, 4.0, 6.0), target=(0.0, 0.3, 0.0))
     common = {"direction": (-0.4, -1.0, -0.3), "specular_color": (0.5, 0.5, 0.5), "shadow_map_size": 1024}
@@ -62,8 +70,10 @@ def main(argv: list[str] | None = None) -> int:
     for size in args.sizes.split(","):
         w, h = (int(v) for v in size.split("x"))
         # one renderer per contender: each keeps its own maps (a map is kept while its casters are unchanged)
-        names = ["off", "hard", "redraw", "pcf3", "poisson"]
+        names = ["off", "hard", "redraw", "pcf3", "poisson"] + (["uncached"] if args.uncached else [])
         rs = {k: sl.Renderer((w, h)) for k in names}
+        if args.uncached:
+            rs["uncached"]._shadow_plans = None
         try:
             info = info or machine_info(rs["off"])
             scenes = {k: scene(light) for k, light in lights.items()}
@@ -73,11 +83,16 @@ def main(argv: list[str] | None = None) -> int:
 
             def redraw(r: sl.Renderer = rs["redraw"]) -> None:
                 flip[0] ^= 1
-                r.render(moving[flip[0]], camera=cam)
+                (r.plan if args.plan_only else r.render)(moving[flip[0]], camera=cam)
 
-            fns = {k: (lambda r=rs[k], d=scenes[k]: r.render(d, camera=cam)) for k in lights}
+            call = "plan" if args.plan_only else "render"
+            fns = {k: (lambda r=rs[k], d=scenes[k]: getattr(r, call)(d, camera=cam)) for k in lights}
             fns = {"off": fns["off"], "hard": fns["hard"], "redraw": redraw, "pcf3": fns["pcf3"],
                    "poisson": fns["poisson"]}
+            if args.uncached:
+                fns["uncached"] = lambda r=rs["uncached"], d=scenes["hard"]: getattr(r, call)(d, camera=cam)
+            for k in fns if args.plan_only else ():      # the maps drawn once: a plan alone draws nothing
+                rs[k].render(scenes.get(k, scenes["hard"]) if k != "redraw" else moving[0], camera=cam)
             t = interleave(fns, frames=args.frames, warmup=args.warmup)
         finally:
             for r in rs.values():
@@ -85,13 +100,19 @@ def main(argv: list[str] | None = None) -> int:
         med = {k: statistics.median(v) for k, v in t.items()}
         rows.append((f"{w}x{h}", med))
     names = list(rows[0][1])
-    print("| size | " + " | ".join(f"{k} ms" for k in names) + " | hard / off | redraw / off | pcf3 / off |")
-    print("|---|" + "---|" * (len(names) + 3))
+    unit, digits = ("us", 1) if args.plan_only else ("ms", 2)
+    scale = 1e3 if args.plan_only else 1.0
+    extra = " uncached / hard |" if args.uncached else ""
+    head = " | ".join(f"{k} {unit}" for k in names)
+    print(f"| size | {head} | hard / off | redraw / off | pcf3 / off |{extra}")
+    print("|---|" + "---|" * (len(names) + 3 + bool(extra)))
     for size, med in rows:
-        cells = " | ".join(f"{med[k]:.2f}" for k in names)
+        cells = " | ".join(f"{med[k] * scale:.{digits}f}" for k in names)
+        ratio = f" {med['uncached'] / med['hard']:.2f} |" if args.uncached else ""
         print(f"| {size} | {cells} | {med['hard'] / med['off']:.2f} | {med['redraw'] / med['off']:.2f} "
-              f"| {med['pcf3'] / med['off']:.2f} |")
-    print(f"\nmedians of {args.frames} frames each, interleaved; machine: {info}")
+              f"| {med['pcf3'] / med['off']:.2f} |{ratio}")
+    what = "Renderer.plan calls" if args.plan_only else "frames"
+    print(f"\nmedians of {args.frames} {what} each, interleaved; machine: {info}")
     return 0
 
 
