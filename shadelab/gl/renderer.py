@@ -189,7 +189,7 @@ class Renderer(StrictAttributes):
         rec = self._meshes.get(mesh, lambda m: MeshRecord(GpuMesh(self.ctx, m)))
         if flat and rec.flat is None:
             rec.flat = GpuMesh(self.ctx, mesh.flat(), owned=True)
-        return rec.flat if flat else rec.smooth
+        return cast(GpuMesh, rec.flat) if flat else rec.smooth
 
     @property
     def n_cached_meshes(self) -> int:
