@@ -3,6 +3,7 @@
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py               # ~1 min on llvmpipe
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --frames 20 --sizes 512x512
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --uncached --plan-only   # the shadow plan's Python
+    PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --first-frame 16384 --frames 3   # a map's first frame
 
 The scene of tests/test_shadows.py: a 2-triangle floor and a 960-triangle sphere above it under
 one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... interleaved
@@ -17,6 +18,10 @@ one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... i
 * ``uncached`` (with ``--uncached``) -- ``hard`` with the renderer's shadow plan cache off
   (``shadelab.shadows.ShadowPlanCache``: every frame computes the light matrices and uniforms again).
 
+With ``--first-frame N``: the first frame of a fresh renderer with an N x N ``hard`` map (its texture
+allocated once, as on GL 4.3+, against the older-GL path: moderngl's depth texture re-specified as
+32F, two allocations), ``--frames`` of each alternating, on one shared context; the images are equal.
+
 With ``--plan-only`` each contender is ``Renderer.plan`` alone (the frame's Python, no GL): the per-frame
 cost of planning shadows, with and without the cache, against the unshadowed plan.
 
@@ -29,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import time
 
 import shadelab as sl
 from shadelab.bench import interleave
@@ -49,6 +55,32 @@ def scene(light: sl.DirectionalLight) -> list:
     return out
 
 
+def first_frame(n: int, reps: int) -> int:
+    """Print the median first frame (512x512) with an ``n x n`` map, allocated once against twice."""
+    cam = sl.Camera(eye=(3.0, 4.0, 6.0), target=(0.0, 0.3, 0.0))
+    d = scene(sl.DirectionalLight(direction=(-0.4, -1.0, -0.3), cast_shadows=True, shadow_bias=0.004,
+                                  shadow_map_size=n))
+    ctx = sl.create_context()
+    gl43 = ctx.ctx.version_code
+    t: dict[str, list[float]] = {"once": [], "twice": []}
+    images = {}
+    for i in range(reps):
+        for mode in ("once", "twice") if i % 2 == 0 else ("twice", "once"):
+            r = sl.Renderer((512, 512), context=ctx)
+            ctx.ctx.version_code = gl43 if mode == "once" else 330    # below 4.3: the older path
+            t0 = time.perf_counter()
+            images.setdefault(mode, r.render(d, camera=cam).rgba.copy())
+            t[mode].append(time.perf_counter() - t0)
+            ctx.ctx.version_code = gl43
+            r.release()
+    assert (images["once"] == images["twice"]).all()
+    once, twice = statistics.median(t["once"]), statistics.median(t["twice"])
+    print(f"{n}x{n} map, first 512x512 frame: allocated once {once:.3f} s, twice {twice:.3f} s "
+          f"(medians of {reps}, alternating); twice / once {twice / once:.2f}; machine: {machine_info()}")
+    ctx.release()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=15)
@@ -56,7 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="512x512,1920x1080")
     ap.add_argument("--uncached", action="store_true", help="add 'hard' without the shadow plan cache")
     ap.add_argument("--plan-only", action="store_true", help="time Renderer.plan only (no GL)")
+    ap.add_argument("--first-frame", type=int, default=0, metavar="N", help="time a map's first frame at N x N")
     args = ap.parse_args(argv)
+    if args.first_frame:
+        return first_frame(args.first_frame, args.frames)
     cam = sl.Camera(eye=(3.0, 4.0, 6.0), target=(0.0, 0.3, 0.0))
     common = {"direction": (-0.4, -1.0, -0.3), "specular_color": (0.5, 0.5, 0.5), "shadow_map_size": 1024}
     lights = {
