@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from bench_scripts import load_bench_script
 
 from shadelab.bench import report
 from shadelab.bench import run as bench
@@ -273,14 +274,7 @@ def test_run_bench_flip_column_or_note(gl_context, monkeypatch):
 
 @pytest.fixture(scope="module")
 def core():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / "bench" / "bench_core.py"
-    spec = importlib.util.spec_from_file_location("bench_core_under_test", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_bench_script("bench_core.py", "bench_core_under_test")
 
 
 def test_orbit_eyes(core):

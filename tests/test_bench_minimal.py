@@ -3,22 +3,16 @@ different image.  Untimed: nothing here asserts a speed (timings live in the ben
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from bench_scripts import load_bench_script
 
 import shadelab as sl
 
 
 @pytest.fixture(scope="module")
 def bm():
-    path = Path(__file__).resolve().parent.parent / "bench" / "bench_minimal.py"
-    spec = importlib.util.spec_from_file_location("bench_minimal_under_test", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_bench_script("bench_minimal.py", "bench_minimal_under_test")
 
 
 def _disc(size=32, radius=10, value=200):

@@ -13,6 +13,7 @@ import os
 
 import numpy as np
 import pytest
+import test_bad_input
 
 import shadelab as sl
 from shadelab.effects import TargetFormat
@@ -168,21 +169,12 @@ def test_float_target_and_reversed_z(make_renderer):
     held_to_reference(f, ref)
 
 
-class NoGL:
+class NoGL(test_bad_input.NoGL):
     """Asserts that a block compiled nothing, uploaded nothing and made no output buffers."""
 
-    def __init__(self, r):
-        self.r = r
-
-    def __enter__(self):
-        assert self.r.ctx.error == "GL_NO_ERROR"
-        self.before = (len(self.r.programs), self.r.programs.compiles, self.r.n_cached_meshes)
-        return self
-
     def __exit__(self, *exc):
-        assert (len(self.r.programs), self.r.programs.compiles, self.r.n_cached_meshes) == self.before
+        super().__exit__(*exc)
         assert self.r.target.extras == {}
-        assert self.r.ctx.error == "GL_NO_ERROR"
         return False
 
 

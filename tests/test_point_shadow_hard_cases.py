@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from shadow_checks import dark as _dark
+from shadow_checks import frames, shadow_effect
+from shadow_checks import held_to_model as _held_to_model
+from shadow_checks import world_positions as _world
 
 import shadelab as s
-from shadelab.reference import interior_mask, render_reference
+from shadelab.reference import interior_mask
 from shadelab.shadow_cube import cube_face
 from shadelab.transforms import translation
 
@@ -23,12 +27,7 @@ AMB = 0.15
 
 
 def _effect(world, color=(0.8, 0.8, 0.8), point=None, **kw):
-    e = s.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=color, specular_color=(0, 0, 0),
-                      ambient_light_color=(AMB, AMB, AMB), **kw)
-    e.directional_light0.enabled = False
-    e.point_lights = [point]
-    e.world = world
-    return e
+    return shadow_effect(world, color, points=[point], ambient=AMB, specular_color=(0, 0, 0), **kw)
 
 
 def _point(position, **kw):
@@ -41,29 +40,7 @@ def _cam(eye, target):
 
 
 def _frames(r, draws, cam, size=SIZE):
-    """GPU (uint8), the cube model, the exact shadow and the unshadowed reference."""
-    gpu = r.render(draws, camera=cam).rgba
-    model = render_reference(draws, size=size, camera=cam, dtype="u1")
-    exact = render_reference(draws, size=size, camera=cam, dtype="u1", shadows="exact")
-    none = render_reference(draws, size=size, camera=cam, dtype="u1", shadows="none")
-    return gpu, model, exact, none
-
-
-def _held_to_model(gpu, model):
-    inner = interior_mask(model.triangle_id) & ~model.shadow_knife
-    diff = np.abs(gpu.astype(np.int64) - model.to_uint8().astype(np.int64)).max(axis=2)
-    assert diff[inner].max() <= 1, f"{int((diff[inner] > 1).sum())} interior pixels off the model"
-    return inner
-
-
-def _dark(frame_u8, none):
-    return (none.to_uint8()[..., :3].astype(np.int64) - frame_u8[..., :3].astype(np.int64)).max(axis=2) > 8
-
-
-def _world(frame, cam):
-    P = frame.position.reshape(-1, 3)
-    W = np.concatenate([P, np.ones((len(P), 1))], axis=1) @ np.linalg.inv(cam.view)
-    return W[:, :3].reshape(frame.position.shape)
+    return frames(r, draws, cam, size)
 
 
 def test_point_light_inside_a_closed_caster(make_renderer):

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from shadow_checks import held, shadow_effect
 
 import shadelab as s
 from shadelab.effects import TargetFormat
@@ -38,15 +39,7 @@ def _point(**kw):
 
 
 def _effect(world, color, point=None, dirs=(), spots=(), **kw):
-    e = s.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=color,
-                      ambient_light_color=(0.15, 0.15, 0.15), **kw)
-    e.directional_light0.enabled = False
-    for i, light in enumerate(dirs):
-        setattr(e, f"directional_light{i}", light)
-    e.spot_lights = list(spots)
-    e.point_lights = [] if point is None else [point]
-    e.world = world
-    return e
+    return shadow_effect(world, color, dirs, spots, [] if point is None else [point], **kw)
 
 
 def _scene(point=None, dirs=(), spots=()):
@@ -57,15 +50,7 @@ def _scene(point=None, dirs=(), spots=()):
 
 
 def _held(make_renderer, draws, size=SIZE, cam=CAM):
-    r = make_renderer(size)
-    gpu = r.render(draws, camera=cam).rgba.astype(np.int64)
-    ref = render_reference(draws, size=size, camera=cam, dtype="u1")
-    want = ref.to_uint8().astype(np.int64)
-    none = render_reference(draws, size=size, camera=cam, dtype="u1", shadows="none").to_uint8()
-    shadowed = np.abs(none.astype(np.int64) - want).max(axis=2) > 8
-    inner = interior_mask(ref.triangle_id) & ~ref.shadow_knife
-    diff = np.abs(gpu - want).max(axis=2)
-    return diff, inner, ref, shadowed
+    return held(make_renderer, draws, size, cam)
 
 
 def test_the_face_rule_and_table():

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_reference import neighborhood_pass
 
 import shadelab as s
 from shadelab.reference import interior_mask, render_reference, to_uint8
@@ -58,16 +59,6 @@ SIZE = (64, 64)
 def signature_ids(ref) -> np.ndarray:
     """(H, W) ids equal exactly where the pixels saw the same sequence of triangles (-1: none)."""
     return ref.fragment_ids()
-
-
-def neighborhood_pass(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
-    h, w = a.shape[:2]
-    pad = np.pad(b, ((1, 1), (1, 1), (0, 0)), mode="edge")
-    ok = np.zeros((h, w), dtype=bool)
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            ok |= np.all(np.abs(a - pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]) <= tol, axis=-1)
-    return ok
 
 
 def compare(frame, ref, dtype: str, label: str, power: float = 0.0, extra_atol: float = 0.0,

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import test_bad_input
 from PIL import Image
 
 import shadelab as sl
@@ -50,21 +51,16 @@ def _lit(**kw):
     return e
 
 
-class NoGL:
+class NoGL(test_bad_input.NoGL):
     """No program compiled, no mesh uploaded, no GL error, the target's pixels untouched."""
 
-    def __init__(self, r):
-        self.r = r
-
     def __enter__(self):
-        assert self.r.ctx.error == "GL_NO_ERROR"
-        self.before = (len(self.r.programs), self.r.programs.compiles, self.r.n_cached_meshes)
+        super().__enter__()
         self.pixels = self.r.target.read_rgba().copy()
         return self
 
     def __exit__(self, *exc):
-        assert (len(self.r.programs), self.r.programs.compiles, self.r.n_cached_meshes) == self.before
-        assert self.r.ctx.error == "GL_NO_ERROR"
+        super().__exit__(*exc)
         assert np.array_equal(self.r.target.read_rgba(), self.pixels)
         return False
 

@@ -13,12 +13,15 @@ import math
 
 import numpy as np
 import pytest
+from shadow_checks import dark as _dark
+from shadow_checks import frames, held_to_model, shadow_effect
+from shadow_checks import world_positions as _world
 
 import shadelab as s
 from shadelab.effects import TargetFormat
 from shadelab.errors import InvalidArgumentError
 from shadelab.plan import REFERENCE, pair_draws, plan_frame
-from shadelab.reference import interior_mask, render_reference
+from shadelab.reference import interior_mask
 from shadelab.transforms import translation
 
 pytestmark = pytest.mark.gl
@@ -28,15 +31,8 @@ AMB = 0.15
 
 
 def _effect(world, color=(0.8, 0.8, 0.8), sun=None, spot=None, **kw):
-    e = s.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=color, specular_color=(0, 0, 0),
-                      ambient_light_color=(AMB, AMB, AMB), **kw)
-    e.directional_light0.enabled = False
-    if sun is not None:
-        e.directional_light0 = sun
-    if spot is not None:
-        e.spot_lights = [spot]
-    e.world = world
-    return e
+    return shadow_effect(world, color, () if sun is None else [sun], () if spot is None else [spot], ambient=AMB,
+                         specular_color=(0, 0, 0), **kw)
 
 
 def _cam(eye, target):
@@ -49,31 +45,12 @@ def _sun(direction, **kw):
 
 
 def _frames(r, draws, cam, size=SIZE, samples=0):
-    """GPU (uint8), the map model, the exact shadow and the unshadowed reference."""
-    gpu = r.render(draws, camera=cam).rgba
-    model = render_reference(draws, size=size, camera=cam, dtype="u1", samples=samples)
-    exact = render_reference(draws, size=size, camera=cam, dtype="u1", shadows="exact", samples=samples)
-    none = render_reference(draws, size=size, camera=cam, dtype="u1", shadows="none", samples=samples)
-    return gpu, model, exact, none
+    return frames(r, draws, cam, size, samples)
 
 
 def _held_to_model(gpu, model):
-    """Interior, non-knife pixels of the GPU image within 1 LSB of the model; returns how many were held."""
-    inner = interior_mask(model.triangle_id) & ~model.shadow_knife
-    diff = np.abs(gpu.astype(np.int64) - model.to_uint8().astype(np.int64)).max(axis=2)
-    assert diff[inner].max() <= 1, f"{int((diff[inner] > 1).sum())} interior pixels off the model"
-    return int(inner.sum())
-
-
-def _dark(frame_u8, none):
-    """Pixels darker than the unshadowed reference by more than 8/255 (a shadow is drawn there)."""
-    return (none.to_uint8()[..., :3].astype(np.int64) - frame_u8[..., :3].astype(np.int64)).max(axis=2) > 8
-
-
-def _world(frame, cam):
-    P = frame.position.reshape(-1, 3)
-    W = np.concatenate([P, np.ones((len(P), 1))], axis=1) @ np.linalg.inv(cam.view)
-    return W[:, :3].reshape(frame.position.shape)
+    """held_to_model, as the number of pixels held."""
+    return int(held_to_model(gpu, model).sum())
 
 
 # ----------------------------------------------------------------------------- acne at a grazing light

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from shadow_checks import held, shadow_effect
 
 import shadelab as s
 from shadelab.errors import InvalidArgumentError
@@ -26,14 +27,7 @@ CAMERA = s.Camera(eye=(3.0, 4.0, 6.0), target=(0.0, 0.3, 0.0))
 
 
 def _effect(world, color, lights=(), spot=(), **kw):
-    e = s.BasicEffect(lighting_enabled=True, shading="phong", diffuse_color=color,
-                      ambient_light_color=(0.15, 0.15, 0.15), **kw)
-    e.directional_light0.enabled = False
-    for i, light in enumerate(lights):
-        setattr(e, f"directional_light{i}", light)
-    e.spot_lights = list(spot)
-    e.world = world
-    return e
+    return shadow_effect(world, color, lights, spot, **kw)
 
 
 def _scene(lights=(), spot=(), floor_kw=None, sphere_kw=None):
@@ -48,16 +42,8 @@ def _sun(**kw):
     return s.DirectionalLight(**kw)
 
 
-def _held(renderer_factory, draws, min_shadow=100):
-    r = renderer_factory(SIZE)
-    gpu = r.render(draws, camera=CAMERA).rgba.astype(np.int64)
-    ref = render_reference(draws, size=SIZE, camera=CAMERA, dtype="u1")
-    want = ref.to_uint8().astype(np.int64)
-    unshadowed = render_reference(draws, size=SIZE, camera=CAMERA, dtype="u1", shadows="none").to_uint8()
-    shadowed = np.abs(unshadowed.astype(np.int64) - want).max(axis=2) > 8
-    inner = interior_mask(ref.triangle_id) & ~ref.shadow_knife
-    diff = np.abs(gpu - want).max(axis=2)
-    return diff, inner, ref, shadowed
+def _held(renderer_factory, draws):
+    return held(renderer_factory, draws, SIZE, CAMERA)
 
 
 @pytest.mark.parametrize("filt", ["hard", "pcf", "pcf_poisson"])

@@ -7,6 +7,7 @@ import gc
 
 import numpy as np
 import pytest
+from bench_scripts import load_bench_script
 from test_reliability import live_gl_names
 
 import shadelab as sl
@@ -423,13 +424,7 @@ def test_a_stream_on_a_released_renderer_or_other_thread_refuses(gl_context):
 def test_bench_stream_runs_and_checks_frames_first(tmp_path, capsys):
     # a smoke run of bench/bench_stream.py (no timing asserted): it checks every streamed frame
     # against render() before timing anything and reports every contender
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "bench" / "bench_stream.py"
-    spec = importlib.util.spec_from_file_location("bench_stream", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_bench_script("bench_stream.py", "bench_stream")
     out = tmp_path / "stream.json"
     res = mod.main(["--frames", "5", "--reps", "1", "--size", "24x16", "--json", str(out)])
     assert res["frames identical to render()"] is True
