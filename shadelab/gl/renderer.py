@@ -29,7 +29,7 @@ import numpy as np
 from .._validate import StrictAttributes, flag
 from ..camera import Camera
 from ..effects import Effect, PreparedDraw, TargetFormat
-from ..errors import InvalidArgumentError, ShadelabError
+from ..errors import ShadelabError
 from ..frame import Frame, linear_depth
 from ..lights import Light
 from ..mesh import Mesh
@@ -516,21 +516,6 @@ class Renderer(StrictAttributes):
         return render_stream(self, jobs, mesh, effect, camera=camera, clear_color=clear_color,
                              with_depth=with_depth, in_flight=in_flight, readback=readback, lights=lights,
                              outputs=outputs)
-
-    def _clear_rgba(self, clear_color: Any) -> tuple[float, float, float, float]:
-        """The clear colour as 4 floats; the last conversion is remembered (it is per-frame work)."""
-        last = self.__dict__.get("_last_clear")
-        if last is not None and type(clear_color) is tuple and last[0] == clear_color:
-            return last[1]
-        from ..color import Color
-
-        try:
-            cc = tuple(Color.from_any(clear_color, argname="clear_color"))
-        except TypeError:
-            raise InvalidArgumentError(f"clear_color: expected a colour, got {clear_color!r}") from None
-        if type(clear_color) is tuple:
-            self._last_clear = (clear_color, cc)
-        return cc  # type: ignore[return-value]
 
     def _upload(self, entry: Program, p: PreparedDraw) -> None:
         if entry.last_state == p.state:
