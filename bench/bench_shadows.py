@@ -16,7 +16,7 @@ one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... i
 * ``pcf3``     -- the same with a 3 x 3 PCF kernel;
 * ``poisson``  -- ``"pcf_poisson"`` (16 taps);
 * ``uncached`` (with ``--uncached``) -- ``hard`` with the renderer's shadow plan cache off
-  (``shadelab.shadows.ShadowPlanCache``: every frame computes the light matrices and uniforms again).
+  (``shadelab.shadow_cache.ShadowPlanCache``: every frame computes the light matrices and uniforms again).
 
 With ``--first-frame N``: the first frame of a fresh renderer with an N x N ``hard`` map (its texture
 allocated once, as on GL 4.3+, against the older-GL path: moderngl's depth texture re-specified as

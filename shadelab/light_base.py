@@ -9,6 +9,7 @@ re-upload.
 
 from __future__ import annotations
 
+import pickle
 from typing import Any, Sequence
 
 import numpy as np
@@ -70,6 +71,26 @@ class _Versioned:
 
     def as_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self._fields}
+
+    def field_key(self) -> tuple[tuple[tuple[str, Any], ...], bytes]:
+        """The fields as ``(name, value)`` pairs and their values pickled, made again after each change.
+
+        Every field's value is immutable (numbers, strings, tuples) and every change of one counts in
+        ``version``, so the pair made at a version holds until the next; a frame's shadow plan keys its
+        maps by it (:class:`~shadelab.shadow_cache.ShadowPlanCache`).
+
+        Returns
+        -------
+        tuple
+            ``(tuple(self.as_dict().items()), pickle.dumps(tuple(self.as_dict().values()), 5))``.
+        """
+        hit = self.__dict__.get("_field_key")
+        if hit is not None and hit[0] == self.version:
+            return hit[1]
+        items = tuple(self.as_dict().items())
+        out = (items, pickle.dumps(tuple(v for _, v in items), 5))
+        object.__setattr__(self, "_field_key", (self.version, out))
+        return out
 
     def copy(self):
         return type(self)(**self.as_dict())

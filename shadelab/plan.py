@@ -454,7 +454,7 @@ def plan_frame(draws: Sequence[tuple[Mesh, Effect]], camera: Camera | None, targ
     max_texture_size : int, optional
         The context's GL_MAX_TEXTURE_SIZE (shadow map sizes are checked against it).
     shadow_cache : ShadowPlanCache, optional
-        Recent frames' shadow matrices (:class:`shadelab.shadows.ShadowPlanCache`; a renderer keeps one),
+        Recent frames' shadow matrices (:class:`shadelab.shadow_cache.ShadowPlanCache`; a renderer keeps one),
         taken where this frame's inputs equal theirs: the same values, less per-frame Python.
 
     Returns

@@ -57,8 +57,6 @@ per-vertex lit draw (Gouraud, flat) looks its shadows up at the vertices.  This 
 
 from __future__ import annotations
 
-import pickle
-import weakref
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -82,7 +80,8 @@ from .shadow_settings import (
 __all__ = ["SHADOW_FIELDS", "DIR_SHADOW_FIELDS", "SPOT_SHADOW_FIELDS", "POINT_SHADOW_FIELDS", "SHADOW_FILTERS",
            "MAX_SHADOW_MAPS", "MAX_SHADOW_MAP_SIZE", "POISSON_DISC", "shadow_field", "check_spot_shadow",
            "shadow_slots", "shadow_defines", "ShadowCaster", "ShadowMapPlan", "ShadowReceiver", "ShadowFrame",
-           "ShadowPlanCache", "plan_shadows", "directional_light_matrices", "spot_light_matrices"]
+           "plan_shadows", "check_map_size", "map_plan", "receiver_plan", "world_corners", "world_bytes",
+           "directional_light_matrices", "spot_light_matrices"]
 
 _F = NDArray[np.float64]
 
@@ -257,7 +256,8 @@ def _light_key(kind: str, light: Any) -> tuple:
     return (kind, tuple((k, v) for k, v in light.as_dict().items()))
 
 
-def _world_corners(draws: Sequence[Any]) -> _F:
+def world_corners(draws: Sequence[Any]) -> _F:
+    """The world-space corners of the bounding boxes of ``draws``' meshes (8 per non-empty mesh), (n, 3) float64."""
     pts = []
     for d in draws:
         m = d.mesh
@@ -269,7 +269,8 @@ def _world_corners(draws: Sequence[Any]) -> _F:
     return np.concatenate(pts)[:, :3] if pts else np.zeros((1, 3))
 
 
-def _map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> ShadowMapPlan:
+def map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> ShadowMapPlan:
+    """The map of ``light`` (``kind``: its slot type) fitted to the world ``points``, drawn with ``casters``."""
     from .plan import fold_origin
 
     to_world = [fold_origin(d.mesh, np.asarray(getattr(d.effect, "world", np.eye(4)), dtype=np.float64))
@@ -282,7 +283,7 @@ def _map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> Shad
     elif kind == "spot":
         view, proj = spot_light_matrices(light.position, light.direction, light.cutoff, points, light.shadow_range)
     else:
-        boxes = [(c.min(axis=0), c.max(axis=0)) for c in (_world_corners([d]) for d in casters if d.mesh.n_vertices)]
+        boxes = [(c.min(axis=0), c.max(axis=0)) for c in (world_corners([d]) for d in casters if d.mesh.n_vertices)]
         view, proj, _, _ = point_light_matrices(light.position, points, boxes, light.shadow_range)
         faces = CUBE_FACES
     if faces:
@@ -306,116 +307,23 @@ def _receiver_uniforms(maps: Sequence[ShadowMapPlan], to_clip: Sequence[_F]) -> 
     return u
 
 
-class ShadowPlanCache:
-    """The light matrices and receiver uniforms of recent frames, by the exact values they are computed from.
-
-    Given to :func:`plan_shadows` (a :class:`~shadelab.Renderer` keeps one), a map whose kind, light
-    fields (compared as their pickled bytes: ``-0.0`` is not ``0.0``), casters and the meshes and
-    float64 world matrices of every caster and receiver are those of a recent frame takes that
-    frame's matrices, and a receiver whose view and maps are takes its matrices and uniforms: the
-    arrays the same code computed from the same inputs, without the per-frame numpy on 4x4s.
-    Meshes are held by weak reference (an entry of a mesh that died never matches again).
+def receiver_plan(d: Any, maps: Sequence[ShadowMapPlan], idx: Sequence[int]) -> tuple[tuple[_F, ...], dict[str, bytes]]:
+    """A receiving draw's matrices from its view space to each of its slots' maps and its shadow uniforms.
 
     Parameters
     ----------
-    size : int, optional
-        Entries kept of each kind, the least recently used dropped first.
+    d : PlannedDraw
+        The receiving draw (its ``view``).
+    maps : sequence of ShadowMapPlan
+        The frame's maps so far.
+    idx : sequence of int
+        The draw's slots' maps (indices into ``maps``).
+
+    Returns
+    -------
+    tuple
+        ``(to_light_clip per slot, uniforms)`` as :class:`ShadowReceiver` holds them.
     """
-
-    def __init__(self, size: int = 16) -> None:
-        self.size = size
-        self.hits = 0                    # maps and receivers taken from the cache (tests, the benchmark)
-        self.misses = 0                  # and computed
-        self._maps: dict[tuple, tuple] = {}
-        self._receivers: dict[tuple, tuple] = {}
-        self._serial = 0
-
-    def _get(self, table: dict[tuple, tuple], key: tuple) -> tuple | None:
-        hit = table.pop(key, None)
-        if hit is not None:
-            table[key] = hit             # the most recent last
-        return hit
-
-    def _put(self, table: dict[tuple, tuple], key: tuple, value: tuple) -> None:
-        table[key] = value
-        while len(table) > self.size:
-            del table[next(iter(table))]
-
-    def map_plan(self, kind: str, light: Any, geometry: tuple, held: Sequence[Any], corners: list,
-                 casters: Sequence[Any]) -> tuple[ShadowMapPlan, int]:
-        """The map of ``light`` and the serial of its matrices (a new one whenever they are computed).
-
-        Parameters
-        ----------
-        kind : str
-            ``"directional"``, ``"spot"`` or ``"point"``.
-        light : Light
-            The light (its fields are part of the key).
-        geometry : tuple
-            Per draw of ``held``: index, mesh id, caster and receiver flags, world matrix bytes.
-        held : sequence of PlannedDraw
-            The frame's casters and receivers, in the order given.
-        corners : list
-            Empty, or the world corners of ``held`` (computed into it on the first miss of the frame).
-        casters : sequence of PlannedDraw
-            The frame's casters.
-
-        Returns
-        -------
-        tuple
-            The :class:`ShadowMapPlan` and its matrices' serial number.
-        """
-        key = (kind, type(light).__name__, pickle.dumps(tuple(light.as_dict().values()), 5), geometry)
-        hit = self._get(self._maps, key)
-        if hit is not None and all(r() is d.mesh for r, d in zip(hit[0], held, strict=True)):
-            self.hits += 1
-            _, serial, view, proj, mats = hit
-            cs = tuple(ShadowCaster(d.index, d.mesh, *m) for d, m in zip(casters, mats, strict=True))
-            return ShadowMapPlan(kind, light, light.shadow_map_size, view, proj, light.shadow_bias,
-                                 light.shadow_slope_bias, light.normal_offset, light.shadow_filter,
-                                 light.shadow_pcf_size, cs, CUBE_FACES if kind == "point" else ()), serial
-        self.misses += 1
-        if not corners:
-            corners.append(_world_corners(held))
-        plan = _map_plan(kind, light, corners[0], casters)
-        self._serial += 1
-        self._put(self._maps, key, (tuple(weakref.ref(d.mesh) for d in held), self._serial, plan.view,
-                                    plan.projection, tuple((c.to_light_clip, c.to_world, c.face_clip)
-                                                           for c in plan.casters)))
-        return plan, self._serial
-
-    def receiver(self, d: Any, maps: Sequence[ShadowMapPlan], idx: Sequence[int],
-                 serials: tuple[int, ...]) -> tuple[tuple[_F, ...], dict[str, bytes]]:
-        """A receiving draw's matrices to its maps' light spaces and its uniforms, by its view and maps.
-
-        Parameters
-        ----------
-        d : PlannedDraw
-            The receiving draw (its ``view`` is part of the key).
-        maps : sequence of ShadowMapPlan
-            The frame's maps so far.
-        idx : sequence of int
-            The draw's slots' maps (indices into ``maps``).
-        serials : tuple of int
-            Those maps' serial numbers (:meth:`map_plan`).
-
-        Returns
-        -------
-        tuple
-            ``(to_light_clip per slot, uniforms)`` as :class:`ShadowReceiver` holds them.
-        """
-        key = (np.asarray(d.view if d.view is not None else _EYE4, dtype=np.float64).tobytes(), serials)
-        hit = self._get(self._receivers, key)
-        if hit is not None:
-            self.hits += 1
-            return hit[0], hit[1]
-        self.misses += 1
-        out = _receiver(d, maps, idx)
-        self._put(self._receivers, key, out)
-        return out
-
-
-def _receiver(d: Any, maps: Sequence[ShadowMapPlan], idx: Sequence[int]) -> tuple[tuple[_F, ...], dict[str, bytes]]:
     inv_view = np.linalg.inv(np.asarray(d.view if d.view is not None else np.eye(4), dtype=np.float64))
     to_clip = tuple(inv_view @ maps[k].view if maps[k].faces else inv_view @ maps[k].view @ maps[k].projection
                     for k in idx)   # a cube: to light space (the face's projection is the lookup's)
@@ -425,12 +333,13 @@ def _receiver(d: Any, maps: Sequence[ShadowMapPlan], idx: Sequence[int]) -> tupl
 _EYE4 = np.eye(4)
 
 
-def _world_bytes(d: Any) -> bytes:
+def world_bytes(d: Any) -> bytes:
+    """The bytes of a planned draw's float64 world matrix (the identity for an effect without one)."""
     return np.asarray(getattr(d.effect, "world", _EYE4), dtype=np.float64).tobytes()
 
 
 def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scene: Any = None,
-                 cache: ShadowPlanCache | None = None) -> ShadowFrame | None:
+                 cache: Any = None) -> ShadowFrame | None:
     """The frame's shadow maps: None when no receiving draw has a shadow-casting light (nothing changes).
 
     Parameters
@@ -442,7 +351,8 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
     scene : FrameLights, optional
         The frame's scene lights (:mod:`shadelab.frame_lights`): they cast like an effect's own.
     cache : ShadowPlanCache, optional
-        Recent frames' matrices, taken where this frame's inputs equal theirs (the same values).
+        Recent frames' matrices (:class:`shadelab.shadow_cache.ShadowPlanCache`), taken where this
+        frame's inputs equal theirs (the same values).
 
     Returns
     -------
@@ -466,14 +376,9 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
     if not receiving:
         return None
     casters = [d for d in given if getattr(d.effect, "casts_shadow", True)]
-    if cache is None:
-        points = _world_corners([d for d in given if d in casters or d in receiving])
-    else:   # what every map's matrices depend on besides its light
-        c_at, r_at = {d.index for d in casters}, {d.index for d in receiving}
-        held = [d for d in given if d.index in c_at or d.index in r_at]
-        geometry = tuple((d.index, id(d.mesh), d.index in c_at, d.index in r_at, _world_bytes(d)) for d in held)
-        corners: list[_F] = []
-        serials: list[int] = []
+    if cache is not None:
+        return cache.frame(given, receiving, casters, max_texture_size, scene)
+    points = world_corners([d for d in given if d in casters or d in receiving])
     maps: list[ShadowMapPlan] = []
     keys: dict[tuple, int] = {}
     receivers: dict[int, ShadowReceiver] = {}
@@ -483,27 +388,38 @@ def plan_shadows(given: Sequence[Any], max_texture_size: int | None = None, scen
         for kind, _, light in slots:
             key = _light_key(kind, light)
             if key not in keys:
-                cube = 6 if kind == "point" else 1     # a cube's six faces lie side by side in one texture
-                if max_texture_size is not None and light.shadow_map_size * cube > max_texture_size:
-                    raise InvalidArgumentError(
-                        f"{type(light).__name__}.shadow_map_size: expected at most this context's "
-                        f"GL_MAX_TEXTURE_SIZE={max_texture_size}" + (" / 6 (a cube's six faces side by side)"
-                                                                     if cube > 1 else "")
-                        + f", got {light.shadow_map_size}")
+                check_map_size(kind, light, max_texture_size)
                 keys[key] = len(maps)
-                if cache is None:
-                    maps.append(_map_plan(kind, light, points, casters))
-                else:
-                    m, serial = cache.map_plan(kind, light, geometry, held, corners, casters)
-                    maps.append(m)
-                    serials.append(serial)
+                maps.append(map_plan(kind, light, points, casters))
             idx.append(keys[key])
-        if cache is None:
-            to_clip, uniforms = _receiver(d, maps, idx)
-        else:
-            to_clip, uniforms = cache.receiver(d, maps, idx, tuple(serials[k] for k in idx))
+        to_clip, uniforms = receiver_plan(d, maps, idx)
         receivers[d.index] = ShadowReceiver(tuple(idx), to_clip, tuple((kind, i) for kind, i, _ in slots), uniforms)
     return ShadowFrame(tuple(maps), receivers)
+
+
+def check_map_size(kind: str, light: Any, max_texture_size: int | None) -> None:
+    """Raise :class:`InvalidArgumentError` when ``light``'s map would not fit a texture of the context.
+
+    Parameters
+    ----------
+    kind : str
+        The light's slot type (``"point"``: a cube, six faces side by side).
+    light : Light
+        The shadow-casting light.
+    max_texture_size : int or None
+        The context's GL_MAX_TEXTURE_SIZE (None: no limit here).
+
+    Raises
+    ------
+    InvalidArgumentError
+        ``shadow_map_size`` (times 6 for a cube) over ``max_texture_size``.
+    """
+    cube = 6 if kind == "point" else 1     # a cube's six faces lie side by side in one texture
+    if max_texture_size is not None and light.shadow_map_size * cube > max_texture_size:
+        raise InvalidArgumentError(
+            f"{type(light).__name__}.shadow_map_size: expected at most this context's "
+            f"GL_MAX_TEXTURE_SIZE={max_texture_size}" + (" / 6 (a cube's six faces side by side)" if cube > 1 else "")
+            + f", got {light.shadow_map_size}")
 
 
 def _named_lights(e: Any) -> list[tuple[str, Any]]:

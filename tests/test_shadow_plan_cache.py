@@ -1,4 +1,4 @@
-"""The shadow plan cache (shadelab.shadows.ShadowPlanCache): a cached frame's shadow plan is the one computed afresh.
+"""The shadow plan cache (shadelab.shadow_cache.ShadowPlanCache): a cached frame's shadow plan is the one made afresh.
 
 A renderer keeps the light matrices and receiver uniforms of recent frames and takes them again where a
 frame's inputs are those of a recent one.  Here random scenes (directional, spot and point lights with and
@@ -16,7 +16,7 @@ import pytest
 import shadelab as s
 from shadelab.effects import TargetFormat
 from shadelab.plan import plan_frame
-from shadelab.shadows import ShadowPlanCache
+from shadelab.shadow_cache import ShadowPlanCache
 from shadelab.transforms import rotation_x, rotation_y, scaling, translation
 
 SIZE = (32, 24)
@@ -178,3 +178,120 @@ def test_a_renderer_plans_shadows_through_its_cache(make_renderer):
     assert r._shadow_plans.hits > hits
     r._shadow_plans = None                                # no cache: the same frame
     np.testing.assert_array_equal(r.render(draws, camera=cam).rgba, first)
+
+
+def _lit(light, **kw):
+    e = s.BasicEffect(lighting_enabled=True, shading="phong", **kw)
+    e.directional_light0 = light
+    return e
+
+
+def _frames_match(draws, cam, steps, lights=None):
+    """Plan each frame through one cache and afresh after each step (a callable changing an input)."""
+    cache, fmt = ShadowPlanCache(), TargetFormat()
+    for step in (lambda: None, *steps):
+        step()
+        _same(plan_frame(draws, cam, fmt, size=SIZE, shadow_cache=cache, lights=lights).shadows,
+              plan_frame(draws, cam, fmt, size=SIZE, lights=lights).shadows)
+
+
+def _two_draws():
+    sun = s.DirectionalLight(direction=(-0.3, -1.0, -0.2), cast_shadows=True, shadow_map_size=64)
+    floor, ball = _lit(sun), _lit(sun)
+    floor.world, ball.world = rotation_x(-90), translation((0.0, 1.0, 0.0))
+    cam = s.Camera(eye=(2.0, 3.0, 5.0), target=(0.0, 0.5, 0.0))
+    return [(MESHES[0], floor), (MESHES[1], ball)], sun, cam
+
+
+def test_a_receivers_slots_follow_its_lights_changed_in_place():
+    """The slots of an effect are kept by its lights' versions: a light switched to cast, or off, in place."""
+    draws, sun, cam = _two_draws()
+    spot = s.SpotLight(position=(0.0, 4.0, 0.0), direction=(0.0, -1.0, 0.0), cutoff=40.0, shadow_map_size=64)
+    draws[1][1].spot_lights = [spot]
+    _frames_match(draws, cam, [lambda: setattr(spot, "cast_shadows", True),     # a second map for draw 1
+                               lambda: setattr(sun, "enabled", False),          # its first slot goes
+                               lambda: setattr(sun, "enabled", True),
+                               lambda: setattr(spot, "cast_shadows", False)])
+
+
+def test_a_receivers_slots_follow_its_lights_replaced():
+    """... and by the lights' identities: a new light at the same version, in a slot or a list changed in place."""
+    draws, sun, cam = _two_draws()
+    e = draws[1][1]
+    lamp = s.PointLight(position=(1.0, 3.0, 0.0), cast_shadows=True, shadow_map_size=64)
+    _frames_match(draws, cam, [
+        lambda: setattr(e, "directional_light1", s.DirectionalLight(direction=(0.2, -1.0, 0.1),
+                                                                    cast_shadows=True, shadow_map_size=64)),
+        lambda: e.point_lights.append(lamp),                                 # the effect's own list, in place
+        lambda: e.point_lights.__setitem__(0, s.PointLight(position=(-1.0, 3.0, 0.0), cast_shadows=True,
+                                                           shadow_map_size=64)),
+        lambda: setattr(e, "directional_light1", s.DirectionalLight())])      # version 0 again, casting no more
+
+
+def test_a_receivers_slots_follow_the_frames_scene_lights():
+    """... and by the frame's scene lights: one switched to cast in place, then another in its place."""
+    draws, sun, cam = _two_draws()
+    scene = [s.SpotLight(position=(0.5, 4.0, 0.0), direction=(0.0, -1.0, 0.1), cutoff=35.0, shadow_map_size=64)]
+    _frames_match(draws, cam, [lambda: setattr(scene[0], "cast_shadows", True),
+                               lambda: scene.__setitem__(0, s.SpotLight(position=(0.5, 4.0, 0.0), cutoff=35.0,
+                                                                        direction=(0.1, -1.0, 0.0))),
+                               lambda: scene.__setitem__(0, s.SpotLight(position=(0.5, 4.0, 0.0), cutoff=35.0,
+                                                                        direction=(0.1, -1.0, 0.0),
+                                                                        cast_shadows=True, shadow_map_size=64))],
+                   lights=scene)
+
+
+def test_a_lights_key_follows_its_fields_changed_in_place():
+    """A map's light is keyed by its fields at its version: each field the matrices or uniforms read, in place."""
+    draws, sun, cam = _two_draws()
+    _frames_match(draws, cam, [lambda: setattr(sun, "direction", (0.3, -1.0, -0.2)),
+                               lambda: setattr(sun, "shadow_map_size", 128),
+                               lambda: setattr(sun, "shadow_bias", 0.01),
+                               lambda: setattr(sun, "shadow_filter", "pcf"),
+                               lambda: setattr(sun, "shadow_bounds", ((-3.0, -1.0, -3.0), (3.0, 2.0, 3.0)))])
+
+
+def test_two_equal_lights_share_a_map_through_the_cache():
+    """Lights equal in every field (a scene file's copies) share one map, cached or not; one changed: two."""
+    draws, sun, cam = _two_draws()
+    twin = sun.copy()
+    draws[1][1].directional_light0 = twin
+    cache, fmt = ShadowPlanCache(), TargetFormat()
+    for n in (1, 1, 2):
+        if n == 2:
+            twin.shadow_bias = 0.02
+        cached = plan_frame(draws, cam, fmt, size=SIZE, shadow_cache=cache).shadows
+        _same(cached, plan_frame(draws, cam, fmt, size=SIZE).shadows)
+        assert len(cached.maps) == n
+
+
+def test_a_receivers_slots_follow_which_list_holds_a_light():
+    """... and by each light's list: a light moved from one list to another, the others' order kept."""
+    draws, sun, cam = _two_draws()
+    e = draws[1][1]
+    odd = s.SpotLight(position=(0.0, 3.0, 1.0), direction=(0.0, -1.0, 0.0))     # shines as a point light there
+    lamp = s.PointLight(position=(1.0, 3.0, 0.0), cast_shadows=True, shadow_map_size=64)
+    e.point_lights, e.lights = [odd], [lamp]                # lamp: point light 1
+    _frames_match(draws, cam, [lambda: (e.point_lights.clear(), e.spot_lights.append(odd))])   # lamp: point 0
+
+
+def test_a_frame_taken_whole_from_the_cache_still_checks_the_contexts_texture_limit():
+    """The frame key holds GL_MAX_TEXTURE_SIZE: the same frame through a smaller context's limit is refused."""
+    draws, sun, cam = _two_draws()
+    cache, fmt = ShadowPlanCache(), TargetFormat()
+    for _ in range(2):
+        plan_frame(draws, cam, fmt, size=SIZE, shadow_cache=cache, max_texture_size=64)
+    with pytest.raises(s.InvalidArgumentError, match="shadow_map_size: expected at most this context's "
+                                                     "GL_MAX_TEXTURE_SIZE=32, got 64"):
+        plan_frame(draws, cam, fmt, size=SIZE, shadow_cache=cache, max_texture_size=32)
+
+
+def test_a_frame_is_taken_whole_only_with_the_very_meshes_it_was_planned_with(monkeypatch):
+    """The frame key names meshes by id; a new mesh at a dead one's address (here: every mesh at one id)
+    is found out by the entry's weak references, and the frame is planned afresh."""
+    import shadelab.shadow_cache as sc
+
+    monkeypatch.setattr(sc, "id", lambda o: 7 if isinstance(o, s.Mesh) else id(o), raising=False)
+    draws, sun, cam = _two_draws()
+    _frames_match(draws, cam, [lambda: draws.__setitem__(1, (s.uv_sphere(5, 9, 1.2), draws[1][1])),
+                               lambda: draws.__setitem__(0, (s.plane(9.0, 1), draws[0][1]))])

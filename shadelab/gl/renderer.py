@@ -35,7 +35,7 @@ from ..lights import Light
 from ..mesh import Mesh
 from ..outputs import check_outputs
 from ..plan import GL, FramePlan, PlannedDraw, pair_draws, plan_frame
-from ..shadows import ShadowPlanCache
+from ..shadow_cache import ShadowPlanCache
 from ..texture import Texture
 from .context import Context, create_context, keeps_foreign_context
 from .outputs import OutputBuffers, output_buffers, read_outputs, resolve_key, set_draw_ids
