@@ -4,6 +4,7 @@
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --frames 20 --sizes 512x512
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --uncached --plan-only   # the shadow plan's Python
     PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --first-frame 16384 --frames 3   # a map's first frame
+    PYTHONPATH=. .venv/bin/python bench/bench_shadows.py --plan-only --uncached --compare-with ../main --rounds 7
 
 The scene of tests/test_shadows.py: a 2-triangle floor and a 960-triangle sphere above it under
 one directional light, Blinn-Phong per pixel.  The contenders, timed A B C ... interleaved
@@ -25,6 +26,10 @@ allocated once, as on GL 4.3+, against the older-GL path: moderngl's depth textu
 With ``--plan-only`` each contender is ``Renderer.plan`` alone (the frame's Python, no GL): the per-frame
 cost of planning shadows, with and without the cache, against the unshadowed plan.
 
+With ``--compare-with TREE`` (another checkout, e.g. the previous main) the same command runs in child
+processes of this tree and of TREE, alternating round by round (the order swapped every round), and
+prints each contender's median over ``--rounds`` of the rounds' medians, for both trees.
+
 Each frame is ``Renderer.render`` with its readback (synchronous: wall time is frame time); the
 ``redraw`` frames include drawing the map, the others draw it in their first (warm-up) frame only.
 Prints one markdown table and the machine.
@@ -33,8 +38,12 @@ Prints one markdown table and the machine.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import shadelab as sl
 from shadelab.bench import interleave
@@ -81,6 +90,44 @@ def first_frame(n: int, reps: int) -> int:
     return 0
 
 
+def _table_row(out: str) -> dict[str, dict[str, float]]:
+    """The rows of a printed table: size -> {contender: value} (the ratio columns left out)."""
+    lines = [ln for ln in out.splitlines() if ln.startswith("| ")]
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    rows = {}
+    for ln in lines[1:]:
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        rows[cells[0]] = {h.rsplit(" ", 1)[0]: float(v) for h, v in zip(head[1:], cells[1:], strict=True)
+                          if " / " not in h}
+    return rows
+
+
+def compare_with(other: str, argv: list[str], rounds: int) -> int:
+    """Run this script's ``argv`` in this tree and in ``other``, alternating, and print both trees' medians."""
+    here = Path(__file__).resolve().parent.parent
+    trees = {"this": here, "base": Path(other).resolve()}
+    if trees["base"] == here:
+        raise SystemExit(f"--compare-with: {other} is this checkout")
+    got: dict[str, list[dict[str, dict[str, float]]]] = {k: [] for k in trees}
+    for i in range(rounds):
+        for tag in (("this", "base") if i % 2 == 0 else ("base", "this")):
+            tree = trees[tag]
+            env = {**os.environ, "PYTHONPATH": str(tree)}
+            out = subprocess.run([sys.executable, str(tree / "bench" / "bench_shadows.py"), *argv], cwd=tree, env=env,
+                                 check=True, capture_output=True, text=True).stdout
+            got[tag].append(_table_row(out))
+    for size in got["this"][0]:
+        names = list(got["this"][0][size])
+        print(f"| {size} | " + " | ".join(names) + " |")
+        print("|---|" + "---|" * len(names))
+        for tag in trees:
+            med = {k: statistics.median(r[size][k] for r in got[tag]) for k in names}
+            print(f"| {tag} ({trees[tag]}) | " + " | ".join(f"{med[k]:.1f}" for k in names) + " |")
+    print(f"\nmedians of {rounds} rounds (each the median of its frames), the trees alternating; "
+          f"machine: {machine_info()}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=15)
@@ -89,7 +136,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--uncached", action="store_true", help="add 'hard' without the shadow plan cache")
     ap.add_argument("--plan-only", action="store_true", help="time Renderer.plan only (no GL)")
     ap.add_argument("--first-frame", type=int, default=0, metavar="N", help="time a map's first frame at N x N")
+    ap.add_argument("--compare-with", default=None, metavar="TREE", help="alternate with another checkout's run")
+    ap.add_argument("--rounds", type=int, default=5, help="rounds of --compare-with")
     args = ap.parse_args(argv)
+    if args.compare_with:
+        rest = list(sys.argv[1:] if argv is None else argv)
+        for opt in ("--compare-with", "--rounds"):
+            while opt in rest:
+                i = rest.index(opt)
+                del rest[i:i + 2]
+        return compare_with(args.compare_with, rest, args.rounds)
     if args.first_frame:
         return first_frame(args.first_frame, args.frames)
     cam = sl.Camera(eye=(3.0, 4.0, 6.0), target=(0.0, 0.3, 0.0))
