@@ -119,6 +119,26 @@ def test_gltf_camera_aspect_ratio_sets_the_default_size(tmp_path, gl_context):
     assert (diff > 1).mean() < 0.002 and np.abs(wide[:, :128].astype(int) - wide[0, 0]).max() > 0
 
 
+def test_a_scene_file_importing_a_gltf_without_a_size_takes_load_scenes_size(tmp_path):
+    """No ``size`` in the scene file: the imported file's camera sizes the target, as load_scene does.
+
+    An explicit ``size`` always wins; a ``[camera]`` table (the file's camera, and so its aspect, not
+    used) keeps the scene file's default 256 x 256.
+    """
+    path = _copy_asset(tmp_path, "toys.gltf", "toys.bin", "checker.png")
+    _edit_gltf(path, lambda d: d["cameras"][0]["perspective"].update(aspectRatio=1.5))
+    assert sl.load_scene(path).size == (384, 256)
+    scene = sl.Scene.loads('version = 1\nimport = "toys.gltf"\n', base_dir=tmp_path)
+    assert scene.size == (384, 256)
+    assert sl.Scene.loads(scene.dumps(), base_dir=tmp_path).size == (384, 256)      # written out: kept
+    assert sl.Scene.loads('import = "toys.gltf"\nsize = [96, 72]\n', base_dir=tmp_path).size == (96, 72)
+    own_camera = 'import = "toys.gltf"\n[camera]\neye = [0.0, 1.0, 4.0]\n'
+    assert sl.Scene.loads(own_camera, base_dir=tmp_path).size == (256, 256)
+    ortho = {"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 2.0, "znear": 0.5, "zfar": 9.0}}
+    _edit_gltf(path, lambda d: d["cameras"].__setitem__(0, ortho))
+    assert sl.Scene.loads('import = "toys.gltf"\n', base_dir=tmp_path).size == (128, 256)
+
+
 def test_gltf_orthographic_camera_aspect_is_xmag_over_ymag(tmp_path):
     path = _copy_asset(tmp_path, "toys.gltf", "toys.bin", "checker.png")
     _edit_gltf(path, lambda d: d["cameras"].__setitem__(0, {

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import struct
 import urllib.parse
@@ -24,7 +25,7 @@ from numpy.typing import NDArray
 
 from ..errors import InvalidArgumentError
 
-__all__ = ["GltfDocument", "read_gltf"]
+__all__ = ["GltfDocument", "read_gltf", "field_number", "field_vector", "field_object"]
 
 _GLB_MAGIC = 0x46546C67   # b"glTF"
 _CHUNK_JSON = 0x4E4F534A
@@ -115,39 +116,93 @@ class GltfDocument:
         nodes = self.items("nodes")
         scenes = self.items("scenes")
         scene = self.json.get("scene", 0)
-        roots = scenes[scene].get("nodes", []) if isinstance(scene, int) and 0 <= scene < len(scenes) else []
+        ok = isinstance(scene, int) and 0 <= scene < len(scenes) and isinstance(scenes[scene], dict)
+        roots = scenes[scene].get("nodes", []) if ok else []
         out: dict[int, NDArray[np.float64]] = {}
+        if not isinstance(roots, list) or not all(_is_index(r) for r in roots):
+            raise InvalidArgumentError(f"{self.label}: scenes[{scene}].nodes: expected a list of node indices, "
+                                       f"got {roots!r}")
         stack = [(int(r), np.eye(4)) for r in roots]
         while stack:
             i, parent = stack.pop()
             if i in out or not 0 <= i < len(nodes):
                 continue   # a cycle or a bad index: trimesh reports the file broken, or skips it as we do
-            world = parent @ local_matrix(nodes[i])
+            world = parent @ local_matrix(nodes[i], f"{self.label}: node {self.node_label(i)!r}")
             out[i] = world
-            stack.extend((int(c), world) for c in nodes[i].get("children", []))
+            children = nodes[i].get("children", [])
+            if not isinstance(children, list) or not all(_is_index(c) for c in children):
+                raise InvalidArgumentError(f"{self.label}: node {self.node_label(i)!r}: children: expected a list "
+                                           f"of node indices, got {children!r}")
+            stack.extend((int(c), world) for c in children)
         return out
 
     def node_label(self, index: int) -> str:
         """A node's ``name``, or ``nodes[i]``."""
-        name = self.items("nodes")[index].get("name")
+        node = self.items("nodes")[index]
+        name = node.get("name") if isinstance(node, dict) else None
         return str(name) if name else f"nodes[{index}]"
 
 
-def local_matrix(node: dict[str, Any]) -> NDArray[np.float64]:
-    """A node's local matrix, column-vector: ``matrix`` (column-major in the file) or ``T @ R @ S``."""
+_RULES = {">0": (lambda v: v > 0, "a finite number > 0"), ">=0": (lambda v: v >= 0, "a finite number >= 0"),
+          "!=0": (lambda v: v != 0, "a finite number != 0"), "any": (lambda v: True, "a finite number")}
+
+
+def _is_index(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int)
+
+
+def _is_json_number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def field_number(where: str, item: str, value: Any, rule: str = ">0") -> float:
+    """A number field of the document as a float, or an :class:`InvalidArgumentError` ``where: item: ...``.
+
+    ``rule``: ``">0"``, ``">=0"``, ``"!=0"`` or ``"any"`` (finite in every case; a bool is not a number).
+    """
+    test, want = _RULES[rule]
+    if not (_is_json_number(value) and test(value)):
+        raise InvalidArgumentError(f"{where}: {item}: expected {want}, got {value!r}")
+    return float(value)
+
+
+def field_vector(where: str, item: str, value: Any, n: int, *, nonnegative: bool = False) -> NDArray[np.float64]:
+    """An array field of ``n`` finite numbers (each >= 0 when ``nonnegative``), or an error naming ``item``."""
+    ok = (isinstance(value, list) and len(value) == n and all(_is_json_number(v) for v in value)
+          and (not nonnegative or all(v >= 0 for v in value)))
+    if not ok:
+        want = f"{n} finite numbers{' >= 0' if nonnegative else ''}"
+        raise InvalidArgumentError(f"{where}: {item}: expected {want}, got {value!r}")
+    return np.asarray(value, np.float64)
+
+
+def field_object(where: str, item: str, value: Any) -> dict[str, Any]:
+    """An object field (a JSON object: a dict), or an error naming ``item``."""
+    if not isinstance(value, dict):
+        raise InvalidArgumentError(f"{where}: {item}: expected a JSON object, got {value!r}")
+    return value
+
+
+def local_matrix(node: dict[str, Any], where: str = "node") -> NDArray[np.float64]:
+    """A node's local matrix, column-vector: ``matrix`` (column-major in the file) or ``T @ R @ S``.
+
+    ``where`` (``"toys.gltf: node 'ball'"``) begins the message when a field is not what glTF says it is.
+    """
+    if not isinstance(node, dict):
+        raise InvalidArgumentError(f"{where}: expected a JSON object, got {node!r}")
     if "matrix" in node:
-        return np.asarray(node["matrix"], np.float64).reshape(4, 4).T
+        return field_vector(where, "matrix", node["matrix"], 16).reshape(4, 4).T
     m = np.eye(4)
     if "translation" in node:
-        m[:3, 3] = np.asarray(node["translation"], np.float64)
+        m[:3, 3] = field_vector(where, "translation", node["translation"], 3)
     if "rotation" in node:
-        x, y, z, w = (float(c) for c in node["rotation"])
+        x, y, z, w = field_vector(where, "rotation", node["rotation"], 4).tolist()
         r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                       [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                       [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
         m[:3, :3] = r
     if "scale" in node:
-        m[:3, :3] = m[:3, :3] * np.asarray(node["scale"], np.float64)[None, :]
+        m[:3, :3] = m[:3, :3] * field_vector(where, "scale", node["scale"], 3)[None, :]
     return m
 
 

@@ -32,7 +32,7 @@ from ..effect_properties import SHADING_MODES
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError, ShadelabError
 from ..mesh import Mesh
-from .gltf_json import GltfDocument, read_gltf
+from .gltf_json import GltfDocument, field_number, field_object, read_gltf
 from .materials import default_effect, gltf_effect, gltf_sampler, mtl_effect, read_texture
 from .meshes import SceneMesh, Transform
 from .punctual import gltf_lights
@@ -127,48 +127,69 @@ def _bounds(meshes: list[SceneMesh]) -> NDArray[np.float64] | None:
 
 
 def _gltf_camera(doc: GltfDocument, bounds: NDArray[np.float64] | None) -> tuple[Camera | None, float | None]:
-    """The camera of the first node (in the default scene's order) that holds one, and its ``aspectRatio``."""
+    """The camera of the first node (in the default scene's order) that holds one, and its ``aspectRatio``.
+
+    Every field is checked (the file and the item named) before the :class:`Camera` is made; what the
+    Camera itself refuses (``far`` not beyond ``near``, a position beyond float32) names the camera too.
+    """
     worlds = doc.node_worlds()
     cams = doc.items("cameras")
     for i in sorted(worlds):
         node = doc.items("nodes")[i]
         ci = node.get("camera")
-        if not isinstance(ci, int) or not 0 <= ci < len(cams):
+        if isinstance(ci, bool) or not isinstance(ci, int) or not 0 <= ci < len(cams):
             continue
-        cam, w = cams[ci], worlds[i]
+        label = doc.node_label(i)
+        w = worlds[i]
+        if not np.all(np.isfinite(w)):
+            raise InvalidArgumentError(f"{doc.label}: node {label!r}: its world matrix holds NaN or Inf")
+        z, y = np.linalg.norm(w[:3, 2]), np.linalg.norm(w[:3, 1])
+        if not (z > 0 and y > 0):
+            raise InvalidArgumentError(f"{doc.label}: node {label!r}: the camera's world matrix has no view "
+                                       "direction or up (a zero scale)")
+        cam = field_object(doc.label, f"cameras[{ci}]", cams[ci])
         eye = w[:3, 3]
-        fwd = -w[:3, 2] / np.linalg.norm(w[:3, 2])
-        up = w[:3, 1] / np.linalg.norm(w[:3, 1])
-        kind = cam.get("type")
-        if kind == "orthographic":
-            o = cam.get("orthographic", {})
-            xmag = o.get("xmag")
-            aspect = None if xmag is None else abs(_number(doc, f"cameras[{ci}].orthographic.xmag", xmag, signed=True))
-            ymag = _number(doc, f"cameras[{ci}].orthographic.ymag", o.get("ymag"))
-            return Camera(eye=_vec(eye), target=_vec(eye + fwd), up=_vec(up), near=float(o.get("znear", 0.01)),
-                          far=float(o["zfar"]), ortho_height=2.0 * ymag), (None if aspect is None else aspect / ymag)
-        p = cam.get("perspective", {})
-        near = float(p.get("znear", 0.01))
-        far = p.get("zfar")
-        if far is None:   # an infinite projection: reach twice past the farthest corner of the bounds
-            reach = 10.0 * near if bounds is None else float(np.linalg.norm(bounds - eye, axis=1).max())
-            far = max(2.0 * reach, 10.0 * near)
-        aspect = p.get("aspectRatio")
-        if aspect is not None:
-            aspect = _number(doc, f"cameras[{ci}].perspective.aspectRatio", aspect)
-        return Camera(eye=_vec(eye), target=_vec(eye + fwd), up=_vec(up), fov_y=float(np.degrees(p["yfov"])),
-                      near=near, far=float(far)), (None if aspect is None else float(aspect))
+        fwd = -w[:3, 2] / z
+        up = w[:3, 1] / y
+        try:
+            return _camera(doc, ci, cam, eye, fwd, up, bounds)
+        except InvalidArgumentError as exc:
+            msg = str(exc)
+            if msg.startswith(doc.label + ": "):
+                raise
+            raise InvalidArgumentError(f"{doc.label}: cameras[{ci}] (node {label!r}): {msg}") from None
     return None, None
 
 
-def _number(doc: GltfDocument, item: str, value: Any, *, signed: bool = False) -> float:
-    """``value`` as a float: a finite number > 0 (``!= 0`` when ``signed``: ``xmag``), else an error naming ``item``."""
-    ok = (not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-          and (value != 0 if signed else value > 0))
-    if not ok:
-        raise InvalidArgumentError(
-            f"{doc.label}: {item}: expected a finite number {'!= 0' if signed else '> 0'}, got {value!r}")
-    return float(value)
+def _camera(doc: GltfDocument, ci: int, cam: dict[str, Any], eye: NDArray[np.float64], fwd: NDArray[np.float64],
+            up: NDArray[np.float64], bounds: NDArray[np.float64] | None) -> tuple[Camera, float | None]:
+    """Step of :func:`_gltf_camera`: one camera object as a Camera and its aspect."""
+    where = doc.label
+    if cam.get("type") == "orthographic":
+        item = f"cameras[{ci}].orthographic"
+        o = field_object(where, item, cam.get("orthographic", {}))
+        xmag = o.get("xmag")
+        aspect = None if xmag is None else abs(field_number(where, f"{item}.xmag", xmag, "!=0"))
+        ymag = field_number(where, f"{item}.ymag", o.get("ymag"))
+        near = field_number(where, f"{item}.znear", o.get("znear", 0.01), ">=0")
+        far = field_number(where, f"{item}.zfar", o.get("zfar"))
+        return Camera(eye=_vec(eye), target=_vec(eye + fwd), up=_vec(up), near=near, far=far,
+                      ortho_height=2.0 * ymag), (None if aspect is None else aspect / ymag)
+    item = f"cameras[{ci}].perspective"
+    p = field_object(where, item, cam.get("perspective", {}))
+    yfov = field_number(where, f"{item}.yfov", p.get("yfov"))
+    if yfov >= math.pi:
+        raise InvalidArgumentError(f"{where}: {item}.yfov: expected radians in (0, pi), got {p['yfov']!r}")
+    near = field_number(where, f"{item}.znear", p.get("znear", 0.01))
+    if p.get("zfar") is None:   # an infinite projection: reach twice past the farthest corner of the bounds
+        reach = 10.0 * near if bounds is None else float(np.linalg.norm(bounds - eye, axis=1).max())
+        far = max(2.0 * reach, 10.0 * near)
+    else:
+        far = field_number(where, f"{item}.zfar", p["zfar"])
+    given = p.get("aspectRatio")
+    aspect = None if given is None else field_number(where, f"{item}.aspectRatio", given)
+    return Camera(eye=_vec(eye), target=_vec(eye + fwd), up=_vec(up), fov_y=float(np.degrees(yfov)),
+                  near=near, far=far), aspect
 
 
 def _default_size(aspect: float | None) -> tuple[int, int]:
@@ -179,8 +200,16 @@ def _default_size(aspect: float | None) -> tuple[int, int]:
     return max(1, min(_MAX_DEFAULT_WIDTH, round(h * aspect))), h
 
 
+def _names(doc: GltfDocument, key: str) -> list[str]:
+    """``extensionsUsed`` / ``extensionsRequired``: a list of names, or an error naming the file and the key."""
+    names = doc.json.get(key, []) or []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise InvalidArgumentError(f"{doc.label}: {key}: expected a list of extension names, got {names!r}")
+    return names
+
+
 def _check_required(doc: GltfDocument) -> None:
-    required = doc.json.get("extensionsRequired", []) or []
+    required = _names(doc, "extensionsRequired")
     bad = [e for e in required if e not in SUPPORTED_EXTENSIONS]
     if bad:
         raise InvalidArgumentError(
@@ -295,7 +324,7 @@ class _Importer:
         if suffix in (".gltf", ".glb"):
             self.doc = read_gltf(self.path)
             _check_required(self.doc)
-            for ext in self.doc.json.get("extensionsUsed", []) or []:
+            for ext in _names(self.doc, "extensionsUsed"):
                 if ext not in SUPPORTED_EXTENSIONS:
                     self.not_mapped.add(f"extension {ext}")
             if self.lighting != "none":

@@ -1,7 +1,8 @@
 """A scene file's ``import = "asset.gltf"``: the imported file, remembered for the file form.
 
 A scene that imports a file starts with the file's meshes (:func:`shadelab.load_scene`) and takes
-its camera unless the scene file has a ``[camera]`` table.  :class:`ImportedFile` remembers what
+its camera unless the scene file has a ``[camera]`` table; with neither ``size`` nor ``[camera]`` it
+takes load_scene's size too (256 high, as wide as the file camera's aspect asks).  :class:`ImportedFile` remembers what
 was imported, so that ``Scene.to_dict`` / ``save`` write ``import = "..."`` again (and only the
 scene's own meshes) while the imported meshes are as they were read; once one of them has been
 changed (an override, an edit in code), every mesh is written out in full instead, so that no
@@ -46,6 +47,9 @@ class ImportedFile:
         The file's camera (or the framing camera).
     lights : list of Light
         The file's lights (the scene holds copies, before its own ``[[lights]]``).
+    size : (int, int) or None
+        :func:`shadelab.load_scene`'s size for the file (its camera's aspect), the scene's size when the
+        scene file gives neither ``size`` nor ``[camera]``; None: the scene's default.
     """
 
     file: str
@@ -53,6 +57,7 @@ class ImportedFile:
     meshes: list[SceneMesh]
     camera: Camera
     lights: list[Light] = field(default_factory=list)
+    size: tuple[int, int] | None = None
     _snapshots: list[tuple[Any, ...]] = field(default_factory=list, repr=False)
     _light_snapshot: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
@@ -153,4 +158,5 @@ def import_file(value: Any, base_dir: str | os.PathLike | None) -> ImportedFile:
         scene = load_scene(p)
     except InvalidArgumentError as exc:
         raise type(exc)(f"import: {exc}") from None
-    return ImportedFile(file=value, path=str(p), meshes=scene.meshes, camera=scene.camera, lights=scene.lights)
+    return ImportedFile(file=value, path=str(p), meshes=scene.meshes, camera=scene.camera, lights=scene.lights,
+                        size=scene.size)

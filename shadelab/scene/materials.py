@@ -24,6 +24,7 @@ import numpy as np
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError
 from ..texture import Texture
+from .gltf_json import field_number, field_object
 
 __all__ = ["GLTF_WRAP", "MIN_POWER", "MAX_POWER", "metallic_roughness", "gltf_effect", "mtl_effect",
            "read_texture", "default_effect", "gltf_sampler"]
@@ -197,8 +198,10 @@ def gltf_effect(material: dict[str, Any] | None, where: str, *, texture: Callabl
     diffuse, specular, power = metallic_roughness(base, pbr.get("metallicFactor", 1.0),
                                                   pbr.get("roughnessFactor", 1.0))
     e.diffuse_color, e.specular_color, e.specular_power = diffuse, specular, power
-    exts = material.get("extensions", {}) or {}
-    strength = float(exts.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0))
+    exts = field_object(where, "extensions", material.get("extensions", {}) or {})
+    es = field_object(where, "KHR_materials_emissive_strength", exts.get("KHR_materials_emissive_strength", {}))
+    strength = field_number(where, "KHR_materials_emissive_strength.emissiveStrength",
+                            es.get("emissiveStrength", 1.0), ">=0")
     e.emissive_color = tuple(float(c) * strength for c in material.get("emissiveFactor", (0.0, 0.0, 0.0)))
     mode = material.get("alphaMode", "OPAQUE")
     if mode == "BLEND":

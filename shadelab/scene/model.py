@@ -252,6 +252,8 @@ class Scene:
         first = 0 if rec is None or isinstance(d["import"], ImportedFile) else len(rec.meshes)
         kw["meshes"] = [SceneMesh.from_dict(m, f"meshes[{first + i}]", base_dir) for i, m in enumerate(meshes)]
         if rec is not None and first:      # read from the file now: its meshes first, its camera unless given
+            if "size" not in kw and "camera" not in kw and rec.size is not None:
+                kw["size"] = rec.size      # load_scene's: the field of view the file's camera was framed for
             kw["meshes"] = rec.copies() + kw["meshes"]
             kw.setdefault("camera", copy.copy(rec.camera))
             kw["lights"] = rec.light_copies() + kw.get("lights", [])

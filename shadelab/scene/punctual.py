@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InvalidArgumentError, LimitExceededError
 from ..lights import MAX_LIGHTS_PER_TYPE, DirectionalLight, Light, PointLight, SpotLight
-from .gltf_json import GltfDocument
+from .gltf_json import GltfDocument, field_number, field_object, field_vector
 
 __all__ = ["EXTENSION", "gltf_lights"]
 
@@ -38,30 +38,35 @@ def _unit(v: Any) -> tuple[float, float, float]:
     return (float(a[0] / n), float(a[1] / n), float(a[2] / n))
 
 
-def _light(d: dict[str, Any], world: np.ndarray, what: str, not_mapped: set[str]) -> Light:
+def _light(d: Any, world: np.ndarray, what: str, not_mapped: set[str]) -> Light:
+    if not isinstance(d, dict):
+        raise InvalidArgumentError(f"{what}: expected a JSON object, got {d!r}")
     kind = d.get("type")
-    color = np.asarray(d.get("color", (1.0, 1.0, 1.0)), np.float64) * float(d.get("intensity", 1.0))
+    color = field_vector(what, "color", d.get("color", [1.0, 1.0, 1.0]), 3, nonnegative=True)
+    color = color * field_number(what, "intensity", d.get("intensity", 1.0), ">=0")
     rgb = (float(color[0]), float(color[1]), float(color[2]))
     axis = -world[:3, 2]
     if not np.all(np.isfinite(world)) or float(np.linalg.norm(axis)) == 0.0:
         raise InvalidArgumentError(f"{what}: its node's world matrix has no direction (singular or NaN)")
     pos = tuple(float(c) for c in world[:3, 3])
     common = {"diffuse_color": rgb, "specular_color": rgb, "ambient_color": (0.0, 0.0, 0.0)}
-    if kind == "directional":
-        return DirectionalLight(direction=_unit(axis), enabled=True, **common)
-    if kind not in ("point", "spot"):
+    if kind not in ("directional", "point", "spot"):
         raise InvalidArgumentError(f"{what}: type {kind!r} (expected 'directional', 'point' or 'spot')")
-    if "range" in d:
+    if "range" in d and kind != "directional":
         not_mapped.add(f"{EXTENSION} range (inverse-square falloff without a cut-off)")
-    if kind == "point":
-        return PointLight(position=pos, attenuation=(0.0, 0.0, 1.0), **common)
-    spot = d.get("spot", {}) or {}
-    outer = math.degrees(float(spot.get("outerConeAngle", math.pi / 4)))
-    inner = math.degrees(float(spot.get("innerConeAngle", 0.0)))
-    try:
+    try:   # what the light classes refuse (a colour beyond MAX_COLOR, a position beyond float32, a cone)
+        if kind == "directional":
+            return DirectionalLight(direction=_unit(axis), enabled=True, **common)
+        if kind == "point":
+            return PointLight(position=pos, attenuation=(0.0, 0.0, 1.0), **common)
+        spot = field_object(what, "spot", d.get("spot", {}) or {})
+        outer = math.degrees(field_number(what, "spot.outerConeAngle", spot.get("outerConeAngle", math.pi / 4), ">=0"))
+        inner = math.degrees(field_number(what, "spot.innerConeAngle", spot.get("innerConeAngle", 0.0), ">=0"))
         return SpotLight(position=pos, direction=_unit(axis), attenuation=(0.0, 0.0, 1.0), cutoff=outer,
                          inner_cutoff=inner, exponent=0.0, **common)
     except InvalidArgumentError as exc:
+        if str(exc).startswith(what):
+            raise
         raise InvalidArgumentError(f"{what}: {exc}") from None
 
 
@@ -87,18 +92,24 @@ def gltf_lights(doc: GltfDocument, not_mapped: set[str]) -> list[Light]:
     LimitExceededError
         When the file holds more lights of a type than :data:`~shadelab.lights.MAX_LIGHTS_PER_TYPE`.
     """
-    defs = ((doc.json.get("extensions", {}) or {}).get(EXTENSION, {}) or {}).get("lights", []) or []
+    exts = field_object(doc.label, "extensions", doc.json.get("extensions", {}) or {})
+    defs = field_object(doc.label, f"extensions.{EXTENSION}", exts.get(EXTENSION, {}) or {}).get("lights", []) or []
+    if not isinstance(defs, list):
+        raise InvalidArgumentError(f"{doc.label}: extensions.{EXTENSION}.lights: expected a list of lights, "
+                                   f"got {defs!r}")
     worlds = doc.node_worlds()
     out: list[Light] = []
     for i in sorted(worlds):
-        ref = ((doc.items("nodes")[i].get("extensions", {}) or {}).get(EXTENSION, {}) or {}).get("light")
+        node = doc.node_label(i)
+        where = f"{doc.label}: node {node!r}"
+        node_exts = field_object(where, "extensions", doc.items("nodes")[i].get("extensions", {}) or {})
+        ref = field_object(where, f"extensions.{EXTENSION}", node_exts.get(EXTENSION, {}) or {}).get("light")
         if ref is None:
             continue
-        node = doc.node_label(i)
-        if not isinstance(ref, int) or not 0 <= ref < len(defs):
+        if isinstance(ref, bool) or not isinstance(ref, int) or not 0 <= ref < len(defs):
             raise InvalidArgumentError(f"{doc.label}: node {node!r}: {EXTENSION} light {ref!r} is not one of the "
                                        f"file's {len(defs)} lights")
-        name = defs[ref].get("name") or f"lights[{ref}]"
+        name = (defs[ref].get("name") if isinstance(defs[ref], dict) else None) or f"lights[{ref}]"
         out.append(_light(defs[ref], worlds[i], f"{doc.label}: node {node!r} light {name!r}", not_mapped))
     for cls in (DirectionalLight, PointLight, SpotLight):
         n = sum(type(light) is cls for light in out)
