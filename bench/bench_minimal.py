@@ -62,7 +62,7 @@ import moderngl  # noqa: E402
 
 import shadelab as sl  # noqa: E402
 from shadelab.bench import machine_info, summarize, write_json  # noqa: E402
-from shadelab.bench.raw import _raw_fs  # noqa: E402
+from shadelab.bench.raw import raw_lit_fragment_shader  # noqa: E402
 
 #: sphere name -> (stacks, slices): 2 * slices * (stacks - 1) triangles
 SPHERES = {"1k": (17, 32), "20k": (71, 142), "300k": (274, 548)}   # 1024, 19880, 299208
@@ -200,7 +200,7 @@ class HandWritten:
                 prog[name].value = value
             self._names = ("model_view", "projection", "normal_matrix", "light_dir")
         elif flavour == "equivalent":
-            src = _raw_fs({"has_dir": 1, "has_point": 0, "has_spot": 0})
+            src = raw_lit_fragment_shader({"has_dir": 1, "has_point": 0, "has_spot": 0})
             vs = MINIMAL_VS.replace("model_view", "world_view")
             prog = ctx.program(vertex_shader=vs, fragment_shader=src)
             for name, value in (("m_emissive", (0.0, 0.0, 0.0)), ("m_ambient", (1.0, 1.0, 1.0)),

@@ -1,5 +1,6 @@
 """The package's shape (issue 11 item 5): every module imports on its own, no import cycles, no module
-reaching into another module's private names, no module over 600 lines, bench never imports cli.
+reaching into another module's private names (nor a bench/ or demos/ script into a shadelab module's), no module
+over 600 lines, bench never imports cli.
 
 The import graph is read from the source (``ast``): an edge for every ``import shadelab.x`` /
 ``from .x import y`` / ``from . import x`` (a package's ``__init__`` re-exporting its modules is
@@ -45,6 +46,8 @@ def _is_package(name: str) -> bool:
 def _resolve(mod: str, node: ast.ImportFrom) -> str:
     if not node.level:
         return node.module or ""
+    if mod not in MODULES:         # a script's relative import: its own package (demos), not shadelab
+        return ""
     base = mod.split(".")
     if not _is_package(mod):
         base = base[:-1]
@@ -106,18 +109,48 @@ class _Imports(ast.NodeVisitor):
             self.found.append((target, names, self.depth == 0, node.lineno))
 
 
+def _scan_source(mod: str, text: str, filename: str = "<source>") -> _Imports:
+    tree = ast.parse(text, filename)
+    v = _Imports(mod)
+    v.visit(tree)
+    v.tree = tree
+    return v
+
+
 def _scan() -> dict[str, _Imports]:
-    out = {}
-    for mod, f in MODULES.items():
-        tree = ast.parse(f.read_text(encoding="utf-8"), str(f))
-        v = _Imports(mod)
-        v.visit(tree)
-        v.tree = tree
-        out[mod] = v
-    return out
+    return {mod: _scan_source(mod, f.read_text(encoding="utf-8"), str(f)) for mod, f in MODULES.items()}
 
 
 SCAN = _scan()
+#: the scripts outside the package held to the private-name rule (tests may reach internals)
+SCRIPT_DIRS = ("bench", "demos")
+
+
+def _scan_scripts() -> dict[str, _Imports]:
+    out = {}
+    for d in SCRIPT_DIRS:
+        for f in sorted((ROOT / d).rglob("*.py")):
+            name = ".".join(f.relative_to(ROOT).with_suffix("").parts)
+            out[name] = _scan_source(name, f.read_text(encoding="utf-8"), str(f))
+    return out
+
+
+def _private_imports(scan: dict[str, _Imports]) -> list[str]:
+    """``from shadelab.x import _y`` and ``alias._y`` (alias bound to a shadelab module) of another module."""
+    bad = []
+    for mod, v in scan.items():
+        for target, names, _eager, line in v.found:
+            if target == mod:
+                continue
+            for n in names:
+                if n.startswith("_") and not (n.startswith("__") and n.endswith("__")):
+                    bad.append(f"{mod}:{line}: from {target} import {n}")
+        for node in ast.walk(v.tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in v.aliases and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):
+                bad.append(f"{mod}:{node.lineno}: {node.value.id}.{node.attr} ({v.aliases[node.value.id]})")
+    return bad
 
 
 def _graph() -> dict[str, set[str]]:
@@ -181,20 +214,21 @@ def test_no_import_cycles():
 
 
 def test_no_module_imports_a_private_name_of_another():
-    bad = []
-    for mod, v in SCAN.items():
-        for target, names, _eager, line in v.found:
-            if target == mod:
-                continue
-            for n in names:
-                if n.startswith("_") and not (n.startswith("__") and n.endswith("__")):
-                    bad.append(f"{mod}:{line}: from {target} import {n}")
-        for node in ast.walk(v.tree):
-            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-                    and node.value.id in v.aliases and node.attr.startswith("_")
-                    and not node.attr.startswith("__")):
-                bad.append(f"{mod}:{node.lineno}: {node.value.id}.{node.attr} ({v.aliases[node.value.id]})")
-    assert bad == []
+    assert _private_imports(SCAN) == []
+
+
+def test_bench_and_demo_scripts_import_no_private_shadelab_name():
+    # bench/ and demos/ use shadelab as a user would: only public names of its modules
+    scripts = _scan_scripts()
+    assert {"bench.bench_minimal", "bench.bench_stream", "demos.colorcube"} <= set(scripts)
+    assert "shadelab.bench.raw" in {t for t, _n, _e, _l in scripts["bench.bench_minimal"].found}   # seen
+    # the rule itself: each form is caught in a script (not only in a module of the package)
+    probe = _scan_source("bench.probe", "from shadelab.bench.raw import _raw_fs\n"
+                                        "import shadelab.gl.rawgl as rawgl\nrawgl._SIGS\n"
+                                        "from .helpers import _local\n")
+    assert _private_imports({"bench.probe": probe}) == [
+        "bench.probe:1: from shadelab.bench.raw import _raw_fs", "bench.probe:3: rawgl._SIGS (shadelab.gl.rawgl)"]
+    assert _private_imports(scripts) == []
 
 
 def test_bench_never_imports_cli_and_only_the_entry_points_do():

@@ -3,10 +3,11 @@ naming each exception the function raises itself.
 
 Checked with numpydoc's own validator (``numpydoc.validate``, from the ``test`` extra: without it this test
 fails, it does not skip) on everything in ``shadelab.__all__``, the public APIs of ``shadelab.reference`` and
-``shadelab.testing.compare``, and the pytest plugin's names and fixtures; for a class, also each public method and
-property it defines. The codes held (numpydoc's ``ERROR_MSGS``): GL06/GL07 (unknown or misplaced section), GL08
-(no docstring), SS01 (no summary), PR01/PR02 (a parameter undocumented or unknown), RT01 (no Returns section),
-YD01 (no Yields section). Style-only codes (See Also, Examples, summary wording) are left to review.
+``shadelab.testing.compare``, ``shadelab.bench.raw`` (which bench/ scripts build on), and the pytest plugin's
+names and fixtures; for a class, also each public method and property it defines. The codes held (numpydoc's
+``ERROR_MSGS``): GL06/GL07 (unknown or misplaced section), GL08 (no docstring), SS01 (no summary), PR01/PR02
+(a parameter undocumented or unknown), RT01 (no Returns section), YD01 (no Yields section). Style-only codes
+(See Also, Examples, summary wording) are left to review.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ except ImportError as exc:  # the failure says what to do instead of a bare Modu
 # shadelab.mesh_io and shadelab.mesh_ops hold the bases of Mesh (its file and derived-mesh methods, which a
 # check of the names Mesh itself defines would not see); shadelab.normals its vertex-normal steps.
 MODULES = ("shadelab", "shadelab.reference", "shadelab.testing.compare", "shadelab.mesh_io", "shadelab.mesh_ops",
-           "shadelab.normals", "shadelab.testing.pytest_plugin")
+           "shadelab.normals", "shadelab.bench.raw", "shadelab.testing.pytest_plugin")
 HELD = {"GL06", "GL07", "GL08", "SS01", "PR01", "PR02", "RT01", "YD01"}
 
 
@@ -139,7 +140,8 @@ def test_public_api_is_found():
     names = {name for name, _ in public_api()}
     for want in ("shadelab.Renderer", "shadelab.Renderer.render", "shadelab.Texture.width", "shadelab.uv_sphere",
                  "shadelab.BasicEffect.prepare", "shadelab.reference.render_reference",
-                 "shadelab.reference.to_half", f"{MODULES[-1]}.image_regression",
+                 "shadelab.reference.to_half", "shadelab.bench.raw.raw_lit_fragment_shader",
+                 f"{MODULES[-1]}.image_regression",
                  f"{MODULES[-1]}.assert_image_matches"):
         assert want in names, want
     assert len(names) > 250

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..formats import pixel_format
 
-__all__ = ["RawScene"]
+__all__ = ["RawScene", "raw_lit_fragment_shader"]
 
 # ---------------------------------------------------------------------------
 # the raw moderngl baseline: hand-written GLSL 330, no shadelab involved
@@ -109,7 +109,21 @@ void main() {
 """
 
 
-def _raw_fs(has: dict[str, int]) -> str:
+def raw_lit_fragment_shader(has: dict[str, int]) -> str:
+    """The hand-written lit fragment shader (``RAW_LIT_FS``) with its light switches filled in.
+
+    Parameters
+    ----------
+    has : dict of str to int
+        ``{"has_dir": 0 or 1, "has_point": 0 or 1, "has_spot": 0 or 1}``: which of the one
+        directional, point and spot light the shader computes (each ``{name}`` in the source
+        replaced by its value).
+
+    Returns
+    -------
+    str
+        The GLSL source.
+    """
     src = RAW_LIT_FS
     for k, v in has.items():
         src = src.replace("{" + k + "}", str(v))
@@ -126,6 +140,34 @@ class RawScene:
     ``frame()`` = use fbo, viewport, depth test, clear, draw, ``fbo.read_into``
     a reused buffer, ``np.copyto`` flipped into a reused output (the work
     :meth:`shadelab.Renderer.render` does per frame).
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        The context to draw with (current).
+    size : (int, int)
+        Width and height of the framebuffer.
+    mesh : shadelab.Mesh
+        Its positions, normals (lit) or colours (unlit) and indices are uploaded once.
+    world, view, projection : array_like
+        4x4 row-vector matrices (shadelab's convention), fixed for every frame.
+    lit : bool, optional
+        ``RAW_LIT_FS`` (Phong per pixel, :func:`raw_lit_fragment_shader`) or the unlit vertex-colour shader.
+    material : dict, optional
+        ``emissive``, ``ambient`` (default: the diffuse), ``diffuse``, ``specular``, ``power``, ``alpha``.
+    ambient_light : (float, float, float), optional
+        The global ambient light.
+    dir_light, point_light, spot_light : dict, optional
+        At most one light of each type: ``ambient``, ``diffuse``, ``specular``; ``direction`` (directional,
+        spot), ``position`` and ``attenuation`` (point, spot), ``cutoff`` in degrees and ``exponent`` (spot).
+    tint : (float, float, float, float), optional
+        The unlit shader's colour multiplier.
+    samples : int, optional
+        MSAA samples (0: none; resolved before the read).
+    dtype : {"u1", "f2", "f4"}, optional
+        The colour format.
+    clear_color : (float, float, float, float), optional
+        The clear colour of every frame.
     """
 
     def __init__(self, ctx: Any, size: tuple[int, int], mesh: Any, *, world: Any, view: Any, projection: Any,
@@ -167,7 +209,7 @@ class RawScene:
         if lit:
             has = {"has_dir": int(dir_light is not None), "has_point": int(point_light is not None),
                    "has_spot": int(spot_light is not None)}
-            prog = ctx.program(vertex_shader=RAW_LIT_VS, fragment_shader=_raw_fs(has))
+            prog = ctx.program(vertex_shader=RAW_LIT_VS, fragment_shader=raw_lit_fragment_shader(has))
             u = {"world_view": _f4(wv), "projection": _f4(projection),
                  "normal_matrix": _f4(np.linalg.inv(wv[:3, :3]).T)}
             m = material or {}
@@ -219,7 +261,13 @@ class RawScene:
         self._depth_test = moderngl.DEPTH_TEST
 
     def frame(self) -> np.ndarray:
-        """Draw and read back one frame into ``self.out`` (top row first), which it returns."""
+        """Draw and read back one frame into ``self.out`` (top row first), which it returns.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``self.out``, (H, W, 4).
+        """
         ctx = self.ctx
         self.fbo.use()
         ctx.viewport = (0, 0, *self.size)
