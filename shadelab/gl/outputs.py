@@ -60,8 +60,7 @@ class OutputBuffers:
         try:
             self.textures = [self._keep(ctx.texture(size, _COMPONENTS[n], samples=self.samples, dtype="i4"))
                              for n in extra]
-            self.fbo = self._keep(ctx.framebuffer([base.color_attachments[0], *self.textures],
-                                                  base.depth_attachment))
+            self.fbo = self._keep(target.framebuffer_with_depth([base.color_attachments[0], *self.textures]))
             if self.samples:
                 self.resolved = [self._keep(ctx.texture(size, _COMPONENTS[n], dtype="i4")) for n in extra]
                 self.resolve_fbo = self._keep(ctx.framebuffer(self.resolved))

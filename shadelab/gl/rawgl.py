@@ -14,7 +14,10 @@ cannot set (``GL_MIRRORED_REPEAT``), and for ``Renderer.render_stream``
 ``GL_FRAMEBUFFER``), and for the shadow maps a 2D texture made ``GL_DEPTH_COMPONENT32F`` by its one
 ``glTexImage2D`` (:meth:`GLFunctions.new_depth32f_texture`; moderngl's ``depth_texture`` would
 allocate a ``GL_DEPTH_COMPONENT24`` image first, a second full allocation) and attached to a
-framebuffer.  Functions are looked up on first use; every call restores the bindings it touched.
+framebuffer; the same texture for a reversed-Z render target's depth, and for a multisampled one a
+renderbuffer made ``GL_DEPTH_COMPONENT32F`` by its one ``glRenderbufferStorageMultisample``
+(:meth:`GLFunctions.new_depth32f_renderbuffer`).  Functions are looked up on first use; every call
+restores the bindings it touched.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ GL_DEPTH_ATTACHMENT = 0x8D00
 GL_FRAMEBUFFER_COMPLETE = 0x8CD5
 GL_RENDERBUFFER = 0x8D41
 GL_RENDERBUFFER_BINDING = 0x8CA7
+GL_RENDERBUFFER_SAMPLES = 0x8CAB
+GL_RENDERBUFFER_INTERNAL_FORMAT = 0x8D44
 GL_DEPTH_COMPONENT = 0x1902
 GL_DEPTH_COMPONENT32F = 0x8CAC
 GL_FLOAT = 0x1406
@@ -67,6 +72,11 @@ _SIGS: dict[str, tuple[Any, tuple[Any, ...]]] = {  # name -> (restype, argtypes)
     "glGetTexLevelParameteriv": (None, (_u, _i, _u, ctypes.POINTER(_i))),
     "glFramebufferTexture2D": (None, (_u, _u, _u, _u, _i)),
     "glCheckFramebufferStatus": (_u, (_u,)),
+    # reversed-Z targets (shadelab/gl/target.py): a multisampled depth renderbuffer allocated once
+    "glGenRenderbuffers": (None, (_i, ctypes.POINTER(_u))),
+    "glDeleteRenderbuffers": (None, (_i, ctypes.POINTER(_u))),
+    "glGetRenderbufferParameteriv": (None, (_u, _u, ctypes.POINTER(_i))),
+    "glFramebufferRenderbuffer": (None, (_u, _u, _u, _u)),
     # render_stream (shadelab/gl/stream.py): a flush and a read that binds only the READ framebuffer
     "glFlush": (None, ()),
     "glBindFramebuffer": (None, (_u, _u)),
@@ -189,15 +199,61 @@ class GLFunctions:
 
     def attach_depth_texture(self, fbo: int, glo: int) -> None:
         """Attach 2D texture ``glo`` as framebuffer ``fbo``'s depth attachment; raise unless it is then complete."""
+        self._attach_depth(fbo, glo, renderbuffer=False)
+
+    def attach_depth_renderbuffer(self, fbo: int, glo: int) -> None:
+        """Attach renderbuffer ``glo`` as framebuffer ``fbo``'s depth attachment; raise unless it is then complete."""
+        self._attach_depth(fbo, glo, renderbuffer=True)
+
+    def _attach_depth(self, fbo: int, glo: int, renderbuffer: bool) -> None:
         prev = self.get_int(GL_DRAW_FRAMEBUFFER_BINDING)
         self._fn("glBindFramebuffer")(GL_DRAW_FRAMEBUFFER, fbo)
-        self._fn("glFramebufferTexture2D")(GL_DRAW_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, glo, 0)
+        if renderbuffer:
+            self._fn("glFramebufferRenderbuffer")(GL_DRAW_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, glo)
+        else:
+            self._fn("glFramebufferTexture2D")(GL_DRAW_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, glo, 0)
         status = self._fn("glCheckFramebufferStatus")(GL_DRAW_FRAMEBUFFER)
         self._fn("glBindFramebuffer")(GL_DRAW_FRAMEBUFFER, prev)
-        self._check("glFramebufferTexture2D(GL_DEPTH_ATTACHMENT)")
+        self._check(f"glFramebuffer{'Renderbuffer' if renderbuffer else 'Texture2D'}(GL_DEPTH_ATTACHMENT)")
         if status != GL_FRAMEBUFFER_COMPLETE:
-            raise ShadelabError(f"a framebuffer with a GL_DEPTH_COMPONENT32F depth texture is incomplete "
+            what = "renderbuffer" if renderbuffer else "texture"
+            raise ShadelabError(f"a framebuffer with a GL_DEPTH_COMPONENT32F depth {what} is incomplete "
                                 f"(status 0x{status:04X})")
+
+    def new_depth32f_renderbuffer(self, size: tuple[int, int], samples: int) -> int:
+        """A new renderbuffer of ``size`` pixels and ``samples`` samples, GL_DEPTH_COMPONENT32F, allocated once.
+
+        One ``glRenderbufferStorageMultisample`` (moderngl's ``depth_renderbuffer`` would allocate a
+        GL_DEPTH_COMPONENT24 image first).  The caller owns the name (:meth:`delete_renderbuffer`).
+        On a GL error the name is deleted and :class:`~shadelab.errors.ShadelabError` raised.
+        """
+        name = _u(0)
+        self._fn("glGenRenderbuffers")(1, ctypes.byref(name))
+        prev = self.get_int(GL_RENDERBUFFER_BINDING)
+        self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, name.value)
+        self._fn("glRenderbufferStorageMultisample")(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT32F, size[0], size[1])
+        self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, prev)
+        try:
+            self._check("glRenderbufferStorageMultisample(GL_DEPTH_COMPONENT32F)")
+        except ShadelabError:
+            self.delete_renderbuffer(name.value)
+            raise
+        return name.value
+
+    def delete_renderbuffer(self, glo: int) -> None:
+        """GlDeleteRenderbuffers of the one renderbuffer ``glo`` (made by :meth:`new_depth32f_renderbuffer`)."""
+        self._fn("glDeleteRenderbuffers")(1, ctypes.byref(_u(glo)))
+
+    def renderbuffer_format(self, glo: int) -> tuple[int, int]:
+        """(GL_RENDERBUFFER_INTERNAL_FORMAT, GL_RENDERBUFFER_SAMPLES) of renderbuffer ``glo``."""
+        prev = self.get_int(GL_RENDERBUFFER_BINDING)
+        self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, glo)
+        fmt, samples = _i(0), _i(0)
+        query = self._fn("glGetRenderbufferParameteriv")
+        query(GL_RENDERBUFFER, GL_RENDERBUFFER_INTERNAL_FORMAT, ctypes.byref(fmt))
+        query(GL_RENDERBUFFER, GL_RENDERBUFFER_SAMPLES, ctypes.byref(samples))
+        self._fn("glBindRenderbuffer")(GL_RENDERBUFFER, prev)
+        return fmt.value, samples.value
 
     def make_depth32f_renderbuffer(self, glo: int, size: tuple[int, int], samples: int) -> None:
         """Re-specify the renderbuffer ``glo`` as GL_DEPTH_COMPONENT32F with ``samples`` samples."""

@@ -11,7 +11,8 @@ resolved on read: the colour alone for a colour readback, the depth too for
 
 from __future__ import annotations
 
-from typing import Any
+import weakref
+from typing import Any, NamedTuple
 
 import moderngl
 import numpy as np
@@ -85,6 +86,62 @@ def check_samples(samples: Any, max_samples: int | None = None, name: str = "sam
     return samples
 
 
+class _RawDepth(NamedTuple):
+    """A depth buffer made by raw GL (``shadelab.gl.rawgl``), GL_DEPTH_COMPONENT32F: a texture or a renderbuffer."""
+
+    renderbuffer: bool
+    glo: int
+
+
+def _delete_depth(gl: Any, raw: list[_RawDepth]) -> None:
+    for dep in raw:
+        if dep.renderbuffer:
+            gl.delete_renderbuffer(dep.glo)
+        else:
+            gl.delete_texture(dep.glo)
+
+
+class _DroppedDepth:
+    """The raw depth names of a target dropped without ``release()``, queued on its moderngl context.
+
+    moderngl queues its own dropped objects there (``gc_mode="context_gc"``) and ``Context.gc`` releases
+    them with the context current; this releases the names moderngl does not know about the same way.
+    """
+
+    def __init__(self, gl: Any, raw: list[_RawDepth]) -> None:
+        self.gl, self.raw = gl, raw
+
+    def release(self) -> None:
+        raw, self.raw = self.raw, []
+        _delete_depth(self.gl, raw)
+
+
+def _queue_dropped(ctx: Any, gl: Any, raw: list[_RawDepth]) -> None:
+    if getattr(ctx, "gc_mode", None) == "context_gc":
+        ctx.objects.append(_DroppedDepth(gl, raw))
+
+
+def _framebuffer(ctx: Any, gl: Any, colors: list[Any], depth: Any) -> moderngl.Framebuffer:
+    """A moderngl framebuffer of ``colors`` and ``depth`` (None, a moderngl depth object or a :class:`_RawDepth`).
+
+    moderngl refuses a depth attachment it did not make as one, so a raw one is attached by raw GL
+    (checked complete) and the framebuffer's depth mask turned on, as moderngl does for its own.
+    """
+    if not isinstance(depth, _RawDepth):
+        return ctx.framebuffer(colors, depth)
+    fbo = ctx.framebuffer(colors)
+    try:
+        if depth.renderbuffer:
+            gl.attach_depth_renderbuffer(fbo.glo, depth.glo)
+        else:
+            gl.attach_depth_texture(fbo.glo, depth.glo)
+    except BaseException:
+        fbo.release()
+        raise
+    fbo.depth_mask = True
+    return fbo
+
+
 def _limits_of(context: Any) -> dict[str, Any]:
     info = getattr(context, "info", None)
     if info is None or not hasattr(info, "max_samples"):
@@ -115,8 +172,10 @@ class RenderTarget:
         Attach a depth buffer.
     depth_dtype : {"u3", "f4"}
         ``"u3"``: 24-bit fixed point (moderngl's default); ``"f4"``:
-        GL_DEPTH_COMPONENT32F, created through raw GL (``shadelab.gl.rawgl``), for
-        reversed-Z (``Renderer(reversed_z=True)``).
+        GL_DEPTH_COMPONENT32F, for reversed-Z (``Renderer(reversed_z=True)``): on GL 4.3+
+        allocated once by raw GL (``shadelab.gl.rawgl``: a texture, or with MSAA a renderbuffer,
+        attached to moderngl's framebuffers and deleted on release); on older GLs moderngl's
+        DEPTH_COMPONENT24 buffer re-specified as 32F (:attr:`single_allocation`).
     srgb : bool
         An sRGB output target: effects that draw into it encode their final
         linear colour with the exact sRGB curve after clamping to [0, 1] (the
@@ -152,45 +211,66 @@ class RenderTarget:
         ctx = context.ctx
         gl_dtype = fmt.gl_dtype
         self._objects: list[Any] = []
-        gl = None
+        self._raw_depth: list[_RawDepth] = []     # depth buffers made here by raw GL: deleted on release
+        self._gl: Any = None                      # the raw GL functions (a float depth buffer only)
+        self._depth: Any = None                   # the drawn depth buffer (framebuffer_with_depth)
+        self._dropped: Any = None                 # queues the raw names if the target is dropped unreleased
         if depth and depth_dtype == "f4":
             from .rawgl import gl_functions
 
-            gl = gl_functions(ctx)
+            self._gl = gl_functions(ctx)
+        #: Whether a float depth buffer is allocated once, as GL_DEPTH_COMPONENT32F (GL 4.3+, the shadow
+        #: maps' rule), not made by moderngl as DEPTH_COMPONENT24 and re-specified (two full allocations).
+        self.single_allocation = self._gl is not None and ctx.version_code >= 430
+        gl = self._gl
 
         def keep(obj: Any) -> Any:
             self._objects.append(obj)  # released (in reverse) if a later step fails
             return obj
 
-        def depth_tex():
-            t = keep(ctx.depth_texture(self.size))
+        def new_depth(samples: int) -> Any:
+            """The depth buffer: a moderngl object, or a :class:`_RawDepth` allocated once as 32F."""
+            if self.single_allocation:
+                raw = (_RawDepth(True, gl.new_depth32f_renderbuffer(self.size, samples)) if samples
+                       else _RawDepth(False, gl.new_depth32f_texture(self.size)))
+                self._raw_depth.append(raw)
+                return raw
+            if samples:
+                dep = keep(ctx.depth_renderbuffer(self.size, samples=samples))
+                if gl is not None:
+                    gl.make_depth32f_renderbuffer(dep.glo, self.size, samples)
+                return dep
+            dep = keep(ctx.depth_texture(self.size))
             if gl is not None:
-                gl.make_depth32f_texture(t.glo, self.size)
-            return t
+                gl.make_depth32f_texture(dep.glo, self.size)
+            return dep
 
         try:
             if self.samples:
                 color = keep(ctx.renderbuffer(self.size, 4, samples=self.samples, dtype=gl_dtype))
-                dep = keep(ctx.depth_renderbuffer(self.size, samples=self.samples)) if depth else None
-                if gl is not None and dep is not None:
-                    gl.make_depth32f_renderbuffer(dep.glo, self.size, self.samples)
-                self.fbo = keep(ctx.framebuffer([color], dep))
+                self._depth = new_depth(self.samples) if depth else None
+                self.fbo = keep(_framebuffer(ctx, gl, [color], self._depth))
                 rcolor = keep(ctx.texture(self.size, 4, dtype=gl_dtype))
-                rdep = depth_tex() if depth else None
-                self.resolve_fbo = keep(ctx.framebuffer([rcolor], rdep))
+                rdep = new_depth(0) if depth else None
+                self.resolve_fbo = keep(_framebuffer(ctx, gl, [rcolor], rdep))
                 # the same colour texture alone: a colour readback resolves only the colour (a
                 # multisampled depth resolve is a second full-target pass, ~1/3 of the resolve on llvmpipe)
                 self._resolve_color_fbo = keep(ctx.framebuffer([rcolor])) if depth else self.resolve_fbo
             else:
                 color = keep(ctx.texture(self.size, 4, dtype=gl_dtype))
-                dep = depth_tex() if depth else None
-                self.fbo = keep(ctx.framebuffer([color], dep))
+                self._depth = new_depth(0) if depth else None
+                self.fbo = keep(_framebuffer(ctx, gl, [color], self._depth))
                 self.resolve_fbo = self._resolve_color_fbo = self.fbo
         except Exception:
             for obj in reversed(self._objects):
                 obj.release()
             self._objects.clear()
+            self._delete_raw_depth()
             raise
+        # a target dropped without release(): its raw names go with moderngl's objects (Context.gc)
+        self._dropped = weakref.finalize(self, _queue_dropped, ctx, gl, self._raw_depth) if self._raw_depth else None
+        if self._dropped is not None:
+            self._dropped.atexit = False
         # framebuffers first, then their attachments
         self._objects.sort(key=lambda o: not isinstance(o, moderngl.Framebuffer))
         self.color_texture = self.resolve_fbo.color_attachments[0]
@@ -404,6 +484,37 @@ class RenderTarget:
         for obj in self._objects:
             obj.release()
         self._objects.clear()
+        self._delete_raw_depth()
+
+    def _delete_raw_depth(self) -> None:
+        raw, self._raw_depth = self._raw_depth, []
+        if self._dropped is not None:
+            self._dropped.detach()
+        _delete_depth(self._gl, raw)
+
+    def framebuffer_with_depth(self, color_attachments: list[Any]) -> moderngl.Framebuffer:
+        """A new framebuffer of ``color_attachments`` and this target's depth buffer (the one drawn into).
+
+        For extra attachments drawn in the same pass (:mod:`shadelab.gl.outputs`).  The caller
+        releases it, before the target is released.
+
+        Parameters
+        ----------
+        color_attachments : list of moderngl.Texture or moderngl.Renderbuffer
+            The colour attachments, of this target's size and sample count.
+
+        Returns
+        -------
+        moderngl.Framebuffer
+            The framebuffer, depth writes on; without a depth buffer when the target has none.
+
+        Raises
+        ------
+        ShadelabError
+            When the target was released, or GL refuses the framebuffer.
+        """
+        self._alive()
+        return _framebuffer(self._context.ctx, self._gl, list(color_attachments), self._depth)
 
     def __enter__(self) -> "RenderTarget":
         return self
