@@ -191,10 +191,12 @@ class MeshDerived:
         mesh = cast("Mesh", self)
         src, indices, normals = creased_normals(mesh.positions, mesh.indices, cross, degenerate, e1, e2,
                                                 weighting, crease_angle)
+        if len(src) == mesh.n_vertices:     # src ascends through every vertex: it is arange(N), nothing split
+            return mesh._replace(indices=readonly(indices), normals=readonly(normals.astype(np.float32)))
         return mesh._replace(
-            positions=readonly(mesh.positions[src]),
+            positions=readonly(np.take(mesh.positions, src, axis=0)),
             indices=readonly(indices),
             normals=readonly(normals.astype(np.float32)),
-            colors=None if mesh.colors is None else readonly(mesh.colors[src]),
-            texcoords=None if mesh.texcoords is None else readonly(mesh.texcoords[src]),
+            colors=None if mesh.colors is None else readonly(np.take(mesh.colors, src, axis=0)),
+            texcoords=None if mesh.texcoords is None else readonly(np.take(mesh.texcoords, src, axis=0)),
         )

@@ -168,6 +168,8 @@ def unit_sums(acc: NDArray[np.float64], total: NDArray[Any]) -> tuple[NDArray[np
     """
     length = np.linalg.norm(acc, axis=1)
     ok = length > 1e-10 * total
+    if ok.all():        # the usual case: one division, no masked copies (the same quotients)
+        return acc / length[:, None], ok
     normals = np.zeros((len(acc), 3))
     normals[ok] = acc[ok] / length[ok, None]
     return normals, ok
