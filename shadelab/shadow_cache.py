@@ -43,10 +43,24 @@ def view_bytes(d: Any) -> bytes:
 def _rebuilt(kind: str, light: Any, view: Any, proj: Any, mats: Sequence[tuple],
              casters: Sequence[Any]) -> ShadowMapPlan:
     """The map of a cached entry: its matrices, this frame's light and casters (the same meshes)."""
-    cs = tuple(ShadowCaster(d.index, d.mesh, *m) for d, m in zip(casters, mats, strict=True))
-    return ShadowMapPlan(kind, light, light.shadow_map_size, view, proj, light.shadow_bias, light.shadow_slope_bias,
-                         light.normal_offset, light.shadow_filter, light.shadow_pcf_size, cs,
-                         CUBE_FACES if kind == "point" else ())
+    cs = tuple(_frozen(ShadowCaster, _CASTER, (d.index, d.mesh, *m)) for d, m in zip(casters, mats, strict=True))
+    return _frozen(ShadowMapPlan, _MAP, (kind, light, light.shadow_map_size, view, proj, light.shadow_bias,
+                                         light.shadow_slope_bias, light.normal_offset, light.shadow_filter,
+                                         light.shadow_pcf_size, cs, CUBE_FACES if kind == "point" else ()))
+
+
+_CASTER = tuple(ShadowCaster.__dataclass_fields__)
+_MAP = tuple(ShadowMapPlan.__dataclass_fields__)
+
+
+def _frozen(cls: type, names: tuple[str, ...], values: tuple) -> Any:
+    """``cls(*values)`` for a frozen dataclass given every field (no ``__post_init__``), without the ``__init__``.
+
+    Its one ``object.__setattr__`` per field is most of a rebuilt map's cost; the instance is the same.
+    """
+    obj: Any = object.__new__(cls)
+    obj.__dict__.update(zip(names, values, strict=True))
+    return obj
 
 
 class ShadowPlanCache:
@@ -128,7 +142,7 @@ class ShadowPlanCache:
         plan = map_plan(kind, light, corners[0], casters)
         self._serial += 1
         self._put(self._maps, key, (tuple(weakref.ref(d.mesh) for d in held), self._serial, plan.view,
-                                    plan.projection, tuple((c.to_light_clip, c.to_world, c.face_clip)
+                                    plan.projection, tuple((c.to_light_clip, c.to_world, c.face_clip, c.clip_f32)
                                                            for c in plan.casters)))
         return plan, self._serial
 
@@ -153,11 +167,13 @@ class ShadowPlanCache:
             The slots, their ``(type name, index in its type)`` pairs (:attr:`ShadowReceiver.lights`) and the
             entry's serial number (a new one whenever the slots are made again).
         """
-        lists = (effect.directional_lights, effect.point_lights, effect.spot_lights, effect.lights,
-                 () if scene is None else scene.lights)
-        lights = tuple(x for lst in lists for x in lst)
-        key = (tuple(len(lst) for lst in lists), tuple(map(id, lights)),
-               tuple(getattr(x, "version", None) for x in lights))
+        pl, sl, ll = effect.point_lights, effect.spot_lights, effect.lights
+        lights = (*effect.directional_lights, *pl, *sl, *ll, *(() if scene is None else scene.lights))
+        try:
+            versions: list[int] | None = [x.version for x in lights]
+        except AttributeError:      # not a light: light_groups says what (and no entry is made)
+            versions = None
+        key = (len(pl), len(sl), len(ll), [*map(id, lights)], versions)   # the 3 directional slots, then the lists
         hit = self._slots.get(id(effect))
         if hit is not None and hit[0] == key:
             return hit[2]
@@ -261,7 +277,7 @@ class ShadowPlanCache:
                     maps.append(m)
                     serials.append(serial)
                     specs.append((kind, r, k, m.view, m.projection,
-                                  tuple((c.to_light_clip, c.to_world, c.face_clip) for c in m.casters)))
+                                  tuple((c.to_light_clip, c.to_world, c.face_clip, c.clip_f32) for c in m.casters)))
                 idx.append(keys[lkey])
             to_clip, uniforms = self.receiver(d, maps, idx, tuple(serials[k] for k in idx))
             out[d.index] = ShadowReceiver(tuple(idx), to_clip, names, uniforms)

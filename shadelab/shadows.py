@@ -80,7 +80,8 @@ from .shadow_settings import (
 __all__ = ["SHADOW_FIELDS", "DIR_SHADOW_FIELDS", "SPOT_SHADOW_FIELDS", "POINT_SHADOW_FIELDS", "SHADOW_FILTERS",
            "MAX_SHADOW_MAPS", "MAX_SHADOW_MAP_SIZE", "POISSON_DISC", "shadow_field", "check_spot_shadow",
            "shadow_slots", "shadow_defines", "ShadowCaster", "ShadowMapPlan", "ShadowReceiver", "ShadowFrame",
-           "plan_shadows", "check_map_size", "map_plan", "receiver_plan", "world_corners", "world_bytes",
+           "plan_shadows", "check_map_size", "depth_matrix_bytes", "map_plan", "receiver_plan", "world_corners",
+           "world_bytes",
            "directional_light_matrices", "spot_light_matrices"]
 
 _F = NDArray[np.float64]
@@ -204,6 +205,7 @@ class ShadowCaster:
     to_light_clip: _F       # translation(mesh.origin) @ world @ light_view @ light_projection (a cube: no projection)
     to_world: _F            # translation(mesh.origin) @ world (its float32 positions -> world space)
     face_clip: tuple[_F, ...] = ()   # a cube: per face, translation(origin) @ world @ view @ face @ projection
+    clip_f32: bytes = b""   # what the depth pass uploads: depth_matrix_bytes(to_light_clip, face_clip)
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,13 +288,17 @@ def map_plan(kind: str, light: Any, points: _F, casters: Sequence[Any]) -> Shado
         boxes = [(c.min(axis=0), c.max(axis=0)) for c in (world_corners([d]) for d in casters if d.mesh.n_vertices)]
         view, proj, _, _ = point_light_matrices(light.position, points, boxes, light.shadow_range)
         faces = CUBE_FACES
-    if faces:
-        cs = tuple(ShadowCaster(d.index, d.mesh, w @ view, w, tuple(w @ view @ f @ proj for f in faces))
-                   for d, w in zip(casters, to_world, strict=True))
-    else:
-        cs = tuple(ShadowCaster(d.index, d.mesh, w @ view @ proj, w) for d, w in zip(casters, to_world, strict=True))
+    cs = []
+    for d, w in zip(casters, to_world, strict=True):
+        to_clip, face_clip = (w @ view, tuple(w @ view @ f @ proj for f in faces)) if faces else (w @ view @ proj, ())
+        cs.append(ShadowCaster(d.index, d.mesh, to_clip, w, face_clip, depth_matrix_bytes(to_clip, face_clip)))
     return ShadowMapPlan(kind, light, light.shadow_map_size, view, proj, light.shadow_bias, light.shadow_slope_bias,
-                         light.normal_offset, light.shadow_filter, light.shadow_pcf_size, cs, faces)
+                         light.normal_offset, light.shadow_filter, light.shadow_pcf_size, tuple(cs), faces)
+
+
+def depth_matrix_bytes(to_light_clip: _F, face_clip: Sequence[_F] = ()) -> bytes:
+    """The float32 bytes of a caster's depth-pass matrices: each face's in order for a cube, else ``to_light_clip``."""
+    return b"".join(np.ascontiguousarray(m, dtype=np.float32).tobytes() for m in (face_clip or (to_light_clip,)))
 
 
 def _receiver_uniforms(maps: Sequence[ShadowMapPlan], to_clip: Sequence[_F]) -> dict[str, bytes]:

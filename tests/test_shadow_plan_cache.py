@@ -116,6 +116,8 @@ def _same(a, b):
         assert len(m.casters) == len(n.casters)
         for c, d in zip(m.casters, n.casters, strict=True):
             assert c.index == d.index and c.mesh is d.mesh
+            assert c.clip_f32 == d.clip_f32 == b"".join(x.astype(np.float32).tobytes()   # what the depth pass uploads
+                                                        for x in (c.face_clip or (c.to_light_clip,)))
             for x, y in ((c.to_light_clip, d.to_light_clip), (c.to_world, d.to_world), *zip(c.face_clip, d.face_clip,
                                                                                              strict=True)):
                 assert x.tobytes() == y.tobytes()

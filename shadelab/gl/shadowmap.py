@@ -26,9 +26,8 @@ import weakref
 from typing import Any, Callable, cast
 
 import moderngl
-import numpy as np
 
-from ..shadows import ShadowFrame
+from ..shadows import ShadowFrame, depth_matrix_bytes
 from .glsl import ProgramKey
 from .programs import Program, ProgramCache
 from .rawgl import gl_functions
@@ -120,10 +119,10 @@ class ShadowMaps:
             used[wh] = k + 1
             tex, fbo = self._maps_of_size(wh, k + 1)[k]
             self.textures.append(tex)
-            # what this pass would draw: each caster's mesh and its float32 matrices (a cube: one per face)
+            # what this pass would draw: each caster's mesh and its float32 matrices (a cube: one per face),
+            # made with the plan (shadelab.shadows.depth_matrix_bytes: once per map the plan cache keeps)
             faces = len(m.faces) or 1
-            drawn = [(c.mesh, b"".join(np.ascontiguousarray(c.face_clip[f] if m.faces else c.to_light_clip,
-                                                            dtype=np.float32).tobytes() for f in range(faces)))
+            drawn = [(c.mesh, c.clip_f32 or depth_matrix_bytes(c.to_light_clip, c.face_clip))
                      for c in m.casters if c.mesh.n_triangles > 0]
             held = self._drawn.get((wh, k))
             if held is not None and held[0] == faces and len(held[1]) == len(drawn) and all(
