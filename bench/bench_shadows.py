@@ -122,7 +122,7 @@ def compare_with(other: str, argv: list[str], rounds: int) -> int:
         print("|---|" + "---|" * len(names))
         for tag in trees:
             med = {k: statistics.median(r[size][k] for r in got[tag]) for k in names}
-            print(f"| {tag} ({trees[tag]}) | " + " | ".join(f"{med[k]:.1f}" for k in names) + " |")
+            print(f"| {tag} ({trees[tag]}) | " + " | ".join(f"{med[k]:.4g}" for k in names) + " |")
     print(f"\nmedians of {rounds} rounds (each the median of its frames), the trees alternating; "
           f"machine: {machine_info()}")
     return 0

@@ -5,7 +5,10 @@ frame's inputs are those of a recent one.  Here random scenes (directional, spot
 without fitted bounds and ranges, worlds, cameras, recentred meshes, casters and receivers switched
 on and off) go through sequences of frames, each changing one input or none, and every frame's plan
 through one cache is held to the plan made without one: every float64 matrix, hence every float32 one
-uploaded, byte for byte, and every uniform's bytes.
+uploaded, byte for byte, and every uniform's bytes.  Then each part of the cache's keys on its own: a
+receiver's lights changed in place, replaced by new ones at the same version, moved between its lists; the
+frame's scene lights; a light's fields; the context's texture limit; a new mesh at a dead one's id (each
+test fails when its part of the key is left out).
 """
 
 from __future__ import annotations
