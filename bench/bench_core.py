@@ -69,6 +69,19 @@ CLEAR = (0.0, 0.0, 0.0, 1.0)
 SPHERE_LEVEL = (71, 142)   # 2 * 142 * 70 = 19880 triangles
 
 
+def _count(lo):
+    """An argparse type: an integer >= ``lo`` (0 runs printed a table of NaN medians)."""
+    def parse(text):
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {text!r}") from None
+        if n < lo:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {n}")
+        return n
+    return parse
+
+
 def _parse_sizes(text):
     out = []
     for t in text.split(","):
@@ -588,23 +601,30 @@ def feature_costs(r, size, frames, warmup, rows, results):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=30)
-    ap.add_argument("--warmup", type=int, default=5)
+    ap.add_argument("--frames", type=_count(1), default=30)
+    ap.add_argument("--warmup", type=_count(0), default=5)
     ap.add_argument("--sizes", type=_parse_sizes, default=[(512, 512), (1920, 1080)])
     ap.add_argument("--quick", action="store_true", help="10 frames, 512x512 only, 3 CLI runs")
-    ap.add_argument("--batch-frames", type=int, default=100, help="frames per batch loop (default 100)")
-    ap.add_argument("--batch-reps", type=int, default=3, help="interleaved repetitions of each batch loop (default 3)")
+    ap.add_argument("--batch-frames", type=_count(1), default=100, help="frames per batch loop (default 100)")
+    ap.add_argument("--batch-reps", type=_count(1), default=3,
+                    help="interleaved repetitions of each batch loop (default 3)")
     ap.add_argument("--batch-sizes", type=_parse_sizes, default=[(256, 256), (512, 512)],
                     help="sizes of the batch comparison (default 256,512)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     ap.add_argument("--context-check", action="store_true",
                     help="only the per-frame cost of the current-context check (cube, 512x512), then exit")
-    ap.add_argument("--cold", type=int, metavar="N", default=None,
+    ap.add_argument("--cold", type=_count(1), metavar="N", default=None,
                     help="only the cold processes (the render, its floor rows, interleaved), N runs each, then exit")
     ap.add_argument("--compare-with", default=None, metavar="TREE",
                     help="with --cold: also run the import and render rows of another checkout (PYTHONPATH=TREE), "
                          "in the same rounds, e.g. the previous main")
     args = ap.parse_args(argv)
+    if args.compare_with is not None:
+        if args.cold is None:
+            ap.error("--compare-with: only with --cold N (it adds another checkout's cold rows)")
+        if not (Path(args.compare_with) / "shadelab" / "__init__.py").is_file():
+            ap.error(f"--compare-with: expected a shadelab checkout (a folder holding shadelab/__init__.py), "
+                     f"got {args.compare_with!r}")
     if args.cold is not None:
         print(f"Machine: {machine_info().get('cpu', '?')}, {os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}")
         _print_cold(cold_cli(args.cold, args.compare_with))

@@ -45,6 +45,9 @@ __all__ = ["OUTPUT_NAMES", "EXTRA_OUTPUTS", "MAX_OBJECT_ID", "check_object_id", 
 OUTPUT_NAMES = ("rgba", "depth", "normal", "object_id", "triangle_id")
 #: The outputs drawn into extra attachments (the rest are the colour and depth buffers).
 EXTRA_OUTPUTS = ("normal", "object_id", "triangle_id")
+#: What :func:`save_output` writes: name -> (rank, what the array must be).
+_BUFFER_SHAPES = {"depth": (2, "an (H, W) float array"), "normal": (3, "an (H, W, 3) float array"),
+                  "object_id": (2, "an (H, W) integer array"), "triangle_id": (2, "an (H, W) integer array")}
 #: The largest object id the ``object_id`` output's R32I attachment holds (-1 marks an empty pixel).
 MAX_OBJECT_ID = 2**31 - 1
 
@@ -225,8 +228,17 @@ def save_output(name: str, array: NDArray, path: str | Path) -> list[Path]:
     Raises
     ------
     InvalidArgumentError
-        Another extension, or ids that do not fit 16 bits in a PNG.
+        A name that is not a buffer's (``"rgba"`` included: the colour is written as an image), an array
+        whose shape is not that buffer's, another extension, or ids that do not fit 16 bits in a PNG.
     """
+    if not isinstance(name, str) or name not in _BUFFER_SHAPES:
+        raise InvalidArgumentError(f"name: expected one of {', '.join(_BUFFER_SHAPES)} (the colour is written "
+                                   f"as an image, Frame.save), got {show(name)}")
+    a = np.asarray(array)
+    rank, want = _BUFFER_SHAPES[name]
+    if a.ndim != rank or (rank == 3 and a.shape[2] != 3) or (name.endswith("_id") and a.dtype.kind not in "iu") \
+            or (name in ("depth", "normal") and a.dtype.kind != "f"):
+        raise InvalidArgumentError(f"{name}: expected {want}, got a {a.dtype} array of shape {a.shape}")
     p = Path(path)
     ext = p.suffix.lower()
     if ext not in (".png", ".npy"):
@@ -317,8 +329,8 @@ def save_outputs(frame: Any, names: tuple[str, ...], out: str | Path) -> list[Pa
     list of Path
         The files written, in :data:`OUTPUT_NAMES` order.
     """
+    arrays = {name: getattr(frame, name) for name in names if name != "rgba"}   # a missing one: nothing written
     written: list[Path] = []
-    for name in names:
-        if name != "rgba":
-            written += save_output(name, getattr(frame, name), output_path(out, name))
+    for name, array in arrays.items():
+        written += save_output(name, array, output_path(out, name))
     return written

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._validate import is_number, not_a_number, show
-from .errors import InvalidArgumentError
+from .errors import InvalidArgumentError, LimitExceededError
 from .mesh import Mesh
 
 __all__ = [
@@ -30,7 +30,13 @@ __all__ = [
     "icosphere",
     "plane",
     "torus",
+    "MAX_PRIMITIVE_VERTICES",
 ]
+
+#: The most vertices ``plane``, ``uv_sphere`` and ``torus`` build (2**24, a 4096 x 4096 grid): their
+#: float64 construction arrays are then about 2 GB; beyond it NumPy's ``MemoryError`` (or the
+#: system's out-of-memory killer) answered, not an error naming the counts.
+MAX_PRIMITIVE_VERTICES = 2**24
 
 #: The XNA ``Color`` values the colour cube uses, as bytes (XNA's ``Color.Green``
 #: is (0, 128, 0), not (0, 255, 0)).
@@ -61,6 +67,12 @@ def _int(name: str, value: Any, lo: int, hi: int | None = None) -> int:
     if v < lo or (hi is not None and v > hi):
         raise InvalidArgumentError(f"{name}: expected {want}, got {v}")
     return v
+
+
+def _vertex_budget(names: str, call: str, n: int) -> None:
+    if n > MAX_PRIMITIVE_VERTICES:
+        raise LimitExceededError(f"{names}: {call} has {n} vertices; at most "
+                                 f"MAX_PRIMITIVE_VERTICES={MAX_PRIMITIVE_VERTICES}")
 
 
 def _positive(name: str, value: Any) -> float:
@@ -224,6 +236,7 @@ def plane(size: float = 2.0, segments: int = 1) -> Mesh:
     """
     s = _positive("size", size)
     n = _int("segments", segments, 1)
+    _vertex_budget("segments", f"plane(segments={n})", (n + 1) ** 2)
     t = np.linspace(0.0, 1.0, n + 1)
     v, u = np.meshgrid(t, t, indexing="ij")  # row = y (up), column = x (right)
     uv = np.stack([u.ravel(), v.ravel()], axis=1)
@@ -283,6 +296,7 @@ def uv_sphere(stacks: int = 16, slices: int = 32, radius: float = 1.0) -> Mesh:
     st = _int("stacks", stacks, 2)
     sl = _int("slices", slices, 3)
     r = _positive("radius", radius)
+    _vertex_budget("stacks, slices", f"uv_sphere(stacks={st}, slices={sl})", (st - 1) * (sl + 1) + 2 * sl)
 
     i = np.arange(1, st)
     j = np.arange(sl + 1)
@@ -450,6 +464,8 @@ def torus(
         )
     nj = _int("major_segments", major_segments, 3)
     ni = _int("minor_segments", minor_segments, 3)
+    _vertex_budget("major_segments, minor_segments", f"torus(major_segments={nj}, minor_segments={ni})",
+                   (nj + 1) * (ni + 1))
     i = np.arange(ni + 1)
     j = np.arange(nj + 1)
     psi = 2.0 * np.pi * (i % ni) / ni

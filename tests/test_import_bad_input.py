@@ -137,6 +137,25 @@ def test_a_bad_gltf_field_is_refused_naming_the_file_and_the_item(tmp_path, edit
     assert "\n" not in msg
 
 
+@pytest.mark.parametrize(("path", "kw", "match"), [
+    (5, {}, r"^path: expected a file path \(str or os\.PathLike\), got int$"),
+    (None, {}, r"^path: expected a file path \(str or os\.PathLike\), got NoneType$"),
+    (b"toys.gltf", {}, r"^path: expected a file path \(str or os\.PathLike\), got bytes$"),
+    ("toys.gltf", dict(size=(0, 5)), r"^size: expected width >= 1, got 0$"),
+    ("toys.gltf", dict(size=5), r"^size: expected \(width, height\), got 5$"),
+])
+def test_load_scene_refuses_a_bad_path_or_size_before_reading_the_file(tmp_path, monkeypatch, path, kw, match):
+    from shadelab.scene import importer
+
+    def read(*a, **k):
+        raise AssertionError("the file was read")
+
+    monkeypatch.setattr(importer, "_Importer", read)
+    monkeypatch.chdir(ASSETS)
+    with pytest.raises(sl.InvalidArgumentError, match=match):
+        sl.load_scene(path, **kw)
+
+
 def test_the_fields_checked_keep_their_values_when_good(tmp_path):
     """The checks refuse only bad values: the same edits with good values import as glTF says."""
     edits = [_persp(yfov=0.9, znear=0.25, zfar=30.0), _floor_matrix,

@@ -232,6 +232,8 @@ BAD = [
     ("dtype", "u8", "dtype: expected one of 'u1', 'f2', 'f4', got 'u8'"),
     ("background", [1, 2], "background: "),
     ("version", 2, "version: expected 1, got 2"),
+    ("version", True, "version: expected 1, got True"),
+    ("version", 1.0, "version: expected 1, got 1.0"),
     ("meshes", {"primitive": "cube"}, "meshes: expected a list of tables"),
     ("meshes[0].effect.blend", "add", "meshes[0].effect.blend: expected one of 'opaque', 'alpha', 'premultiplied'"),
     ("meshes[0].effect.cull", "both", "meshes[0].effect.cull: expected one of 'none', 'back', 'front'"),

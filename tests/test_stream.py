@@ -189,6 +189,8 @@ def test_bad_list_job_fails_at_the_call_naming_its_index(renderer, gl_context):
     (dict(in_flight=True), r"in_flight: expected an integer >= 1, got True"),
     (dict(in_flight="3"), r"in_flight: expected an integer >= 1, got '3'"),
     (dict(readback="async"), r"readback: expected one of 'auto', 'deferred', 'pbo', got 'async'"),
+    (dict(readback=np.array(["auto", "pbo"])), r"readback: expected one of 'auto', 'deferred', 'pbo', got \["),
+    (dict(readback=None), r"readback: expected one of 'auto', 'deferred', 'pbo', got None"),
     (dict(with_depth=1), r"with_depth: expected True or False, got 1"),
     (dict(camera=(0, 0, 5)), r"camera: expected a shadelab.Camera, got tuple"),
     (dict(clear_color="NoSuchColour"), r"clear_color"),

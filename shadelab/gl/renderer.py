@@ -175,7 +175,8 @@ class Renderer(StrictAttributes):
         """
         samples = self.target.samples if samples is None else samples
         dtype = self.target.dtype if dtype is None else dtype
-        srgb = self.target.srgb if srgb is None else bool(srgb)
+        srgb = self.target.srgb if srgb is None else flag("srgb", srgb)
+        size = check_size(size)     # a bad size is an InvalidArgumentError naming size (tuple(5): a TypeError)
         if (tuple(size) == self.target.size and samples == self.target.samples and dtype == self.target.dtype
                 and srgb == self.target.srgb):
             return

@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._validate import show
 from ..camera import Camera
 from ..errors import InvalidArgumentError, ShadelabError
 from ..frame import Frame
@@ -193,9 +194,9 @@ def render_stream(renderer: "Renderer", jobs: Iterable[Any], mesh: Any = None, e
     renderer._alive()
     if isinstance(in_flight, (bool, np.bool_)) or not isinstance(in_flight, (int, np.integer)) or in_flight < 1:
         raise InvalidArgumentError(f"in_flight: expected an integer >= 1, got {in_flight!r}")
-    if readback not in READBACK_MODES:
+    if not isinstance(readback, str) or readback not in READBACK_MODES:   # (an array's `in` is ambiguous)
         raise InvalidArgumentError(
-            f"readback: expected one of {', '.join(map(repr, READBACK_MODES))}, got {readback!r}")
+            f"readback: expected one of {', '.join(map(repr, READBACK_MODES))}, got {show(readback)}")
     if isinstance(jobs, (str, bytes, Mapping, Camera)) or not isinstance(jobs, Iterable):
         hint = " (a single job? pass [job])" if isinstance(jobs, (Mapping, Camera)) else ""
         raise InvalidArgumentError(

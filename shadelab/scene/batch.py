@@ -37,12 +37,16 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
+import numbers
 import os
 import traceback as _tb
 from pathlib import Path
 from typing import Any, Callable, Collection, Iterable, Iterator, Mapping
 
-from ..errors import InvalidArgumentError
+import numpy as np
+
+from .._validate import show
+from ..errors import InvalidArgumentError, LimitExceededError
 from .model import Scene
 from .overrides import apply_overrides
 from .workers import (
@@ -104,8 +108,13 @@ class BatchResults(Iterator[Result]):
                  _job: Callable[..., Result] | None = None) -> None:
         if fmt not in FORMATS:
             raise InvalidArgumentError(f"fmt: expected one of {', '.join(map(repr, FORMATS))}, got {fmt!r}")
-        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-            raise InvalidArgumentError(f"workers: expected an integer >= 1, got {workers!r}")
+        workers = _count("workers", workers, "")
+        if workers is not None and executor is None and workers > _max_local_workers():
+            raise LimitExceededError(
+                f"workers: at most {MAX_WORKERS_PER_CPU} per CPU in the local pool (os.cpu_count()="
+                f"{os.cpu_count()}: {_max_local_workers()}), each a process with its own GL context; got {workers}")
+        if output_dir is not None and not isinstance(output_dir, (str, os.PathLike)):
+            raise InvalidArgumentError(f"output_dir: expected a folder path or None, got {show(output_dir)}")
         if executor is not None and not isinstance(executor, cf.Executor):
             raise InvalidArgumentError(
                 f"executor: expected a concurrent.futures.Executor (e.g. dask's client.get_executor()), "
@@ -117,9 +126,8 @@ class BatchResults(Iterator[Result]):
                 f"name: expected a format string using {{index}}, got {name!r} ({exc})") from None
         if not distinct:  # every job would write (and race on) the same file
             raise InvalidArgumentError(f"name: expected a format string using {{index}}, got {name!r}")
-        for arg, v in (("max_in_flight", max_in_flight), ("lp_threads", lp_threads)):
-            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-                raise InvalidArgumentError(f"{arg}: expected an integer >= 1 or None, got {v!r}")
+        max_in_flight = _count("max_in_flight", max_in_flight)
+        lp_threads = _count("lp_threads", lp_threads)
         if timeout is not None:
             if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
                     or timeout <= 0:
@@ -128,7 +136,7 @@ class BatchResults(Iterator[Result]):
                 raise InvalidArgumentError(
                     "timeout: needs the local pool (executor=None); a job running on another executor "
                     f"cannot be stopped, got executor={type(executor).__name__}")
-        self._skip = frozenset(int(i) for i in skip) if skip else frozenset()
+        self._skip = _skip_set(skip)
         self.total = len(jobs) if hasattr(jobs, "__len__") else None  # type: ignore[arg-type]
         if self.total is not None and self._skip:
             self.total -= sum(1 for i in self._skip if 0 <= i < self.total)
@@ -276,6 +284,43 @@ class BatchResults(Iterator[Result]):
                 self._pool.shutdown()
         except Exception:
             pass
+
+
+#: The local pool's limit: this many worker processes per CPU (``workers`` above it is refused).
+MAX_WORKERS_PER_CPU = 4
+
+
+def _max_local_workers() -> int:
+    """The most ``workers`` the local pool starts: :data:`MAX_WORKERS_PER_CPU` per CPU.
+
+    Returns
+    -------
+    int
+        ``MAX_WORKERS_PER_CPU * os.cpu_count()``.
+    """
+    return MAX_WORKERS_PER_CPU * (os.cpu_count() or 1)
+
+
+def _count(name: str, value: Any, none: str = " or None") -> int | None:
+    """A count setting: None or an integer >= 1 (a NumPy integer too; a bool is not one)."""
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or int(value) < 1:
+        raise InvalidArgumentError(f"{name}: expected an integer >= 1{none}, got {show(value)}")
+    return int(value)
+
+
+def _skip_set(skip: Any) -> frozenset[int]:
+    """``skip``: None or a collection of job indices (integers)."""
+    if skip is None:
+        return frozenset()
+    if isinstance(skip, (str, bytes, Mapping)) or not isinstance(skip, Iterable):
+        raise InvalidArgumentError(f"skip: expected a collection of job indices (integers), got {show(skip)}")
+    items = list(skip)
+    bad = [i for i in items if isinstance(i, (bool, np.bool_)) or not isinstance(i, numbers.Integral)]
+    if bad:
+        raise InvalidArgumentError(f"skip: expected job indices (integers), got {show(bad[0])} among them")
+    return frozenset(int(i) for i in items)
 
 
 def render_many(jobs: Iterable[Any], executor: cf.Executor | None = None, *, workers: int | None = None,

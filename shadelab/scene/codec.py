@@ -23,7 +23,7 @@ from .. import primitives as _primitives
 from .._validate import argument_path, finite_float, flag, show, vec3
 from ..camera import Camera
 from ..effects import LIGHT_LISTS, BasicEffect
-from ..errors import InvalidArgumentError
+from ..errors import InvalidArgumentError, LimitExceededError
 from ..lights import LIGHT_TYPES, DirectionalLight, Light, Material, light_type
 from ..mesh import Mesh
 from ..texture import Texture
@@ -84,12 +84,13 @@ def key_error(path: str, message: str) -> InvalidArgumentError:
 
 
 def reprefix(path: str, exc: Exception) -> InvalidArgumentError:
-    """Re-raise a validator's ``name: problem`` message under the scene key path."""
+    """Re-raise a validator's ``name: problem`` message under the scene key path (a limit stays a limit)."""
     msg = str(exc)
     m = _NAME_PREFIX.match(msg)
     if m:
         msg = msg[m.end():]
-    return key_error(path, msg)
+    err = key_error(path, msg)
+    return LimitExceededError(str(err)) if isinstance(exc, LimitExceededError) else err
 
 
 def check_keys(path: str, d: Any, allowed: Sequence[str], what: str = "a table") -> dict:

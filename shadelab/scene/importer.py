@@ -31,6 +31,7 @@ from ..camera import Camera
 from ..effect_properties import SHADING_MODES
 from ..effects import BasicEffect
 from ..errors import InvalidArgumentError, ShadelabError
+from ..gl.target import check_size
 from ..mesh import Mesh
 from .gltf_json import GltfDocument, field_number, field_object, read_gltf
 from .materials import default_effect, gltf_effect, gltf_sampler, mtl_effect, read_texture
@@ -455,7 +456,11 @@ def load_scene(path: str | os.PathLike, *, shading: str = "phong", lighting: str
     """
     from .model import Scene
 
+    if not isinstance(path, (str, os.PathLike)) or isinstance(os.fspath(path), bytes):
+        raise InvalidArgumentError(f"path: expected a file path (str or os.PathLike), got {type(path).__name__}")
     p = Path(os.fspath(path))
+    if size is not None:
+        size = check_size(size)   # before the file is read
     shading = choice("shading", shading, SHADING_MODES)
     lighting = choice("lighting", lighting, LIGHTING)
     if p.suffix.lower() not in SUFFIXES:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import json
+import numbers
 import os
 import sys
 from dataclasses import dataclass, field
@@ -211,7 +212,8 @@ class Scene:
         """
         d = check_keys("", d, SCENE_KEYS, what="a scene table")
         if "version" in d:
-            if d["version"] != SCENE_FORMAT_VERSION:
+            v = d["version"]
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v != SCENE_FORMAT_VERSION:
                 raise key_error("version", f"expected {SCENE_FORMAT_VERSION}, got {d['version']!r}")
         kw: dict[str, Any] = {}
         if "size" in d:
